@@ -1,0 +1,12 @@
+//! GASP's PDDL front end and domain compiler.
+//!
+//! - [`syntax`]: the pest grammar and the syntax tree, with spans;
+//! - [`semantic`]: name resolution, type checks and the checked [`Domain`]/[`Problem`] model;
+//! - [`diagnostics`]: the one error type, rendered by the binary with miette.
+
+pub mod diagnostics;
+pub mod semantic;
+pub mod syntax;
+
+pub use diagnostics::{Error, ErrorKind, Location, Source, Span};
+pub use semantic::*;

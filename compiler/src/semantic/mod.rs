@@ -1,0 +1,197 @@
+//! The checked model of a domain and a problem: every name resolved to an index, every
+//! argument type-checked, conditions flattened to conjunctions of literals.
+//!
+//! Invariant: objects are numbered with the domain's constants first (`0..constants.len()`),
+//! then the problem's own objects, so a [`Term::Object`] in a schema means the same object in
+//! every problem of the domain.
+
+mod check;
+
+use std::sync::Arc;
+
+use crate::diagnostics::{Error, Source, Span};
+use crate::syntax;
+
+pub type TypeId = usize;
+pub type PredicateId = usize;
+pub type ObjectId = usize;
+
+/// The built-in root type.
+pub const OBJECT_TYPE: TypeId = 0;
+
+#[derive(Clone, Debug)]
+pub struct Type {
+    pub name: String,
+    pub parents: Vec<TypeId>,
+    pub span: Span,
+}
+
+/// A union of types (`(either a b)`); a single type is a union of one.
+pub type TypeSet = Vec<TypeId>;
+
+#[derive(Clone, Debug)]
+pub struct Object {
+    pub name: String,
+    pub types: TypeSet,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug)]
+pub struct Predicate {
+    pub name: String,
+    pub params: Vec<TypeSet>,
+    pub span: Span,
+}
+
+impl Predicate {
+    pub fn arity(&self) -> usize {
+        self.params.len()
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Term {
+    /// The schema's i-th parameter.
+    Param(usize),
+    /// A domain constant.
+    Object(ObjectId),
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct Atom {
+    pub predicate: PredicateId,
+    pub args: Vec<Term>,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Literal {
+    Atom {
+        atom: Atom,
+        positive: bool,
+    },
+    Equal {
+        left: Term,
+        right: Term,
+        positive: bool,
+    },
+}
+
+#[derive(Clone, Debug)]
+pub struct Param {
+    pub name: String,
+    pub types: TypeSet,
+}
+
+/// An action schema.
+#[derive(Clone, Debug)]
+pub struct Schema {
+    pub name: String,
+    pub params: Vec<Param>,
+    pub precondition: Vec<Literal>,
+    pub add: Vec<Atom>,
+    pub delete: Vec<Atom>,
+    /// The schema's PDDL text as written in the domain file.
+    pub text: String,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug)]
+pub struct Domain {
+    pub name: String,
+    pub source: Arc<Source>,
+    pub requirements: Vec<String>,
+    /// `types[0]` is `object`.
+    pub types: Vec<Type>,
+    /// `subtype[a][b]`: `a` is `b` or a descendant of `b`.
+    pub subtype: Vec<Vec<bool>>,
+    pub constants: Vec<Object>,
+    pub predicates: Vec<Predicate>,
+    pub schemas: Vec<Schema>,
+}
+
+impl Domain {
+    pub fn type_name(&self, set: &[TypeId]) -> String {
+        match set {
+            [one] => format!("`{}`", self.types[*one].name),
+            many => {
+                let names: Vec<_> = many.iter().map(|t| self.types[*t].name.as_str()).collect();
+                format!("`(either {})`", names.join(" "))
+            }
+        }
+    }
+
+    /// Every member of `inner` is a subtype of some member of `outer`.
+    pub fn fits(&self, inner: &[TypeId], outer: &[TypeId]) -> bool {
+        inner
+            .iter()
+            .all(|&i| outer.iter().any(|&o| self.subtype[i][o]))
+    }
+
+    /// An object whose declared types are `object_types` belongs to `set`.
+    pub fn is_of(&self, object_types: &[TypeId], set: &[TypeId]) -> bool {
+        object_types
+            .iter()
+            .any(|&i| set.iter().any(|&o| self.subtype[i][o]))
+    }
+
+    pub fn predicate_index(&self, name: &str) -> Option<PredicateId> {
+        self.predicates.iter().position(|p| p.name == name)
+    }
+
+    pub fn schema_index(&self, name: &str) -> Option<usize> {
+        self.schemas.iter().position(|s| s.name == name)
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct GroundAtom {
+    pub predicate: PredicateId,
+    pub args: Vec<ObjectId>,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct GoalLiteral {
+    pub atom: GroundAtom,
+    pub positive: bool,
+}
+
+#[derive(Clone, Debug)]
+pub struct Problem {
+    pub name: String,
+    pub source: Arc<Source>,
+    /// Domain constants first, then the problem's objects.
+    pub objects: Vec<Object>,
+    /// Duplicates removed, in first-seen order.
+    pub init: Vec<GroundAtom>,
+    pub goal: Vec<GoalLiteral>,
+    /// The goal holds a ground equality that is false (`(= a b)` or `(not (= a a))`).
+    pub goal_contradiction: bool,
+}
+
+impl Problem {
+    pub fn object_index(&self, name: &str) -> Option<ObjectId> {
+        self.objects.iter().position(|o| o.name == name)
+    }
+
+    pub fn atom_text(&self, domain: &Domain, atom: &GroundAtom) -> String {
+        let mut s = format!("({}", domain.predicates[atom.predicate].name);
+        for &a in &atom.args {
+            s.push(' ');
+            s.push_str(&self.objects[a].name);
+        }
+        s.push(')');
+        s
+    }
+}
+
+/// Parses and checks a domain file.
+pub fn load_domain(source: &Arc<Source>) -> Result<Domain, Error> {
+    let ast = syntax::parse_domain(source)?;
+    check::domain(source, &ast)
+}
+
+/// Parses and checks a problem file against its domain.
+pub fn load_problem(domain: &Domain, source: &Arc<Source>) -> Result<Problem, Error> {
+    let ast = syntax::parse_problem(source)?;
+    check::problem(domain, source, &ast)
+}

@@ -1,0 +1,203 @@
+//! Parsing: the pest grammar (`pddl.pest`), a nesting guard, and the translation of pest's
+//! parse tree into the [`ast`].
+//!
+//! Invariant: every construct the grammar accepts but GASP does not support becomes an
+//! [`ErrorKind::Unsupported`] naming the feature, never a generic syntax error and never a
+//! silently skipped section.
+//!
+//! Rationale: the nesting guard runs before pest because pest's parser is recursive descent;
+//! a file of ten million `(` would otherwise overflow the stack instead of being reported.
+
+pub mod ast;
+mod build;
+
+use std::sync::Arc;
+
+use pest::Parser as _;
+
+use crate::diagnostics::{Error, ErrorKind, Source, Span};
+pub use ast::*;
+
+#[derive(pest_derive::Parser)]
+#[grammar = "syntax/pddl.pest"]
+struct PddlParser;
+
+/// Deepest parenthesis nesting accepted. Real PDDL stays below 20.
+pub const MAX_NESTING: usize = 256;
+
+pub fn parse_domain(source: &Arc<Source>) -> Result<DomainAst, Error> {
+    let pair = parse_rule(source, Rule::domain_file)?;
+    build::Builder::new(source).domain(pair)
+}
+
+pub fn parse_problem(source: &Arc<Source>) -> Result<ProblemAst, Error> {
+    let pair = parse_rule(source, Rule::problem_file)?;
+    build::Builder::new(source).problem(pair)
+}
+
+pub fn parse_plan(source: &Arc<Source>) -> Result<Vec<PlanStep>, Error> {
+    let pair = parse_rule(source, Rule::plan_file)?;
+    Ok(build::Builder::new(source).plan(pair))
+}
+
+fn parse_rule<'s>(
+    source: &'s Arc<Source>,
+    rule: Rule,
+) -> Result<pest::iterators::Pair<'s, Rule>, Error> {
+    check_nesting(source)?;
+    let mut pairs = PddlParser::parse(rule, source.text()).map_err(|e| syntax_error(source, e))?;
+    Ok(pairs
+        .next()
+        .expect("a successful parse yields its top rule"))
+}
+
+fn check_nesting(source: &Arc<Source>) -> Result<(), Error> {
+    let bytes = source.text().as_bytes();
+    let mut depth = 0usize;
+    let mut i = 0;
+    while i < bytes.len() {
+        match bytes[i] {
+            b';' => {
+                while i < bytes.len() && bytes[i] != b'\n' {
+                    i += 1;
+                }
+            }
+            b'(' => {
+                depth += 1;
+                if depth > MAX_NESTING {
+                    return Err(Error::new(
+                        ErrorKind::TooDeep { limit: MAX_NESTING },
+                        source.clone(),
+                        Span::new(i, i + 1),
+                        format!("this `(` opens level {depth}"),
+                    ));
+                }
+            }
+            b')' => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+        i += 1;
+    }
+    Ok(())
+}
+
+fn syntax_error(source: &Arc<Source>, err: pest::error::Error<Rule>) -> Error {
+    let pos = match err.location {
+        pest::error::InputLocation::Pos(p) => p,
+        pest::error::InputLocation::Span((s, _)) => s,
+    };
+    let expected = match &err.variant {
+        pest::error::ErrorVariant::ParsingError { positives, .. } => {
+            let mut names: Vec<&str> = positives.iter().map(|r| describe(*r)).collect();
+            names.sort_unstable();
+            names.dedup();
+            join_alternatives(&names)
+        }
+        pest::error::ErrorVariant::CustomError { message } => message.clone(),
+    };
+    let text = source.text();
+    let (found, end) = token_at(text, pos);
+    Error::new(
+        ErrorKind::Syntax {
+            expected: expected.clone(),
+        },
+        source.clone(),
+        Span::new(pos, end),
+        format!("found {found}"),
+    )
+}
+
+/// The token starting at `pos` (for "found ..."), and where it ends.
+fn token_at(text: &str, pos: usize) -> (String, usize) {
+    let rest = &text[pos.min(text.len())..];
+    match rest.chars().next() {
+        None => ("the end of the file".to_string(), pos),
+        Some(c @ ('(' | ')')) => (format!("`{c}`"), pos + 1),
+        Some(c) if c.is_whitespace() => ("white space".to_string(), pos + c.len_utf8()),
+        Some(_) => {
+            let len = rest
+                .find(|c: char| c.is_whitespace() || c == '(' || c == ')' || c == ';')
+                .unwrap_or(rest.len());
+            let token: String = rest[..len].chars().take(40).collect();
+            (format!("`{}`", token.escape_debug()), pos + len)
+        }
+    }
+}
+
+fn join_alternatives(names: &[&str]) -> String {
+    match names {
+        [] => "valid PDDL".to_string(),
+        [one] => one.to_string(),
+        [init @ .., last] => format!("{} or {}", init.join(", "), last),
+    }
+}
+
+fn describe(rule: Rule) -> &'static str {
+    match rule {
+        Rule::EOI => "the end of the file",
+        Rule::name => "a name",
+        Rule::variable => "a variable such as `?x`",
+        Rule::number => "a number",
+        Rule::requirement => "a requirement such as `:typing`",
+        Rule::kw_define => "`define`",
+        Rule::kw_domain => "`domain`",
+        Rule::kw_problem => "`problem`",
+        Rule::kw_and => "`and`",
+        Rule::kw_not => "`not`",
+        Rule::kw_either => "`either`",
+        Rule::kw_requirements => "`:requirements`",
+        Rule::kw_types => "`:types`",
+        Rule::kw_constants => "`:constants`",
+        Rule::kw_predicates => "`:predicates`",
+        Rule::kw_action => "`:action`",
+        Rule::kw_parameters => "`:parameters`",
+        Rule::kw_precondition => "`:precondition`",
+        Rule::kw_effect => "`:effect`",
+        Rule::kw_domain_ref => "`:domain`",
+        Rule::kw_objects => "`:objects`",
+        Rule::kw_init => "`:init`",
+        Rule::kw_goal => "`:goal`",
+        Rule::domain_file => "a domain `(define (domain NAME) ...)`",
+        Rule::problem_file => "a problem `(define (problem NAME) ...)`",
+        Rule::plan_file | Rule::plan_step => "a plan step `(action arg ...)`",
+        Rule::requirements
+        | Rule::types
+        | Rule::constants
+        | Rule::predicates
+        | Rule::action
+        | Rule::objects
+        | Rule::init
+        | Rule::goal
+        | Rule::unsupported_section
+        | Rule::unknown_section
+        | Rule::section_kw
+        | Rule::unsupported_section_kw => "a section such as `(:action ...)`",
+        Rule::typed_names
+        | Rule::typed_group
+        | Rule::untyped_names
+        | Rule::typed_variables
+        | Rule::typed_var_group
+        | Rule::untyped_variables => "a typed list",
+        Rule::type_spec | Rule::either_type => "a type",
+        Rule::predicate_decl => "a predicate declaration `(name ?x ...)`",
+        Rule::empty
+        | Rule::and_condition
+        | Rule::not_condition
+        | Rule::equality
+        | Rule::unsupported_condition
+        | Rule::unsupported_condition_kw => "a condition",
+        Rule::atom => "an atom `(predicate arg ...)`",
+        Rule::and_effect
+        | Rule::not_effect
+        | Rule::unsupported_effect
+        | Rule::unsupported_effect_kw => "an effect",
+        Rule::unsupported_init | Rule::unsupported_init_kw => "an atom `(predicate arg ...)`",
+        Rule::term => "a variable or a name",
+        Rule::condition => "a condition",
+        Rule::effect => "an effect",
+        Rule::init_element => "an atom `(predicate arg ...)`",
+        Rule::domain_section | Rule::problem_section => "a section such as `(:action ...)`",
+        Rule::sexpr | Rule::sexpr_atom => "an s-expression",
+        Rule::WHITESPACE | Rule::COMMENT | Rule::name_char => "white space",
+    }
+}
