@@ -4,6 +4,7 @@
 //! - [`semantic`]: name resolution, type checks and the checked [`Domain`]/[`Problem`] model;
 //! - [`diagnostics`]: the one error type, rendered by the binary with miette.
 
+pub mod analysis;
 pub mod diagnostics;
 pub mod semantic;
 pub mod syntax;

@@ -1,1 +1,10 @@
-//! GASP runtime.
+//! GASP's runtime: grounded tasks on bitset states, classical search and its heuristics,
+//! plans and their validation. Generic over domains: nothing here names one.
+
+pub mod heuristics;
+pub mod plan;
+pub mod search;
+pub mod state;
+pub mod task;
+
+pub use task::{ActionId, FluentId, Task};

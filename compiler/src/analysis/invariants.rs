@@ -1,0 +1,75 @@
+//! Mutex invariants proved from the schemas: "at most one atom of this group is true".
+//!
+//! A candidate is a fluent predicate `p` and a set of *fixed* argument positions; a group is
+//! the atoms of `p` that agree on the fixed positions (for `(at ?u ?p)` with position 0
+//! fixed: one group per unit). The candidate is *balanced* if every schema that adds an atom
+//! of `p` adds exactly one, and deletes an atom of the same group that its precondition
+//! requires — so no action can raise a group's count (Helmert 2009, restricted to a single
+//! predicate). A balanced candidate is an invariant of a problem when its initial state has at
+//! most one atom per group; the grounder checks that per problem.
+//!
+//! Rationale: syntactic identity of terms is the (conservative) test for "same group": two
+//! different parameters may denote the same object, so they never prove balance.
+
+use crate::semantic::{Atom, Domain, Literal, PredicateId};
+
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct MutexCandidate {
+    pub predicate: PredicateId,
+    /// Argument positions that identify a group, ascending.
+    pub fixed: Vec<usize>,
+}
+
+impl MutexCandidate {
+    pub fn counted(&self, arity: usize) -> impl Iterator<Item = usize> + '_ {
+        (0..arity).filter(|i| !self.fixed.contains(i))
+    }
+}
+
+fn same_group(a: &Atom, b: &Atom, fixed: &[usize]) -> bool {
+    a.predicate == b.predicate && fixed.iter().all(|&i| a.args[i] == b.args[i])
+}
+
+/// Balanced candidates of every fluent predicate of arity 1 to 4, weakest (most fixed
+/// positions) first per predicate.
+pub fn balanced_candidates(domain: &Domain) -> Vec<MutexCandidate> {
+    let mut out = Vec::new();
+    for (p, pred) in domain.predicates.iter().enumerate() {
+        let arity = pred.arity();
+        let touched = domain
+            .schemas
+            .iter()
+            .any(|s| s.add.iter().chain(&s.delete).any(|a| a.predicate == p));
+        if !touched || arity == 0 || arity > 4 {
+            continue;
+        }
+        let mut subsets: Vec<Vec<usize>> = (0u32..(1 << arity) - 1)
+            .map(|mask| (0..arity).filter(|i| mask >> i & 1 == 1).collect())
+            .collect();
+        subsets.sort_by_key(|s: &Vec<usize>| std::cmp::Reverse(s.len()));
+        for fixed in subsets {
+            if domain.schemas.iter().all(|s| balanced(s, p, &fixed)) {
+                out.push(MutexCandidate {
+                    predicate: p,
+                    fixed,
+                });
+            }
+        }
+    }
+    out
+}
+
+fn balanced(schema: &crate::semantic::Schema, p: PredicateId, fixed: &[usize]) -> bool {
+    let adds: Vec<&Atom> = schema.add.iter().filter(|a| a.predicate == p).collect();
+    match adds.as_slice() {
+        [] => true,
+        [add] => schema.delete.iter().any(|d| {
+            same_group(d, add, fixed)
+                && schema
+                    .precondition
+                    .iter()
+                    .any(|l| matches!(l, Literal::Atom { atom, positive: true } if atom == d))
+        }),
+        _ => false,
+    }
+}

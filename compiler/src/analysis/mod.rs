@@ -1,0 +1,3 @@
+//! Analyses of a checked domain that hold for every problem of it.
+
+pub mod invariants;

@@ -1,0 +1,171 @@
+//! Classical search over any [`SearchTask`]: breadth-first search, A* and greedy best-first
+//! search, with duplicate detection on states in a [`StateRegistry`](crate::state::StateRegistry),
+//! node and time limits, and one [`Stats`] record for all of them.
+//!
+//! Rationale: the algorithms are generic over the task so that the domain compiler's
+//! specialized successor generators run the same search code, monomorphized.
+
+mod best_first;
+mod bfs;
+
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+
+pub use best_first::{astar, gbfs, GbfsConfig};
+pub use bfs::{bfs, BfsConfig};
+
+use crate::state::{StateId, StateRegistry};
+use crate::task::{ActionId, Task};
+
+/// What a search needs of a task: fixed-length states, a goal test and successors.
+pub trait SearchTask {
+    fn state_len(&self) -> usize;
+    fn initial_state(&self) -> Vec<u64>;
+    fn is_goal(&self, state: &[u64]) -> bool;
+    /// Appends the actions applicable in `state`, in a deterministic order.
+    fn applicable(&self, state: &[u64], out: &mut Vec<ActionId>);
+    /// The successor of `state` under applicable action `a`.
+    fn apply(&self, state: &[u64], a: ActionId, out: &mut [u64]);
+}
+
+impl SearchTask for Task {
+    fn state_len(&self) -> usize {
+        self.state_words()
+    }
+
+    fn initial_state(&self) -> Vec<u64> {
+        self.init.clone()
+    }
+
+    fn is_goal(&self, state: &[u64]) -> bool {
+        Task::is_goal(self, state)
+    }
+
+    fn applicable(&self, state: &[u64], out: &mut Vec<ActionId>) {
+        Task::applicable(self, state, out)
+    }
+
+    fn apply(&self, state: &[u64], a: ActionId, out: &mut [u64]) {
+        Task::apply(self, state, a, out)
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Limits {
+    pub time: Option<Duration>,
+    pub max_expansions: Option<u64>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Status {
+    /// A plan was found.
+    Solved,
+    /// The reachable space (pruned by the heuristic's dead ends) holds no goal state.
+    Unsolvable,
+    TimeLimit,
+    NodeLimit,
+}
+
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Stats {
+    pub expanded: u64,
+    pub generated: u64,
+    pub evaluated: u64,
+    /// Distinct states registered.
+    pub states: u64,
+    pub plan_length: Option<usize>,
+    pub wall_s: f64,
+    /// Bytes held by the search's own tables (registry, parents, open lists) at the end.
+    pub search_bytes: usize,
+}
+
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    pub status: Status,
+    pub plan: Option<Vec<ActionId>>,
+    pub stats: Stats,
+}
+
+/// Limit checks, made every 256 expansions to keep `Instant::now` off the hot path.
+struct Clock {
+    start: Instant,
+    limits: Limits,
+}
+
+impl Clock {
+    fn new(limits: Limits) -> Clock {
+        Clock {
+            start: Instant::now(),
+            limits,
+        }
+    }
+
+    fn exceeded(&self, expanded: u64) -> Option<Status> {
+        if self.limits.max_expansions.is_some_and(|m| expanded >= m) {
+            return Some(Status::NodeLimit);
+        }
+        if expanded % 256 == 0 && self.limits.time.is_some_and(|t| self.start.elapsed() >= t) {
+            return Some(Status::TimeLimit);
+        }
+        None
+    }
+}
+
+/// Parent pointers by state id, for plan extraction.
+struct Parents {
+    of: Vec<(StateId, ActionId)>,
+}
+
+impl Parents {
+    const NONE: (StateId, ActionId) = (StateId::MAX, ActionId::MAX);
+
+    fn new() -> Parents {
+        Parents {
+            of: vec![Parents::NONE],
+        }
+    }
+
+    fn set(&mut self, state: StateId, parent: StateId, action: ActionId) {
+        let i = state as usize;
+        if self.of.len() <= i {
+            self.of.resize(i + 1, Parents::NONE);
+        }
+        self.of[i] = (parent, action);
+    }
+
+    fn plan_to(&self, mut state: StateId) -> Vec<ActionId> {
+        let mut plan = Vec::new();
+        while self.of[state as usize] != Parents::NONE {
+            let (parent, action) = self.of[state as usize];
+            plan.push(action);
+            state = parent;
+        }
+        plan.reverse();
+        plan
+    }
+
+    fn bytes(&self) -> usize {
+        self.of.capacity() * std::mem::size_of::<(StateId, ActionId)>()
+    }
+}
+
+fn finish(
+    status: Status,
+    plan: Option<Vec<ActionId>>,
+    mut stats: Stats,
+    clock: &Clock,
+    registry: &StateRegistry,
+    extra_bytes: usize,
+) -> Outcome {
+    stats.plan_length = plan.as_ref().map(Vec::len);
+    stats.wall_s = clock.start.elapsed().as_secs_f64();
+    stats.states = registry.count() as u64;
+    stats.search_bytes = registry.heap_bytes() + extra_bytes;
+    Outcome {
+        status,
+        plan,
+        stats,
+    }
+}

@@ -1,0 +1,564 @@
+//! Grounding by relaxed reachability.
+//!
+//! Starting from the initial atoms, every schema is instantiated with the bindings that
+//! satisfy its positive precondition atoms among the atoms reached so far; the add effects of
+//! the new ground actions become reached atoms; this repeats to a fixpoint. Negative fluent
+//! preconditions are ignored while exploring (they only over-approximate); static literals and
+//! equalities are checked exactly. Work is never the cross product of parameter domains:
+//! bindings come from joining precondition atoms through a per-(predicate, position, object)
+//! index, and parameters bound by no positive atom range over their type only.
+//!
+//! Actions whose positive preconditions hold two distinct atoms of one mutex group (see
+//! [`gasp_compiler::analysis::invariants`]) are never applicable and are not grounded.
+//!
+//! Rationale: the exploration is semi-naive. In round `r` a binding is only enumerated from a
+//! seed atom new in round `r - 1` (the delta); any action first instantiable in round `r` uses
+//! at least one such atom, so nothing is missed, and old combinations are not rejoined.
+
+use gasp_compiler::analysis::invariants::{balanced_candidates, MutexCandidate};
+use gasp_compiler::{Domain, GroundAtom, Literal, Problem, Schema, Term};
+use rustc_hash::{FxHashMap, FxHashSet};
+
+use super::{Actions, Csr, Names, Task};
+use crate::state::bitset;
+
+const UNBOUND: u32 = u32::MAX;
+
+/// Atoms reached so far, numbered; `key` is `[predicate, args...]`.
+struct AtomTable {
+    ids: FxHashMap<Box<[u32]>, u32>,
+    keys: Vec<Box<[u32]>>,
+    /// `index[predicate][position][object]`: atoms with that object at that position.
+    index: Vec<Vec<Vec<Vec<u32>>>>,
+    by_predicate: Vec<Vec<u32>>,
+}
+
+impl AtomTable {
+    fn new(domain: &Domain, objects: usize) -> AtomTable {
+        AtomTable {
+            ids: FxHashMap::default(),
+            keys: Vec::new(),
+            index: domain
+                .predicates
+                .iter()
+                .map(|p| vec![vec![Vec::new(); objects]; p.arity()])
+                .collect(),
+            by_predicate: vec![Vec::new(); domain.predicates.len()],
+        }
+    }
+
+    fn insert(&mut self, key: &[u32]) -> Option<u32> {
+        if self.ids.contains_key(key) {
+            return None;
+        }
+        let id = self.keys.len() as u32;
+        self.ids.insert(key.into(), id);
+        self.keys.push(key.into());
+        let p = key[0] as usize;
+        for (pos, &obj) in key[1..].iter().enumerate() {
+            self.index[p][pos][obj as usize].push(id);
+        }
+        self.by_predicate[p].push(id);
+        Some(id)
+    }
+}
+
+/// A schema prepared for joining.
+struct Prepared<'d> {
+    index: usize,
+    schema: &'d Schema,
+    /// Positive precondition atoms (static and fluent), the join's inputs.
+    positive: Vec<&'d gasp_compiler::Atom>,
+    /// Per parameter: which objects its type admits.
+    allowed: Vec<Vec<bool>>,
+    /// Parameters no positive atom binds.
+    free: Vec<usize>,
+    /// Pairs of positive atoms (indices into `positive`) in one mutex candidate's groups when
+    /// the candidate's fixed positions agree: an action needing both distinct atoms is never
+    /// applicable.
+    mutex_pairs: Vec<(usize, usize, &'d [usize])>,
+}
+
+fn prepare<'d>(
+    domain: &'d Domain,
+    problem: &Problem,
+    mutexes: &'d [MutexCandidate],
+    index: usize,
+    schema: &'d Schema,
+) -> Prepared<'d> {
+    let positive: Vec<_> = schema
+        .precondition
+        .iter()
+        .filter_map(|l| match l {
+            Literal::Atom {
+                atom,
+                positive: true,
+            } => Some(atom),
+            _ => None,
+        })
+        .collect();
+    let binds = |atom: &gasp_compiler::Atom| -> Vec<usize> {
+        atom.args
+            .iter()
+            .filter_map(|t| {
+                if let Term::Param(i) = t {
+                    Some(*i)
+                } else {
+                    None
+                }
+            })
+            .collect()
+    };
+    let allowed = schema
+        .params
+        .iter()
+        .map(|p| {
+            problem
+                .objects
+                .iter()
+                .map(|o| domain.is_of(&o.types, &p.types))
+                .collect()
+        })
+        .collect();
+    let mut bound = vec![false; schema.params.len()];
+    for a in &positive {
+        for p in binds(a) {
+            bound[p] = true;
+        }
+    }
+    let free = (0..schema.params.len()).filter(|&p| !bound[p]).collect();
+    let mut mutex_pairs = Vec::new();
+    for (i, a) in positive.iter().enumerate() {
+        for (j, b) in positive.iter().enumerate().skip(i + 1) {
+            for m in mutexes
+                .iter()
+                .filter(|m| m.predicate == a.predicate && a.predicate == b.predicate)
+            {
+                mutex_pairs.push((i, j, m.fixed.as_slice()));
+            }
+        }
+    }
+    Prepared {
+        index,
+        schema,
+        positive,
+        allowed,
+        free,
+        mutex_pairs,
+    }
+}
+
+/// What grounding reads while a round runs: the reached atoms do not change within a round.
+struct Context<'a> {
+    problem: &'a Problem,
+    atoms: AtomTable,
+    static_predicates: Vec<bool>,
+    init_static: FxHashSet<Box<[u32]>>,
+}
+
+/// What a round writes.
+#[derive(Default)]
+struct Output {
+    seen_actions: FxHashSet<Box<[u32]>>,
+    /// Ground actions found: `[schema, args...]`.
+    found: Vec<Box<[u32]>>,
+    pending_atoms: Vec<Box<[u32]>>,
+    /// Parameters bound so far, in binding order (undone by truncation).
+    trail: Vec<usize>,
+    key: Vec<u32>,
+}
+
+fn instantiate(atom: &gasp_compiler::Atom, binding: &[u32], key: &mut Vec<u32>) {
+    key.clear();
+    key.push(atom.predicate as u32);
+    key.extend(atom.args.iter().map(|t| match *t {
+        Term::Param(i) => binding[i],
+        Term::Object(o) => o as u32,
+    }));
+}
+
+impl Context<'_> {
+    /// Candidates for `atom` under `binding`: the shortest index list over its bound positions.
+    fn candidates(&self, atom: &gasp_compiler::Atom, binding: &[u32]) -> &[u32] {
+        let p = atom.predicate;
+        let mut best: &[u32] = &self.atoms.by_predicate[p];
+        for (pos, t) in atom.args.iter().enumerate() {
+            let obj = match *t {
+                Term::Object(o) => o as u32,
+                Term::Param(i) if binding[i] != UNBOUND => binding[i],
+                Term::Param(_) => continue,
+            };
+            let list = &self.atoms.index[p][pos][obj as usize];
+            if list.len() < best.len() {
+                best = list;
+            }
+        }
+        best
+    }
+
+    /// Joins the positive atoms not yet `joined`, always next the one with the fewest
+    /// candidates under the current binding, then completes the free parameters.
+    fn join(
+        &self,
+        prep: &Prepared<'_>,
+        joined: &mut [bool],
+        binding: &mut [u32],
+        out: &mut Output,
+    ) {
+        let Some((next, candidates)) = (0..prep.positive.len())
+            .filter(|&i| !joined[i])
+            .map(|i| (i, self.candidates(prep.positive[i], binding)))
+            .min_by_key(|(i, c)| (c.len(), *i))
+        else {
+            self.complete(prep, 0, binding, out);
+            return;
+        };
+        let atom = prep.positive[next];
+        joined[next] = true;
+        for &id in candidates {
+            let mark = out.trail.len();
+            if self.bind(prep, atom, id, binding, &mut out.trail) {
+                self.join(prep, joined, binding, out);
+            }
+            for &i in &out.trail[mark..] {
+                binding[i] = UNBOUND;
+            }
+            out.trail.truncate(mark);
+        }
+        joined[next] = false;
+    }
+
+    /// Unifies `atom` with reached atom `id`, pushing the parameters it binds on `trail`.
+    fn bind(
+        &self,
+        prep: &Prepared<'_>,
+        atom: &gasp_compiler::Atom,
+        id: u32,
+        binding: &mut [u32],
+        trail: &mut Vec<usize>,
+    ) -> bool {
+        let key = &self.atoms.keys[id as usize];
+        for (t, &obj) in atom.args.iter().zip(&key[1..]) {
+            match *t {
+                Term::Object(o) if o as u32 != obj => return false,
+                Term::Object(_) => {}
+                Term::Param(i) if binding[i] == UNBOUND => {
+                    if !prep.allowed[i][obj as usize] {
+                        return false;
+                    }
+                    binding[i] = obj;
+                    trail.push(i);
+                }
+                Term::Param(i) if binding[i] != obj => return false,
+                Term::Param(_) => {}
+            }
+        }
+        true
+    }
+
+    fn complete(&self, prep: &Prepared<'_>, k: usize, binding: &mut [u32], out: &mut Output) {
+        if k == prep.free.len() {
+            self.emit(prep, binding, out);
+            return;
+        }
+        let p = prep.free[k];
+        for obj in 0..self.problem.objects.len() {
+            if prep.allowed[p][obj] {
+                binding[p] = obj as u32;
+                self.complete(prep, k + 1, binding, out);
+            }
+        }
+        binding[p] = UNBOUND;
+    }
+
+    /// Checks equalities and static negative literals, then records a new ground action.
+    fn emit(&self, prep: &Prepared<'_>, binding: &[u32], out: &mut Output) {
+        let value = |t: &Term| match *t {
+            Term::Param(i) => binding[i],
+            Term::Object(o) => o as u32,
+        };
+        let value_at = |atom: &gasp_compiler::Atom, pos: usize| value(&atom.args[pos]);
+        let mutex = prep.mutex_pairs.iter().any(|&(i, j, fixed)| {
+            let (a, b) = (prep.positive[i], prep.positive[j]);
+            fixed
+                .iter()
+                .all(|&pos| value_at(a, pos) == value_at(b, pos))
+                && (0..a.args.len()).any(|pos| value_at(a, pos) != value_at(b, pos))
+        });
+        if mutex {
+            return;
+        }
+        let mut key = std::mem::take(&mut out.key);
+        let ok = prep.schema.precondition.iter().all(|lit| match lit {
+            Literal::Equal {
+                left,
+                right,
+                positive,
+            } => (value(left) == value(right)) == *positive,
+            Literal::Atom {
+                atom,
+                positive: false,
+            } if self.static_predicates[atom.predicate] => {
+                instantiate(atom, binding, &mut key);
+                !self.init_static.contains(&key[..])
+            }
+            _ => true,
+        });
+        if ok {
+            key.clear();
+            key.push(prep.index as u32);
+            key.extend_from_slice(binding);
+            if out.seen_actions.insert(key[..].into()) {
+                out.found.push(key[..].into());
+                for add in &prep.schema.add {
+                    instantiate(add, binding, &mut key);
+                    if !self.atoms.ids.contains_key(&key[..]) {
+                        out.pending_atoms.push(key[..].into());
+                    }
+                }
+            }
+        }
+        out.key = key;
+    }
+}
+
+pub fn ground(domain: &Domain, problem: &Problem) -> Task {
+    let mut static_predicates = vec![true; domain.predicates.len()];
+    for s in &domain.schemas {
+        for a in s.add.iter().chain(&s.delete) {
+            static_predicates[a.predicate] = false;
+        }
+    }
+    let mut ctx = Context {
+        problem,
+        atoms: AtomTable::new(domain, problem.objects.len()),
+        static_predicates,
+        init_static: FxHashSet::default(),
+    };
+    let mut out = Output::default();
+    let mut delta = Vec::with_capacity(problem.init.len());
+    for atom in &problem.init {
+        let key = atom_key(atom);
+        if ctx.static_predicates[atom.predicate] {
+            ctx.init_static.insert(key.clone().into());
+        }
+        if let Some(id) = ctx.atoms.insert(&key) {
+            delta.push(id);
+        }
+    }
+    let mutexes = holding_mutexes(domain, problem);
+    let prepared: Vec<Prepared<'_>> = domain
+        .schemas
+        .iter()
+        .enumerate()
+        .map(|(i, s)| prepare(domain, problem, &mutexes, i, s))
+        .collect();
+    let mut binding = Vec::new();
+    let mut joined = Vec::new();
+    for prep in prepared.iter().filter(|p| p.positive.is_empty()) {
+        binding.clear();
+        binding.resize(prep.schema.params.len(), UNBOUND);
+        ctx.complete(prep, 0, &mut binding, &mut out);
+    }
+    loop {
+        for &id in &delta {
+            let predicate = ctx.atoms.keys[id as usize][0] as usize;
+            for prep in &prepared {
+                for (seed, atom) in prep.positive.iter().enumerate() {
+                    if atom.predicate != predicate {
+                        continue;
+                    }
+                    binding.clear();
+                    binding.resize(prep.schema.params.len(), UNBOUND);
+                    out.trail.clear();
+                    if ctx.bind(prep, atom, id, &mut binding, &mut out.trail) {
+                        joined.clear();
+                        joined.resize(prep.positive.len(), false);
+                        joined[seed] = true;
+                        ctx.join(prep, &mut joined, &mut binding, &mut out);
+                    }
+                }
+            }
+        }
+        delta.clear();
+        for key in std::mem::take(&mut out.pending_atoms) {
+            if let Some(id) = ctx.atoms.insert(&key) {
+                delta.push(id);
+            }
+        }
+        if delta.is_empty() {
+            break;
+        }
+    }
+    finish(domain, problem, ctx, out.found, mutexes)
+}
+
+/// The domain's balanced mutex candidates whose groups hold at most one atom initially.
+fn holding_mutexes(domain: &Domain, problem: &Problem) -> Vec<MutexCandidate> {
+    balanced_candidates(domain)
+        .into_iter()
+        .filter(|m| {
+            let mut groups = FxHashSet::default();
+            problem
+                .init
+                .iter()
+                .filter(|a| a.predicate == m.predicate)
+                .all(|a| {
+                    let group: Vec<usize> = m.fixed.iter().map(|&i| a.args[i]).collect();
+                    groups.insert(group)
+                })
+        })
+        .collect()
+}
+
+fn atom_key(atom: &GroundAtom) -> Vec<u32> {
+    std::iter::once(atom.predicate as u32)
+        .chain(atom.args.iter().map(|&a| a as u32))
+        .collect()
+}
+
+/// Numbers the fluent atoms and builds the action tables.
+fn finish(
+    domain: &Domain,
+    problem: &Problem,
+    ctx: Context<'_>,
+    found: Vec<Box<[u32]>>,
+    mutexes: Vec<MutexCandidate>,
+) -> Task {
+    let Context {
+        atoms,
+        static_predicates,
+        init_static,
+        ..
+    } = ctx;
+    let mut fluent_of = vec![u32::MAX; atoms.keys.len()];
+    let mut fluents = Vec::new();
+    for (id, key) in atoms.keys.iter().enumerate() {
+        if !static_predicates[key[0] as usize] {
+            fluent_of[id] = fluents.len() as u32;
+            fluents.push(GroundAtom {
+                predicate: key[0] as usize,
+                args: key[1..].iter().map(|&o| o as usize).collect(),
+            });
+        }
+    }
+    let fluent = |key: &[u32]| atoms.ids.get(key).map(|&id| fluent_of[id as usize]);
+    let mut actions = Actions {
+        schema: Vec::with_capacity(found.len()),
+        args: Csr::new(),
+        pre_pos: Csr::new(),
+        pre_neg: Csr::new(),
+        add: Csr::new(),
+        del: Csr::new(),
+    };
+    let mut key = Vec::new();
+    let mut pos = Vec::new();
+    let mut neg = Vec::new();
+    let mut add = Vec::new();
+    let mut del = Vec::new();
+    for action in &found {
+        let schema = &domain.schemas[action[0] as usize];
+        let binding = &action[1..];
+        let inst = |atom: &gasp_compiler::Atom, key: &mut Vec<u32>| {
+            key.clear();
+            key.push(atom.predicate as u32);
+            key.extend(atom.args.iter().map(|t| match *t {
+                Term::Param(i) => binding[i],
+                Term::Object(o) => o as u32,
+            }));
+        };
+        pos.clear();
+        neg.clear();
+        for lit in &schema.precondition {
+            if let Literal::Atom { atom, positive } = lit {
+                if static_predicates[atom.predicate] {
+                    continue;
+                }
+                inst(atom, &mut key);
+                match (fluent(&key), positive) {
+                    (Some(f), true) => pos.push(f),
+                    (Some(f), false) => neg.push(f),
+                    (None, false) => {}
+                    (None, true) => {
+                        unreachable!("a positive precondition of a reached action is reached")
+                    }
+                }
+            }
+        }
+        add.clear();
+        for atom in &schema.add {
+            inst(atom, &mut key);
+            add.push(fluent(&key).expect("add effects of reached actions are reached"));
+        }
+        del.clear();
+        for atom in &schema.delete {
+            inst(atom, &mut key);
+            if let Some(f) = fluent(&key) {
+                if !add.contains(&f) {
+                    del.push(f);
+                }
+            }
+        }
+        for list in [&mut pos, &mut neg, &mut add, &mut del] {
+            list.sort_unstable();
+            list.dedup();
+        }
+        actions.schema.push(action[0]);
+        actions.args.push_row(binding.iter().copied());
+        actions.pre_pos.push_row(pos.iter().copied());
+        actions.pre_neg.push_row(neg.iter().copied());
+        actions.add.push_row(add.iter().copied());
+        actions.del.push_row(del.iter().copied());
+    }
+    let mut init = vec![0u64; bitset::words_for(fluents.len())];
+    for atom in &problem.init {
+        if let Some(f) = fluent(&atom_key(atom)) {
+            if f != u32::MAX {
+                bitset::set(&mut init, f);
+            }
+        }
+    }
+    let mut goal_pos = Vec::new();
+    let mut goal_neg = Vec::new();
+    let mut goal_unreachable = problem.goal_contradiction;
+    for lit in &problem.goal {
+        let key = atom_key(&lit.atom);
+        if static_predicates[lit.atom.predicate] {
+            goal_unreachable |= init_static.contains(&key[..]) != lit.positive;
+            continue;
+        }
+        match (fluent(&key), lit.positive) {
+            (Some(f), true) => goal_pos.push(f),
+            (Some(f), false) => goal_neg.push(f),
+            (None, true) => goal_unreachable = true,
+            (None, false) => {}
+        }
+    }
+    goal_pos.sort_unstable();
+    goal_pos.dedup();
+    goal_neg.sort_unstable();
+    goal_neg.dedup();
+    goal_unreachable |= goal_pos.iter().any(|f| goal_neg.contains(f));
+    let mut task = Task {
+        names: Names {
+            domain: domain.name.clone(),
+            problem: problem.name.clone(),
+            objects: problem.objects.iter().map(|o| o.name.clone()).collect(),
+            predicates: domain.predicates.iter().map(|p| p.name.clone()).collect(),
+            schemas: domain.schemas.iter().map(|s| s.name.clone()).collect(),
+        },
+        fluents,
+        static_atoms: init_static.len(),
+        static_predicates,
+        actions,
+        init,
+        goal_pos,
+        goal_neg,
+        goal_unreachable,
+        mutexes,
+        watch: Csr::new(),
+        unwatched: Vec::new(),
+    };
+    task.build_watch();
+    task
+}

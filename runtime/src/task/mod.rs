@@ -1,0 +1,209 @@
+//! Grounded STRIPS tasks.
+//!
+//! A [`Task`] is what search runs on: fluent atoms numbered `0..fluents`, states as bitsets
+//! over them, ground actions with precondition and effect lists, the goal as literals.
+//! Static atoms (of predicates no schema touches) are consumed by grounding and do not appear
+//! in states.
+//!
+//! Invariant: every ground action is reachable in the delete relaxation from the initial
+//! state (see [`ground`]); every fluent atom is in the initial state or added by some action.
+
+mod csr;
+pub mod ground;
+
+use gasp_compiler::analysis::invariants::MutexCandidate;
+use gasp_compiler::{Domain, GroundAtom, Problem};
+
+pub use csr::Csr;
+
+use crate::state::bitset;
+
+pub type FluentId = u32;
+pub type ActionId = u32;
+
+/// Names needed to print atoms and actions, copied from the domain and problem.
+#[derive(Clone, Debug)]
+pub struct Names {
+    pub domain: String,
+    pub problem: String,
+    pub objects: Vec<String>,
+    pub predicates: Vec<String>,
+    pub schemas: Vec<String>,
+}
+
+/// The ground actions of a task, each list in a [`Csr`] indexed by [`ActionId`].
+#[derive(Clone, Debug, Default)]
+pub struct Actions {
+    pub schema: Vec<u32>,
+    pub args: Csr,
+    pub pre_pos: Csr,
+    pub pre_neg: Csr,
+    pub add: Csr,
+    pub del: Csr,
+}
+
+impl Actions {
+    pub fn len(&self) -> usize {
+        self.schema.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.schema.is_empty()
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct Task {
+    pub names: Names,
+    /// `fluents[f]` is the atom of fluent `f`.
+    pub fluents: Vec<GroundAtom>,
+    /// Number of static atoms true in the initial state.
+    pub static_atoms: usize,
+    /// Per predicate: no schema adds or deletes it.
+    pub static_predicates: Vec<bool>,
+    pub actions: Actions,
+    pub init: Vec<u64>,
+    pub goal_pos: Vec<FluentId>,
+    pub goal_neg: Vec<FluentId>,
+    /// Some goal literal can never hold (an unreachable atom, a false equality, a static
+    /// literal that is false): no plan exists.
+    pub goal_unreachable: bool,
+    /// Mutex invariants (at most one true atom per group) that hold in this task.
+    pub mutexes: Vec<MutexCandidate>,
+    /// Actions indexed by one of their positive preconditions (see [`Task::applicable`]).
+    watch: Csr,
+    /// Actions without positive fluent preconditions.
+    unwatched: Vec<ActionId>,
+}
+
+impl Task {
+    /// Grounds `problem` of `domain` by relaxed reachability.
+    pub fn ground(domain: &Domain, problem: &Problem) -> Task {
+        ground::ground(domain, problem)
+    }
+
+    pub fn num_fluents(&self) -> usize {
+        self.fluents.len()
+    }
+
+    pub fn state_words(&self) -> usize {
+        bitset::words_for(self.fluents.len())
+    }
+
+    pub fn is_goal(&self, state: &[u64]) -> bool {
+        !self.goal_unreachable
+            && self.goal_pos.iter().all(|&f| bitset::get(state, f))
+            && !self.goal_neg.iter().any(|&f| bitset::get(state, f))
+    }
+
+    #[inline]
+    pub fn is_applicable(&self, state: &[u64], a: ActionId) -> bool {
+        let a = a as usize;
+        self.actions
+            .pre_pos
+            .row(a)
+            .iter()
+            .all(|&f| bitset::get(state, f))
+            && !self
+                .actions
+                .pre_neg
+                .row(a)
+                .iter()
+                .any(|&f| bitset::get(state, f))
+    }
+
+    /// Appends the actions applicable in `state` to `out`, in a fixed order.
+    pub fn applicable(&self, state: &[u64], out: &mut Vec<ActionId>) {
+        for &a in &self.unwatched {
+            if self.is_applicable(state, a) {
+                out.push(a);
+            }
+        }
+        for f in bitset::ones(state) {
+            for &a in self.watch.row(f as usize) {
+                if self.is_applicable(state, a) {
+                    out.push(a);
+                }
+            }
+        }
+    }
+
+    /// Writes the successor of `state` under `a` (which must be applicable) into `out`.
+    #[inline]
+    pub fn apply(&self, state: &[u64], a: ActionId, out: &mut [u64]) {
+        out.copy_from_slice(state);
+        for &f in self.actions.del.row(a as usize) {
+            bitset::clear(out, f);
+        }
+        for &f in self.actions.add.row(a as usize) {
+            bitset::set(out, f);
+        }
+    }
+
+    /// `(schema arg ...)` in lower case, as in IPC plan files.
+    pub fn action_text(&self, a: ActionId) -> String {
+        let mut s = format!(
+            "({}",
+            self.names.schemas[self.actions.schema[a as usize] as usize]
+        );
+        for &o in self.actions.args.row(a as usize) {
+            s.push(' ');
+            s.push_str(&self.names.objects[o as usize]);
+        }
+        s.push(')');
+        s
+    }
+
+    pub fn fluent_text(&self, f: FluentId) -> String {
+        let atom = &self.fluents[f as usize];
+        let mut s = format!("({}", self.names.predicates[atom.predicate]);
+        for &o in &atom.args {
+            s.push(' ');
+            s.push_str(&self.names.objects[o]);
+        }
+        s.push(')');
+        s
+    }
+
+    /// Bytes held by the action tables and fluent list (for memory reports).
+    pub fn heap_bytes(&self) -> usize {
+        let a = &self.actions;
+        a.schema.capacity() * 4
+            + a.args.heap_bytes()
+            + a.pre_pos.heap_bytes()
+            + a.pre_neg.heap_bytes()
+            + a.add.heap_bytes()
+            + a.del.heap_bytes()
+            + self.watch.heap_bytes()
+            + self
+                .fluents
+                .iter()
+                .map(|f| f.args.capacity() * 8 + 32)
+                .sum::<usize>()
+    }
+
+    fn build_watch(&mut self) {
+        let n = self.actions.len();
+        let mut occurrences = vec![0u32; self.fluents.len()];
+        for a in 0..n {
+            for &f in self.actions.pre_pos.row(a) {
+                occurrences[f as usize] += 1;
+            }
+        }
+        let mut pairs = Vec::with_capacity(n);
+        self.unwatched.clear();
+        for a in 0..n {
+            match self
+                .actions
+                .pre_pos
+                .row(a)
+                .iter()
+                .min_by_key(|&&f| (occurrences[f as usize], f))
+            {
+                Some(&f) => pairs.push((f, a as u32)),
+                None => self.unwatched.push(a as u32),
+            }
+        }
+        self.watch = Csr::from_pairs(self.fluents.len(), &pairs);
+    }
+}

@@ -1,0 +1,161 @@
+//! Command-line arguments (clap derive).
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "gasp",
+    version,
+    about = "Goal-Aware Sparse Planner: PDDL planning, classical and learned"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Solve a PDDL problem and print the plan in IPC format.
+    Plan(PlanArgs),
+    /// Check a plan against a domain and problem; report the first failing step.
+    Validate(ValidateArgs),
+    /// Write a droneworld problem following the project's problem conventions.
+    Generate(GenerateArgs),
+    /// Summarize a domain (and a problem, grounded).
+    Inspect(InspectArgs),
+    /// Benchmarks that print their figures as JSON lines.
+    #[command(subcommand)]
+    Bench(BenchCommand),
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SearchKind {
+    /// Breadth-first search (optimal for unit costs).
+    Bfs,
+    /// A* with h_max (optimal).
+    AstarHmax,
+    /// Greedy best-first search with h_add.
+    GbfsHadd,
+    /// Greedy best-first search with h_FF and preferred operators.
+    GbfsFf,
+}
+
+impl SearchKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            SearchKind::Bfs => "bfs",
+            SearchKind::AstarHmax => "astar-hmax",
+            SearchKind::GbfsHadd => "gbfs-hadd",
+            SearchKind::GbfsFf => "gbfs-ff",
+        }
+    }
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct SearchArgs {
+    /// The search algorithm.
+    #[arg(long, value_enum, default_value = "gbfs-ff")]
+    pub search: SearchKind,
+    /// Stop after this many seconds of search.
+    #[arg(long, value_name = "SEC")]
+    pub time_limit: Option<f64>,
+    /// Stop after this many expansions.
+    #[arg(long, value_name = "N")]
+    pub max_expansions: Option<u64>,
+    /// Greedy searches: evaluate states when selected rather than when generated.
+    #[arg(long)]
+    pub lazy: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct PlanArgs {
+    pub domain: PathBuf,
+    pub problem: PathBuf,
+    #[command(flatten)]
+    pub search: SearchArgs,
+    /// Write the plan here instead of standard output.
+    #[arg(short = 'o', long = "output", value_name = "PLAN")]
+    pub output: Option<PathBuf>,
+    /// Write the search statistics as JSON.
+    #[arg(long, value_name = "FILE")]
+    pub stats_json: Option<PathBuf>,
+    /// Print timings and sizes of each phase on standard error.
+    #[arg(short, long)]
+    pub verbose: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct ValidateArgs {
+    pub domain: PathBuf,
+    pub problem: PathBuf,
+    pub plan: PathBuf,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+#[value(rename_all = "snake_case")]
+pub enum DroneDomainArg {
+    DroneworldSimple,
+    DroneworldScan,
+}
+
+#[derive(Args, Debug)]
+pub struct GenerateArgs {
+    /// Which droneworld domain the problem is for.
+    #[arg(long, value_enum)]
+    pub domain: DroneDomainArg,
+    /// Grid columns.
+    #[arg(long)]
+    pub width: usize,
+    /// Grid rows (default: the width).
+    #[arg(long)]
+    pub height: Option<usize>,
+    /// Fraction of the remaining cells that are obstacles.
+    #[arg(long, default_value_t = 0.1)]
+    pub obstacles: f64,
+    /// Targets to scan (droneworld_scan only; default 1 there, 0 for droneworld_simple).
+    #[arg(long)]
+    pub targets: Option<usize>,
+    /// Random seed; the same arguments always give the same file.
+    #[arg(long)]
+    pub seed: u64,
+    /// Write the problem here instead of standard output.
+    #[arg(short = 'o', long = "output", value_name = "FILE")]
+    pub output: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct InspectArgs {
+    pub domain: PathBuf,
+    pub problem: Option<PathBuf>,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum BenchCommand {
+    /// Time parsing, grounding and one search; print one JSON line.
+    Search(BenchSearchArgs),
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EngineArg {
+    /// The grounded task, interpreted.
+    Interpreted,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchSearchArgs {
+    pub domain: PathBuf,
+    pub problem: PathBuf,
+    #[command(flatten)]
+    pub search: SearchArgs,
+    /// Which successor generator to run.
+    #[arg(long, value_enum, default_value = "interpreted")]
+    pub engine: EngineArg,
+    /// Breadth-first search only: expand the whole reachable space.
+    #[arg(long)]
+    pub exhaust: bool,
+}

@@ -1,0 +1,78 @@
+//! `gasp inspect`: what a domain declares and, with a problem, what grounding makes of it.
+
+use std::time::Instant;
+
+use gasp_runtime::Task;
+use serde_json::{json, Value};
+
+use super::CommandOutcome;
+use crate::cli::InspectArgs;
+use crate::error::CliError;
+use crate::files;
+
+pub fn run(args: InspectArgs) -> Result<CommandOutcome, CliError> {
+    let domain = files::load_domain(&args.domain)?;
+    let mut static_preds = vec![true; domain.predicates.len()];
+    for s in &domain.schemas {
+        for a in s.add.iter().chain(&s.delete) {
+            static_preds[a.predicate] = false;
+        }
+    }
+    let name_list = |pick: bool| -> Vec<String> {
+        domain
+            .predicates
+            .iter()
+            .zip(&static_preds)
+            .filter(|(_, &s)| s == pick)
+            .map(|(p, _)| format!("{}/{}", p.name, p.arity()))
+            .collect()
+    };
+    let mut summary = json!({
+        "domain": domain.name,
+        "requirements": domain.requirements,
+        "types": domain.types.len() - 1,
+        "constants": domain.constants.len(),
+        "predicates": domain.predicates.len(),
+        "static_predicates": name_list(true),
+        "fluent_predicates": name_list(false),
+        "schemas": domain.schemas.iter().map(|s| format!("{}/{}", s.name, s.params.len())).collect::<Vec<_>>(),
+    });
+    if let Some(path) = &args.problem {
+        let problem = files::load_problem(&domain, path)?;
+        let t = Instant::now();
+        let task = Task::ground(&domain, &problem);
+        let ground_s = t.elapsed().as_secs_f64();
+        let extra = json!({
+            "problem": problem.name,
+            "objects": problem.objects.len(),
+            "init_atoms": problem.init.len(),
+            "goal_literals": problem.goal.len(),
+            "static_atoms": task.static_atoms,
+            "fluent_atoms": task.num_fluents(),
+            "ground_actions": task.actions.len(),
+            "state_bytes": task.state_words() * 8,
+            "goal_reachable_in_relaxation": !task.goal_unreachable,
+            "ground_s": ground_s,
+        });
+        if let (Value::Object(s), Value::Object(e)) = (&mut summary, extra) {
+            s.extend(e);
+        }
+    }
+    if args.json {
+        println!("{summary}");
+    } else if let Value::Object(fields) = &summary {
+        for (k, v) in fields {
+            let shown = match v {
+                Value::Array(items) => items
+                    .iter()
+                    .map(|i| i.as_str().map_or(i.to_string(), str::to_string))
+                    .collect::<Vec<_>>()
+                    .join(" "),
+                Value::String(s) => s.clone(),
+                other => other.to_string(),
+            };
+            println!("{:<30} {}", format!("{}:", k.replace('_', " ")), shown);
+        }
+    }
+    Ok(CommandOutcome::Success)
+}

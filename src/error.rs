@@ -1,0 +1,52 @@
+//! The binary's errors and how they are shown: front-end diagnostics rendered by miette
+//! (file:line:col, the source line, a caret, what was expected), the rest as one line.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    #[error(transparent)]
+    Front(#[from] Box<gasp_compiler::Error>),
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    Generate(#[from] crate::generators::droneworld::GenerateError),
+    #[error("{0}")]
+    Usage(String),
+}
+
+impl From<gasp_compiler::Error> for CliError {
+    fn from(e: gasp_compiler::Error) -> CliError {
+        CliError::Front(Box::new(e))
+    }
+}
+
+/// Renders a diagnostic for standard error; colours only on a terminal.
+pub fn render(diagnostic: &dyn miette::Diagnostic) -> String {
+    let theme = if std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none() {
+        miette::GraphicalTheme::unicode()
+    } else {
+        miette::GraphicalTheme::unicode_nocolor()
+    };
+    let mut out = String::new();
+    let handler = miette::GraphicalReportHandler::new_themed(theme).with_context_lines(1);
+    match handler.render_report(&mut out, diagnostic) {
+        Ok(()) => out,
+        Err(_) => format!("error: {diagnostic}\n"),
+    }
+}
+
+pub fn report(err: CliError) {
+    match err {
+        CliError::Front(e) => {
+            let loc = e.location();
+            eprintln!("error: {}:{}: {}", e.source.name(), loc, e.kind);
+            eprint!("{}", render(&*e));
+        }
+        other => eprintln!("error: {other}"),
+    }
+}

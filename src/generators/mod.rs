@@ -1,0 +1,3 @@
+//! Random PDDL problem generators for the project's benchmark domains.
+
+pub mod droneworld;
