@@ -73,3 +73,47 @@ fn balanced(schema: &crate::semantic::Schema, p: PredicateId, fixed: &[usize]) -
         _ => false,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::balanced_candidates;
+    use crate::{load_domain, Source};
+
+    /// `(predicate, fixed positions)` of the balanced candidates of a domain text.
+    fn check(domain: &str, expected: &[(&str, &[usize])]) {
+        let d = load_domain(&Source::new("d.pddl", domain)).unwrap();
+        let found: Vec<(String, Vec<usize>)> = balanced_candidates(&d)
+            .into_iter()
+            .map(|m| (d.predicates[m.predicate].name.clone(), m.fixed))
+            .collect();
+        let expected: Vec<(String, Vec<usize>)> = expected
+            .iter()
+            .map(|(p, f)| (p.to_string(), f.to_vec()))
+            .collect();
+        assert_eq!(found, expected);
+    }
+
+    #[test]
+    fn droneworld_positions_and_headings_are_balanced() {
+        check(
+            include_str!("../../../domains/droneworld_simple.pddl"),
+            &[("at", &[0]), ("at", &[])],
+        );
+        check(
+            include_str!("../../../domains/droneworld_scan.pddl"),
+            &[("at", &[0]), ("at", &[]), ("drone-to", &[])],
+        );
+    }
+
+    #[test]
+    fn an_add_without_a_required_delete_is_not_balanced() {
+        let teleport = "(define (domain t) (:predicates (at ?u ?p) (ok ?p))
+          (:action go :parameters (?u ?a ?b) :precondition (ok ?a)
+           :effect (and (not (at ?u ?a)) (at ?u ?b))))";
+        check(teleport, &[]);
+        let two_units = "(define (domain t) (:predicates (at ?u ?p))
+          (:action swap :parameters (?u ?v ?a ?b) :precondition (at ?u ?a)
+           :effect (and (not (at ?u ?a)) (at ?v ?b))))";
+        check(two_units, &[("at", &[])]);
+    }
+}

@@ -195,3 +195,6 @@ pub fn load_problem(domain: &Domain, source: &Arc<Source>) -> Result<Problem, Er
     let ast = syntax::parse_problem(source)?;
     check::problem(domain, source, &ast)
 }
+
+#[cfg(test)]
+mod tests;

@@ -96,6 +96,7 @@ fn syntax_error(source: &Arc<Source>, err: pest::error::Error<Rule>) -> Error {
         pest::error::ErrorVariant::CustomError { message } => message.clone(),
     };
     let text = source.text();
+    let pos = skip_blank(text, pos);
     let (found, end) = token_at(text, pos);
     Error::new(
         ErrorKind::Syntax {
@@ -105,6 +106,23 @@ fn syntax_error(source: &Arc<Source>, err: pest::error::Error<Rule>) -> Error {
         Span::new(pos, end),
         format!("found {found}"),
     )
+}
+
+/// The first offset from `pos` that is not white space or inside a comment.
+fn skip_blank(text: &str, mut pos: usize) -> usize {
+    let bytes = text.as_bytes();
+    while pos < bytes.len() {
+        match bytes[pos] {
+            b' ' | b'\t' | b'\r' | b'\n' | 0x0c => pos += 1,
+            b';' => {
+                while pos < bytes.len() && bytes[pos] != b'\n' {
+                    pos += 1;
+                }
+            }
+            _ => break,
+        }
+    }
+    pos
 }
 
 /// The token starting at `pos` (for "found ..."), and where it ends.
