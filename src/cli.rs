@@ -17,6 +17,9 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// The main job on a built-in default: generate a droneworld_scan problem, plan it,
+    /// validate the plan and draw the flight. No files needed.
+    Demo(DemoArgs),
     /// Solve a PDDL problem and print the plan in IPC format.
     Plan(PlanArgs),
     /// Check a plan against a domain and problem; report the first failing step.
@@ -84,6 +87,24 @@ pub struct PlanArgs {
     /// Print timings and sizes of each phase on standard error.
     #[arg(short, long)]
     pub verbose: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct DemoArgs {
+    /// Grid size (width = height).
+    #[arg(long, default_value_t = 25)]
+    pub width: usize,
+    /// Targets to scan.
+    #[arg(long, default_value_t = 3)]
+    pub targets: usize,
+    /// Fraction of the remaining cells that are obstacles.
+    #[arg(long, default_value_t = 0.1)]
+    pub obstacles: f64,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Also print the plan in IPC format.
+    #[arg(long)]
+    pub print_plan: bool,
 }
 
 #[derive(Args, Debug)]

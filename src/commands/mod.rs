@@ -1,6 +1,7 @@
 //! One module a subcommand.
 
 mod bench;
+mod demo;
 mod generate;
 mod inspect;
 mod plan;
@@ -24,6 +25,7 @@ pub enum CommandOutcome {
 
 pub fn run(cli: Cli) -> Result<CommandOutcome, CliError> {
     match cli.command {
+        Command::Demo(args) => demo::run(args),
         Command::Plan(args) => plan::run(args),
         Command::Validate(args) => validate::run(args),
         Command::Generate(args) => generate::run(args),
