@@ -61,15 +61,30 @@ pub struct SearchArgs {
     /// The search algorithm.
     #[arg(long, value_enum, default_value = "gbfs-ff")]
     pub search: SearchKind,
-    /// Stop after this many seconds of search.
-    #[arg(long, value_name = "SEC")]
+    /// Stop after this many seconds of search (`inf`: no limit).
+    #[arg(long, value_name = "SEC", allow_negative_numbers = true)]
     pub time_limit: Option<f64>,
     /// Stop after this many expansions.
     #[arg(long, value_name = "N")]
     pub max_expansions: Option<u64>,
-    /// Greedy searches: evaluate states when selected rather than when generated.
-    #[arg(long)]
-    pub lazy: bool,
+    /// Greedy searches: evaluate a state when it is selected (lazy) or generated (eager).
+    #[arg(long, value_enum, default_value = "lazy")]
+    pub evaluation: EvaluationArg,
+    /// Greedy searches: among states of equal value expand the newest (lifo) or oldest (fifo).
+    #[arg(long, value_enum, default_value = "lifo")]
+    pub ties: TiesArg,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EvaluationArg {
+    Lazy,
+    Eager,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TiesArg {
+    Lifo,
+    Fifo,
 }
 
 #[derive(Args, Debug)]

@@ -11,7 +11,7 @@ use common::{load, shared};
 use gasp_compiler::{Domain, GroundAtom, Literal, Problem, Term};
 use gasp_runtime::heuristics::{Relaxation, RelaxedHeuristic};
 use gasp_runtime::plan::{validate, Step};
-use gasp_runtime::search::{self, BfsConfig, GbfsConfig, Limits, Outcome, Status};
+use gasp_runtime::search::{self, BfsConfig, GbfsConfig, Limits, Outcome, Status, TieBreak};
 use gasp_runtime::Task;
 
 /// `(dir, problem file, naive_ground_bound)` of the `ipc/` problems in the MANIFEST.
@@ -187,11 +187,13 @@ fn grounding_matches_the_naive_reference_on_small_problems() {
     );
 }
 
-/// Solvable problems plain eager GBFS with h_FF does not solve within these limits.
-const HARD_FOR_GBFS_FF: [&str; 4] = [
+/// Solvable problems that GBFS with h_FF in its default configuration (lazy, newest first)
+/// does not solve within 20 s here: floortile's dead ends, depots' and hiking's plateaus.
+const HARD_FOR_GBFS_FF: [&str; 5] = [
     "floortile-ipc23-learning/p15.pddl",
     "floortile-ipc23-learning/p30.pddl",
     "depots-typed-ipc02/instance-12.pddl",
+    "hiking-opt14-strips/ptesting-2-2-8.pddl",
     "hiking-opt14-strips/ptesting-2-3-7.pddl",
 ];
 
@@ -224,7 +226,7 @@ fn gbfs_ff_solves_the_small_corpus_problems_and_the_plans_validate() {
             &GbfsConfig {
                 limits,
                 preferred_operators: true,
-                lazy: false,
+                ..GbfsConfig::default()
             },
         );
         if hard {
@@ -234,7 +236,27 @@ fn gbfs_ff_solves_the_small_corpus_problems_and_the_plans_validate() {
         assert_valid(&name, &domain, &problem, &task, &outcome);
         solved += 1;
     }
-    assert_eq!(solved, 47);
+    assert_eq!(solved, 46);
+}
+
+/// Hiking's plateaus are walked better breadth-first: oldest-first ties solve one of the
+/// problems above that the default does not.
+#[test]
+fn oldest_first_ties_solve_hiking() {
+    let dir = shared().join("pddl/ipc/hiking-opt14-strips");
+    let (domain, problem) = loaded(&dir.join("domain.pddl"), &dir.join("ptesting-2-3-7.pddl"));
+    let task = Task::ground(&domain, &problem);
+    let config = GbfsConfig {
+        preferred_operators: true,
+        ties: TieBreak::Fifo,
+        ..GbfsConfig::default()
+    };
+    let outcome = search::gbfs(
+        &task,
+        &mut RelaxedHeuristic::new(&task, Relaxation::FF),
+        &config,
+    );
+    assert_valid("ptesting-2-3-7", &domain, &problem, &task, &outcome);
 }
 
 #[test]
@@ -291,7 +313,7 @@ fn unsolvable_tasks_are_reported_as_such_by_every_search() {
             &GbfsConfig {
                 limits,
                 preferred_operators,
-                lazy: false,
+                ..GbfsConfig::default()
             },
         )
     };

@@ -125,7 +125,7 @@ pub enum ErrorKind {
     UndeclaredVariable { name: String },
     #[error("unknown action `{name}`")]
     UnknownAction { name: String },
-    #[error("`{name}` takes {expected} argument(s) but {found} were given")]
+    #[error("`{name}` takes {expected} argument{} but is given {found}", if *.expected == 1 { "" } else { "s" })]
     WrongArity {
         name: String,
         expected: usize,
@@ -222,6 +222,36 @@ impl fmt::Display for Error {
 
 impl std::error::Error for Error {}
 
+/// Longest excerpt a diagnostic shows; longer lines are cut around the labelled text.
+const MAX_EXCERPT: usize = 240;
+
+impl Source {
+    /// At most [`MAX_EXCERPT`] bytes of the line holding `span`, around its start.
+    fn excerpt(&self, span: &miette::SourceSpan) -> Box<dyn miette::SpanContents<'_> + '_> {
+        let text = self.text.as_str();
+        let floor = |mut i: usize| {
+            while !text.is_char_boundary(i) {
+                i -= 1;
+            }
+            i
+        };
+        let offset = span.offset().min(text.len());
+        let line_start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
+        let line_end = text[offset..].find('\n').map_or(text.len(), |i| offset + i);
+        let start = floor(offset.saturating_sub(MAX_EXCERPT / 2).max(line_start));
+        let end = floor((start + MAX_EXCERPT).min(line_end).max(offset));
+        let location = self.location(start);
+        Box::new(miette::MietteSpanContents::new_named(
+            self.name.clone(),
+            &text.as_bytes()[start..end],
+            miette::SourceSpan::new(start.into(), end - start),
+            location.line - 1,
+            location.col - 1,
+            1,
+        ))
+    }
+}
+
 impl miette::SourceCode for Source {
     fn read_span<'a>(
         &'a self,
@@ -232,6 +262,9 @@ impl miette::SourceCode for Source {
         let contents = self
             .text
             .read_span(span, context_lines_before, context_lines_after)?;
+        if contents.data().len() > MAX_EXCERPT {
+            return Ok(self.excerpt(span));
+        }
         Ok(Box::new(miette::MietteSpanContents::new_named(
             self.name.clone(),
             contents.data(),

@@ -7,7 +7,7 @@ use std::time::Instant;
 use gasp_compiler::Source;
 use gasp_runtime::heuristics::{Relaxation, RelaxedHeuristic};
 use gasp_runtime::plan::{format_plan, read_plan, validate};
-use gasp_runtime::search::{self, GbfsConfig, Limits, Status};
+use gasp_runtime::search::{self, GbfsConfig, Status};
 use gasp_runtime::Task;
 
 use super::CommandOutcome;
@@ -28,12 +28,21 @@ pub fn run(args: DemoArgs) -> Result<CommandOutcome, CliError> {
         seed: args.seed,
     };
     let generated = generate(&config)?;
-    let domain = gasp_compiler::load_domain(&Source::new("domains/droneworld_scan.pddl", SCAN_DOMAIN))?;
-    let problem_source: Arc<Source> = Source::new(format!("{}.pddl", generated.name), generated.pddl.clone());
+    let domain =
+        gasp_compiler::load_domain(&Source::new("domains/droneworld_scan.pddl", SCAN_DOMAIN))?;
+    let problem_source: Arc<Source> =
+        Source::new(format!("{}.pddl", generated.name), generated.pddl.clone());
     let problem = gasp_compiler::load_problem(&domain, &problem_source)?;
     let task = Task::ground(&domain, &problem);
     let mut h = RelaxedHeuristic::new(&task, Relaxation::FF);
-    let outcome = search::gbfs(&task, &mut h, &GbfsConfig { limits: Limits::default(), preferred_operators: true, lazy: false });
+    let outcome = search::gbfs(
+        &task,
+        &mut h,
+        &GbfsConfig {
+            preferred_operators: true,
+            ..GbfsConfig::default()
+        },
+    );
     println!(
         "droneworld_scan {w}x{w}, {} targets, {:.0}% obstacles, seed {}: {} fluents, {} ground actions",
         args.targets,
@@ -60,13 +69,22 @@ pub fn run(args: DemoArgs) -> Result<CommandOutcome, CliError> {
     let visited: Vec<(usize, usize)> = text
         .lines()
         .filter(|l| l.contains("-forward"))
-        .filter_map(|l| l.trim_end_matches(')').split_whitespace().last().and_then(cell))
+        .filter_map(|l| {
+            l.trim_end_matches(')')
+                .split_whitespace()
+                .last()
+                .and_then(cell)
+        })
         .collect();
     println!("{}", draw(args.width, &generated, &visited));
     if args.print_plan {
         print!("{text}");
     }
-    Ok(if validation.is_valid() { CommandOutcome::Success } else { CommandOutcome::Failure })
+    Ok(if validation.is_valid() {
+        CommandOutcome::Success
+    } else {
+        CommandOutcome::Failure
+    })
 }
 
 fn cell(name: &str) -> Option<(usize, usize)> {
@@ -75,7 +93,11 @@ fn cell(name: &str) -> Option<(usize, usize)> {
 }
 
 /// The grid, north up: `#` obstacle, `T` target, `S` start, `G` goal, `*` the flight path.
-fn draw(width: usize, p: &crate::generators::droneworld::DroneworldProblem, path: &[(usize, usize)]) -> String {
+fn draw(
+    width: usize,
+    p: &crate::generators::droneworld::DroneworldProblem,
+    path: &[(usize, usize)],
+) -> String {
     let mut grid = vec![vec!['.'; width]; width];
     for &(x, y) in &p.obstacles {
         grid[y][x] = '#';
@@ -88,5 +110,9 @@ fn draw(width: usize, p: &crate::generators::droneworld::DroneworldProblem, path
     }
     grid[p.start.1][p.start.0] = 'S';
     grid[p.goal.1][p.goal.0] = 'G';
-    grid.iter().rev().map(|row| row.iter().collect::<String>()).collect::<Vec<_>>().join("\n")
+    grid.iter()
+        .rev()
+        .map(|row| row.iter().collect::<String>())
+        .collect::<Vec<_>>()
+        .join("\n")
 }

@@ -10,10 +10,10 @@ mod validate;
 use std::time::Duration;
 
 use gasp_runtime::heuristics::{Relaxation, RelaxedHeuristic};
-use gasp_runtime::search::{self, BfsConfig, GbfsConfig, Limits, Outcome};
+use gasp_runtime::search::{self, BfsConfig, Evaluation, GbfsConfig, Limits, Outcome, TieBreak};
 use gasp_runtime::Task;
 
-use crate::cli::{Cli, Command, SearchArgs, SearchKind};
+use crate::cli::{Cli, Command, EvaluationArg, SearchArgs, SearchKind, TiesArg};
 use crate::error::CliError;
 
 /// How a command ended, as the process exit code.
@@ -37,10 +37,11 @@ pub fn run(cli: Cli) -> Result<CommandOutcome, CliError> {
 fn limits(args: &SearchArgs) -> Result<Limits, CliError> {
     let time = match args.time_limit {
         None => None,
+        Some(t) if t == f64::INFINITY => None,
         Some(t) if t.is_finite() && t > 0.0 => Some(Duration::from_secs_f64(t)),
         Some(t) => {
             return Err(CliError::Usage(format!(
-                "--time-limit must be a positive number of seconds, got {t}"
+                "--time-limit must be a positive number of seconds (or inf), got {t}"
             )))
         }
     };
@@ -58,6 +59,18 @@ fn search(task: &Task, args: &SearchArgs, exhaust: bool) -> Result<Outcome, CliE
             "--exhaust applies to --search bfs only".into(),
         ));
     }
+    let greedy = |preferred_operators| GbfsConfig {
+        limits,
+        preferred_operators,
+        evaluation: match args.evaluation {
+            EvaluationArg::Lazy => Evaluation::Lazy,
+            EvaluationArg::Eager => Evaluation::Eager,
+        },
+        ties: match args.ties {
+            TiesArg::Lifo => TieBreak::Lifo,
+            TiesArg::Fifo => TieBreak::Fifo,
+        },
+    };
     Ok(match args.search {
         SearchKind::Bfs => search::bfs(task, &BfsConfig { limits, exhaust }),
         SearchKind::AstarHmax => search::astar(
@@ -68,20 +81,12 @@ fn search(task: &Task, args: &SearchArgs, exhaust: bool) -> Result<Outcome, CliE
         SearchKind::GbfsHadd => search::gbfs(
             task,
             &mut RelaxedHeuristic::new(task, Relaxation::Add),
-            &GbfsConfig {
-                limits,
-                preferred_operators: false,
-                lazy: args.lazy,
-            },
+            &greedy(false),
         ),
         SearchKind::GbfsFf => search::gbfs(
             task,
             &mut RelaxedHeuristic::new(task, Relaxation::FF),
-            &GbfsConfig {
-                limits,
-                preferred_operators: true,
-                lazy: args.lazy,
-            },
+            &greedy(true),
         ),
     })
 }

@@ -165,11 +165,12 @@ fn declare(
     what: &'static str,
 ) -> Result<()> {
     if index.insert(name.text.clone(), id).is_some() {
+        let shown = match what {
+            "parameter" => format!("?{}", name.text),
+            _ => name.text.clone(),
+        };
         return Err(ck.error(
-            ErrorKind::Duplicate {
-                what,
-                name: name.text.clone(),
-            },
+            ErrorKind::Duplicate { what, name: shown },
             name.span,
             format!("this {what} is declared twice"),
         ));

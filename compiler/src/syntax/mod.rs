@@ -44,16 +44,18 @@ fn parse_rule<'s>(
     source: &'s Arc<Source>,
     rule: Rule,
 ) -> Result<pest::iterators::Pair<'s, Rule>, Error> {
-    check_nesting(source)?;
-    let mut pairs = PddlParser::parse(rule, source.text()).map_err(|e| syntax_error(source, e))?;
+    let unclosed = check_nesting(source)?;
+    let mut pairs =
+        PddlParser::parse(rule, source.text()).map_err(|e| syntax_error(source, e, unclosed))?;
     Ok(pairs
         .next()
         .expect("a successful parse yields its top rule"))
 }
 
-fn check_nesting(source: &Arc<Source>) -> Result<(), Error> {
+/// Checks the nesting limit; returns the offset of the innermost `(` left unclosed, if any.
+fn check_nesting(source: &Arc<Source>) -> Result<Option<usize>, Error> {
     let bytes = source.text().as_bytes();
-    let mut depth = 0usize;
+    let mut open: Vec<usize> = Vec::new();
     let mut i = 0;
     while i < bytes.len() {
         match bytes[i] {
@@ -63,7 +65,8 @@ fn check_nesting(source: &Arc<Source>) -> Result<(), Error> {
                 }
             }
             b'(' => {
-                depth += 1;
+                open.push(i);
+                let depth = open.len();
                 if depth > MAX_NESTING {
                     return Err(Error::new(
                         ErrorKind::TooDeep { limit: MAX_NESTING },
@@ -73,15 +76,21 @@ fn check_nesting(source: &Arc<Source>) -> Result<(), Error> {
                     ));
                 }
             }
-            b')' => depth = depth.saturating_sub(1),
+            b')' => {
+                open.pop();
+            }
             _ => {}
         }
         i += 1;
     }
-    Ok(())
+    Ok(open.last().copied())
 }
 
-fn syntax_error(source: &Arc<Source>, err: pest::error::Error<Rule>) -> Error {
+fn syntax_error(
+    source: &Arc<Source>,
+    err: pest::error::Error<Rule>,
+    unclosed: Option<usize>,
+) -> Error {
     let pos = match err.location {
         pest::error::InputLocation::Pos(p) => p,
         pest::error::InputLocation::Span((s, _)) => s,
@@ -97,6 +106,18 @@ fn syntax_error(source: &Arc<Source>, err: pest::error::Error<Rule>) -> Error {
     };
     let text = source.text();
     let pos = skip_blank(text, pos);
+    if let (true, Some(open)) = (pos == text.len(), unclosed) {
+        return Error::new(
+            ErrorKind::Syntax {
+                expected: format!(
+                    "`)`: the file ends inside this list ({expected} or `)` was expected next)"
+                ),
+            },
+            source.clone(),
+            Span::new(open, open + 1),
+            "this `(` is never closed",
+        );
+    }
     let (found, end) = token_at(text, pos);
     Error::new(
         ErrorKind::Syntax {

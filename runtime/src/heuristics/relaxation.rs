@@ -28,6 +28,8 @@ const INF: u32 = u32::MAX;
 struct BucketQueue {
     buckets: Vec<Vec<FluentId>>,
     current: usize,
+    /// Read position in the current bucket (buckets are first-in-first-out).
+    read: usize,
     len: usize,
     overflow: BinaryHeap<Reverse<(u32, FluentId)>>,
 }
@@ -40,6 +42,7 @@ impl BucketQueue {
             b.clear();
         }
         self.current = 0;
+        self.read = 0;
         self.len = 0;
         self.overflow.clear();
     }
@@ -59,10 +62,14 @@ impl BucketQueue {
 
     fn pop(&mut self) -> Option<(u32, FluentId)> {
         while self.len > 0 {
-            if let Some(f) = self.buckets[self.current].pop() {
+            let bucket = &mut self.buckets[self.current];
+            if let Some(&f) = bucket.get(self.read) {
+                self.read += 1;
                 self.len -= 1;
                 return Some((self.current as u32, f));
             }
+            bucket.clear();
+            self.read = 0;
             self.current += 1;
         }
         self.overflow.pop().map(|Reverse(e)| e)

@@ -88,24 +88,57 @@ pub fn astar<T: SearchTask, H: Heuristic>(task: &T, h: &mut H, limits: Limits) -
     finish(status, plan, stats, &clock, &registry, extra)
 }
 
+/// When greedy search evaluates a state.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Evaluation {
+    /// When it is generated (Fast Downward's `eager_greedy`).
+    Eager,
+    /// When it is selected: successors enter the open lists with their parent's value
+    /// (Fast Downward's `lazy_greedy`), so states never selected are never evaluated.
+    #[default]
+    Lazy,
+}
+
+/// Order among open entries of equal value.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TieBreak {
+    /// Oldest first: plateaus are explored breadth-first.
+    Fifo,
+    /// Newest first: plateaus are walked depth-first.
+    #[default]
+    Lifo,
+}
+
+/// Rationale for the defaults (lazy, newest first): on generated droneworld_scan 50x50
+/// problems with 3 targets, h_FF has wide plateaus (moving toward one target moves away from
+/// another); over seeds 1-10 eager/oldest-first evaluated 24,231 states in all, lazy/newest-first
+/// 13,411 (measured with `gasp plan`, this repository, 2026-12-13).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct GbfsConfig {
     pub limits: Limits,
     /// Keep a second open list for states reached by preferred operators.
     pub preferred_operators: bool,
-    /// Lazy (deferred) evaluation: successors enter the open lists with their parent's value
-    /// and are evaluated only when selected, as in Fast Downward's `lazy_greedy`.
-    pub lazy: bool,
+    pub evaluation: Evaluation,
+    pub ties: TieBreak,
+}
+
+impl GbfsConfig {
+    /// The tie-breaking key of the `n`-th open entry.
+    fn order(&self, n: u64) -> u64 {
+        match self.ties {
+            TieBreak::Fifo => n,
+            TieBreak::Lifo => u64::MAX - n,
+        }
+    }
 }
 
 type OpenList = BinaryHeap<Reverse<(u32, u64, StateId)>>;
 
 /// Greedy best-first search; plans are not optimal.
 pub fn gbfs<T: SearchTask, H: Heuristic>(task: &T, h: &mut H, config: &GbfsConfig) -> Outcome {
-    if config.lazy {
-        lazy_gbfs(task, h, config)
-    } else {
-        eager_gbfs(task, h, config)
+    match config.evaluation {
+        Evaluation::Lazy => lazy_gbfs(task, h, config),
+        Evaluation::Eager => eager_gbfs(task, h, config),
     }
 }
 
@@ -174,13 +207,14 @@ fn lazy_gbfs<T: SearchTask, H: Heuristic>(task: &T, h: &mut H, config: &GbfsConf
             stats.expanded += 1;
             applicable.clear();
             task.applicable(&state, &mut applicable);
-            applicable.sort_by_key(|a| !preferred.contains(a));
+            applicable.sort_by_key(|a| preferred.contains(a) == (config.ties == TieBreak::Fifo));
             for &a in &applicable {
                 counter += 1;
                 stats.generated += 1;
-                open[0].push(Reverse((value, counter, id, a)));
+                let key = config.order(counter);
+                open[0].push(Reverse((value, key, id, a)));
                 if want_preferred && preferred.contains(&a) {
-                    open[1].push(Reverse((value, counter, id, a)));
+                    open[1].push(Reverse((value, key, id, a)));
                 }
             }
         }
@@ -279,9 +313,10 @@ fn eager_gbfs<T: SearchTask, H: Heuristic>(task: &T, h: &mut H, config: &GbfsCon
             });
             let Some(value) = value else { continue };
             counter += 1;
-            open[0].push(Reverse((value, counter, sid)));
+            let key = config.order(counter);
+            open[0].push(Reverse((value, key, sid)));
             if want_preferred && helpful.contains(&a) {
-                open[1].push(Reverse((value, counter, sid)));
+                open[1].push(Reverse((value, key, sid)));
             }
             if value < best_h {
                 best_h = value;

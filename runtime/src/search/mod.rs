@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
-pub use best_first::{astar, gbfs, GbfsConfig};
+pub use best_first::{astar, gbfs, Evaluation, GbfsConfig, TieBreak};
 pub use bfs::{bfs, BfsConfig};
 
 use crate::state::{StateId, StateRegistry};
