@@ -1,0 +1,38 @@
+//! Fuzzes the PDDL front end: no input may panic, overflow the stack or hang.
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+
+use gasp_compiler::{syntax, Error};
+
+/// Exercises the error's accessors the binary uses when rendering a diagnostic.
+fn touch(err: &Error) {
+    let location = err.location();
+    let snippet = err.snippet();
+    let text = format!("{}", err.kind);
+    std::hint::black_box((location, snippet, text, err.kind.code()));
+}
+
+fuzz_target!(|data: &[u8]| {
+    let source = match gasp_compiler::Source::from_bytes("fuzz.pddl", data.to_vec()) {
+        Ok(source) => source,
+        Err(err) => {
+            touch(&err);
+            return;
+        }
+    };
+    match gasp_compiler::load_domain(&source) {
+        Ok(domain) => {
+            if let Err(err) = gasp_compiler::load_problem(&domain, &source) {
+                touch(&err);
+            }
+        }
+        Err(err) => touch(&err),
+    }
+    if let Err(err) = syntax::parse_problem(&source) {
+        touch(&err);
+    }
+    if let Err(err) = syntax::parse_plan(&source) {
+        touch(&err);
+    }
+});
