@@ -10,7 +10,10 @@ fn touch(err: &Error) {
     let location = err.location();
     let snippet = err.snippet();
     let text = format!("{}", err.kind);
-    std::hint::black_box((location, snippet, text, err.kind.code()));
+    let mut rendered = String::new();
+    let handler = miette::GraphicalReportHandler::new_themed(miette::GraphicalTheme::unicode_nocolor());
+    handler.render_report(&mut rendered, err).expect("rendering into a String cannot fail");
+    std::hint::black_box((location, snippet, text, err.kind.code(), rendered));
 }
 
 fuzz_target!(|data: &[u8]| {
