@@ -67,6 +67,9 @@ pub struct SearchArgs {
     /// Stop after this many expansions.
     #[arg(long, value_name = "N")]
     pub max_expansions: Option<u64>,
+    /// Shorten the plan found by local searches of this depth between its states (0: off).
+    #[arg(long, value_name = "DEPTH", default_value_t = 3)]
+    pub shorten: usize,
     /// Greedy searches: evaluate a state when it is selected (lazy) or generated (eager).
     #[arg(long, value_enum, default_value = "lazy")]
     pub evaluation: EvaluationArg,

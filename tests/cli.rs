@@ -1817,3 +1817,64 @@ fn inspect_a_problem_as_json() {
         .lines()
         .any(|l| l.starts_with("ground actions:") && l.split_whitespace().last() == Some("24")));
 }
+
+#[test]
+fn plans_are_shortened_and_still_validate() {
+    let dir = TempDir::new().unwrap();
+    let problem = generated(
+        &dir,
+        "scan.pddl",
+        &[
+            "--domain",
+            "droneworld_scan",
+            "--width",
+            "20",
+            "--targets",
+            "3",
+            "--seed",
+            "4",
+        ],
+    );
+    let mut lengths = Vec::new();
+    for depth in ["0", "3"] {
+        let plan = dir.path().join(format!("plan{depth}"));
+        let stats = dir.path().join(format!("stats{depth}.json"));
+        let run = gasp(&[
+            "plan",
+            p(&scan()),
+            p(&problem),
+            "--shorten",
+            depth,
+            "-o",
+            p(&plan),
+            "--stats-json",
+            p(&stats),
+        ]);
+        assert_eq!(run.code, 0, "{run:?}");
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        let (final_len, found) = (
+            json["plan_length"].as_u64().unwrap(),
+            json["plan_length_found"].as_u64().unwrap(),
+        );
+        let validated = gasp(&["validate", p(&scan()), p(&problem), p(&plan)]);
+        assert_eq!(validated.code, 0, "{validated:?}");
+        assert_eq!(
+            validated.stdout,
+            format!("valid plan: {final_len} step(s) reach the goal\n")
+        );
+        lengths.push((found, final_len));
+    }
+    assert_eq!(
+        lengths[0].0, lengths[0].1,
+        "depth 0 leaves the plan as found"
+    );
+    assert_eq!(
+        lengths[1].0, lengths[0].0,
+        "shortening does not change the search"
+    );
+    assert!(
+        lengths[1].1 < lengths[1].0,
+        "this plan has detours to cut: {lengths:?}"
+    );
+}

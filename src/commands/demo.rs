@@ -56,11 +56,13 @@ pub fn run(args: DemoArgs) -> Result<CommandOutcome, CliError> {
         println!("no plan found ({:?})", outcome.status);
         return Ok(CommandOutcome::Failure);
     };
+    let found = plan.len();
+    let plan = search::shorten(&task, &plan, 3);
     let text = format_plan(&task, &plan);
     let steps = read_plan(&domain, &problem, &Source::new("plan", text.clone()))?;
     let validation = validate(&domain, &problem, &steps);
     println!(
-        "gbfs-ff: plan of {} steps, {} states expanded; validated: {}; {:.3} s in all",
+        "gbfs-ff: plan of {} steps ({found} as found), {} states expanded; validated: {}; {:.3} s in all",
         plan.len(),
         outcome.stats.expanded,
         if validation.is_valid() { "yes" } else { "NO" },

@@ -3,7 +3,7 @@
 use std::time::Instant;
 
 use gasp_runtime::plan::format_plan;
-use gasp_runtime::search::Status;
+use gasp_runtime::search::{self, Status};
 use gasp_runtime::Task;
 use serde_json::json;
 
@@ -20,8 +20,15 @@ pub fn run(args: PlanArgs) -> Result<CommandOutcome, CliError> {
     let t = Instant::now();
     let task = Task::ground(&domain, &problem);
     let ground_s = t.elapsed().as_secs_f64();
-    let outcome = super::search(&task, &args.search, false)?;
+    let mut outcome = super::search(&task, &args.search, false)?;
     let solved = outcome.status == Status::Solved;
+    let found_length = outcome.plan.as_ref().map(Vec::len);
+    let t = Instant::now();
+    if let Some(plan) = &mut outcome.plan {
+        *plan = search::shorten(&task, plan, args.search.shorten);
+        outcome.stats.plan_length = Some(plan.len());
+    }
+    let shorten_s = t.elapsed().as_secs_f64();
     if let Some(plan) = &outcome.plan {
         let text = format_plan(&task, plan);
         match &args.output {
@@ -42,6 +49,8 @@ pub fn run(args: PlanArgs) -> Result<CommandOutcome, CliError> {
         "evaluated": s.evaluated,
         "states": s.states,
         "plan_length": s.plan_length,
+        "plan_length_found": found_length,
+        "shorten_s": shorten_s,
         "fluents": task.num_fluents(),
         "ground_actions": task.actions.len(),
         "parse_s": parse_s,
@@ -61,7 +70,11 @@ pub fn run(args: PlanArgs) -> Result<CommandOutcome, CliError> {
         );
     }
     let status = match outcome.status {
-        Status::Solved => format!("solved, plan length {}", s.plan_length.unwrap_or(0)),
+        Status::Solved => format!(
+            "solved, plan length {} ({} as found)",
+            s.plan_length.unwrap_or(0),
+            found_length.unwrap_or(0)
+        ),
         Status::Unsolvable => "no plan exists (search space exhausted)".to_string(),
         Status::TimeLimit => "no plan found: time limit reached".to_string(),
         Status::NodeLimit => "no plan found: expansion limit reached".to_string(),

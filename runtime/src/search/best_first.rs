@@ -111,8 +111,11 @@ pub enum TieBreak {
 
 /// Rationale for the defaults (lazy, newest first): on generated droneworld_scan 50x50
 /// problems with 3 targets, h_FF has wide plateaus (moving toward one target moves away from
-/// another); over seeds 1-10 eager/oldest-first evaluated 24,231 states in all, lazy/newest-first
-/// 13,411 (measured with `gasp plan`, this repository, 2026-12-13).
+/// another). Over seeds 1-10 (`gasp plan --search gbfs-ff`, 2026-12-13), evaluated states /
+/// summed plan length as found: lazy newest-first 13,411 / 3,495; lazy oldest-first
+/// 22,654 / 1,949; eager newest-first 19,411 / 2,077; eager oldest-first 24,231 / 1,927. The
+/// detours of newest-first plans are what [`shorten`](super::shorten) removes: after it the sums
+/// are 1,911 (lazy newest-first) and 1,901 (eager oldest-first).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct GbfsConfig {
     pub limits: Limits,

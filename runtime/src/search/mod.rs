@@ -7,6 +7,7 @@
 
 mod best_first;
 mod bfs;
+mod shorten;
 
 use std::time::{Duration, Instant};
 
@@ -14,6 +15,7 @@ use serde::Serialize;
 
 pub use best_first::{astar, gbfs, Evaluation, GbfsConfig, TieBreak};
 pub use bfs::{bfs, BfsConfig};
+pub use shorten::shorten;
 
 use crate::state::{StateId, StateRegistry};
 use crate::task::{ActionId, Task};
