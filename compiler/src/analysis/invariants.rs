@@ -59,6 +59,25 @@ pub fn balanced_candidates(domain: &Domain) -> Vec<MutexCandidate> {
     out
 }
 
+/// Balanced candidates that no schema can empty either: every delete of an atom of `p` comes
+/// with an add in the same group. Where a problem's initial state has exactly one atom in
+/// every group, each group then holds exactly one atom in every reachable state, and can be
+/// stored as one small integer (the domain compiler's state packing).
+pub fn exactly_one_candidates(domain: &Domain) -> Vec<MutexCandidate> {
+    balanced_candidates(domain)
+        .into_iter()
+        .filter(|m| {
+            domain.schemas.iter().all(|s| {
+                s.delete.iter().filter(|d| d.predicate == m.predicate).all(|d| {
+                    s.add
+                        .iter()
+                        .any(|a| same_group(a, d, &m.fixed))
+                })
+            })
+        })
+        .collect()
+}
+
 fn balanced(schema: &crate::semantic::Schema, p: PredicateId, fixed: &[usize]) -> bool {
     let adds: Vec<&Atom> = schema.add.iter().filter(|a| a.predicate == p).collect();
     match adds.as_slice() {
@@ -76,7 +95,7 @@ fn balanced(schema: &crate::semantic::Schema, p: PredicateId, fixed: &[usize]) -
 
 #[cfg(test)]
 mod tests {
-    use super::balanced_candidates;
+    use super::{balanced_candidates, exactly_one_candidates};
     use crate::{load_domain, Source};
 
     /// `(predicate, fixed positions)` of the balanced candidates of a domain text.
@@ -103,6 +122,21 @@ mod tests {
             include_str!("../../../domains/droneworld_scan.pddl"),
             &[("at", &[0]), ("at", &[]), ("drone-to", &[])],
         );
+    }
+
+    #[test]
+    fn exactly_one_needs_every_delete_matched_by_an_add() {
+        let d = load_domain(&Source::new("d.pddl", include_str!("../../../domains/droneworld_scan.pddl"))).unwrap();
+        let found: Vec<_> = exactly_one_candidates(&d).into_iter().map(|m| (d.predicates[m.predicate].name.clone(), m.fixed)).collect();
+        assert_eq!(found, vec![("at".to_string(), vec![0]), ("at".to_string(), vec![]), ("drone-to".to_string(), vec![])]);
+        let drop = "(define (domain t) (:predicates (at ?u ?p) (gone ?u))
+          (:action go :parameters (?u ?a ?b) :precondition (at ?u ?a)
+           :effect (and (not (at ?u ?a)) (at ?u ?b)))
+          (:action vanish :parameters (?u ?a) :precondition (at ?u ?a)
+           :effect (and (not (at ?u ?a)) (gone ?u))))";
+        let d = load_domain(&Source::new("d.pddl", drop)).unwrap();
+        assert!(exactly_one_candidates(&d).is_empty());
+        assert_eq!(balanced_candidates(&d).len(), 2);
     }
 
     #[test]

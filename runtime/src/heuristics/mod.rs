@@ -6,10 +6,10 @@ pub use relaxation::{Relaxation, RelaxedHeuristic};
 
 use crate::task::ActionId;
 
-/// Estimates the distance from a state (a bitset over the task's fluents) to the goal.
-pub trait Heuristic {
+/// Estimates the distance from a state to the goal; `A` is how the search names actions.
+pub trait Heuristic<A = ActionId> {
     fn name(&self) -> &'static str;
     /// `None` for a recognised dead end. When `preferred` is given, pushes the helpful
     /// (preferred) actions applicable in `state`, if the heuristic has a notion of them.
-    fn evaluate(&mut self, state: &[u64], preferred: Option<&mut Vec<ActionId>>) -> Option<u32>;
+    fn evaluate(&mut self, state: &[u64], preferred: Option<&mut Vec<A>>) -> Option<u32>;
 }

@@ -11,12 +11,14 @@ use std::collections::BinaryHeap;
 use super::{finish, Clock, Limits, Outcome, Parents, SearchTask, Stats, Status};
 use crate::heuristics::Heuristic;
 use crate::state::{StateId, StateRegistry};
-use crate::task::ActionId;
 
 const UNKNOWN: u32 = u32::MAX;
 
+/// A lazy open-list entry: (parent's value, tie-breaking key, parent, action).
+type LazyEntry<A> = (u32, u64, StateId, A);
+
 /// A* with an admissible heuristic returns optimal plans.
-pub fn astar<T: SearchTask, H: Heuristic>(task: &T, h: &mut H, limits: Limits) -> Outcome {
+pub fn astar<T: SearchTask, H: Heuristic<T::Action>>(task: &T, h: &mut H, limits: Limits) -> Outcome<T::Action> {
     let clock = Clock::new(limits);
     let mut stats = Stats::default();
     let mut registry = StateRegistry::new(task.state_len());
@@ -138,7 +140,7 @@ impl GbfsConfig {
 type OpenList = BinaryHeap<Reverse<(u32, u64, StateId)>>;
 
 /// Greedy best-first search; plans are not optimal.
-pub fn gbfs<T: SearchTask, H: Heuristic>(task: &T, h: &mut H, config: &GbfsConfig) -> Outcome {
+pub fn gbfs<T: SearchTask, H: Heuristic<T::Action>>(task: &T, h: &mut H, config: &GbfsConfig) -> Outcome<T::Action> {
     match config.evaluation {
         Evaluation::Lazy => lazy_gbfs(task, h, config),
         Evaluation::Eager => eager_gbfs(task, h, config),
@@ -169,15 +171,14 @@ impl Alternation {
     }
 }
 
-type LazyOpenList = BinaryHeap<Reverse<(u32, u64, StateId, ActionId)>>;
 
-fn lazy_gbfs<T: SearchTask, H: Heuristic>(task: &T, h: &mut H, config: &GbfsConfig) -> Outcome {
+fn lazy_gbfs<T: SearchTask, H: Heuristic<T::Action>>(task: &T, h: &mut H, config: &GbfsConfig) -> Outcome<T::Action> {
     let clock = Clock::new(config.limits);
     let mut stats = Stats::default();
     let mut registry = StateRegistry::new(task.state_len());
     let mut parents = Parents::new();
-    let mut preferred: Vec<ActionId> = Vec::new();
-    let mut open: [LazyOpenList; 2] = [BinaryHeap::new(), BinaryHeap::new()];
+    let mut preferred: Vec<T::Action> = Vec::new();
+    let mut open: [BinaryHeap<Reverse<LazyEntry<T::Action>>>; 2] = [BinaryHeap::new(), BinaryHeap::new()];
     let mut alternation = Alternation { priority: [0; 2] };
     let mut counter = 0u64;
     let want_preferred = config.preferred_operators;
@@ -185,7 +186,7 @@ fn lazy_gbfs<T: SearchTask, H: Heuristic>(task: &T, h: &mut H, config: &GbfsConf
     let mut succ = vec![0u64; task.state_len()];
     let mut applicable = Vec::new();
     let mut best_h = u32::MAX;
-    let mut current: (StateId, Option<(StateId, ActionId)>) = (0, None);
+    let mut current: (StateId, Option<(StateId, T::Action)>) = (0, None);
     registry.insert(&state);
     let (status, goal) = loop {
         let (id, via) = current;
@@ -243,13 +244,13 @@ fn lazy_gbfs<T: SearchTask, H: Heuristic>(task: &T, h: &mut H, config: &GbfsConf
     finish(status, plan, stats, &clock, &registry, extra)
 }
 
-fn eager_gbfs<T: SearchTask, H: Heuristic>(task: &T, h: &mut H, config: &GbfsConfig) -> Outcome {
+fn eager_gbfs<T: SearchTask, H: Heuristic<T::Action>>(task: &T, h: &mut H, config: &GbfsConfig) -> Outcome<T::Action> {
     let clock = Clock::new(config.limits);
     let mut stats = Stats::default();
     let mut registry = StateRegistry::new(task.state_len());
     let mut parents = Parents::new();
-    let mut preferred: Vec<ActionId> = Vec::new();
-    let mut preferred_of: Vec<Vec<ActionId>> = Vec::new();
+    let mut preferred: Vec<T::Action> = Vec::new();
+    let mut preferred_of: Vec<Vec<T::Action>> = Vec::new();
     let mut open: [OpenList; 2] = [BinaryHeap::new(), BinaryHeap::new()];
     let mut alternation = Alternation { priority: [0; 2] };
     let mut counter = 0u64;

@@ -14,7 +14,7 @@ pub struct BfsConfig {
     pub exhaust: bool,
 }
 
-pub fn bfs<T: SearchTask>(task: &T, config: &BfsConfig) -> Outcome {
+pub fn bfs<T: SearchTask>(task: &T, config: &BfsConfig) -> Outcome<T::Action> {
     let clock = Clock::new(config.limits);
     let mut stats = Stats::default();
     let mut registry = StateRegistry::new(task.state_len());
@@ -23,41 +23,31 @@ pub fn bfs<T: SearchTask>(task: &T, config: &BfsConfig) -> Outcome {
     registry.insert(&init);
     let mut goal = task.is_goal(&init).then_some(0);
     let mut state = vec![0u64; task.state_len()];
-    let mut succ = vec![0u64; task.state_len()];
-    let mut applicable = Vec::new();
+    let mut scratch = vec![0u64; task.state_len()];
     let mut next = 0u32;
     let status = loop {
         if goal.is_some() && !config.exhaust {
             break Status::Solved;
         }
         if next as usize == registry.count() {
-            break if goal.is_some() {
-                Status::Solved
-            } else {
-                Status::Unsolvable
-            };
+            break if goal.is_some() { Status::Solved } else { Status::Unsolvable };
         }
         if let Some(limit) = clock.exceeded(stats.expanded) {
             break limit;
         }
         state.copy_from_slice(registry.get(next));
         stats.expanded += 1;
-        applicable.clear();
-        task.applicable(&state, &mut applicable);
-        for &a in &applicable {
-            task.apply(&state, a, &mut succ);
+        let parent = next;
+        task.for_each_successor(&state, &mut scratch, |a, succ| {
             stats.generated += 1;
-            let (id, new) = registry.insert(&succ);
+            let (id, new) = registry.insert(succ);
             if new {
-                parents.set(id, next, a);
-                if goal.is_none() && task.is_goal(&succ) {
+                parents.set(id, parent, a);
+                if goal.is_none() && task.is_goal(succ) {
                     goal = Some(id);
-                    if !config.exhaust {
-                        break;
-                    }
                 }
             }
-        }
+        });
         next += 1;
     };
     let plan = match status {

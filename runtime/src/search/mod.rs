@@ -22,16 +22,32 @@ use crate::task::{ActionId, Task};
 
 /// What a search needs of a task: fixed-length states, a goal test and successors.
 pub trait SearchTask {
+    /// A ground action, as the task names it.
+    type Action: Copy + Ord + std::fmt::Debug;
+
     fn state_len(&self) -> usize;
     fn initial_state(&self) -> Vec<u64>;
     fn is_goal(&self, state: &[u64]) -> bool;
     /// Appends the actions applicable in `state`, in a deterministic order.
-    fn applicable(&self, state: &[u64], out: &mut Vec<ActionId>);
+    fn applicable(&self, state: &[u64], out: &mut Vec<Self::Action>);
     /// The successor of `state` under applicable action `a`.
-    fn apply(&self, state: &[u64], a: ActionId, out: &mut [u64]);
+    fn apply(&self, state: &[u64], a: Self::Action, out: &mut [u64]);
+
+    /// Calls `f(action, successor)` for every applicable action, in the order of
+    /// [`applicable`](SearchTask::applicable); `scratch` has `state_len` words.
+    fn for_each_successor<F: FnMut(Self::Action, &[u64])>(&self, state: &[u64], scratch: &mut [u64], mut f: F) {
+        let mut actions = Vec::new();
+        self.applicable(state, &mut actions);
+        for a in actions {
+            self.apply(state, a, scratch);
+            f(a, scratch);
+        }
+    }
 }
 
 impl SearchTask for Task {
+    type Action = ActionId;
+
     fn state_len(&self) -> usize {
         self.state_words()
     }
@@ -84,9 +100,9 @@ pub struct Stats {
 }
 
 #[derive(Clone, Debug)]
-pub struct Outcome {
+pub struct Outcome<A = ActionId> {
     pub status: Status,
-    pub plan: Option<Vec<ActionId>>,
+    pub plan: Option<Vec<A>>,
     pub stats: Stats,
 }
 
@@ -115,32 +131,27 @@ impl Clock {
     }
 }
 
-/// Parent pointers by state id, for plan extraction.
-struct Parents {
-    of: Vec<(StateId, ActionId)>,
+/// Parent pointers by state id, for plan extraction; the initial state (id 0) has none.
+struct Parents<A> {
+    of: Vec<Option<(StateId, A)>>,
 }
 
-impl Parents {
-    const NONE: (StateId, ActionId) = (StateId::MAX, ActionId::MAX);
-
-    fn new() -> Parents {
-        Parents {
-            of: vec![Parents::NONE],
-        }
+impl<A: Copy> Parents<A> {
+    fn new() -> Parents<A> {
+        Parents { of: vec![None] }
     }
 
-    fn set(&mut self, state: StateId, parent: StateId, action: ActionId) {
+    fn set(&mut self, state: StateId, parent: StateId, action: A) {
         let i = state as usize;
         if self.of.len() <= i {
-            self.of.resize(i + 1, Parents::NONE);
+            self.of.resize(i + 1, None);
         }
-        self.of[i] = (parent, action);
+        self.of[i] = Some((parent, action));
     }
 
-    fn plan_to(&self, mut state: StateId) -> Vec<ActionId> {
+    fn plan_to(&self, mut state: StateId) -> Vec<A> {
         let mut plan = Vec::new();
-        while self.of[state as usize] != Parents::NONE {
-            let (parent, action) = self.of[state as usize];
+        while let Some((parent, action)) = self.of[state as usize] {
             plan.push(action);
             state = parent;
         }
@@ -149,18 +160,18 @@ impl Parents {
     }
 
     fn bytes(&self) -> usize {
-        self.of.capacity() * std::mem::size_of::<(StateId, ActionId)>()
+        self.of.capacity() * std::mem::size_of::<Option<(StateId, A)>>()
     }
 }
 
-fn finish(
+fn finish<A>(
     status: Status,
-    plan: Option<Vec<ActionId>>,
+    plan: Option<Vec<A>>,
     mut stats: Stats,
     clock: &Clock,
     registry: &StateRegistry,
     extra_bytes: usize,
-) -> Outcome {
+) -> Outcome<A> {
     stats.plan_length = plan.as_ref().map(Vec::len);
     stats.wall_s = clock.start.elapsed().as_secs_f64();
     stats.states = registry.count() as u64;

@@ -10,9 +10,8 @@
 use rustc_hash::FxHashMap;
 
 use super::SearchTask;
-use crate::task::ActionId;
 
-pub fn shorten<T: SearchTask>(task: &T, plan: &[ActionId], depth: usize) -> Vec<ActionId> {
+pub fn shorten<T: SearchTask>(task: &T, plan: &[T::Action], depth: usize) -> Vec<T::Action> {
     let mut plan = plan.to_vec();
     if depth == 0 {
         return plan;
@@ -26,7 +25,7 @@ pub fn shorten<T: SearchTask>(task: &T, plan: &[ActionId], depth: usize) -> Vec<
     }
 }
 
-fn shorten_once<T: SearchTask>(task: &T, plan: &[ActionId], depth: usize) -> Vec<ActionId> {
+fn shorten_once<T: SearchTask>(task: &T, plan: &[T::Action], depth: usize) -> Vec<T::Action> {
     let mut states = vec![task.initial_state()];
     let mut next = vec![0u64; task.state_len()];
     for &a in plan {
@@ -41,10 +40,10 @@ fn shorten_once<T: SearchTask>(task: &T, plan: &[ActionId], depth: usize) -> Vec
     let mut applicable = Vec::new();
     let mut i = 0;
     while i < plan.len() {
-        let mut layer: Vec<(Vec<u64>, Vec<ActionId>)> = vec![(states[i].clone(), Vec::new())];
+        let mut layer: Vec<(Vec<u64>, Vec<T::Action>)> = vec![(states[i].clone(), Vec::new())];
         let mut seen: FxHashMap<Vec<u64>, ()> = FxHashMap::default();
         seen.insert(states[i].clone(), ());
-        let mut best: Option<(usize, Vec<ActionId>)> = None;
+        let mut best: Option<(usize, Vec<T::Action>)> = None;
         for d in 1..=depth {
             let mut next_layer = Vec::new();
             for (state, path) in &layer {
@@ -91,6 +90,8 @@ mod tests {
     struct Line(u32);
 
     impl SearchTask for Line {
+        type Action = u32;
+
         fn state_len(&self) -> usize {
             1
         }

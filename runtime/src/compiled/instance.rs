@@ -1,0 +1,480 @@
+//! A problem instantiated for a compiled domain: object lists, static index tables and the
+//! packed state layout (group fields, then one bit per atom of the other fluent predicates).
+//!
+//! Invariant: a group field never straddles a word, so reading one is a shift and a mask.
+//!
+//! Rationale: everything the generated successor functions look up is an array indexed by
+//! object or type-set number, built once here; nothing in their loops hashes or compares
+//! strings.
+
+use gasp_compiler::analysis::fingerprint::fingerprint;
+use gasp_compiler::{Atom, Domain, Problem};
+
+use super::{DomainSpec, Storage};
+use crate::state::bitset;
+use crate::task::Csr;
+
+const NONE: u32 = u32::MAX;
+/// Largest number of state bits an instance may use.
+const MAX_STATE_BITS: u64 = 1 << 26;
+
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum InstantiateError {
+    #[error("domain `{domain}` does not match the compiled `{compiled}` (structural fingerprint {found:016x}, compiled {expected:016x})")]
+    Mismatch { domain: String, compiled: String, found: u64, expected: u64 },
+    #[error("the compiled state packing assumes exactly one `{predicate}` atom per group, but {detail}")]
+    Invariant { predicate: String, detail: String },
+    #[error("the problem is too large for the compiled engine: {0}")]
+    TooLarge(String),
+}
+
+/// One static predicate: its true tuples, indexed by each argument position.
+struct Relation {
+    arity: usize,
+    rows: usize,
+    tuples: Vec<u32>,
+    /// `by_position[pos]`: object -> indices of the tuples with that object at `pos`.
+    by_position: Vec<Csr>,
+    /// For unary relations: membership by object.
+    members: Vec<u64>,
+}
+
+impl Relation {
+    fn tuple(&self, i: u32) -> &[u32] {
+        &self.tuples[i as usize * self.arity..(i as usize + 1) * self.arity]
+    }
+}
+
+/// Where a group's field for one combination of fixed arguments lives.
+#[derive(Clone, Copy)]
+struct Slot {
+    word: u32,
+    shift: u32,
+}
+
+struct Group {
+    fixed: Vec<usize>,
+    counted: Vec<usize>,
+    /// Mixed radix over the fixed positions' type-set domains.
+    fixed_stride: Vec<u32>,
+    counted_stride: Vec<u32>,
+    mask: u64,
+    slots: Vec<Slot>,
+}
+
+struct Bits {
+    base: u32,
+    stride: Vec<u32>,
+}
+
+pub struct Instance {
+    pub spec: &'static DomainSpec,
+    pub objects: Vec<String>,
+    /// Per type set: its objects, ascending.
+    domains: Vec<Vec<u32>>,
+    /// Per type set: object -> index in `domains[set]`, or NONE.
+    index_in: Vec<Vec<u32>>,
+    relations: Vec<Option<Relation>>,
+    groups: Vec<Option<Group>>,
+    bits: Vec<Option<Bits>>,
+    words: usize,
+    init: Vec<u64>,
+    /// Goal literals as (word, mask, value): `state[word] & mask == value` for each.
+    goal: Vec<(usize, u64, u64, bool)>,
+    goal_unreachable: bool,
+    /// Per schema: the first label of the schema; a label is `base + sum(arg_i * n^i)`.
+    label_base: Vec<u64>,
+    pub(super) schemas: Vec<(Vec<Atom>, Vec<Atom>)>,
+}
+
+impl Instance {
+    pub fn new(spec: &'static DomainSpec, domain: &Domain, problem: &Problem) -> Result<Instance, InstantiateError> {
+        let found = fingerprint(domain);
+        if found != spec.fingerprint {
+            return Err(InstantiateError::Mismatch {
+                domain: domain.name.clone(),
+                compiled: spec.name.to_string(),
+                found,
+                expected: spec.fingerprint,
+            });
+        }
+        let n = problem.objects.len();
+        let domains: Vec<Vec<u32>> = spec
+            .type_sets
+            .iter()
+            .map(|set| (0..n).filter(|&o| domain.is_of(&problem.objects[o].types, set)).map(|o| o as u32).collect())
+            .collect();
+        let index_in = domains
+            .iter()
+            .map(|d| {
+                let mut idx = vec![NONE; n];
+                for (i, &o) in d.iter().enumerate() {
+                    idx[o as usize] = i as u32;
+                }
+                idx
+            })
+            .collect();
+        let mut inst = Instance {
+            spec,
+            objects: problem.objects.iter().map(|o| o.name.clone()).collect(),
+            domains,
+            index_in,
+            relations: Vec::new(),
+            groups: Vec::new(),
+            bits: Vec::new(),
+            words: 0,
+            init: Vec::new(),
+            goal: Vec::new(),
+            goal_unreachable: problem.goal_contradiction,
+            label_base: Vec::new(),
+            schemas: domain.schemas.iter().map(|s| (s.add.clone(), s.delete.clone())).collect(),
+        };
+        inst.build_relations(problem);
+        inst.build_layout()?;
+        inst.build_labels(n)?;
+        inst.init = vec![0; inst.words];
+        let mut init = std::mem::take(&mut inst.init);
+        let mut seen_groups: Vec<Vec<bool>> =
+            inst.groups.iter().map(|g| g.as_ref().map_or(Vec::new(), |g| vec![false; g.slots.len()])).collect();
+        for atom in &problem.init {
+            let args: Vec<u32> = atom.args.iter().map(|&a| a as u32).collect();
+            let p = atom.predicate;
+            match spec.predicates[p].storage {
+                Storage::Static => {}
+                Storage::Bits => {
+                    let bit = inst.bit(p, &args).expect("init atoms are type-checked");
+                    bitset::set(&mut init, bit);
+                }
+                Storage::Group { .. } => {
+                    let g = inst.groups[p].as_ref().expect("group");
+                    let k = inst.group_instance(g, p, &args);
+                    if std::mem::replace(&mut seen_groups[p][k], true) {
+                        return Err(inst.invariant_error(p, &args, "has a second atom in :init"));
+                    }
+                    let value = inst.encode(p, &args);
+                    inst.write_slot(&mut init, p, k, value);
+                }
+            }
+        }
+        for (p, seen) in seen_groups.iter().enumerate() {
+            if let Some(k) = seen.iter().position(|s| !s) {
+                let g = inst.groups[p].as_ref().expect("group");
+                let fixed = inst.decode_fixed(p, g, k);
+                let names: Vec<&str> = fixed.iter().map(|&o| inst.objects[o as usize].as_str()).collect();
+                return Err(InstantiateError::Invariant {
+                    predicate: spec.predicates[p].name.to_string(),
+                    detail: format!("the group of ({}) has no atom in :init", names.join(" ")),
+                });
+            }
+        }
+        inst.init = init;
+        for lit in &problem.goal {
+            let args: Vec<u32> = lit.atom.args.iter().map(|&a| a as u32).collect();
+            let p = lit.atom.predicate;
+            match spec.predicates[p].storage {
+                Storage::Static => inst.goal_unreachable |= inst.holds_static(p, &args) != lit.positive,
+                Storage::Bits => {
+                    let bit = inst.bit(p, &args).expect("goal atoms are type-checked");
+                    let mask = 1u64 << (bit & 63);
+                    inst.goal.push(((bit >> 6) as usize, mask, mask, lit.positive));
+                }
+                Storage::Group { .. } => {
+                    let g = inst.groups[p].as_ref().expect("group");
+                    let slot = g.slots[inst.group_instance(g, p, &args)];
+                    let value = u64::from(inst.encode(p, &args));
+                    inst.goal.push((slot.word as usize, g.mask << slot.shift, value << slot.shift, lit.positive));
+                }
+            }
+        }
+        Ok(inst)
+    }
+
+    fn invariant_error(&self, p: usize, args: &[u32], what: &str) -> InstantiateError {
+        let names: Vec<&str> = args.iter().map(|&o| self.objects[o as usize].as_str()).collect();
+        InstantiateError::Invariant {
+            predicate: self.spec.predicates[p].name.to_string(),
+            detail: format!("({} {}) {what}", self.spec.predicates[p].name, names.join(" ")),
+        }
+    }
+
+    fn build_relations(&mut self, problem: &Problem) {
+        let n = problem.objects.len();
+        for (p, pred) in self.spec.predicates.iter().enumerate() {
+            if pred.storage != Storage::Static {
+                self.relations.push(None);
+                continue;
+            }
+            let arity = pred.args.len();
+            let mut rows: Vec<&[usize]> =
+                problem.init.iter().filter(|a| a.predicate == p).map(|a| a.args.as_slice()).collect();
+            rows.sort_unstable();
+            let tuples: Vec<u32> = rows.iter().flat_map(|r| r.iter().map(|&o| o as u32)).collect();
+            let by_position = (0..arity)
+                .map(|pos| {
+                    let pairs: Vec<(u32, u32)> = rows.iter().enumerate().map(|(i, r)| (r[pos] as u32, i as u32)).collect();
+                    Csr::from_pairs(n, &pairs)
+                })
+                .collect();
+            let mut members = vec![0u64; bitset::words_for(if arity == 1 { n } else { 0 })];
+            if arity == 1 {
+                for r in &rows {
+                    bitset::set(&mut members, r[0] as u32);
+                }
+            }
+            self.relations.push(Some(Relation { arity, rows: rows.len(), tuples, by_position, members }));
+        }
+    }
+
+    fn radix(&self, sets: impl Iterator<Item = usize>) -> Result<(Vec<u32>, u64), InstantiateError> {
+        let mut stride = Vec::new();
+        let mut size = 1u64;
+        for set in sets {
+            stride.push(u32::try_from(size).map_err(|_| InstantiateError::TooLarge("an index exceeds 32 bits".into()))?);
+            size = size.saturating_mul(self.domains[set].len() as u64);
+        }
+        if size > u64::from(u32::MAX) {
+            return Err(InstantiateError::TooLarge("an index exceeds 32 bits".into()));
+        }
+        Ok((stride, size))
+    }
+
+    fn build_layout(&mut self) -> Result<(), InstantiateError> {
+        let mut word = 0u32;
+        let mut shift = 0u32;
+        for pred in self.spec.predicates {
+            let Storage::Group { fixed } = pred.storage else {
+                self.groups.push(None);
+                continue;
+            };
+            let counted: Vec<usize> = (0..pred.args.len()).filter(|i| !fixed.contains(i)).collect();
+            let (fixed_stride, instances) = self.radix(fixed.iter().map(|&i| pred.args[i]))?;
+            let (counted_stride, values) = self.radix(counted.iter().map(|&i| pred.args[i]))?;
+            let width = (64 - values.saturating_sub(1).leading_zeros()).max(1);
+            let mut slots = Vec::with_capacity(instances as usize);
+            for _ in 0..instances {
+                if shift + width > 64 {
+                    word += 1;
+                    shift = 0;
+                }
+                slots.push(Slot { word, shift });
+                shift += width;
+            }
+            let mask = if width == 64 { u64::MAX } else { (1u64 << width) - 1 };
+            self.groups.push(Some(Group { fixed: fixed.to_vec(), counted, fixed_stride, counted_stride, mask, slots }));
+        }
+        let mut next_bit = u64::from(word + u32::from(shift > 0)) * 64;
+        for pred in self.spec.predicates {
+            if pred.storage != Storage::Bits {
+                self.bits.push(None);
+                continue;
+            }
+            let (stride, size) = self.radix(pred.args.iter().copied())?;
+            if next_bit + size > MAX_STATE_BITS {
+                return Err(InstantiateError::TooLarge(format!("more than {MAX_STATE_BITS} state bits")));
+            }
+            self.bits.push(Some(Bits { base: next_bit as u32, stride }));
+            next_bit += size;
+        }
+        self.words = bitset::words_for(next_bit as usize);
+        Ok(())
+    }
+
+    fn build_labels(&mut self, n: usize) -> Result<(), InstantiateError> {
+        let mut base = 0u64;
+        for schema in self.spec.schemas {
+            self.label_base.push(base);
+            let count = (0..schema.params.len()).try_fold(1u64, |acc, _| acc.checked_mul(n.max(1) as u64));
+            base = count
+                .and_then(|c| base.checked_add(c))
+                .ok_or_else(|| InstantiateError::TooLarge("action labels exceed 64 bits".into()))?;
+        }
+        Ok(())
+    }
+
+    fn group_instance(&self, g: &Group, _p: usize, args: &[u32]) -> usize {
+        let set = |pos: usize| self.spec.predicates[_p].args[pos];
+        g.fixed
+            .iter()
+            .zip(&g.fixed_stride)
+            .map(|(&pos, &stride)| self.index_in[set(pos)][args[pos] as usize] as usize * stride as usize)
+            .sum()
+    }
+
+    fn decode_fixed(&self, p: usize, g: &Group, k: usize) -> Vec<u32> {
+        g.fixed
+            .iter()
+            .zip(&g.fixed_stride)
+            .map(|(&pos, &stride)| {
+                let d = &self.domains[self.spec.predicates[p].args[pos]];
+                d[(k / stride as usize) % d.len()]
+            })
+            .collect()
+    }
+
+    fn write_slot(&self, state: &mut [u64], p: usize, k: usize, value: u32) {
+        let g = self.groups[p].as_ref().expect("group predicate");
+        let slot = g.slots[k];
+        let w = &mut state[slot.word as usize];
+        *w = (*w & !(g.mask << slot.shift)) | (u64::from(value) << slot.shift);
+    }
+
+    pub fn state_words(&self) -> usize {
+        self.words
+    }
+
+    pub fn initial_state(&self) -> &[u64] {
+        &self.init
+    }
+
+    pub fn is_goal(&self, state: &[u64]) -> bool {
+        !self.goal_unreachable && self.goal.iter().all(|&(w, mask, value, positive)| (state[w] & mask == value) == positive)
+    }
+
+    pub fn goal_unreachable(&self) -> bool {
+        self.goal_unreachable
+    }
+
+    /// The objects of type set `set`, ascending.
+    #[inline]
+    pub fn domain(&self, set: usize) -> &[u32] {
+        &self.domains[set]
+    }
+
+    #[inline]
+    pub fn member(&self, set: usize, object: u32) -> bool {
+        self.index_in[set][object as usize] != NONE
+    }
+
+    /// The value of the group field of predicate `p` for the fixed arguments in `args`
+    /// (positions not fixed are ignored).
+    #[inline]
+    pub fn read(&self, state: &[u64], p: usize, args: &[u32]) -> u32 {
+        let g = self.groups[p].as_ref().expect("group predicate");
+        let slot = g.slots[self.group_instance(g, p, args)];
+        ((state[slot.word as usize] >> slot.shift) & g.mask) as u32
+    }
+
+    /// The object at counted position `pos` of the atom a group value stands for.
+    #[inline]
+    pub fn counted(&self, p: usize, value: u32, pos: usize) -> u32 {
+        let g = self.groups[p].as_ref().expect("group predicate");
+        let k = g.counted.iter().position(|&c| c == pos).expect("a counted position");
+        let d = &self.domains[self.spec.predicates[p].args[pos]];
+        d[(value / g.counted_stride[k]) as usize % d.len()]
+    }
+
+    /// The group value of the atom of `p` with arguments `args` (fixed positions ignored);
+    /// `None` if a counted argument is outside its position's type.
+    #[inline]
+    pub fn value(&self, p: usize, args: &[u32]) -> Option<u32> {
+        let g = self.groups[p].as_ref().expect("group predicate");
+        let mut v = 0;
+        for (&pos, &stride) in g.counted.iter().zip(&g.counted_stride) {
+            let i = self.index_in[self.spec.predicates[p].args[pos]][args[pos] as usize];
+            if i == NONE {
+                return None;
+            }
+            v += i * stride;
+        }
+        Some(v)
+    }
+
+    fn encode(&self, p: usize, args: &[u32]) -> u32 {
+        self.value(p, args).expect("type-checked atom")
+    }
+
+    /// Makes the atom of group predicate `p` with arguments `args` the true one of its group.
+    #[inline]
+    pub fn write(&self, state: &mut [u64], p: usize, args: &[u32]) {
+        let g = self.groups[p].as_ref().expect("group predicate");
+        let k = self.group_instance(g, p, args);
+        self.write_slot(state, p, k, self.encode(p, args));
+    }
+
+    /// The bit of the atom of `p` with arguments `args`; `None` if an argument is outside its
+    /// position's type (no such atom exists).
+    #[inline]
+    pub fn bit(&self, p: usize, args: &[u32]) -> Option<u32> {
+        let b = self.bits[p].as_ref().expect("bit predicate");
+        let mut bit = b.base;
+        for (pos, (&o, &stride)) in args.iter().zip(&b.stride).enumerate() {
+            let i = self.index_in[self.spec.predicates[p].args[pos]][o as usize];
+            if i == NONE {
+                return None;
+            }
+            bit += i * stride;
+        }
+        Some(bit)
+    }
+
+    #[inline]
+    pub fn test(&self, state: &[u64], p: usize, args: &[u32]) -> bool {
+        self.bit(p, args).is_some_and(|b| bitset::get(state, b))
+    }
+
+    /// How to test a fluent atom in a state: `state[word] & mask == value`; `None` for atoms
+    /// of static predicates or with an argument outside its position's type.
+    pub fn atom_test(&self, p: usize, args: &[u32]) -> Option<(usize, u64, u64)> {
+        match self.spec.predicates[p].storage {
+            Storage::Static => None,
+            Storage::Bits => self.bit(p, args).map(|b| ((b >> 6) as usize, 1u64 << (b & 63), 1u64 << (b & 63))),
+            Storage::Group { .. } => {
+                let g = self.groups[p].as_ref().expect("group predicate");
+                let slot = g.slots[self.group_instance(g, p, args)];
+                let value = u64::from(self.value(p, args)?);
+                Some((slot.word as usize, g.mask << slot.shift, value << slot.shift))
+            }
+        }
+    }
+
+    /// The tuples of static predicate `p` with `object` at position `pos`.
+    #[inline]
+    pub fn rows(&self, p: usize, pos: usize, object: u32) -> impl Iterator<Item = &[u32]> + '_ {
+        let r = self.relations[p].as_ref().expect("static predicate");
+        r.by_position[pos].row(object as usize).iter().map(move |&i| r.tuple(i))
+    }
+
+    /// All tuples of static predicate `p`.
+    #[inline]
+    pub fn all_rows(&self, p: usize) -> impl Iterator<Item = &[u32]> + '_ {
+        let r = self.relations[p].as_ref().expect("static predicate");
+        (0..r.rows as u32).map(move |i| r.tuple(i))
+    }
+
+    /// Whether the static atom of `p` with arguments `args` is true.
+    #[inline]
+    pub fn holds_static(&self, p: usize, args: &[u32]) -> bool {
+        let r = self.relations[p].as_ref().expect("static predicate");
+        match r.arity {
+            0 => r.rows > 0,
+            1 => bitset::get(&r.members, args[0]),
+            _ => r.by_position[0].row(args[0] as usize).iter().any(|&i| r.tuple(i) == args),
+        }
+    }
+
+    /// The label of the ground action of `schema` with arguments `args`.
+    #[inline]
+    pub fn label(&self, schema: usize, args: &[u32]) -> u64 {
+        let n = self.objects.len() as u64;
+        let mut l = 0u64;
+        for &a in args.iter().rev() {
+            l = l * n + u64::from(a);
+        }
+        self.label_base[schema] + l
+    }
+
+    /// The schema and arguments of a label.
+    pub fn decode(&self, label: u64) -> (usize, Vec<u32>) {
+        let schema = self.label_base.partition_point(|&b| b <= label) - 1;
+        let n = self.objects.len() as u64;
+        let mut rest = label - self.label_base[schema];
+        let args = (0..self.spec.schemas[schema].params.len())
+            .map(|_| {
+                let a = (rest % n) as u32;
+                rest /= n;
+                a
+            })
+            .collect();
+        (schema, args)
+    }
+}
