@@ -31,6 +31,8 @@ pub enum Command {
     /// Benchmarks that print their figures as JSON lines.
     #[command(subcommand)]
     Bench(BenchCommand),
+    /// Print the Rust module the domain compiler generates for a domain file.
+    Compile(CompileArgs),
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -67,6 +69,10 @@ pub struct SearchArgs {
     /// Stop after this many expansions.
     #[arg(long, value_name = "N")]
     pub max_expansions: Option<u64>,
+    /// Successor generator: the domain's compiled code if `domains/` has a domain of the same
+    /// structure (auto falls back to the interpreted grounder otherwise), or the grounder.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub engine: EngineArg,
     /// Shorten the plan found by local searches of this depth between its states (0: off).
     #[arg(long, value_name = "DEPTH", default_value_t = 3)]
     pub shorten: usize,
@@ -165,6 +171,11 @@ pub struct GenerateArgs {
 }
 
 #[derive(Args, Debug)]
+pub struct CompileArgs {
+    pub domain: PathBuf,
+}
+
+#[derive(Args, Debug)]
 pub struct InspectArgs {
     pub domain: PathBuf,
     pub problem: Option<PathBuf>,
@@ -181,6 +192,11 @@ pub enum BenchCommand {
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum EngineArg {
+    /// Compiled when the domain matches a compiled one, else interpreted.
+    Auto,
+    /// The domain's compiled code; an error if there is none or the problem breaks its
+    /// state packing.
+    Compiled,
     /// The grounded task, interpreted.
     Interpreted,
 }
@@ -191,9 +207,6 @@ pub struct BenchSearchArgs {
     pub problem: PathBuf,
     #[command(flatten)]
     pub search: SearchArgs,
-    /// Which successor generator to run.
-    #[arg(long, value_enum, default_value = "interpreted")]
-    pub engine: EngineArg,
     /// Breadth-first search only: expand the whole reachable space.
     #[arg(long)]
     pub exhaust: bool,

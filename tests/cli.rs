@@ -5,6 +5,8 @@
 //!
 //! Every test runs the real binary on small inputs written to temporary files.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -1165,7 +1167,10 @@ fn stats_json_has_the_documented_keys() {
             assert!(json.get(key).is_some(), "no `{key}` in {json}");
         }
         assert_eq!(json["solved"], true, "{json}");
-        assert_eq!(json["engine"], "interpreted", "{json}");
+        assert_eq!(
+            json["engine"], "compiled",
+            "droneworld_simple is in domains/: {json}"
+        );
         assert_eq!(json["search"], search, "{json}");
         assert_eq!(json["plan_length"].as_u64(), Some(steps as u64), "{json}");
         assert!(json["expanded"].as_u64().is_some(), "{json}");
@@ -1876,5 +1881,206 @@ fn plans_are_shortened_and_still_validate() {
     assert!(
         lengths[1].1 < lengths[1].0,
         "this plan has detours to cut: {lengths:?}"
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Engines
+
+/// Runs `gasp plan` with `extra` arguments and returns (run, stats JSON).
+fn plan_with(domain: &Path, problem: &Path, extra: &[&str]) -> (Run, serde_json::Value) {
+    let dir = TempDir::new().unwrap();
+    let stats = dir.path().join("stats.json");
+    let plan = dir.path().join("plan");
+    let mut args = vec![
+        "plan",
+        p(domain),
+        p(problem),
+        "-o",
+        p(&plan),
+        "--stats-json",
+        p(&stats),
+    ];
+    args.extend_from_slice(extra);
+    let run = gasp(&args);
+    let json = std::fs::read_to_string(&stats)
+        .map(|t| serde_json::from_str(&t).unwrap())
+        .unwrap_or_default();
+    if run.code == 0 {
+        let validated = gasp(&["validate", p(domain), p(problem), p(&plan)]);
+        assert_eq!(validated.code, 0, "{validated:?}");
+    }
+    (run, json)
+}
+
+#[test]
+fn compiled_and_interpreted_engines_give_the_same_optimal_plan_length() {
+    let dir = TempDir::new().unwrap();
+    for (domain, args) in [
+        (
+            simple(),
+            vec!["--domain", "droneworld_simple", "--width", "9"],
+        ),
+        (
+            scan(),
+            vec![
+                "--domain",
+                "droneworld_scan",
+                "--width",
+                "7",
+                "--targets",
+                "2",
+            ],
+        ),
+    ] {
+        let problem = generated(&dir, "p.pddl", &args);
+        let (run_c, compiled) = plan_with(&domain, &problem, &["--search", "bfs"]);
+        let (run_i, interpreted) = plan_with(
+            &domain,
+            &problem,
+            &["--search", "bfs", "--engine", "interpreted"],
+        );
+        assert_eq!((run_c.code, run_i.code), (0, 0), "{run_c:?}\n{run_i:?}");
+        assert_eq!(
+            (compiled["engine"].as_str(), interpreted["engine"].as_str()),
+            (Some("compiled"), Some("interpreted"))
+        );
+        assert_eq!(compiled["plan_length"], interpreted["plan_length"]);
+        let reachable = |engine: &str| {
+            let run = gasp(&[
+                "bench",
+                "search",
+                p(&domain),
+                p(&problem),
+                "--search",
+                "bfs",
+                "--exhaust",
+                "--engine",
+                engine,
+            ]);
+            assert_eq!(run.code, 0, "{run:?}");
+            let json: serde_json::Value = serde_json::from_str(&run.stdout).unwrap();
+            assert_eq!(json["engine"], engine);
+            (
+                json["states"].as_u64().unwrap(),
+                json["generated"].as_u64().unwrap(),
+            )
+        };
+        assert_eq!(
+            reachable("compiled"),
+            reachable("interpreted"),
+            "the same reachable space"
+        );
+        assert!(
+            compiled["state_bytes"].as_u64() <= interpreted["state_bytes"].as_u64(),
+            "packed states are no larger"
+        );
+        let (run, ff) = plan_with(
+            &domain,
+            &problem,
+            &["--search", "gbfs-ff", "--engine", "compiled"],
+        );
+        assert_eq!(
+            (run.code, ff["engine"].as_str()),
+            (0, Some("compiled")),
+            "{run:?}"
+        );
+    }
+}
+
+#[test]
+fn a_same_named_domain_with_another_structure_runs_interpreted() {
+    let dir = TempDir::new().unwrap();
+    let text = std::fs::read_to_string(simple()).unwrap().replace(
+        "(and (at ?u ?from) (north-of ?to ?from))",
+        "(and (north-of ?to ?from) (at ?u ?from))",
+    );
+    let domain = write(&dir, "renamed.pddl", text);
+    let problem = generated(
+        &dir,
+        "p.pddl",
+        &["--domain", "droneworld_simple", "--width", "5"],
+    );
+    let (run, json) = plan_with(&domain, &problem, &["-v"]);
+    assert_eq!(run.code, 0, "{run:?}");
+    assert_eq!(json["engine"], "interpreted");
+    let why = json["engine_fallback"].as_str().unwrap();
+    assert!(
+        why.contains("name of a compiled domain but not its structure"),
+        "{why}"
+    );
+    assert!(
+        run.stderr
+            .contains("engine interpreted (domain `droneworld_simple_dir` has the name"),
+        "{run:?}"
+    );
+    let (run, _) = plan_with(&domain, &problem, &["--engine", "compiled"]);
+    assert_eq!(run.code, 2, "{run:?}");
+    assert!(
+        run.stderr
+            .contains("--engine compiled: domain `droneworld_simple_dir`"),
+        "{run:?}"
+    );
+}
+
+#[test]
+fn a_problem_breaking_the_packing_invariant_runs_interpreted() {
+    let dir = TempDir::new().unwrap();
+    let problem = write(
+        &dir,
+        "two.pddl",
+        "(define (problem two) (:domain droneworld_simple_dir)
+           (:objects drone - unit p_0_0 p_1_0 - position)
+           (:init (at drone p_0_0) (at drone p_1_0) (east-of p_1_0 p_0_0) (west-of p_0_0 p_1_0))
+           (:goal (at drone p_1_0)))",
+    );
+    let (run, json) = plan_with(&simple(), &problem, &[]);
+    assert_eq!(run.code, 0, "{run:?}");
+    assert_eq!(json["engine"], "interpreted");
+    let why = json["engine_fallback"].as_str().unwrap();
+    assert!(
+        why.contains("exactly one `at` atom per group") && why.contains("second atom in :init"),
+        "{why}"
+    );
+}
+
+#[test]
+fn corpus_problems_of_a_compiled_domain_run_compiled() {
+    let dir = common::shared().join("pddl/ipc/blocks");
+    let (run, json) = plan_with(
+        &dir.join("domain.pddl"),
+        &dir.join("probBLOCKS-9-2.pddl"),
+        &["--search", "gbfs-ff"],
+    );
+    assert_eq!(
+        (run.code, json["engine"].as_str()),
+        (0, Some("compiled")),
+        "{run:?}"
+    );
+}
+
+#[test]
+fn compile_prints_the_generated_module() {
+    let run = gasp(&["compile", p(&simple())]);
+    assert_eq!(run.code, 0, "{run:?}");
+    assert!(
+        run.stdout
+            .starts_with("// @generated by gasp-compiler from "),
+        "{run:?}"
+    );
+    assert!(run.stdout.contains("pub fn succ_move_north"), "{run:?}");
+    assert!(run.stdout.contains("/// (:action move-north"), "{run:?}");
+    let dir = TempDir::new().unwrap();
+    let bad = write(
+        &dir,
+        "bad.pddl",
+        "(define (domain d) (:predicates (p)) (:action a :effect (q)))",
+    );
+    let run = gasp(&["compile", p(&bad)]);
+    assert_eq!(run.code, 2, "{run:?}");
+    assert!(
+        run.first_stderr_line()
+            .contains("bad.pddl:1:58: unknown predicate `q`"),
+        "{run:?}"
     );
 }

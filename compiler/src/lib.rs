@@ -5,6 +5,7 @@
 //! - [`diagnostics`]: the one error type, rendered by the binary with miette.
 
 pub mod analysis;
+pub mod codegen;
 pub mod diagnostics;
 pub mod semantic;
 pub mod syntax;

@@ -3,9 +3,9 @@
 use std::time::Instant;
 
 use gasp_runtime::search::Status;
-use gasp_runtime::Task;
 use serde_json::json;
 
+use super::engine;
 use super::CommandOutcome;
 use crate::cli::{BenchCommand, BenchSearchArgs};
 use crate::error::CliError;
@@ -22,17 +22,15 @@ fn search(args: BenchSearchArgs) -> Result<CommandOutcome, CliError> {
     let domain = files::load_domain(&args.domain)?;
     let problem = files::load_problem(&domain, &args.problem)?;
     let parse_s = t.elapsed().as_secs_f64();
-    let t = Instant::now();
-    let task = Task::ground(&domain, &problem);
-    let ground_s = t.elapsed().as_secs_f64();
-    let outcome = super::search(&task, &args.search, args.exhaust)?;
-    let s = &outcome.stats;
+    let report = engine::solve(&domain, &problem, &args.search, args.exhaust)?;
+    let s = &report.stats;
     let line = json!({
-        "engine": "interpreted",
+        "engine": report.engine,
+        "engine_fallback": report.fallback,
         "search": args.search.search.name(),
         "exhaust": args.exhaust,
-        "problem": task.names.problem,
-        "status": outcome.status,
+        "problem": problem.name,
+        "status": report.status,
         "expanded": s.expanded,
         "generated": s.generated,
         "states": s.states,
@@ -40,14 +38,13 @@ fn search(args: BenchSearchArgs) -> Result<CommandOutcome, CliError> {
         "wall_s": s.wall_s,
         "expansions_per_sec": s.expanded as f64 / s.wall_s.max(1e-9),
         "parse_s": parse_s,
-        "ground_s": ground_s,
-        "fluents": task.num_fluents(),
-        "ground_actions": task.actions.len(),
+        "ground_s": report.ground_s,
+        "state_bytes": report.state_words * 8,
         "search_mb": s.search_bytes as f64 / (1024.0 * 1024.0),
         "peak_rss_mb": files::peak_rss_mb(),
     });
     println!("{line}");
-    Ok(if outcome.status == Status::Solved || args.exhaust {
+    Ok(if report.status == Status::Solved || args.exhaust {
         CommandOutcome::Success
     } else {
         CommandOutcome::Failure

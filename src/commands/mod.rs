@@ -1,7 +1,9 @@
 //! One module a subcommand.
 
 mod bench;
+mod compile;
 mod demo;
+mod engine;
 mod generate;
 mod inspect;
 mod plan;
@@ -9,9 +11,10 @@ mod validate;
 
 use std::time::Duration;
 
-use gasp_runtime::heuristics::{Relaxation, RelaxedHeuristic};
-use gasp_runtime::search::{self, BfsConfig, Evaluation, GbfsConfig, Limits, Outcome, TieBreak};
-use gasp_runtime::Task;
+use gasp_runtime::heuristics::{Heuristic, Relaxation};
+use gasp_runtime::search::{
+    self, BfsConfig, Evaluation, GbfsConfig, Limits, Outcome, SearchTask, TieBreak,
+};
 
 use crate::cli::{Cli, Command, EvaluationArg, SearchArgs, SearchKind, TiesArg};
 use crate::error::CliError;
@@ -31,6 +34,7 @@ pub fn run(cli: Cli) -> Result<CommandOutcome, CliError> {
         Command::Generate(args) => generate::run(args),
         Command::Inspect(args) => inspect::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Compile(args) => compile::run(args),
     }
 }
 
@@ -51,14 +55,43 @@ fn limits(args: &SearchArgs) -> Result<Limits, CliError> {
     })
 }
 
-/// Runs the chosen search on the interpreted task.
-fn search(task: &Task, args: &SearchArgs, exhaust: bool) -> Result<Outcome, CliError> {
-    let limits = limits(args)?;
-    if exhaust && args.search != SearchKind::Bfs {
-        return Err(CliError::Usage(
+/// Runs the chosen search on `task`; `heuristic` makes the relaxation heuristics.
+fn search<T: SearchTask, H: Heuristic<T::Action>>(
+    task: &T,
+    heuristic: impl Fn(Relaxation) -> H,
+    args: &SearchArgs,
+    exhaust: bool,
+) -> Result<Outcome<T::Action>, CliError> {
+    match args.search {
+        SearchKind::Bfs => blind_search(task, args, exhaust),
+        _ if exhaust => Err(CliError::Usage(
             "--exhaust applies to --search bfs only".into(),
-        ));
+        )),
+        _ => heuristic_search(task, heuristic, args),
     }
+}
+
+/// Breadth-first search (the only search that needs no heuristic).
+fn blind_search<T: SearchTask>(
+    task: &T,
+    args: &SearchArgs,
+    exhaust: bool,
+) -> Result<Outcome<T::Action>, CliError> {
+    Ok(search::bfs(
+        task,
+        &BfsConfig {
+            limits: limits(args)?,
+            exhaust,
+        },
+    ))
+}
+
+fn heuristic_search<T: SearchTask, H: Heuristic<T::Action>>(
+    task: &T,
+    heuristic: impl Fn(Relaxation) -> H,
+    args: &SearchArgs,
+) -> Result<Outcome<T::Action>, CliError> {
+    let limits = limits(args)?;
     let greedy = |preferred_operators| GbfsConfig {
         limits,
         preferred_operators,
@@ -72,21 +105,15 @@ fn search(task: &Task, args: &SearchArgs, exhaust: bool) -> Result<Outcome, CliE
         },
     };
     Ok(match args.search {
-        SearchKind::Bfs => search::bfs(task, &BfsConfig { limits, exhaust }),
-        SearchKind::AstarHmax => search::astar(
+        SearchKind::Bfs => search::bfs(
             task,
-            &mut RelaxedHeuristic::new(task, Relaxation::Max),
-            limits,
+            &BfsConfig {
+                limits,
+                exhaust: false,
+            },
         ),
-        SearchKind::GbfsHadd => search::gbfs(
-            task,
-            &mut RelaxedHeuristic::new(task, Relaxation::Add),
-            &greedy(false),
-        ),
-        SearchKind::GbfsFf => search::gbfs(
-            task,
-            &mut RelaxedHeuristic::new(task, Relaxation::FF),
-            &greedy(true),
-        ),
+        SearchKind::AstarHmax => search::astar(task, &mut heuristic(Relaxation::Max), limits),
+        SearchKind::GbfsHadd => search::gbfs(task, &mut heuristic(Relaxation::Add), &greedy(false)),
+        SearchKind::GbfsFf => search::gbfs(task, &mut heuristic(Relaxation::FF), &greedy(true)),
     })
 }

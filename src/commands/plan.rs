@@ -1,12 +1,11 @@
-//! `gasp plan`: parse, ground, search, write the plan and the statistics.
+//! `gasp plan`: parse, choose the engine, search, write the plan and the statistics.
 
 use std::time::Instant;
 
-use gasp_runtime::plan::format_plan;
-use gasp_runtime::search::{self, Status};
-use gasp_runtime::Task;
+use gasp_runtime::search::Status;
 use serde_json::json;
 
+use super::engine;
 use super::CommandOutcome;
 use crate::cli::PlanArgs;
 use crate::error::CliError;
@@ -17,45 +16,40 @@ pub fn run(args: PlanArgs) -> Result<CommandOutcome, CliError> {
     let domain = files::load_domain(&args.domain)?;
     let problem = files::load_problem(&domain, &args.problem)?;
     let parse_s = start.elapsed().as_secs_f64();
-    let t = Instant::now();
-    let task = Task::ground(&domain, &problem);
-    let ground_s = t.elapsed().as_secs_f64();
-    let mut outcome = super::search(&task, &args.search, false)?;
-    let solved = outcome.status == Status::Solved;
-    let found_length = outcome.plan.as_ref().map(Vec::len);
-    let t = Instant::now();
-    if let Some(plan) = &mut outcome.plan {
-        *plan = search::shorten(&task, plan, args.search.shorten);
-        outcome.stats.plan_length = Some(plan.len());
-    }
-    let shorten_s = t.elapsed().as_secs_f64();
-    if let Some(plan) = &outcome.plan {
-        let text = format_plan(&task, plan);
+    let report = engine::solve(&domain, &problem, &args.search, false)?;
+    let solved = report.status == Status::Solved;
+    if let Some(plan) = &report.plan {
+        let mut text = String::new();
+        for step in plan {
+            text.push_str(step);
+            text.push('\n');
+        }
+        text.push_str(&format!("; cost = {} (unit cost)\n", plan.len()));
         match &args.output {
             Some(path) => files::write_atomic(path, text.as_bytes())?,
             None => print!("{text}"),
         }
     }
-    let s = &outcome.stats;
+    let s = &report.stats;
     let stats = json!({
         "solved": solved,
-        "status": outcome.status,
+        "status": report.status,
         "search": args.search.search.name(),
-        "engine": "interpreted",
-        "domain": task.names.domain,
-        "problem": task.names.problem,
+        "engine": report.engine,
+        "engine_fallback": report.fallback,
+        "domain": domain.name,
+        "problem": problem.name,
         "expanded": s.expanded,
         "generated": s.generated,
         "evaluated": s.evaluated,
         "states": s.states,
         "plan_length": s.plan_length,
-        "plan_length_found": found_length,
-        "shorten_s": shorten_s,
-        "fluents": task.num_fluents(),
-        "ground_actions": task.actions.len(),
+        "plan_length_found": report.found_length,
+        "state_bytes": report.state_words * 8,
         "parse_s": parse_s,
-        "ground_s": ground_s,
+        "ground_s": report.ground_s,
         "search_s": s.wall_s,
+        "shorten_s": report.shorten_s,
         "wall_s": start.elapsed().as_secs_f64(),
         "peak_rss_mb": files::peak_rss_mb(),
     });
@@ -63,17 +57,28 @@ pub fn run(args: PlanArgs) -> Result<CommandOutcome, CliError> {
         files::write_atomic(path, format!("{stats:#}\n").as_bytes())?;
     }
     if args.verbose {
+        let why = report
+            .fallback
+            .as_deref()
+            .map(|w| format!(" ({w})"))
+            .unwrap_or_default();
         eprintln!(
-            "engine interpreted; parsed in {parse_s:.3} s; grounded {} fluents, {} actions in {ground_s:.3} s",
-            task.num_fluents(),
-            task.actions.len()
+            "engine {}{why}; parsed in {parse_s:.3} s; {} in {:.3} s; states of {} bytes",
+            report.engine,
+            if report.engine == "compiled" {
+                "instantiated"
+            } else {
+                "grounded"
+            },
+            report.ground_s,
+            report.state_words * 8
         );
     }
-    let status = match outcome.status {
+    let status = match report.status {
         Status::Solved => format!(
             "solved, plan length {} ({} as found)",
             s.plan_length.unwrap_or(0),
-            found_length.unwrap_or(0)
+            report.found_length.unwrap_or(0)
         ),
         Status::Unsolvable => "no plan exists (search space exhausted)".to_string(),
         Status::TimeLimit => "no plan found: time limit reached".to_string(),

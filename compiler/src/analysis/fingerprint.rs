@@ -35,12 +35,20 @@ pub fn canonical(domain: &Domain) -> String {
         format!("({} {})", a.predicate, args.join(" "))
     };
     for schema in &domain.schemas {
-        let params: Vec<String> = schema.params.iter().map(|p| format!("{:?}", p.types)).collect();
+        let params: Vec<String> = schema
+            .params
+            .iter()
+            .map(|p| format!("{:?}", p.types))
+            .collect();
         let _ = writeln!(s, "schema {} {}", schema.name, params.join(" "));
         for l in &schema.precondition {
             let _ = match l {
                 Literal::Atom { atom: a, positive } => writeln!(s, " pre {positive} {}", atom(a)),
-                Literal::Equal { left, right, positive } => writeln!(s, " pre {positive} (= {left:?} {right:?})"),
+                Literal::Equal {
+                    left,
+                    right,
+                    positive,
+                } => writeln!(s, " pre {positive} (= {left:?} {right:?})"),
             };
         }
         for a in &schema.add {
@@ -55,7 +63,11 @@ pub fn canonical(domain: &Domain) -> String {
 
 /// FNV-1a (64 bit) of [`canonical`]: stable across builds and platforms.
 pub fn fingerprint(domain: &Domain) -> u64 {
-    canonical(domain).bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
+    canonical(domain)
+        .bytes()
+        .fold(0xcbf2_9ce4_8422_2325, |h, b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+        })
 }
 
 #[cfg(test)]

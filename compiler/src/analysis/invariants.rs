@@ -68,11 +68,10 @@ pub fn exactly_one_candidates(domain: &Domain) -> Vec<MutexCandidate> {
         .into_iter()
         .filter(|m| {
             domain.schemas.iter().all(|s| {
-                s.delete.iter().filter(|d| d.predicate == m.predicate).all(|d| {
-                    s.add
-                        .iter()
-                        .any(|a| same_group(a, d, &m.fixed))
-                })
+                s.delete
+                    .iter()
+                    .filter(|d| d.predicate == m.predicate)
+                    .all(|d| s.add.iter().any(|a| same_group(a, d, &m.fixed)))
             })
         })
         .collect()
@@ -126,9 +125,23 @@ mod tests {
 
     #[test]
     fn exactly_one_needs_every_delete_matched_by_an_add() {
-        let d = load_domain(&Source::new("d.pddl", include_str!("../../../domains/droneworld_scan.pddl"))).unwrap();
-        let found: Vec<_> = exactly_one_candidates(&d).into_iter().map(|m| (d.predicates[m.predicate].name.clone(), m.fixed)).collect();
-        assert_eq!(found, vec![("at".to_string(), vec![0]), ("at".to_string(), vec![]), ("drone-to".to_string(), vec![])]);
+        let d = load_domain(&Source::new(
+            "d.pddl",
+            include_str!("../../../domains/droneworld_scan.pddl"),
+        ))
+        .unwrap();
+        let found: Vec<_> = exactly_one_candidates(&d)
+            .into_iter()
+            .map(|m| (d.predicates[m.predicate].name.clone(), m.fixed))
+            .collect();
+        assert_eq!(
+            found,
+            vec![
+                ("at".to_string(), vec![0]),
+                ("at".to_string(), vec![]),
+                ("drone-to".to_string(), vec![])
+            ]
+        );
         let drop = "(define (domain t) (:predicates (at ?u ?p) (gone ?u))
           (:action go :parameters (?u ?a ?b) :precondition (at ?u ?a)
            :effect (and (not (at ?u ?a)) (at ?u ?b)))

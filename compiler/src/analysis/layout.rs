@@ -38,7 +38,13 @@ pub fn columns(domain: &Domain, static_predicates: &[bool]) -> Vec<Column> {
             if goal && static_predicates[p] {
                 continue;
             }
-            let column = |scope, source, target| Column { predicate: p, scope, goal, source, target };
+            let column = |scope, source, target| Column {
+                predicate: p,
+                scope,
+                goal,
+                source,
+                target,
+            };
             match pred.arity() {
                 0 => out.push(column(Scope::Global, 0, 0)),
                 1 => out.push(column(Scope::Node, 0, 0)),
@@ -72,30 +78,71 @@ mod tests {
 
     #[test]
     fn droneworld_scan_layout() {
-        let d = load_domain(&Source::new("d.pddl", include_str!("../../../domains/droneworld_scan.pddl"))).unwrap();
+        let d = load_domain(&Source::new(
+            "d.pddl",
+            include_str!("../../../domains/droneworld_scan.pddl"),
+        ))
+        .unwrap();
         let cols = columns(&d, &static_predicates(&d));
         let names: Vec<String> = cols
             .iter()
-            .map(|c| format!("{}{}:{:?}", if c.goal { "goal:" } else { "" }, d.predicates[c.predicate].name, c.scope))
+            .map(|c| {
+                format!(
+                    "{}{}:{:?}",
+                    if c.goal { "goal:" } else { "" },
+                    d.predicates[c.predicate].name,
+                    c.scope
+                )
+            })
             .collect();
         assert_eq!(
             names,
             [
-                "at:Edge", "drone-to:Node", "safe-at:Node", "adjacent-north:Edge", "adjacent-south:Edge",
-                "adjacent-east:Edge", "adjacent-west:Edge", "scanned:Node", "goal:at:Edge", "goal:drone-to:Node",
+                "at:Edge",
+                "drone-to:Node",
+                "safe-at:Node",
+                "adjacent-north:Edge",
+                "adjacent-south:Edge",
+                "adjacent-east:Edge",
+                "adjacent-west:Edge",
+                "scanned:Node",
+                "goal:at:Edge",
+                "goal:drone-to:Node",
                 "goal:scanned:Node",
             ]
         );
-        assert_eq!((width(&cols, Scope::Global), width(&cols, Scope::Node), width(&cols, Scope::Edge)), (0, 5, 6));
+        assert_eq!(
+            (
+                width(&cols, Scope::Global),
+                width(&cols, Scope::Node),
+                width(&cols, Scope::Edge)
+            ),
+            (0, 5, 6)
+        );
     }
 
     #[test]
     fn higher_arity_becomes_a_star_of_edges() {
-        let d = load_domain(&Source::new("d.pddl", "(define (domain d) (:predicates (r ?a ?b ?c) (z))
-            (:action x :parameters (?a ?b ?c) :precondition (z) :effect (r ?a ?b ?c)))")).unwrap();
+        let d = load_domain(&Source::new(
+            "d.pddl",
+            "(define (domain d) (:predicates (r ?a ?b ?c) (z))
+            (:action x :parameters (?a ?b ?c) :precondition (z) :effect (r ?a ?b ?c)))",
+        ))
+        .unwrap();
         let cols = columns(&d, &static_predicates(&d));
-        let edges: Vec<(bool, usize, usize)> = cols.iter().filter(|c| c.scope == Scope::Edge).map(|c| (c.goal, c.source, c.target)).collect();
-        assert_eq!(edges, [(false, 0, 1), (false, 0, 2), (true, 0, 1), (true, 0, 2)]);
-        assert_eq!(width(&cols, Scope::Global), 1, "z is static: no goal column");
+        let edges: Vec<(bool, usize, usize)> = cols
+            .iter()
+            .filter(|c| c.scope == Scope::Edge)
+            .map(|c| (c.goal, c.source, c.target))
+            .collect();
+        assert_eq!(
+            edges,
+            [(false, 0, 1), (false, 0, 2), (true, 0, 1), (true, 0, 2)]
+        );
+        assert_eq!(
+            width(&cols, Scope::Global),
+            1,
+            "z is static: no goal column"
+        );
     }
 }

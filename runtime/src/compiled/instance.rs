@@ -21,8 +21,15 @@ const MAX_STATE_BITS: u64 = 1 << 26;
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum InstantiateError {
     #[error("domain `{domain}` does not match the compiled `{compiled}` (structural fingerprint {found:016x}, compiled {expected:016x})")]
-    Mismatch { domain: String, compiled: String, found: u64, expected: u64 },
-    #[error("the compiled state packing assumes exactly one `{predicate}` atom per group, but {detail}")]
+    Mismatch {
+        domain: String,
+        compiled: String,
+        found: u64,
+        expected: u64,
+    },
+    #[error(
+        "the compiled state packing assumes exactly one `{predicate}` atom per group, but {detail}"
+    )]
     Invariant { predicate: String, detail: String },
     #[error("the problem is too large for the compiled engine: {0}")]
     TooLarge(String),
@@ -52,12 +59,14 @@ struct Slot {
     shift: u32,
 }
 
+/// An argument position in a mixed-radix number: (position, type set, stride).
+type Digit = (usize, usize, u32);
+
 struct Group {
-    fixed: Vec<usize>,
-    counted: Vec<usize>,
-    /// Mixed radix over the fixed positions' type-set domains.
-    fixed_stride: Vec<u32>,
-    counted_stride: Vec<u32>,
+    /// The fixed positions: which group (field) an atom belongs to.
+    fixed: Vec<Digit>,
+    /// The counted positions: which atom of its group (the field's value).
+    counted: Vec<Digit>,
     mask: u64,
     slots: Vec<Slot>,
 }
@@ -84,11 +93,16 @@ pub struct Instance {
     goal_unreachable: bool,
     /// Per schema: the first label of the schema; a label is `base + sum(arg_i * n^i)`.
     label_base: Vec<u64>,
+    constant_tests: Vec<Option<(usize, u64, u64)>>,
     pub(super) schemas: Vec<(Vec<Atom>, Vec<Atom>)>,
 }
 
 impl Instance {
-    pub fn new(spec: &'static DomainSpec, domain: &Domain, problem: &Problem) -> Result<Instance, InstantiateError> {
+    pub fn new(
+        spec: &'static DomainSpec,
+        domain: &Domain,
+        problem: &Problem,
+    ) -> Result<Instance, InstantiateError> {
         let found = fingerprint(domain);
         if found != spec.fingerprint {
             return Err(InstantiateError::Mismatch {
@@ -102,7 +116,12 @@ impl Instance {
         let domains: Vec<Vec<u32>> = spec
             .type_sets
             .iter()
-            .map(|set| (0..n).filter(|&o| domain.is_of(&problem.objects[o].types, set)).map(|o| o as u32).collect())
+            .map(|set| {
+                (0..n)
+                    .filter(|&o| domain.is_of(&problem.objects[o].types, set))
+                    .map(|o| o as u32)
+                    .collect()
+            })
             .collect();
         let index_in = domains
             .iter()
@@ -127,15 +146,26 @@ impl Instance {
             goal: Vec::new(),
             goal_unreachable: problem.goal_contradiction,
             label_base: Vec::new(),
-            schemas: domain.schemas.iter().map(|s| (s.add.clone(), s.delete.clone())).collect(),
+            constant_tests: Vec::new(),
+            schemas: domain
+                .schemas
+                .iter()
+                .map(|s| (s.add.clone(), s.delete.clone()))
+                .collect(),
         };
         inst.build_relations(problem);
         inst.build_layout()?;
         inst.build_labels(n)?;
         inst.init = vec![0; inst.words];
         let mut init = std::mem::take(&mut inst.init);
-        let mut seen_groups: Vec<Vec<bool>> =
-            inst.groups.iter().map(|g| g.as_ref().map_or(Vec::new(), |g| vec![false; g.slots.len()])).collect();
+        let mut seen_groups: Vec<Vec<bool>> = inst
+            .groups
+            .iter()
+            .map(|g| {
+                g.as_ref()
+                    .map_or(Vec::new(), |g| vec![false; g.slots.len()])
+            })
+            .collect();
         for atom in &problem.init {
             let args: Vec<u32> = atom.args.iter().map(|&a| a as u32).collect();
             let p = atom.predicate;
@@ -147,7 +177,7 @@ impl Instance {
                 }
                 Storage::Group { .. } => {
                     let g = inst.groups[p].as_ref().expect("group");
-                    let k = inst.group_instance(g, p, &args);
+                    let k = inst.group_instance(g, &args);
                     if std::mem::replace(&mut seen_groups[p][k], true) {
                         return Err(inst.invariant_error(p, &args, "has a second atom in :init"));
                     }
@@ -159,8 +189,11 @@ impl Instance {
         for (p, seen) in seen_groups.iter().enumerate() {
             if let Some(k) = seen.iter().position(|s| !s) {
                 let g = inst.groups[p].as_ref().expect("group");
-                let fixed = inst.decode_fixed(p, g, k);
-                let names: Vec<&str> = fixed.iter().map(|&o| inst.objects[o as usize].as_str()).collect();
+                let fixed = inst.decode_fixed(g, k);
+                let names: Vec<&str> = fixed
+                    .iter()
+                    .map(|&o| inst.objects[o as usize].as_str())
+                    .collect();
                 return Err(InstantiateError::Invariant {
                     predicate: spec.predicates[p].name.to_string(),
                     detail: format!("the group of ({}) has no atom in :init", names.join(" ")),
@@ -168,21 +201,34 @@ impl Instance {
             }
         }
         inst.init = init;
+        inst.constant_tests = spec
+            .constant_atoms
+            .iter()
+            .map(|&(p, args)| inst.atom_test(p, args))
+            .collect();
         for lit in &problem.goal {
             let args: Vec<u32> = lit.atom.args.iter().map(|&a| a as u32).collect();
             let p = lit.atom.predicate;
             match spec.predicates[p].storage {
-                Storage::Static => inst.goal_unreachable |= inst.holds_static(p, &args) != lit.positive,
+                Storage::Static => {
+                    inst.goal_unreachable |= inst.holds_static(p, &args) != lit.positive
+                }
                 Storage::Bits => {
                     let bit = inst.bit(p, &args).expect("goal atoms are type-checked");
                     let mask = 1u64 << (bit & 63);
-                    inst.goal.push(((bit >> 6) as usize, mask, mask, lit.positive));
+                    inst.goal
+                        .push(((bit >> 6) as usize, mask, mask, lit.positive));
                 }
                 Storage::Group { .. } => {
                     let g = inst.groups[p].as_ref().expect("group");
-                    let slot = g.slots[inst.group_instance(g, p, &args)];
+                    let slot = g.slots[inst.group_instance(g, &args)];
                     let value = u64::from(inst.encode(p, &args));
-                    inst.goal.push((slot.word as usize, g.mask << slot.shift, value << slot.shift, lit.positive));
+                    inst.goal.push((
+                        slot.word as usize,
+                        g.mask << slot.shift,
+                        value << slot.shift,
+                        lit.positive,
+                    ));
                 }
             }
         }
@@ -190,10 +236,17 @@ impl Instance {
     }
 
     fn invariant_error(&self, p: usize, args: &[u32], what: &str) -> InstantiateError {
-        let names: Vec<&str> = args.iter().map(|&o| self.objects[o as usize].as_str()).collect();
+        let names: Vec<&str> = args
+            .iter()
+            .map(|&o| self.objects[o as usize].as_str())
+            .collect();
         InstantiateError::Invariant {
             predicate: self.spec.predicates[p].name.to_string(),
-            detail: format!("({} {}) {what}", self.spec.predicates[p].name, names.join(" ")),
+            detail: format!(
+                "({} {}) {what}",
+                self.spec.predicates[p].name,
+                names.join(" ")
+            ),
         }
     }
 
@@ -205,13 +258,24 @@ impl Instance {
                 continue;
             }
             let arity = pred.args.len();
-            let mut rows: Vec<&[usize]> =
-                problem.init.iter().filter(|a| a.predicate == p).map(|a| a.args.as_slice()).collect();
+            let mut rows: Vec<&[usize]> = problem
+                .init
+                .iter()
+                .filter(|a| a.predicate == p)
+                .map(|a| a.args.as_slice())
+                .collect();
             rows.sort_unstable();
-            let tuples: Vec<u32> = rows.iter().flat_map(|r| r.iter().map(|&o| o as u32)).collect();
+            let tuples: Vec<u32> = rows
+                .iter()
+                .flat_map(|r| r.iter().map(|&o| o as u32))
+                .collect();
             let by_position = (0..arity)
                 .map(|pos| {
-                    let pairs: Vec<(u32, u32)> = rows.iter().enumerate().map(|(i, r)| (r[pos] as u32, i as u32)).collect();
+                    let pairs: Vec<(u32, u32)> = rows
+                        .iter()
+                        .enumerate()
+                        .map(|(i, r)| (r[pos] as u32, i as u32))
+                        .collect();
                     Csr::from_pairs(n, &pairs)
                 })
                 .collect();
@@ -221,19 +285,33 @@ impl Instance {
                     bitset::set(&mut members, r[0] as u32);
                 }
             }
-            self.relations.push(Some(Relation { arity, rows: rows.len(), tuples, by_position, members }));
+            self.relations.push(Some(Relation {
+                arity,
+                rows: rows.len(),
+                tuples,
+                by_position,
+                members,
+            }));
         }
     }
 
-    fn radix(&self, sets: impl Iterator<Item = usize>) -> Result<(Vec<u32>, u64), InstantiateError> {
+    fn radix(
+        &self,
+        sets: impl Iterator<Item = usize>,
+    ) -> Result<(Vec<u32>, u64), InstantiateError> {
         let mut stride = Vec::new();
         let mut size = 1u64;
         for set in sets {
-            stride.push(u32::try_from(size).map_err(|_| InstantiateError::TooLarge("an index exceeds 32 bits".into()))?);
+            stride.push(
+                u32::try_from(size)
+                    .map_err(|_| InstantiateError::TooLarge("an index exceeds 32 bits".into()))?,
+            );
             size = size.saturating_mul(self.domains[set].len() as u64);
         }
         if size > u64::from(u32::MAX) {
-            return Err(InstantiateError::TooLarge("an index exceeds 32 bits".into()));
+            return Err(InstantiateError::TooLarge(
+                "an index exceeds 32 bits".into(),
+            ));
         }
         Ok((stride, size))
     }
@@ -246,9 +324,19 @@ impl Instance {
                 self.groups.push(None);
                 continue;
             };
-            let counted: Vec<usize> = (0..pred.args.len()).filter(|i| !fixed.contains(i)).collect();
+            let counted_positions: Vec<usize> = (0..pred.args.len())
+                .filter(|i| !fixed.contains(i))
+                .collect();
             let (fixed_stride, instances) = self.radix(fixed.iter().map(|&i| pred.args[i]))?;
-            let (counted_stride, values) = self.radix(counted.iter().map(|&i| pred.args[i]))?;
+            let (counted_stride, values) =
+                self.radix(counted_positions.iter().map(|&i| pred.args[i]))?;
+            let digits = |positions: &[usize], strides: Vec<u32>| -> Vec<Digit> {
+                positions
+                    .iter()
+                    .zip(strides)
+                    .map(|(&pos, stride)| (pos, pred.args[pos], stride))
+                    .collect()
+            };
             let width = (64 - values.saturating_sub(1).leading_zeros()).max(1);
             let mut slots = Vec::with_capacity(instances as usize);
             for _ in 0..instances {
@@ -259,10 +347,19 @@ impl Instance {
                 slots.push(Slot { word, shift });
                 shift += width;
             }
-            let mask = if width == 64 { u64::MAX } else { (1u64 << width) - 1 };
-            self.groups.push(Some(Group { fixed: fixed.to_vec(), counted, fixed_stride, counted_stride, mask, slots }));
+            let mask = if width == 64 {
+                u64::MAX
+            } else {
+                (1u64 << width) - 1
+            };
+            self.groups.push(Some(Group {
+                fixed: digits(fixed, fixed_stride),
+                counted: digits(&counted_positions, counted_stride),
+                mask,
+                slots,
+            }));
         }
-        let mut next_bit = u64::from(word + u32::from(shift > 0)) * 64;
+        let mut next_bit = u64::from(word) * 64 + u64::from(shift);
         for pred in self.spec.predicates {
             if pred.storage != Storage::Bits {
                 self.bits.push(None);
@@ -270,9 +367,14 @@ impl Instance {
             }
             let (stride, size) = self.radix(pred.args.iter().copied())?;
             if next_bit + size > MAX_STATE_BITS {
-                return Err(InstantiateError::TooLarge(format!("more than {MAX_STATE_BITS} state bits")));
+                return Err(InstantiateError::TooLarge(format!(
+                    "more than {MAX_STATE_BITS} state bits"
+                )));
             }
-            self.bits.push(Some(Bits { base: next_bit as u32, stride }));
+            self.bits.push(Some(Bits {
+                base: next_bit as u32,
+                stride,
+            }));
             next_bit += size;
         }
         self.words = bitset::words_for(next_bit as usize);
@@ -283,7 +385,8 @@ impl Instance {
         let mut base = 0u64;
         for schema in self.spec.schemas {
             self.label_base.push(base);
-            let count = (0..schema.params.len()).try_fold(1u64, |acc, _| acc.checked_mul(n.max(1) as u64));
+            let count =
+                (0..schema.params.len()).try_fold(1u64, |acc, _| acc.checked_mul(n.max(1) as u64));
             base = count
                 .and_then(|c| base.checked_add(c))
                 .ok_or_else(|| InstantiateError::TooLarge("action labels exceed 64 bits".into()))?;
@@ -291,21 +394,24 @@ impl Instance {
         Ok(())
     }
 
-    fn group_instance(&self, g: &Group, _p: usize, args: &[u32]) -> usize {
-        let set = |pos: usize| self.spec.predicates[_p].args[pos];
+    #[inline(always)]
+    fn index(&self, set: usize, object: u32) -> u32 {
+        self.index_in[set][object as usize]
+    }
+
+    #[inline(always)]
+    fn group_instance(&self, g: &Group, args: &[u32]) -> usize {
         g.fixed
             .iter()
-            .zip(&g.fixed_stride)
-            .map(|(&pos, &stride)| self.index_in[set(pos)][args[pos] as usize] as usize * stride as usize)
+            .map(|&(pos, set, stride)| (self.index(set, args[pos]) * stride) as usize)
             .sum()
     }
 
-    fn decode_fixed(&self, p: usize, g: &Group, k: usize) -> Vec<u32> {
+    fn decode_fixed(&self, g: &Group, k: usize) -> Vec<u32> {
         g.fixed
             .iter()
-            .zip(&g.fixed_stride)
-            .map(|(&pos, &stride)| {
-                let d = &self.domains[self.spec.predicates[p].args[pos]];
+            .map(|&(_, set, stride)| {
+                let d = &self.domains[set];
                 d[(k / stride as usize) % d.len()]
             })
             .collect()
@@ -327,7 +433,11 @@ impl Instance {
     }
 
     pub fn is_goal(&self, state: &[u64]) -> bool {
-        !self.goal_unreachable && self.goal.iter().all(|&(w, mask, value, positive)| (state[w] & mask == value) == positive)
+        !self.goal_unreachable
+            && self
+                .goal
+                .iter()
+                .all(|&(w, mask, value, positive)| (state[w] & mask == value) == positive)
     }
 
     pub fn goal_unreachable(&self) -> bool {
@@ -335,42 +445,46 @@ impl Instance {
     }
 
     /// The objects of type set `set`, ascending.
-    #[inline]
+    #[inline(always)]
     pub fn domain(&self, set: usize) -> &[u32] {
         &self.domains[set]
     }
 
-    #[inline]
+    #[inline(always)]
     pub fn member(&self, set: usize, object: u32) -> bool {
         self.index_in[set][object as usize] != NONE
     }
 
     /// The value of the group field of predicate `p` for the fixed arguments in `args`
     /// (positions not fixed are ignored).
-    #[inline]
+    #[inline(always)]
     pub fn read(&self, state: &[u64], p: usize, args: &[u32]) -> u32 {
         let g = self.groups[p].as_ref().expect("group predicate");
-        let slot = g.slots[self.group_instance(g, p, args)];
+        let slot = g.slots[self.group_instance(g, args)];
         ((state[slot.word as usize] >> slot.shift) & g.mask) as u32
     }
 
     /// The object at counted position `pos` of the atom a group value stands for.
-    #[inline]
+    #[inline(always)]
     pub fn counted(&self, p: usize, value: u32, pos: usize) -> u32 {
         let g = self.groups[p].as_ref().expect("group predicate");
-        let k = g.counted.iter().position(|&c| c == pos).expect("a counted position");
-        let d = &self.domains[self.spec.predicates[p].args[pos]];
-        d[(value / g.counted_stride[k]) as usize % d.len()]
+        let &(_, set, stride) = g
+            .counted
+            .iter()
+            .find(|d| d.0 == pos)
+            .expect("a counted position");
+        let d = &self.domains[set];
+        d[(value / stride) as usize % d.len()]
     }
 
     /// The group value of the atom of `p` with arguments `args` (fixed positions ignored);
     /// `None` if a counted argument is outside its position's type.
-    #[inline]
+    #[inline(always)]
     pub fn value(&self, p: usize, args: &[u32]) -> Option<u32> {
         let g = self.groups[p].as_ref().expect("group predicate");
         let mut v = 0;
-        for (&pos, &stride) in g.counted.iter().zip(&g.counted_stride) {
-            let i = self.index_in[self.spec.predicates[p].args[pos]][args[pos] as usize];
+        for &(pos, set, stride) in &g.counted {
+            let i = self.index(set, args[pos]);
             if i == NONE {
                 return None;
             }
@@ -379,21 +493,37 @@ impl Instance {
         Some(v)
     }
 
+    /// Whether the atom of group predicate `p` with arguments `args` holds in `state`.
+    #[inline(always)]
+    pub fn holds(&self, state: &[u64], p: usize, args: &[u32]) -> bool {
+        let g = self.groups[p].as_ref().expect("group predicate");
+        let slot = g.slots[self.group_instance(g, args)];
+        let current = ((state[slot.word as usize] >> slot.shift) & g.mask) as u32;
+        self.value(p, args) == Some(current)
+    }
+
+    /// Whether the `k`-th constant atom of the domain holds (see
+    /// [`DomainSpec::constant_atoms`]); its test is precomputed.
+    #[inline(always)]
+    pub fn holds_constant(&self, state: &[u64], k: usize) -> bool {
+        self.constant_tests[k].is_some_and(|(w, mask, value)| state[w] & mask == value)
+    }
+
     fn encode(&self, p: usize, args: &[u32]) -> u32 {
         self.value(p, args).expect("type-checked atom")
     }
 
     /// Makes the atom of group predicate `p` with arguments `args` the true one of its group.
-    #[inline]
+    #[inline(always)]
     pub fn write(&self, state: &mut [u64], p: usize, args: &[u32]) {
         let g = self.groups[p].as_ref().expect("group predicate");
-        let k = self.group_instance(g, p, args);
+        let k = self.group_instance(g, args);
         self.write_slot(state, p, k, self.encode(p, args));
     }
 
     /// The bit of the atom of `p` with arguments `args`; `None` if an argument is outside its
     /// position's type (no such atom exists).
-    #[inline]
+    #[inline(always)]
     pub fn bit(&self, p: usize, args: &[u32]) -> Option<u32> {
         let b = self.bits[p].as_ref().expect("bit predicate");
         let mut bit = b.base;
@@ -407,7 +537,7 @@ impl Instance {
         Some(bit)
     }
 
-    #[inline]
+    #[inline(always)]
     pub fn test(&self, state: &[u64], p: usize, args: &[u32]) -> bool {
         self.bit(p, args).is_some_and(|b| bitset::get(state, b))
     }
@@ -417,43 +547,55 @@ impl Instance {
     pub fn atom_test(&self, p: usize, args: &[u32]) -> Option<(usize, u64, u64)> {
         match self.spec.predicates[p].storage {
             Storage::Static => None,
-            Storage::Bits => self.bit(p, args).map(|b| ((b >> 6) as usize, 1u64 << (b & 63), 1u64 << (b & 63))),
+            Storage::Bits => self
+                .bit(p, args)
+                .map(|b| ((b >> 6) as usize, 1u64 << (b & 63), 1u64 << (b & 63))),
             Storage::Group { .. } => {
                 let g = self.groups[p].as_ref().expect("group predicate");
-                let slot = g.slots[self.group_instance(g, p, args)];
+                let slot = g.slots[self.group_instance(g, args)];
                 let value = u64::from(self.value(p, args)?);
-                Some((slot.word as usize, g.mask << slot.shift, value << slot.shift))
+                Some((
+                    slot.word as usize,
+                    g.mask << slot.shift,
+                    value << slot.shift,
+                ))
             }
         }
     }
 
     /// The tuples of static predicate `p` with `object` at position `pos`.
-    #[inline]
+    #[inline(always)]
     pub fn rows(&self, p: usize, pos: usize, object: u32) -> impl Iterator<Item = &[u32]> + '_ {
         let r = self.relations[p].as_ref().expect("static predicate");
-        r.by_position[pos].row(object as usize).iter().map(move |&i| r.tuple(i))
+        r.by_position[pos]
+            .row(object as usize)
+            .iter()
+            .map(move |&i| r.tuple(i))
     }
 
     /// All tuples of static predicate `p`.
-    #[inline]
+    #[inline(always)]
     pub fn all_rows(&self, p: usize) -> impl Iterator<Item = &[u32]> + '_ {
         let r = self.relations[p].as_ref().expect("static predicate");
         (0..r.rows as u32).map(move |i| r.tuple(i))
     }
 
     /// Whether the static atom of `p` with arguments `args` is true.
-    #[inline]
+    #[inline(always)]
     pub fn holds_static(&self, p: usize, args: &[u32]) -> bool {
         let r = self.relations[p].as_ref().expect("static predicate");
         match r.arity {
             0 => r.rows > 0,
             1 => bitset::get(&r.members, args[0]),
-            _ => r.by_position[0].row(args[0] as usize).iter().any(|&i| r.tuple(i) == args),
+            _ => r.by_position[0]
+                .row(args[0] as usize)
+                .iter()
+                .any(|&i| r.tuple(i) == args),
         }
     }
 
     /// The label of the ground action of `schema` with arguments `args`.
-    #[inline]
+    #[inline(always)]
     pub fn label(&self, schema: usize, args: &[u32]) -> u64 {
         let n = self.objects.len() as u64;
         let mut l = 0u64;

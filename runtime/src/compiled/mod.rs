@@ -15,7 +15,7 @@ mod instance;
 mod task;
 
 pub use gasp_compiler::analysis::layout::{Column, Scope};
-pub use instance::{InstantiateError, Instance};
+pub use instance::{Instance, InstantiateError};
 pub use task::{CompiledTask, FluentView};
 
 /// How a predicate's atoms live in a compiled state.
@@ -56,6 +56,9 @@ pub struct DomainSpec {
     pub type_sets: &'static [&'static [usize]],
     pub predicates: &'static [PredicateSpec],
     pub schemas: &'static [SchemaSpec],
+    /// Fluent atoms with constant arguments that preconditions test; instances precompute
+    /// their tests ([`Instance::holds_constant`]).
+    pub constant_atoms: &'static [(usize, &'static [u32])],
     pub layout: &'static [Column],
 }
 
@@ -65,5 +68,17 @@ pub trait CompiledDomain: 'static + Send + Sync {
 
     /// Calls `emit(label, successor)` for every applicable ground action of `state`, with the
     /// successor written into `scratch`.
-    fn successors<F: FnMut(u64, &[u64])>(inst: &Instance, state: &[u64], scratch: &mut [u64], emit: &mut F);
+    fn successors<F: FnMut(u64, &[u64])>(
+        inst: &Instance,
+        state: &[u64],
+        scratch: &mut [u64],
+        emit: &mut F,
+    );
+}
+
+/// Something to do with a compiled domain chosen at run time (the registry in the generated
+/// crate dispatches on the fingerprint, then monomorphizes `visit` for that domain).
+pub trait Visitor {
+    type Output;
+    fn visit<D: CompiledDomain>(self) -> Self::Output;
 }

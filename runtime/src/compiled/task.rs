@@ -18,7 +18,10 @@ pub struct CompiledTask<D: CompiledDomain> {
 
 impl<D: CompiledDomain> CompiledTask<D> {
     pub fn new(instance: Instance) -> CompiledTask<D> {
-        CompiledTask { instance, domain: PhantomData }
+        CompiledTask {
+            instance,
+            domain: PhantomData,
+        }
     }
 
     /// `(schema arg ...)` as in IPC plan files.
@@ -51,7 +54,9 @@ impl<D: CompiledDomain> SearchTask for CompiledTask<D> {
 
     fn applicable(&self, state: &[u64], out: &mut Vec<u64>) {
         let mut scratch = vec![0; state.len()];
-        D::successors(&self.instance, state, &mut scratch, &mut |label, _| out.push(label));
+        D::successors(&self.instance, state, &mut scratch, &mut |label, _| {
+            out.push(label)
+        });
     }
 
     /// Applies the effects of the decoded schema (deletes, then adds).
@@ -78,7 +83,9 @@ impl<D: CompiledDomain> SearchTask for CompiledTask<D> {
         }
         for a in add {
             match inst.spec.predicates[a.predicate].storage {
-                Storage::Bits => bitset::set(out, inst.bit(a.predicate, &ground(a)).expect("typed atom")),
+                Storage::Bits => {
+                    bitset::set(out, inst.bit(a.predicate, &ground(a)).expect("typed atom"))
+                }
                 Storage::Group { .. } => inst.write(out, a.predicate, &ground(a)),
                 Storage::Static => unreachable!("no schema adds a static atom"),
             }
@@ -86,7 +93,12 @@ impl<D: CompiledDomain> SearchTask for CompiledTask<D> {
     }
 
     #[inline]
-    fn for_each_successor<F: FnMut(u64, &[u64])>(&self, state: &[u64], scratch: &mut [u64], mut f: F) {
+    fn for_each_successor<F: FnMut(u64, &[u64])>(
+        &self,
+        state: &[u64],
+        scratch: &mut [u64],
+        mut f: F,
+    ) {
         D::successors(&self.instance, state, scratch, &mut f);
     }
 }
@@ -109,7 +121,8 @@ impl<H: Heuristic<ActionId>> FluentView<H> {
             .iter()
             .map(|atom| {
                 let args: Vec<u32> = atom.args.iter().map(|&a| a as u32).collect();
-                inst.atom_test(atom.predicate, &args).expect("fluent atoms of the task are typed")
+                inst.atom_test(atom.predicate, &args)
+                    .expect("fluent atoms of the task are typed")
             })
             .collect();
         let labels = (0..task.actions.len())
@@ -118,7 +131,13 @@ impl<H: Heuristic<ActionId>> FluentView<H> {
                 inst.label(task.actions.schema[a] as usize, &args)
             })
             .collect();
-        FluentView { inner, fluents, labels, bits: vec![0; task.state_words()], preferred: Vec::new() }
+        FluentView {
+            inner,
+            fluents,
+            labels,
+            bits: vec![0; task.state_words()],
+            preferred: Vec::new(),
+        }
     }
 }
 

@@ -18,7 +18,11 @@ const UNKNOWN: u32 = u32::MAX;
 type LazyEntry<A> = (u32, u64, StateId, A);
 
 /// A* with an admissible heuristic returns optimal plans.
-pub fn astar<T: SearchTask, H: Heuristic<T::Action>>(task: &T, h: &mut H, limits: Limits) -> Outcome<T::Action> {
+pub fn astar<T: SearchTask, H: Heuristic<T::Action>>(
+    task: &T,
+    h: &mut H,
+    limits: Limits,
+) -> Outcome<T::Action> {
     let clock = Clock::new(limits);
     let mut stats = Stats::default();
     let mut registry = StateRegistry::new(task.state_len());
@@ -140,7 +144,11 @@ impl GbfsConfig {
 type OpenList = BinaryHeap<Reverse<(u32, u64, StateId)>>;
 
 /// Greedy best-first search; plans are not optimal.
-pub fn gbfs<T: SearchTask, H: Heuristic<T::Action>>(task: &T, h: &mut H, config: &GbfsConfig) -> Outcome<T::Action> {
+pub fn gbfs<T: SearchTask, H: Heuristic<T::Action>>(
+    task: &T,
+    h: &mut H,
+    config: &GbfsConfig,
+) -> Outcome<T::Action> {
     match config.evaluation {
         Evaluation::Lazy => lazy_gbfs(task, h, config),
         Evaluation::Eager => eager_gbfs(task, h, config),
@@ -171,14 +179,18 @@ impl Alternation {
     }
 }
 
-
-fn lazy_gbfs<T: SearchTask, H: Heuristic<T::Action>>(task: &T, h: &mut H, config: &GbfsConfig) -> Outcome<T::Action> {
+fn lazy_gbfs<T: SearchTask, H: Heuristic<T::Action>>(
+    task: &T,
+    h: &mut H,
+    config: &GbfsConfig,
+) -> Outcome<T::Action> {
     let clock = Clock::new(config.limits);
     let mut stats = Stats::default();
     let mut registry = StateRegistry::new(task.state_len());
     let mut parents = Parents::new();
     let mut preferred: Vec<T::Action> = Vec::new();
-    let mut open: [BinaryHeap<Reverse<LazyEntry<T::Action>>>; 2] = [BinaryHeap::new(), BinaryHeap::new()];
+    let mut open: [BinaryHeap<Reverse<LazyEntry<T::Action>>>; 2] =
+        [BinaryHeap::new(), BinaryHeap::new()];
     let mut alternation = Alternation { priority: [0; 2] };
     let mut counter = 0u64;
     let want_preferred = config.preferred_operators;
@@ -244,7 +256,11 @@ fn lazy_gbfs<T: SearchTask, H: Heuristic<T::Action>>(task: &T, h: &mut H, config
     finish(status, plan, stats, &clock, &registry, extra)
 }
 
-fn eager_gbfs<T: SearchTask, H: Heuristic<T::Action>>(task: &T, h: &mut H, config: &GbfsConfig) -> Outcome<T::Action> {
+fn eager_gbfs<T: SearchTask, H: Heuristic<T::Action>>(
+    task: &T,
+    h: &mut H,
+    config: &GbfsConfig,
+) -> Outcome<T::Action> {
     let clock = Clock::new(config.limits);
     let mut stats = Stats::default();
     let mut registry = StateRegistry::new(task.state_len());

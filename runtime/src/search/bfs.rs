@@ -30,7 +30,11 @@ pub fn bfs<T: SearchTask>(task: &T, config: &BfsConfig) -> Outcome<T::Action> {
             break Status::Solved;
         }
         if next as usize == registry.count() {
-            break if goal.is_some() { Status::Solved } else { Status::Unsolvable };
+            break if goal.is_some() {
+                Status::Solved
+            } else {
+                Status::Unsolvable
+            };
         }
         if let Some(limit) = clock.exceeded(stats.expanded) {
             break limit;

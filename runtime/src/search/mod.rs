@@ -35,7 +35,12 @@ pub trait SearchTask {
 
     /// Calls `f(action, successor)` for every applicable action, in the order of
     /// [`applicable`](SearchTask::applicable); `scratch` has `state_len` words.
-    fn for_each_successor<F: FnMut(Self::Action, &[u64])>(&self, state: &[u64], scratch: &mut [u64], mut f: F) {
+    fn for_each_successor<F: FnMut(Self::Action, &[u64])>(
+        &self,
+        state: &[u64],
+        scratch: &mut [u64],
+        mut f: F,
+    ) {
         let mut actions = Vec::new();
         self.applicable(state, &mut actions);
         for a in actions {

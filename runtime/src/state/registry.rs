@@ -4,9 +4,11 @@
 //! Invariant: all states of one registry have the same number of words; a [`StateId`] indexes
 //! `words[id * len .. (id + 1) * len]`.
 //!
-//! Rationale: one flat `Vec<u64>` plus a table of `u32` ids (hashbrown's `HashTable`) costs
-//! `len * 8 + ~5` bytes a state, against a `HashMap<Vec<u64>, _>`'s extra allocation and
-//! 40-odd bytes of overhead per entry.
+//! Rationale: one flat `Vec<u64>` plus a table of (hash, id) entries (hashbrown's
+//! `HashTable`) costs `len * 8 + ~17` bytes a state, against a `HashMap<Vec<u64>, _>`'s extra
+//! allocation and 40-odd bytes of overhead per entry. Keeping the hash in the entry makes
+//! growing the table rehash nothing and lets a probe reject most slots without touching the
+//! state words.
 
 use std::hash::Hasher;
 
@@ -18,9 +20,15 @@ pub type StateId = u32;
 pub struct StateRegistry {
     len: usize,
     words: Vec<u64>,
-    table: HashTable<StateId>,
+    table: HashTable<(u64, StateId)>,
 }
 
+#[inline]
+fn same(a: &[u64], b: &[u64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x == y)
+}
+
+#[inline]
 fn hash(state: &[u64]) -> u64 {
     let mut h = FxHasher::default();
     for &w in state {
@@ -47,26 +55,27 @@ impl StateRegistry {
         debug_assert_eq!(state.len(), self.len);
         let h = hash(state);
         let (words, len) = (&self.words, self.len);
-        let slot = |id: &StateId| &words[*id as usize * len..(*id as usize + 1) * len];
-        if let Some(&id) = self.table.find(h, |id| slot(id) == state) {
+        let slot = |id: StateId| &words[id as usize * len..(id as usize + 1) * len];
+        if let Some(&(_, id)) = self
+            .table
+            .find(h, |&(eh, id)| eh == h && same(slot(id), state))
+        {
             return (id, false);
         }
         let id = self.count() as StateId;
         self.words.extend_from_slice(state);
-        let (words, len) = (&self.words, self.len);
-        self.table.insert_unique(h, id, |id| {
-            hash(&words[*id as usize * len..(*id as usize + 1) * len])
-        });
+        self.table.insert_unique(h, (h, id), |&(eh, _)| eh);
         (id, true)
     }
 
     pub fn lookup(&self, state: &[u64]) -> Option<StateId> {
         let (words, len) = (&self.words, self.len);
+        let h = hash(state);
         self.table
-            .find(hash(state), |id| {
-                &words[*id as usize * len..(*id as usize + 1) * len] == state
+            .find(h, |&(eh, id)| {
+                eh == h && same(&words[id as usize * len..(id as usize + 1) * len], state)
             })
-            .copied()
+            .map(|&(_, id)| id)
     }
 
     #[inline]
@@ -83,7 +92,8 @@ impl StateRegistry {
     }
 
     pub fn heap_bytes(&self) -> usize {
-        self.words.capacity() * 8 + self.table.capacity() * (std::mem::size_of::<StateId>() + 1)
+        self.words.capacity() * 8
+            + self.table.capacity() * (std::mem::size_of::<(u64, StateId)>() + 1)
     }
 }
 

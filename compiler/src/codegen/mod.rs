@@ -1,0 +1,285 @@
+//! The domain compiler's code generator: a checked [`Domain`] becomes one Rust module with
+//! its constant tables (`SPEC`: types, type sets, predicates with their storage, schemas, the
+//! feature layout), one specialized successor function per schema (see [`join`]) and a unit
+//! struct implementing `gasp_runtime::compiled::CompiledDomain`.
+//!
+//! The output names runtime types but this crate does not depend on the runtime; it is
+//! formatted with prettyplease and headed `// @generated`. Like prost-build, this is a plain
+//! library: `generated/build.rs` calls [`compile_domain`] for every file in `domains/`.
+//!
+//! Storage: static predicates become per-problem index tables; a fluent predicate with an
+//! exactly-one invariant ([`exactly_one_candidates`]) is packed as one integer per group, the
+//! candidate with the most fixed positions chosen; every other fluent atom is one bit.
+
+mod join;
+
+use proc_macro2::{Ident, Span, TokenStream};
+use quote::quote;
+
+use crate::analysis::fingerprint::fingerprint;
+use crate::analysis::invariants::exactly_one_candidates;
+use crate::analysis::layout::{columns, static_predicates, width, Scope};
+use crate::semantic::{Domain, TypeId};
+
+#[derive(Clone, Debug, PartialEq, Eq)]
+enum PredicateStorage {
+    Static,
+    Bits,
+    Group(Vec<usize>),
+}
+
+/// The decisions the generated code is written against.
+struct Plan<'d> {
+    domain: &'d Domain,
+    storage: Vec<PredicateStorage>,
+    type_sets: Vec<Vec<TypeId>>,
+    /// Fluent precondition atoms whose arguments are all constants.
+    constant_atoms: Vec<(usize, Vec<u32>)>,
+}
+
+impl<'d> Plan<'d> {
+    fn new(domain: &'d Domain) -> Plan<'d> {
+        let statics = static_predicates(domain);
+        let groups = exactly_one_candidates(domain);
+        let storage: Vec<PredicateStorage> = (0..domain.predicates.len())
+            .map(|p| {
+                if statics[p] {
+                    return PredicateStorage::Static;
+                }
+                match groups.iter().find(|m| m.predicate == p) {
+                    Some(m) => PredicateStorage::Group(m.fixed.clone()),
+                    None => PredicateStorage::Bits,
+                }
+            })
+            .collect();
+        let mut type_sets: Vec<Vec<TypeId>> = Vec::new();
+        let sets = domain
+            .predicates
+            .iter()
+            .flat_map(|p| p.params.iter())
+            .chain(
+                domain
+                    .schemas
+                    .iter()
+                    .flat_map(|s| s.params.iter().map(|p| &p.types)),
+            );
+        for set in sets {
+            if !type_sets.contains(set) {
+                type_sets.push(set.clone());
+            }
+        }
+        let mut constant_atoms = Vec::new();
+        for schema in &domain.schemas {
+            for lit in &schema.precondition {
+                if let crate::semantic::Literal::Atom { atom, .. } = lit {
+                    let args: Option<Vec<u32>> = atom
+                        .args
+                        .iter()
+                        .map(|t| match *t {
+                            crate::semantic::Term::Object(o) => Some(o as u32),
+                            crate::semantic::Term::Param(_) => None,
+                        })
+                        .collect();
+                    if let Some(args) =
+                        args.filter(|_| storage[atom.predicate] != PredicateStorage::Static)
+                    {
+                        if !constant_atoms.contains(&(atom.predicate, args.clone())) {
+                            constant_atoms.push((atom.predicate, args));
+                        }
+                    }
+                }
+            }
+        }
+        Plan {
+            domain,
+            storage,
+            type_sets,
+            constant_atoms,
+        }
+    }
+
+    /// The index of a constant fluent atom in `constant_atoms`.
+    fn constant_atom(&self, atom: &crate::semantic::Atom) -> Option<usize> {
+        self.constant_atoms.iter().position(|(p, args)| {
+            *p == atom.predicate
+                && args.len() == atom.args.len()
+                && args
+                    .iter()
+                    .zip(&atom.args)
+                    .all(|(&a, t)| *t == crate::semantic::Term::Object(a as usize))
+        })
+    }
+
+    fn type_set(&self, set: &[TypeId]) -> usize {
+        self.type_sets
+            .iter()
+            .position(|s| s == set)
+            .expect("every argument's type set is collected")
+    }
+}
+
+/// The Rust type name of a compiled domain: its PDDL name in CamelCase.
+pub fn type_name(domain: &Domain) -> String {
+    let mut out = String::new();
+    let mut upper = true;
+    for c in domain.name.chars() {
+        if c.is_ascii_alphanumeric() {
+            out.push(if upper { c.to_ascii_uppercase() } else { c });
+            upper = false;
+        } else {
+            upper = true;
+        }
+    }
+    if out.starts_with(|c: char| c.is_ascii_digit()) || out.is_empty() {
+        out.insert(0, 'D');
+    }
+    out
+}
+
+/// The module of `domain` as formatted Rust source. `origin` names the input file in the
+/// `@generated` header (e.g. `domains/droneworld_scan.pddl`).
+pub fn compile_domain(domain: &Domain, origin: &str) -> String {
+    let plan = Plan::new(domain);
+    let tokens = module(&plan);
+    let file: syn::File = syn::parse2(tokens).expect("the generator emits valid Rust");
+    format!(
+        "// @generated by gasp-compiler from {origin}; do not edit\n// Domain `{}`: see the domain compiler (gasp_compiler::codegen).\n\n{}",
+        domain.name,
+        prettyplease::unparse(&file)
+    )
+}
+
+fn module(plan: &Plan<'_>) -> TokenStream {
+    let domain = plan.domain;
+    let name = &domain.name;
+    let fp = fingerprint(domain);
+    let types = domain.types.iter().map(|t| &t.name);
+    let n = proc_macro2::Literal::usize_unsuffixed;
+    let type_sets = plan.type_sets.iter().map(|s| {
+        let s = s.iter().map(|&t| n(t));
+        quote!(&[#(#s),*])
+    });
+    let predicates = domain
+        .predicates
+        .iter()
+        .zip(&plan.storage)
+        .map(|(p, storage)| {
+            let pname = &p.name;
+            let args = p.params.iter().map(|s| n(plan.type_set(s)));
+            let storage = match storage {
+                PredicateStorage::Static => quote!(Storage::Static),
+                PredicateStorage::Bits => quote!(Storage::Bits),
+                PredicateStorage::Group(fixed) => {
+                    let fixed = fixed.iter().map(|&f| n(f));
+                    quote!(Storage::Group { fixed: &[#(#fixed),*] })
+                }
+            };
+            quote!(PredicateSpec { name: #pname, args: &[#(#args),*], storage: #storage })
+        });
+    let schemas = domain.schemas.iter().map(|s| {
+        let sname = &s.name;
+        let params = s.params.iter().map(|p| n(plan.type_set(&p.types)));
+        quote!(SchemaSpec { name: #sname, params: &[#(#params),*] })
+    });
+    let constant_atoms = plan.constant_atoms.iter().map(|(p, args)| {
+        let p = n(*p);
+        let args = args
+            .iter()
+            .map(|&a| proc_macro2::Literal::u32_unsuffixed(a));
+        quote!((#p, &[#(#args),*]))
+    });
+    let cols = columns(domain, &static_predicates(domain));
+    let (global_width, node_width, edge_width) = (
+        width(&cols, Scope::Global),
+        width(&cols, Scope::Node),
+        width(&cols, Scope::Edge),
+    );
+    let layout = cols.into_iter().map(|c| {
+        let scope = match c.scope {
+            Scope::Global => quote!(Scope::Global),
+            Scope::Node => quote!(Scope::Node),
+            Scope::Edge => quote!(Scope::Edge),
+        };
+        let (p, goal, source, target) = (n(c.predicate), c.goal, n(c.source), n(c.target));
+        quote!(Column { predicate: #p, scope: #scope, goal: #goal, source: #source, target: #target })
+    });
+    let functions: Vec<TokenStream> = (0..domain.schemas.len())
+        .map(|i| join::SchemaCode::new(plan, i).function())
+        .collect();
+    let calls = domain.schemas.iter().map(|s| {
+        let f = join::successor_fn_name(s);
+        quote!(#f(inst, state, scratch, emit);)
+    });
+    let ty = Ident::new(&type_name(domain), Span::call_site());
+    let doc = format!(" The compiled domain `{name}`.");
+    quote! {
+        #[allow(unused_imports)]
+        use gasp_runtime::compiled::{Column, CompiledDomain, DomainSpec, Instance, PredicateSpec, SchemaSpec, Scope, Storage};
+        #[allow(unused_imports)]
+        use gasp_runtime::state::bitset;
+
+        /// Types, predicates (with how their atoms are stored), schemas and the feature layout.
+        pub static SPEC: DomainSpec = DomainSpec {
+            name: #name,
+            fingerprint: #fp,
+            types: &[#(#types),*],
+            type_sets: &[#(#type_sets),*],
+            predicates: &[#(#predicates),*],
+            schemas: &[#(#schemas),*],
+            constant_atoms: &[#(#constant_atoms),*],
+            layout: &[#(#layout),*],
+        };
+
+        /// Global feature columns (nullary predicates; state, then goal).
+        pub const GLOBAL_WIDTH: usize = #global_width;
+        /// Node feature columns (unary predicates).
+        pub const NODE_WIDTH: usize = #node_width;
+        /// Edge types (binary predicates; each argument pair of higher arities).
+        pub const EDGE_WIDTH: usize = #edge_width;
+
+        #[doc = #doc]
+        pub struct #ty;
+
+        impl CompiledDomain for #ty {
+            fn spec() -> &'static DomainSpec {
+                &SPEC
+            }
+
+            fn successors<F: FnMut(u64, &[u64])>(inst: &Instance, state: &[u64], scratch: &mut [u64], emit: &mut F) {
+                #(#calls)*
+            }
+        }
+
+        #(#functions)*
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::compile_domain;
+    use crate::{load_domain, Source};
+
+    fn compiled(file: &str) -> String {
+        let path = format!("{}/../domains/{file}", env!("CARGO_MANIFEST_DIR"));
+        let text = std::fs::read_to_string(&path).unwrap();
+        let domain = load_domain(&Source::new(path, text)).unwrap();
+        compile_domain(&domain, &format!("domains/{file}"))
+    }
+
+    #[test]
+    fn generated_code_of_every_domain() {
+        let mut files: Vec<String> =
+            std::fs::read_dir(format!("{}/../domains", env!("CARGO_MANIFEST_DIR")))
+                .unwrap()
+                .map(|e| e.unwrap().file_name().into_string().unwrap())
+                .filter(|f| f.ends_with(".pddl"))
+                .collect();
+        files.sort();
+        assert!(files.len() >= 6, "{files:?}");
+        for file in files {
+            let source = compiled(&file);
+            syn::parse_file(&source).expect("generated code parses");
+            insta::assert_snapshot!(file.trim_end_matches(".pddl"), source);
+        }
+    }
+}
