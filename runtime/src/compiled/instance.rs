@@ -563,6 +563,55 @@ impl Instance {
         }
     }
 
+    /// Every fluent atom true in `state`, decoded from the fields and bits (for tests and
+    /// debugging; independent of the grounded task).
+    pub fn atoms(&self, state: &[u64]) -> Vec<gasp_compiler::GroundAtom> {
+        let mut out = Vec::new();
+        for (p, pred) in self.spec.predicates.iter().enumerate() {
+            match pred.storage {
+                Storage::Static => {}
+                Storage::Group { .. } => {
+                    let g = self.groups[p].as_ref().expect("group predicate");
+                    for (k, slot) in g.slots.iter().enumerate() {
+                        let value = ((state[slot.word as usize] >> slot.shift) & g.mask) as u32;
+                        let mut args = vec![0usize; pred.args.len()];
+                        for (&(pos, _, _), o) in g.fixed.iter().zip(self.decode_fixed(g, k)) {
+                            args[pos] = o as usize;
+                        }
+                        for &(pos, _, _) in &g.counted {
+                            args[pos] = self.counted(p, value, pos) as usize;
+                        }
+                        out.push(gasp_compiler::GroundAtom { predicate: p, args });
+                    }
+                }
+                Storage::Bits => {
+                    let b = self.bits[p].as_ref().expect("bit predicate");
+                    let size: u32 = pred
+                        .args
+                        .iter()
+                        .map(|&set| self.domains[set].len() as u32)
+                        .product();
+                    for i in 0..size {
+                        if bitset::get(state, b.base + i) {
+                            let args = pred
+                                .args
+                                .iter()
+                                .zip(&b.stride)
+                                .map(|(&set, &stride)| {
+                                    let d = &self.domains[set];
+                                    d[(i / stride) as usize % d.len()] as usize
+                                })
+                                .collect();
+                            out.push(gasp_compiler::GroundAtom { predicate: p, args });
+                        }
+                    }
+                }
+            }
+        }
+        out.sort();
+        out
+    }
+
     /// The tuples of static predicate `p` with `object` at position `pos`.
     #[inline(always)]
     pub fn rows(&self, p: usize, pos: usize, object: u32) -> impl Iterator<Item = &[u32]> + '_ {
