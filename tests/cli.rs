@@ -2084,3 +2084,14 @@ fn compile_prints_the_generated_module() {
         "{run:?}"
     );
 }
+
+#[test]
+fn a_closed_output_pipe_ends_quietly() {
+    let script = format!(
+        "'{GASP}' compile '{}' | head -c 10 > /dev/null",
+        p(&simple())
+    );
+    let out = Command::new("sh").arg("-c").arg(&script).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}

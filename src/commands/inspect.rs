@@ -2,6 +2,7 @@
 
 use std::time::Instant;
 
+use gasp_runtime::compiled::{Instance, Storage};
 use gasp_runtime::Task;
 use serde_json::{json, Value};
 
@@ -27,7 +28,23 @@ pub fn run(args: InspectArgs) -> Result<CommandOutcome, CliError> {
             .map(|(p, _)| format!("{}/{}", p.name, p.arity()))
             .collect()
     };
+    let compiled = super::engine::compiled_match(&domain);
+    let storage: Vec<String> = match &compiled {
+        Ok(spec) => spec
+            .predicates
+            .iter()
+            .map(|p| match p.storage {
+                Storage::Static => format!("{}:static", p.name),
+                Storage::Bits => format!("{}:bits", p.name),
+                Storage::Group { fixed } => format!("{}:packed{fixed:?}", p.name),
+            })
+            .collect(),
+        Err(_) => Vec::new(),
+    };
     let mut summary = json!({
+        "engine": if compiled.is_ok() { "compiled" } else { "interpreted" },
+        "engine_fallback": compiled.as_ref().err(),
+        "compiled_storage": storage,
         "domain": domain.name,
         "requirements": domain.requirements,
         "types": domain.types.len() - 1,
@@ -54,6 +71,21 @@ pub fn run(args: InspectArgs) -> Result<CommandOutcome, CliError> {
             "goal_reachable_in_relaxation": !task.goal_unreachable,
             "ground_s": ground_s,
         });
+        let compiled_instance = match &compiled {
+            Ok(spec) => {
+                let t = Instant::now();
+                match Instance::new(spec, &domain, &problem) {
+                    Ok(inst) => {
+                        json!({ "compiled_state_bytes": inst.state_words() * 8, "instantiate_s": t.elapsed().as_secs_f64() })
+                    }
+                    Err(e) => json!({ "engine": "interpreted", "engine_fallback": e.to_string() }),
+                }
+            }
+            Err(_) => json!({}),
+        };
+        if let (Value::Object(s), Value::Object(e)) = (&mut summary, compiled_instance) {
+            s.extend(e);
+        }
         if let (Value::Object(s), Value::Object(e)) = (&mut summary, extra) {
             s.extend(e);
         }
@@ -61,7 +93,10 @@ pub fn run(args: InspectArgs) -> Result<CommandOutcome, CliError> {
     if args.json {
         println!("{summary}");
     } else if let Value::Object(fields) = &summary {
-        for (k, v) in fields {
+        for (k, v) in fields
+            .iter()
+            .filter(|(_, v)| !v.is_null() && v.as_array().is_none_or(|a| !a.is_empty()))
+        {
             let shown = match v {
                 Value::Array(items) => items
                     .iter()

@@ -3,8 +3,9 @@
 //!
 //! The order starts from the most selective fluent atom: a packed group atom whose fixed
 //! arguments are known is one read of a state field; then static atoms with a known argument
-//! (one row of a per-problem index table); then loops over the objects of a parameter's type,
-//! preferring parameters that unlock a group read. Every literal is checked as soon as all its
+//! (one row of a per-problem index table); then loops over the true atoms of a bit predicate;
+//! then loops over the objects of a parameter's type, preferring parameters that unlock a
+//! group read. Every literal is checked as soon as all its
 //! arguments are bound.
 
 use proc_macro2::{Ident, Span, TokenStream};
@@ -249,6 +250,15 @@ impl<'a> SchemaCode<'a> {
                 }
             }
         }
+        for &i in &indices {
+            if let Some(atom) = positive(i) {
+                if *self.storage(atom) == PredicateStorage::Bits
+                    && !atom.args.iter().all(|t| self.is_bound(t))
+                {
+                    return Some(Step::BitsScan(i));
+                }
+            }
+        }
         let group_param = indices
             .iter()
             .filter_map(|&i| positive(i))
@@ -353,6 +363,24 @@ impl<'a> SchemaCode<'a> {
                 let key = num(key);
                 quote!(for row in inst.rows(#p, #key, #key_value) { #lets #rest })
             }
+            Step::BitsScan(i) => {
+                let Literal::Atom { atom, .. } = &self.schema.precondition[i] else {
+                    unreachable!("a positive atom")
+                };
+                let p = num(atom.predicate);
+                let all: Vec<usize> = (0..atom.args.len()).collect();
+                self.uses[i] = Use::Done;
+                let (lets, cond, newly) = self.bind_from(atom, &all, &|pos| {
+                    let pos = num(pos);
+                    quote!(inst.bit_arg(#p, atom, #pos))
+                });
+                let rest = guarded(cond, self.body());
+                for q in newly {
+                    self.bound[q] = false;
+                }
+                self.uses[i] = Use::Pending;
+                quote!(for atom in inst.set_bits(state, #p) { #lets #rest })
+            }
             Step::StaticAll(i) => {
                 let Literal::Atom { atom, .. } = &self.schema.precondition[i] else {
                     unreachable!("a positive atom")
@@ -428,4 +456,6 @@ enum Step {
     ReadGroup(usize),
     StaticRows(usize, usize),
     StaticAll(usize),
+    /// Loop over the true atoms of a bit predicate.
+    BitsScan(usize),
 }

@@ -73,7 +73,9 @@ struct Group {
 
 struct Bits {
     base: u32,
-    stride: Vec<u32>,
+    size: u32,
+    /// (type set, stride) of each argument position.
+    digits: Vec<(usize, u32)>,
 }
 
 pub struct Instance {
@@ -371,9 +373,11 @@ impl Instance {
                     "more than {MAX_STATE_BITS} state bits"
                 )));
             }
+            let digits = pred.args.iter().copied().zip(stride).collect();
             self.bits.push(Some(Bits {
                 base: next_bit as u32,
-                stride,
+                size: size as u32,
+                digits,
             }));
             next_bit += size;
         }
@@ -527,14 +531,53 @@ impl Instance {
     pub fn bit(&self, p: usize, args: &[u32]) -> Option<u32> {
         let b = self.bits[p].as_ref().expect("bit predicate");
         let mut bit = b.base;
-        for (pos, (&o, &stride)) in args.iter().zip(&b.stride).enumerate() {
-            let i = self.index_in[self.spec.predicates[p].args[pos]][o as usize];
+        for (&o, &(set, stride)) in args.iter().zip(&b.digits) {
+            let i = self.index(set, o);
             if i == NONE {
                 return None;
             }
             bit += i * stride;
         }
         Some(bit)
+    }
+
+    /// The true atoms of bit predicate `p` in `state`, as offsets in the predicate's block
+    /// (decode their arguments with [`bit_arg`](Instance::bit_arg)).
+    #[inline(always)]
+    pub fn set_bits<'s>(&'s self, state: &'s [u64], p: usize) -> impl Iterator<Item = u32> + 's {
+        let b = self.bits[p].as_ref().expect("bit predicate");
+        let (start, end) = (b.base as usize, (b.base + b.size) as usize);
+        let words = if start == end {
+            0..0
+        } else {
+            start / 64..(end - 1) / 64 + 1
+        };
+        words.flat_map(move |w| {
+            let mut word = state[w];
+            if w == start / 64 {
+                word &= u64::MAX << (start % 64);
+            }
+            if w == (end - 1) / 64 && end % 64 != 0 {
+                word &= u64::MAX >> (64 - end % 64);
+            }
+            std::iter::from_fn(move || {
+                if word == 0 {
+                    return None;
+                }
+                let bit = word.trailing_zeros();
+                word &= word - 1;
+                Some((w * 64 + bit as usize - start) as u32)
+            })
+        })
+    }
+
+    /// The object at position `pos` of the atom at offset `i` of bit predicate `p`'s block.
+    #[inline(always)]
+    pub fn bit_arg(&self, p: usize, i: u32, pos: usize) -> u32 {
+        let b = self.bits[p].as_ref().expect("bit predicate");
+        let (set, stride) = b.digits[pos];
+        let d = &self.domains[set];
+        d[(i / stride) as usize % d.len()]
     }
 
     #[inline(always)]
@@ -585,25 +628,11 @@ impl Instance {
                     }
                 }
                 Storage::Bits => {
-                    let b = self.bits[p].as_ref().expect("bit predicate");
-                    let size: u32 = pred
-                        .args
-                        .iter()
-                        .map(|&set| self.domains[set].len() as u32)
-                        .product();
-                    for i in 0..size {
-                        if bitset::get(state, b.base + i) {
-                            let args = pred
-                                .args
-                                .iter()
-                                .zip(&b.stride)
-                                .map(|(&set, &stride)| {
-                                    let d = &self.domains[set];
-                                    d[(i / stride) as usize % d.len()] as usize
-                                })
-                                .collect();
-                            out.push(gasp_compiler::GroundAtom { predicate: p, args });
-                        }
+                    for i in self.set_bits(state, p) {
+                        let args = (0..pred.args.len())
+                            .map(|pos| self.bit_arg(p, i, pos) as usize)
+                            .collect();
+                        out.push(gasp_compiler::GroundAtom { predicate: p, args });
                     }
                 }
             }
