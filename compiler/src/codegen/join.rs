@@ -337,8 +337,15 @@ impl<'a> SchemaCode<'a> {
                     self.bound[q] = false;
                 }
                 self.uses[i] = Use::Pending;
+                let read = match self.plan.constant_slot(atom) {
+                    Some(k) => {
+                        let k = num(k);
+                        quote!(inst.read_constant(state, #k))
+                    }
+                    None => quote!(inst.read(state, #p, #fixed_args)),
+                };
                 quote!({
-                    let #value = inst.read(state, #p, #fixed_args);
+                    let #value = #read;
                     #lets
                     #rest
                 })
@@ -418,7 +425,13 @@ impl<'a> SchemaCode<'a> {
             let p = num(atom.predicate);
             let args = self.args(atom);
             ops.extend(match self.storage(atom) {
-                PredicateStorage::Group(_) => quote!(inst.write(scratch, #p, #args);),
+                PredicateStorage::Group(_) => match self.plan.constant_slot(atom) {
+                    Some(k) => {
+                        let k = num(k);
+                        quote!(inst.write_constant(scratch, #k, #p, #args);)
+                    }
+                    None => quote!(inst.write(scratch, #p, #args);),
+                },
                 _ => quote!(if let Some(bit) = inst.bit(#p, #args) { bitset::set(scratch, bit); }),
             });
         }

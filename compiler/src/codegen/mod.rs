@@ -35,6 +35,9 @@ struct Plan<'d> {
     type_sets: Vec<Vec<TypeId>>,
     /// Fluent precondition atoms whose arguments are all constants.
     constant_atoms: Vec<(usize, Vec<u32>)>,
+    /// Group fields whose fixed arguments are constants in some read or write: (predicate,
+    /// the fixed positions' objects in argument order).
+    constant_slots: Vec<(usize, Vec<u32>)>,
 }
 
 impl<'d> Plan<'d> {
@@ -90,12 +93,41 @@ impl<'d> Plan<'d> {
                 }
             }
         }
+        let mut constant_slots = Vec::new();
+        for schema in &domain.schemas {
+            let atoms = schema
+                .precondition
+                .iter()
+                .filter_map(|l| match l {
+                    crate::semantic::Literal::Atom {
+                        atom,
+                        positive: true,
+                    } => Some(atom),
+                    _ => None,
+                })
+                .chain(&schema.add);
+            for atom in atoms {
+                if let Some(key) = slot_key(&storage, atom) {
+                    if !constant_slots.contains(&key) {
+                        constant_slots.push(key);
+                    }
+                }
+            }
+        }
         Plan {
             domain,
             storage,
             type_sets,
             constant_atoms,
+            constant_slots,
         }
+    }
+
+    /// The index of the constant group field `atom` reads or writes, if its fixed arguments
+    /// are constants.
+    fn constant_slot(&self, atom: &crate::semantic::Atom) -> Option<usize> {
+        let key = slot_key(&self.storage, atom)?;
+        self.constant_slots.iter().position(|k| *k == key)
     }
 
     /// The index of a constant fluent atom in `constant_atoms`.
@@ -116,6 +148,24 @@ impl<'d> Plan<'d> {
             .position(|s| s == set)
             .expect("every argument's type set is collected")
     }
+}
+
+/// `(predicate, fixed objects)` of a group atom whose fixed arguments are all constants.
+fn slot_key(
+    storage: &[PredicateStorage],
+    atom: &crate::semantic::Atom,
+) -> Option<(usize, Vec<u32>)> {
+    let PredicateStorage::Group(fixed) = &storage[atom.predicate] else {
+        return None;
+    };
+    let objects = fixed
+        .iter()
+        .map(|&f| match atom.args[f] {
+            crate::semantic::Term::Object(o) => Some(o as u32),
+            crate::semantic::Term::Param(_) => None,
+        })
+        .collect::<Option<Vec<u32>>>()?;
+    Some((atom.predicate, objects))
 }
 
 /// The Rust type name of a compiled domain: its PDDL name in CamelCase.
@@ -188,6 +238,13 @@ fn module(plan: &Plan<'_>) -> TokenStream {
             .map(|&a| proc_macro2::Literal::u32_unsuffixed(a));
         quote!((#p, &[#(#args),*]))
     });
+    let constant_slots = plan.constant_slots.iter().map(|(p, objects)| {
+        let p = n(*p);
+        let objects = objects
+            .iter()
+            .map(|&a| proc_macro2::Literal::u32_unsuffixed(a));
+        quote!((#p, &[#(#objects),*]))
+    });
     let cols = columns(domain, &static_predicates(domain));
     let (global_width, node_width, edge_width) = (
         width(&cols, Scope::Global),
@@ -227,6 +284,7 @@ fn module(plan: &Plan<'_>) -> TokenStream {
             predicates: &[#(#predicates),*],
             schemas: &[#(#schemas),*],
             constant_atoms: &[#(#constant_atoms),*],
+            constant_slots: &[#(#constant_slots),*],
             layout: &[#(#layout),*],
         };
 

@@ -96,6 +96,8 @@ pub struct Instance {
     /// Per schema: the first label of the schema; a label is `base + sum(arg_i * n^i)`.
     label_base: Vec<u64>,
     constant_tests: Vec<Option<(usize, u64, u64)>>,
+    /// Per constant slot of the spec: (word, shift, mask).
+    constant_slots: Vec<(usize, u32, u64)>,
     pub(super) schemas: Vec<(Vec<Atom>, Vec<Atom>)>,
 }
 
@@ -149,6 +151,7 @@ impl Instance {
             goal_unreachable: problem.goal_contradiction,
             label_base: Vec::new(),
             constant_tests: Vec::new(),
+            constant_slots: Vec::new(),
             schemas: domain
                 .schemas
                 .iter()
@@ -207,6 +210,19 @@ impl Instance {
             .constant_atoms
             .iter()
             .map(|&(p, args)| inst.atom_test(p, args))
+            .collect();
+        inst.constant_slots = spec
+            .constant_slots
+            .iter()
+            .map(|&(p, objects)| {
+                let g = inst.groups[p].as_ref().expect("group predicate");
+                let mut args = vec![0u32; spec.predicates[p].args.len()];
+                for (&(pos, _, _), &o) in g.fixed.iter().zip(objects) {
+                    args[pos] = o;
+                }
+                let slot = g.slots[inst.group_instance(g, &args)];
+                (slot.word as usize, slot.shift, g.mask)
+            })
             .collect();
         for lit in &problem.goal {
             let args: Vec<u32> = lit.atom.args.iter().map(|&a| a as u32).collect();
@@ -504,6 +520,21 @@ impl Instance {
         let slot = g.slots[self.group_instance(g, args)];
         let current = ((state[slot.word as usize] >> slot.shift) & g.mask) as u32;
         self.value(p, args) == Some(current)
+    }
+
+    /// The value of the `k`-th constant group field of the spec.
+    #[inline(always)]
+    pub fn read_constant(&self, state: &[u64], k: usize) -> u32 {
+        let (w, shift, mask) = self.constant_slots[k];
+        ((state[w] >> shift) & mask) as u32
+    }
+
+    /// [`write`](Instance::write) into the `k`-th constant group field of the spec.
+    #[inline(always)]
+    pub fn write_constant(&self, state: &mut [u64], k: usize, p: usize, args: &[u32]) {
+        let (w, shift, mask) = self.constant_slots[k];
+        let value = u64::from(self.encode(p, args));
+        state[w] = (state[w] & !(mask << shift)) | (value << shift);
     }
 
     /// Whether the `k`-th constant atom of the domain holds (see

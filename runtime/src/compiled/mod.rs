@@ -59,6 +59,9 @@ pub struct DomainSpec {
     /// Fluent atoms with constant arguments that preconditions test; instances precompute
     /// their tests ([`Instance::holds_constant`]).
     pub constant_atoms: &'static [(usize, &'static [u32])],
+    /// Group fields with constant fixed arguments, `(predicate, fixed objects)`; instances
+    /// precompute where they are ([`Instance::read_constant`]).
+    pub constant_slots: &'static [(usize, &'static [u32])],
     pub layout: &'static [Column],
 }
 
