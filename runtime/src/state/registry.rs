@@ -4,11 +4,11 @@
 //! Invariant: all states of one registry have the same number of words; a [`StateId`] indexes
 //! `words[id * len .. (id + 1) * len]`.
 //!
-//! Rationale: one flat `Vec<u64>` plus a table of (hash, id) entries (hashbrown's
-//! `HashTable`) costs `len * 8 + ~17` bytes a state, against a `HashMap<Vec<u64>, _>`'s extra
+//! Rationale: one flat `Vec<u64>` plus a table of (32-bit hash, id) entries (hashbrown's
+//! `HashTable`) costs `len * 8 + 9` bytes a state, against a `HashMap<Vec<u64>, _>`'s extra
 //! allocation and 40-odd bytes of overhead per entry. Keeping the hash in the entry makes
-//! growing the table rehash nothing and lets a probe reject most slots without touching the
-//! state words.
+//! growing the table read no state words and lets a probe reject almost every slot without
+//! touching them; the table's 64-bit hash is derived from the stored 32 bits.
 
 use std::hash::Hasher;
 
@@ -20,7 +20,7 @@ pub type StateId = u32;
 pub struct StateRegistry {
     len: usize,
     words: Vec<u64>,
-    table: HashTable<(u64, StateId)>,
+    table: HashTable<(u32, StateId)>,
 }
 
 #[inline]
@@ -28,13 +28,20 @@ fn same(a: &[u64], b: &[u64]) -> bool {
     a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x == y)
 }
 
+/// The state's 32-bit hash, as stored in the table.
 #[inline]
-fn hash(state: &[u64]) -> u64 {
+fn hash(state: &[u64]) -> u32 {
     let mut h = FxHasher::default();
     for &w in state {
         h.write_u64(w);
     }
-    h.finish()
+    (h.finish() >> 32) as u32
+}
+
+/// The table's 64-bit hash of a stored 32-bit one.
+#[inline]
+fn spread(h: u32) -> u64 {
+    u64::from(h).wrapping_mul(0x9e37_79b9_7f4a_7c15)
 }
 
 impl StateRegistry {
@@ -50,37 +57,39 @@ impl StateRegistry {
         self.len
     }
 
+    #[inline]
+    fn slot(&self, id: StateId) -> &[u64] {
+        &self.words[id as usize * self.len..(id as usize + 1) * self.len]
+    }
+
     /// The id of `state`, inserting it if new; the flag says whether it was new.
     pub fn insert(&mut self, state: &[u64]) -> (StateId, bool) {
         debug_assert_eq!(state.len(), self.len);
         let h = hash(state);
         let (words, len) = (&self.words, self.len);
-        let slot = |id: StateId| &words[id as usize * len..(id as usize + 1) * len];
-        if let Some(&(_, id)) = self
-            .table
-            .find(h, |&(eh, id)| eh == h && same(slot(id), state))
-        {
+        let found = self.table.find(spread(h), |&(eh, id)| {
+            eh == h && same(&words[id as usize * len..(id as usize + 1) * len], state)
+        });
+        if let Some(&(_, id)) = found {
             return (id, false);
         }
         let id = self.count() as StateId;
         self.words.extend_from_slice(state);
-        self.table.insert_unique(h, (h, id), |&(eh, _)| eh);
+        self.table
+            .insert_unique(spread(h), (h, id), |&(eh, _)| spread(eh));
         (id, true)
     }
 
     pub fn lookup(&self, state: &[u64]) -> Option<StateId> {
-        let (words, len) = (&self.words, self.len);
         let h = hash(state);
         self.table
-            .find(h, |&(eh, id)| {
-                eh == h && same(&words[id as usize * len..(id as usize + 1) * len], state)
-            })
+            .find(spread(h), |&(eh, id)| eh == h && same(self.slot(id), state))
             .map(|&(_, id)| id)
     }
 
     #[inline]
     pub fn get(&self, id: StateId) -> &[u64] {
-        &self.words[id as usize * self.len..(id as usize + 1) * self.len]
+        self.slot(id)
     }
 
     pub fn count(&self) -> usize {
@@ -93,7 +102,7 @@ impl StateRegistry {
 
     pub fn heap_bytes(&self) -> usize {
         self.words.capacity() * 8
-            + self.table.capacity() * (std::mem::size_of::<(u64, StateId)>() + 1)
+            + self.table.capacity() * (std::mem::size_of::<(u32, StateId)>() + 1)
     }
 }
 
@@ -119,5 +128,16 @@ mod tests {
         assert_eq!(r.insert(&[]), (0, true));
         assert_eq!(r.insert(&[]), (0, false));
         assert_eq!(r.count(), 1);
+    }
+
+    #[test]
+    fn many_states_survive_growth() {
+        let mut r = StateRegistry::new(3);
+        for i in 0..100_000u64 {
+            assert_eq!(r.insert(&[i, i * 7, 1]), (i as u32, true));
+        }
+        for i in (0..100_000u64).step_by(997) {
+            assert_eq!(r.insert(&[i, i * 7, 1]), (i as u32, false));
+        }
     }
 }
