@@ -148,7 +148,11 @@ impl<A: Copy> Parents<A> {
 
     fn set(&mut self, state: StateId, parent: StateId, action: A) {
         let i = state as usize;
-        if self.of.len() <= i {
+        if i == self.of.len() {
+            self.of.push(Some((parent, action)));
+            return;
+        }
+        if self.of.len() < i {
             self.of.resize(i + 1, None);
         }
         self.of[i] = Some((parent, action));

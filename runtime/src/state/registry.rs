@@ -19,6 +19,7 @@ pub type StateId = u32;
 
 pub struct StateRegistry {
     len: usize,
+    count: usize,
     words: Vec<u64>,
     table: HashTable<(u32, StateId)>,
 }
@@ -48,6 +49,7 @@ impl StateRegistry {
     pub fn new(state_len: usize) -> StateRegistry {
         StateRegistry {
             len: state_len,
+            count: 0,
             words: Vec::new(),
             table: HashTable::new(),
         }
@@ -73,7 +75,8 @@ impl StateRegistry {
         if let Some(&(_, id)) = found {
             return (id, false);
         }
-        let id = self.count() as StateId;
+        let id = self.count as StateId;
+        self.count += 1;
         self.words.extend_from_slice(state);
         self.table
             .insert_unique(spread(h), (h, id), |&(eh, _)| spread(eh));
@@ -93,11 +96,7 @@ impl StateRegistry {
     }
 
     pub fn count(&self) -> usize {
-        if self.len == 0 {
-            self.table.len()
-        } else {
-            self.words.len() / self.len
-        }
+        self.count
     }
 
     pub fn heap_bytes(&self) -> usize {
