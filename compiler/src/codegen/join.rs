@@ -3,7 +3,9 @@
 //!
 //! The order starts from the most selective fluent atom: a packed group atom whose fixed
 //! arguments are known is one read of a state field; then static atoms with a known argument
-//! (one row of a per-problem index table); then loops over the true atoms of a bit predicate;
+//! (one row of a per-problem index table), or, for a group atom whose value is known, the
+//! groups holding that value (the few that move, then an index of the frozen ones); then loops
+//! over the true atoms of a bit predicate;
 //! then loops over the objects of a parameter's type, preferring parameters that unlock a
 //! group read. Every literal is checked as soon as all its
 //! arguments are bound.
@@ -243,6 +245,16 @@ impl<'a> SchemaCode<'a> {
         }
         for &i in &indices {
             if let Some(atom) = positive(i) {
+                let counted_bound = (0..atom.args.len())
+                    .filter(|pos| !self.fixed(atom).contains(pos))
+                    .all(|pos| self.is_bound(&atom.args[pos]));
+                if self.plan.moving[atom.predicate].is_some() && counted_bound {
+                    return Some(Step::Frozen(i));
+                }
+            }
+        }
+        for &i in &indices {
+            if let Some(atom) = positive(i) {
                 if *self.storage(atom) == PredicateStorage::Static {
                     if let Some(pos) = atom.args.iter().position(|t| self.is_bound(t)) {
                         return Some(Step::StaticRows(i, pos));
@@ -370,6 +382,51 @@ impl<'a> SchemaCode<'a> {
                 let key = num(key);
                 quote!(for row in inst.rows(#p, #key, #key_value) { #lets #rest })
             }
+            Step::Frozen(i) => {
+                let Literal::Atom { atom, .. } = &self.schema.precondition[i] else {
+                    unreachable!("a positive atom")
+                };
+                let p = num(atom.predicate);
+                let args = self.fixed_args(atom);
+                let fixed = self.fixed(atom).to_vec();
+                self.uses[i] = Use::Done;
+                let mut branches = TokenStream::new();
+                for tuple in self.plan.moving[atom.predicate].clone().unwrap_or_default() {
+                    let k = num(self.plan.slot_of(atom.predicate, &tuple));
+                    let (lets, cond, newly) = self.bind_from(atom, &fixed, &|pos| {
+                        let o = proc_macro2::Literal::u32_unsuffixed(
+                            tuple[fixed
+                                .iter()
+                                .position(|&f| f == pos)
+                                .expect("a fixed position")],
+                        );
+                        quote!(#o)
+                    });
+                    let rest = guarded(cond, self.body());
+                    for q in newly {
+                        self.bound[q] = false;
+                    }
+                    branches.extend(
+                        quote!({ #lets if inst.read_constant(state, #k) == value { #rest } }),
+                    );
+                }
+                let (lets, cond, newly) = self.bind_from(atom, &fixed, &|pos| {
+                    let k = num(fixed
+                        .iter()
+                        .position(|&f| f == pos)
+                        .expect("a fixed position"));
+                    quote!(group[#k])
+                });
+                let rest = guarded(cond, self.body());
+                for q in newly {
+                    self.bound[q] = false;
+                }
+                self.uses[i] = Use::Pending;
+                quote!(if let Some(value) = inst.value(#p, #args) {
+                    #branches
+                    for group in inst.frozen(#p, value) { #lets #rest }
+                })
+            }
             Step::BitsScan(i) => {
                 let Literal::Atom { atom, .. } = &self.schema.precondition[i] else {
                     unreachable!("a positive atom")
@@ -471,4 +528,7 @@ enum Step {
     StaticAll(usize),
     /// Loop over the true atoms of a bit predicate.
     BitsScan(usize),
+    /// A group atom with its value known and its group not: the moving groups' fields, then
+    /// the frozen groups holding that value.
+    Frozen(usize),
 }

@@ -38,6 +38,9 @@ struct Plan<'d> {
     /// Group fields whose fixed arguments are constants in some read or write: (predicate,
     /// the fixed positions' objects in argument order).
     constant_slots: Vec<(usize, Vec<u32>)>,
+    /// Per predicate: for a group predicate whose effects all have constants at the fixed
+    /// positions, those constant tuples (the only groups that change).
+    moving: Vec<Option<Vec<Vec<u32>>>>,
 }
 
 impl<'d> Plan<'d> {
@@ -93,7 +96,7 @@ impl<'d> Plan<'d> {
                 }
             }
         }
-        let mut constant_slots = Vec::new();
+        let mut constant_slots: Vec<(usize, Vec<u32>)> = Vec::new();
         for schema in &domain.schemas {
             let atoms = schema
                 .precondition
@@ -114,13 +117,57 @@ impl<'d> Plan<'d> {
                 }
             }
         }
+        let moving: Vec<Option<Vec<Vec<u32>>>> = (0..domain.predicates.len())
+            .map(|p| {
+                let PredicateStorage::Group(fixed) = &storage[p] else {
+                    return None;
+                };
+                let mut tuples: Vec<Vec<u32>> = Vec::new();
+                for schema in &domain.schemas {
+                    for atom in schema
+                        .add
+                        .iter()
+                        .chain(&schema.delete)
+                        .filter(|a| a.predicate == p)
+                    {
+                        let tuple = fixed
+                            .iter()
+                            .map(|&f| match atom.args[f] {
+                                crate::semantic::Term::Object(o) => Some(o as u32),
+                                crate::semantic::Term::Param(_) => None,
+                            })
+                            .collect::<Option<Vec<u32>>>()?;
+                        if !tuples.contains(&tuple) {
+                            tuples.push(tuple);
+                        }
+                    }
+                }
+                Some(tuples)
+            })
+            .collect();
+        for (p, tuples) in moving.iter().enumerate() {
+            for t in tuples.iter().flatten() {
+                if !constant_slots.contains(&(p, t.clone())) {
+                    constant_slots.push((p, t.clone()));
+                }
+            }
+        }
         Plan {
             domain,
             storage,
             type_sets,
             constant_atoms,
             constant_slots,
+            moving,
         }
+    }
+
+    /// The index of the constant group field of `predicate` with fixed objects `objects`.
+    fn slot_of(&self, predicate: usize, objects: &[u32]) -> usize {
+        self.constant_slots
+            .iter()
+            .position(|(p, o)| *p == predicate && o == objects)
+            .expect("moving tuples have constant slots")
     }
 
     /// The index of the constant group field `atom` reads or writes, if its fixed arguments
@@ -209,11 +256,7 @@ fn module(plan: &Plan<'_>) -> TokenStream {
         let s = s.iter().map(|&t| n(t));
         quote!(&[#(#s),*])
     });
-    let predicates = domain
-        .predicates
-        .iter()
-        .zip(&plan.storage)
-        .map(|(p, storage)| {
+    let predicates = domain.predicates.iter().zip(&plan.storage).enumerate().map(|(p_index, (p, storage))| {
             let pname = &p.name;
             let args = p.params.iter().map(|s| n(plan.type_set(s)));
             let storage = match storage {
@@ -224,7 +267,17 @@ fn module(plan: &Plan<'_>) -> TokenStream {
                     quote!(Storage::Group { fixed: &[#(#fixed),*] })
                 }
             };
-            quote!(PredicateSpec { name: #pname, args: &[#(#args),*], storage: #storage })
+            let moving = match &plan.moving[p_index] {
+                None => quote!(None),
+                Some(tuples) => {
+                    let tuples = tuples.iter().map(|t| {
+                        let t = t.iter().map(|&o| proc_macro2::Literal::u32_unsuffixed(o));
+                        quote!(&[#(#t),*])
+                    });
+                    quote!(Some(&[#(#tuples),*]))
+                }
+            };
+            quote!(PredicateSpec { name: #pname, args: &[#(#args),*], storage: #storage, moving: #moving })
         });
     let schemas = domain.schemas.iter().map(|s| {
         let sname = &s.name;

@@ -98,6 +98,9 @@ pub struct Instance {
     constant_tests: Vec<Option<(usize, u64, u64)>>,
     /// Per constant slot of the spec: (word, shift, mask).
     constant_slots: Vec<(usize, u32, u64)>,
+    /// Per group predicate with moving groups: the initial atoms of the other (frozen)
+    /// groups as (values ascending, fixed tuples flattened in the same order).
+    frozen: Vec<Option<(Vec<u32>, Vec<u32>)>>,
     pub(super) schemas: Vec<(Vec<Atom>, Vec<Atom>)>,
 }
 
@@ -152,6 +155,7 @@ impl Instance {
             label_base: Vec::new(),
             constant_tests: Vec::new(),
             constant_slots: Vec::new(),
+            frozen: Vec::new(),
             schemas: domain
                 .schemas
                 .iter()
@@ -211,6 +215,7 @@ impl Instance {
             .iter()
             .map(|&(p, args)| inst.atom_test(p, args))
             .collect();
+        inst.frozen = inst.build_frozen(problem);
         inst.constant_slots = spec
             .constant_slots
             .iter()
@@ -251,6 +256,52 @@ impl Instance {
             }
         }
         Ok(inst)
+    }
+
+    fn build_frozen(&self, problem: &Problem) -> Vec<Option<(Vec<u32>, Vec<u32>)>> {
+        self.spec
+            .predicates
+            .iter()
+            .enumerate()
+            .map(|(p, pred)| {
+                let moving = pred.moving?;
+                let g = self.groups[p].as_ref().expect("group predicate");
+                let mut rows: Vec<(u32, Vec<u32>)> = problem
+                    .init
+                    .iter()
+                    .filter(|a| a.predicate == p)
+                    .map(|a| {
+                        let args: Vec<u32> = a.args.iter().map(|&o| o as u32).collect();
+                        let fixed: Vec<u32> =
+                            g.fixed.iter().map(|&(pos, _, _)| args[pos]).collect();
+                        (self.encode(p, &args), fixed)
+                    })
+                    .filter(|(_, fixed)| !moving.contains(&fixed.as_slice()))
+                    .collect();
+                rows.sort();
+                Some((
+                    rows.iter().map(|r| r.0).collect(),
+                    rows.into_iter().flat_map(|r| r.1).collect(),
+                ))
+            })
+            .collect()
+    }
+
+    /// The fixed tuples of the frozen groups (see [`super::PredicateSpec::moving`]) of `p` whose
+    /// atom has group value `value`.
+    #[inline(always)]
+    pub fn frozen(&self, p: usize, value: u32) -> impl Iterator<Item = &[u32]> + '_ {
+        let (values, tuples) = self.frozen[p]
+            .as_ref()
+            .expect("a predicate with moving groups");
+        let k = self.groups[p]
+            .as_ref()
+            .expect("group predicate")
+            .fixed
+            .len();
+        let lo = values.partition_point(|&v| v < value);
+        let hi = lo + values[lo..].partition_point(|&v| v == value);
+        (lo..hi).map(move |i| &tuples[i * k..(i + 1) * k])
     }
 
     fn invariant_error(&self, p: usize, args: &[u32], what: &str) -> InstantiateError {

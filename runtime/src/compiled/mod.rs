@@ -36,6 +36,10 @@ pub struct PredicateSpec {
     /// Type-set index of each argument.
     pub args: &'static [usize],
     pub storage: Storage,
+    /// For a group predicate whose effects all name constants at the fixed positions: those
+    /// fixed tuples, the only groups that ever change. Every other group keeps its initial
+    /// atom, and instances index those atoms by value ([`Instance::frozen`]).
+    pub moving: Option<&'static [&'static [u32]]>,
 }
 
 #[derive(Debug)]
