@@ -10,10 +10,7 @@
 //! growing the table read no state words and lets a probe reject almost every slot without
 //! touching them; the table's 64-bit hash is derived from the stored 32 bits.
 
-use std::hash::Hasher;
-
 use hashbrown::HashTable;
-use rustc_hash::FxHasher;
 
 pub type StateId = u32;
 
@@ -29,14 +26,22 @@ fn same(a: &[u64], b: &[u64]) -> bool {
     a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x == y)
 }
 
-/// The state's 32-bit hash, as stored in the table.
+/// The state's 32-bit hash, as stored in the table: each word xored in, multiplied and
+/// folded, then MurmurHash3's finalizer.
+///
+/// Rationale: FxHash (add, multiply) maps one-hot words to `2^b * K^m`, whose low bits are
+/// zero: states of a long bitset that differ in one bit collide by the thousand.
 #[inline]
 fn hash(state: &[u64]) -> u32 {
-    let mut h = FxHasher::default();
+    let mut h: u64 = 0x243f_6a88_85a3_08d3;
     for &w in state {
-        h.write_u64(w);
+        h = (h ^ w).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+        h ^= h >> 29;
     }
-    (h.finish() >> 32) as u32
+    h ^= h >> 33;
+    h = h.wrapping_mul(0xff51_afd7_ed55_8ccd);
+    h ^= h >> 33;
+    (h >> 32) as u32
 }
 
 /// The table's 64-bit hash of a stored 32-bit one.
@@ -107,7 +112,29 @@ impl StateRegistry {
 
 #[cfg(test)]
 mod tests {
-    use super::StateRegistry;
+    use super::{hash, spread, StateRegistry};
+
+    /// One-hot states of a long bitset (an interpreted grid task's states differ like this)
+    /// must get distinct hashes that spread over the buckets, or probes cluster.
+    #[test]
+    fn one_hot_states_hash_apart() {
+        let states: Vec<Vec<u64>> = (0..10_000u32)
+            .map(|i| {
+                let mut s = vec![0u64; 157];
+                s[(i / 64) as usize] = 1 << (i % 64);
+                s
+            })
+            .collect();
+        let hashes: std::collections::HashSet<u32> = states.iter().map(|s| hash(s)).collect();
+        let buckets: std::collections::HashSet<u64> =
+            states.iter().map(|s| spread(hash(s)) & 0x3fff).collect();
+        assert!(hashes.len() >= 9_990, "{} distinct hashes", hashes.len());
+        assert!(
+            buckets.len() >= 7_000,
+            "{} of 16384 buckets used",
+            buckets.len()
+        );
+    }
 
     #[test]
     fn distinct_states_get_consecutive_ids_and_duplicates_are_found() {
