@@ -324,15 +324,11 @@ impl<'a> SchemaCode<'a> {
                 quote!(for &#v in inst.domain(#set) { #rest })
             }
             Step::ReadGroup(i) => {
-                let Literal::Atom { atom, .. } = &self.schema.precondition[i] else {
-                    unreachable!("a positive atom")
-                };
+                let atom = self.positive_atom(i);
                 let p = num(atom.predicate);
-                let fixed_args = self.fixed_args(atom);
                 let counted: Vec<usize> = (0..atom.args.len())
                     .filter(|pos| !self.fixed(atom).contains(pos))
                     .collect();
-                self.uses[i] = Use::Done;
                 let value = Ident::new(
                     &format!(
                         "value_{}",
@@ -340,130 +336,118 @@ impl<'a> SchemaCode<'a> {
                     ),
                     Span::call_site(),
                 );
-                let (lets, cond, newly) = self.bind_from(atom, &counted, &|pos| {
-                    let pos = num(pos);
-                    quote!(inst.counted(#p, #value, #pos))
-                });
-                let rest = guarded(cond, self.body());
-                for q in newly {
-                    self.bound[q] = false;
-                }
-                self.uses[i] = Use::Pending;
                 let read = match self.plan.constant_slot(atom) {
                     Some(k) => {
                         let k = num(k);
                         quote!(inst.read_constant(state, #k))
                     }
-                    None => quote!(inst.read(state, #p, #fixed_args)),
+                    None => {
+                        let fixed_args = self.fixed_args(atom);
+                        quote!(inst.read(state, #p, #fixed_args))
+                    }
                 };
+                let rest = self.bound_body(i, atom, &counted, &|pos| {
+                    let pos = num(pos);
+                    quote!(inst.counted(#p, #value, #pos))
+                });
                 quote!({
                     let #value = #read;
-                    #lets
                     #rest
                 })
             }
             Step::StaticRows(i, key) => {
-                let Literal::Atom { atom, .. } = &self.schema.precondition[i] else {
-                    unreachable!("a positive atom")
-                };
+                let atom = self.positive_atom(i);
                 let p = num(atom.predicate);
                 let key_value = self.term(&atom.args[key]);
                 let others: Vec<usize> = (0..atom.args.len()).filter(|&pos| pos != key).collect();
-                self.uses[i] = Use::Done;
-                let (lets, cond, newly) = self.bind_from(atom, &others, &|pos| {
+                let rest = self.bound_body(i, atom, &others, &|pos| {
                     let pos = num(pos);
                     quote!(row[#pos])
                 });
-                let rest = guarded(cond, self.body());
-                for q in newly {
-                    self.bound[q] = false;
-                }
-                self.uses[i] = Use::Pending;
                 let key = num(key);
-                quote!(for row in inst.rows(#p, #key, #key_value) { #lets #rest })
+                quote!(for row in inst.rows(#p, #key, #key_value) { #rest })
             }
             Step::Frozen(i) => {
-                let Literal::Atom { atom, .. } = &self.schema.precondition[i] else {
-                    unreachable!("a positive atom")
-                };
+                let atom = self.positive_atom(i);
                 let p = num(atom.predicate);
                 let args = self.fixed_args(atom);
                 let fixed = self.fixed(atom).to_vec();
-                self.uses[i] = Use::Done;
+                let index = |pos: usize| {
+                    fixed
+                        .iter()
+                        .position(|&f| f == pos)
+                        .expect("a fixed position")
+                };
                 let mut branches = TokenStream::new();
                 for tuple in self.plan.moving[atom.predicate].clone().unwrap_or_default() {
                     let k = num(self.plan.slot_of(atom.predicate, &tuple));
-                    let (lets, cond, newly) = self.bind_from(atom, &fixed, &|pos| {
-                        let o = proc_macro2::Literal::u32_unsuffixed(
-                            tuple[fixed
-                                .iter()
-                                .position(|&f| f == pos)
-                                .expect("a fixed position")],
-                        );
+                    let rest = self.bound_body(i, atom, &fixed, &|pos| {
+                        let o = proc_macro2::Literal::u32_unsuffixed(tuple[index(pos)]);
                         quote!(#o)
                     });
-                    let rest = guarded(cond, self.body());
-                    for q in newly {
-                        self.bound[q] = false;
-                    }
-                    branches.extend(
-                        quote!({ #lets if inst.read_constant(state, #k) == value { #rest } }),
-                    );
+                    branches.extend(quote!(if inst.read_constant(state, #k) == value { #rest }));
                 }
-                let (lets, cond, newly) = self.bind_from(atom, &fixed, &|pos| {
-                    let k = num(fixed
-                        .iter()
-                        .position(|&f| f == pos)
-                        .expect("a fixed position"));
+                let rest = self.bound_body(i, atom, &fixed, &|pos| {
+                    let k = num(index(pos));
                     quote!(group[#k])
                 });
-                let rest = guarded(cond, self.body());
-                for q in newly {
-                    self.bound[q] = false;
-                }
-                self.uses[i] = Use::Pending;
                 quote!(if let Some(value) = inst.value(#p, #args) {
                     #branches
-                    for group in inst.frozen(#p, value) { #lets #rest }
+                    for group in inst.frozen(#p, value) { #rest }
                 })
             }
             Step::BitsScan(i) => {
-                let Literal::Atom { atom, .. } = &self.schema.precondition[i] else {
-                    unreachable!("a positive atom")
-                };
+                let atom = self.positive_atom(i);
                 let p = num(atom.predicate);
                 let all: Vec<usize> = (0..atom.args.len()).collect();
-                self.uses[i] = Use::Done;
-                let (lets, cond, newly) = self.bind_from(atom, &all, &|pos| {
+                let rest = self.bound_body(i, atom, &all, &|pos| {
                     let pos = num(pos);
                     quote!(inst.bit_arg(#p, atom, #pos))
                 });
-                let rest = guarded(cond, self.body());
-                for q in newly {
-                    self.bound[q] = false;
-                }
-                self.uses[i] = Use::Pending;
-                quote!(for atom in inst.set_bits(state, #p) { #lets #rest })
+                quote!(for atom in inst.set_bits(state, #p) { #rest })
             }
             Step::StaticAll(i) => {
-                let Literal::Atom { atom, .. } = &self.schema.precondition[i] else {
-                    unreachable!("a positive atom")
-                };
+                let atom = self.positive_atom(i);
                 let p = num(atom.predicate);
                 let all: Vec<usize> = (0..atom.args.len()).collect();
-                self.uses[i] = Use::Done;
-                let (lets, cond, newly) = self.bind_from(atom, &all, &|pos| {
+                let rest = self.bound_body(i, atom, &all, &|pos| {
                     let pos = num(pos);
                     quote!(row[#pos])
                 });
-                let rest = guarded(cond, self.body());
-                for q in newly {
-                    self.bound[q] = false;
-                }
-                self.uses[i] = Use::Pending;
-                quote!(for row in inst.all_rows(#p) { #lets #rest })
+                quote!(for row in inst.all_rows(#p) { #rest })
             }
         }
+    }
+
+    /// Precondition `i`, which the planner only picks as a binding step when it is a positive
+    /// atom.
+    fn positive_atom(&self, i: usize) -> &'a Atom {
+        match &self.schema.precondition[i] {
+            Literal::Atom {
+                atom,
+                positive: true,
+            } => atom,
+            _ => unreachable!("binding steps use positive atoms"),
+        }
+    }
+
+    /// With literal `i` used and the `positions` of `atom` bound from `source`: the bindings,
+    /// their checks and the rest of the body; then both are undone for the next branch.
+    fn bound_body(
+        &mut self,
+        i: usize,
+        atom: &Atom,
+        positions: &[usize],
+        source: &dyn Fn(usize) -> TokenStream,
+    ) -> TokenStream {
+        self.uses[i] = Use::Done;
+        let (lets, cond, newly) = self.bind_from(atom, positions, source);
+        let rest = guarded(cond, self.body());
+        for q in newly {
+            self.bound[q] = false;
+        }
+        self.uses[i] = Use::Pending;
+        quote!(#lets #rest)
     }
 
     /// Writes the successor into `scratch` (deletes, then adds) and emits it.
