@@ -29,21 +29,39 @@ pub struct Report {
     pub state_words: usize,
 }
 
-fn finish<T: SearchTask>(
-    task: &T,
-    mut outcome: search::Outcome<T::Action>,
-    args: &SearchArgs,
-    text: impl Fn(T::Action) -> String,
-) -> (Status, Option<Vec<String>>, Option<usize>, Stats, f64) {
-    let found = outcome.plan.as_ref().map(Vec::len);
-    let t = Instant::now();
-    if let Some(plan) = &mut outcome.plan {
-        *plan = search::shorten(task, plan, args.shorten);
-        outcome.stats.plan_length = Some(plan.len());
+/// Shortens the plan found and names its steps: the engine-independent [`Report`].
+struct Run<'a> {
+    engine: &'static str,
+    fallback: Option<String>,
+    args: &'a SearchArgs,
+    ground_s: f64,
+}
+
+impl Run<'_> {
+    fn report<T: SearchTask>(
+        self,
+        task: &T,
+        mut outcome: search::Outcome<T::Action>,
+        text: impl Fn(T::Action) -> String,
+    ) -> Report {
+        let found_length = outcome.plan.as_ref().map(Vec::len);
+        let t = Instant::now();
+        if let Some(plan) = &mut outcome.plan {
+            *plan = search::shorten(task, plan, self.args.shorten);
+            outcome.stats.plan_length = Some(plan.len());
+        }
+        Report {
+            engine: self.engine,
+            fallback: self.fallback,
+            status: outcome.status,
+            plan: outcome.plan.map(|p| p.into_iter().map(&text).collect()),
+            found_length,
+            stats: outcome.stats,
+            ground_s: self.ground_s,
+            shorten_s: t.elapsed().as_secs_f64(),
+            state_words: task.state_len(),
+        }
     }
-    let shorten_s = t.elapsed().as_secs_f64();
-    let lines = outcome.plan.map(|p| p.into_iter().map(&text).collect());
-    (outcome.status, lines, found, outcome.stats, shorten_s)
 }
 
 fn interpreted(
@@ -62,19 +80,13 @@ fn interpreted(
         args,
         exhaust,
     )?;
-    let (status, plan, found_length, stats, shorten_s) =
-        finish(&task, outcome, args, |a| task.action_text(a));
-    Ok(Report {
+    let run = Run {
         engine: "interpreted",
         fallback,
-        status,
-        plan,
-        found_length,
-        stats,
+        args,
         ground_s,
-        shorten_s,
-        state_words: task.state_words(),
-    })
+    };
+    Ok(run.report(&task, outcome, |a| task.action_text(a)))
 }
 
 struct Compiled<'a> {
@@ -116,19 +128,13 @@ impl Visitor for Compiled<'_> {
             };
             (super::heuristic_search(&task, h, self.args)?, ground_s)
         };
-        let (status, plan, found_length, stats, shorten_s) =
-            finish(&task, outcome, self.args, |a| task.action_text(a));
-        Ok(Ok(Report {
+        let run = Run {
             engine: "compiled",
             fallback: None,
-            status,
-            plan,
-            found_length,
-            stats,
+            args: self.args,
             ground_s,
-            shorten_s,
-            state_words: task.state_len(),
-        }))
+        };
+        Ok(Ok(run.report(&task, outcome, |a| task.action_text(a))))
     }
 }
 
