@@ -15,6 +15,18 @@ use crate::state::bitset;
 use crate::task::Csr;
 
 const NONE: u32 = u32::MAX;
+
+/// Digit of a mixed-radix number: `(value / stride) % len`, without the divisions where they
+/// are no-ops (a stride of 1; the most significant digit needs no modulo).
+#[inline(always)]
+fn digit(value: u32, stride: u32, most_significant: bool, len: usize) -> usize {
+    let q = if stride == 1 { value } else { value / stride } as usize;
+    if most_significant {
+        q
+    } else {
+        q % len
+    }
+}
 /// Largest number of state bits an instance may use.
 const MAX_STATE_BITS: u64 = 1 << 26;
 
@@ -539,13 +551,18 @@ impl Instance {
     #[inline(always)]
     pub fn counted(&self, p: usize, value: u32, pos: usize) -> u32 {
         let g = self.groups[p].as_ref().expect("group predicate");
-        let &(_, set, stride) = g
+        let k = g
             .counted
             .iter()
-            .find(|d| d.0 == pos)
+            .position(|d| d.0 == pos)
             .expect("a counted position");
-        let d = &self.domains[set];
-        d[(value / stride) as usize % d.len()]
+        let (_, set, stride) = g.counted[k];
+        self.domains[set][digit(
+            value,
+            stride,
+            k + 1 == g.counted.len(),
+            self.domains[set].len(),
+        )]
     }
 
     /// The group value of the atom of `p` with arguments `args` (fixed positions ignored);
@@ -658,8 +675,12 @@ impl Instance {
     pub fn bit_arg(&self, p: usize, i: u32, pos: usize) -> u32 {
         let b = self.bits[p].as_ref().expect("bit predicate");
         let (set, stride) = b.digits[pos];
-        let d = &self.domains[set];
-        d[(i / stride) as usize % d.len()]
+        self.domains[set][digit(
+            i,
+            stride,
+            pos + 1 == b.digits.len(),
+            self.domains[set].len(),
+        )]
     }
 
     #[inline(always)]
