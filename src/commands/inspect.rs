@@ -68,6 +68,7 @@ pub fn run(args: InspectArgs) -> Result<CommandOutcome, CliError> {
             "fluent_atoms": task.num_fluents(),
             "ground_actions": task.actions.len(),
             "state_bytes": task.state_words() * 8,
+            "task_bytes": task.heap_bytes(),
             "goal_reachable_in_relaxation": !task.goal_unreachable,
             "ground_s": ground_s,
         });

@@ -133,14 +133,6 @@ impl Domain {
             .iter()
             .any(|&i| set.iter().any(|&o| self.subtype[i][o]))
     }
-
-    pub fn predicate_index(&self, name: &str) -> Option<PredicateId> {
-        self.predicates.iter().position(|p| p.name == name)
-    }
-
-    pub fn schema_index(&self, name: &str) -> Option<usize> {
-        self.schemas.iter().position(|s| s.name == name)
-    }
 }
 
 #[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -169,10 +161,6 @@ pub struct Problem {
 }
 
 impl Problem {
-    pub fn object_index(&self, name: &str) -> Option<ObjectId> {
-        self.objects.iter().position(|o| o.name == name)
-    }
-
     pub fn atom_text(&self, domain: &Domain, atom: &GroundAtom) -> String {
         let mut s = format!("({}", domain.predicates[atom.predicate].name);
         for &a in &atom.args {

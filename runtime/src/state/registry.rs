@@ -60,10 +60,6 @@ impl StateRegistry {
         }
     }
 
-    pub fn state_len(&self) -> usize {
-        self.len
-    }
-
     #[inline]
     fn slot(&self, id: StateId) -> &[u64] {
         &self.words[id as usize * self.len..(id as usize + 1) * self.len]
@@ -86,13 +82,6 @@ impl StateRegistry {
         self.table
             .insert_unique(spread(h), (h, id), |&(eh, _)| spread(eh));
         (id, true)
-    }
-
-    pub fn lookup(&self, state: &[u64]) -> Option<StateId> {
-        let h = hash(state);
-        self.table
-            .find(spread(h), |&(eh, id)| eh == h && same(self.slot(id), state))
-            .map(|&(_, id)| id)
     }
 
     #[inline]
@@ -142,10 +131,9 @@ mod tests {
         assert_eq!(r.insert(&[1, 2]), (0, true));
         assert_eq!(r.insert(&[3, 4]), (1, true));
         assert_eq!(r.insert(&[1, 2]), (0, false));
-        assert_eq!(
-            (r.get(1), r.lookup(&[3, 4]), r.lookup(&[9, 9]), r.count()),
-            (&[3, 4][..], Some(1), None, 2)
-        );
+        assert_eq!(r.get(1), &[3, 4][..]);
+        assert_eq!((r.insert(&[3, 4]), r.count()), ((1, false), 2));
+        assert_eq!((r.insert(&[9, 9]), r.count()), ((2, true), 3));
     }
 
     #[test]

@@ -154,17 +154,6 @@ impl Task {
         s
     }
 
-    pub fn fluent_text(&self, f: FluentId) -> String {
-        let atom = &self.fluents[f as usize];
-        let mut s = format!("({}", self.names.predicates[atom.predicate]);
-        for &o in &atom.args {
-            s.push(' ');
-            s.push_str(&self.names.objects[o]);
-        }
-        s.push(')');
-        s
-    }
-
     /// Bytes held by the action tables and fluent list (for memory reports).
     pub fn heap_bytes(&self) -> usize {
         let a = &self.actions;
