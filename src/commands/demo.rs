@@ -58,7 +58,8 @@ pub fn run(args: DemoArgs) -> Result<CommandOutcome, CliError> {
     };
     let found = plan.len();
     let plan = search::shorten(&task, &plan, 3);
-    let text = format_plan(&task, &plan);
+    let steps: Vec<String> = plan.iter().map(|&a| task.action_text(a)).collect();
+    let text = format_plan(&steps);
     let steps = read_plan(&domain, &problem, &Source::new("plan", text.clone()))?;
     let validation = validate(&domain, &problem, &steps);
     println!(

@@ -13,12 +13,7 @@ use crate::files;
 
 pub fn run(args: InspectArgs) -> Result<CommandOutcome, CliError> {
     let domain = files::load_domain(&args.domain)?;
-    let mut static_preds = vec![true; domain.predicates.len()];
-    for s in &domain.schemas {
-        for a in s.add.iter().chain(&s.delete) {
-            static_preds[a.predicate] = false;
-        }
-    }
+    let static_preds = domain.static_predicates();
     let name_list = |pick: bool| -> Vec<String> {
         domain
             .predicates

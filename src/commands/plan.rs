@@ -2,6 +2,7 @@
 
 use std::time::Instant;
 
+use gasp_runtime::plan::format_plan;
 use gasp_runtime::search::Status;
 use serde_json::json;
 
@@ -19,12 +20,7 @@ pub fn run(args: PlanArgs) -> Result<CommandOutcome, CliError> {
     let report = engine::solve(&domain, &problem, &args.search, false)?;
     let solved = report.status == Status::Solved;
     if let Some(plan) = &report.plan {
-        let mut text = String::new();
-        for step in plan {
-            text.push_str(step);
-            text.push('\n');
-        }
-        text.push_str(&format!("; cost = {} (unit cost)\n", plan.len()));
+        let text = format_plan(plan);
         match &args.output {
             Some(path) => files::write_atomic(path, text.as_bytes())?,
             None => print!("{text}"),

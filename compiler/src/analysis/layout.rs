@@ -60,17 +60,6 @@ pub fn width(columns: &[Column], scope: Scope) -> usize {
     columns.iter().filter(|c| c.scope == scope).count()
 }
 
-/// Static predicates of a domain: no schema adds or deletes them.
-pub fn static_predicates(domain: &Domain) -> Vec<bool> {
-    let mut s = vec![true; domain.predicates.len()];
-    for schema in &domain.schemas {
-        for a in schema.add.iter().chain(&schema.delete) {
-            s[a.predicate] = false;
-        }
-    }
-    s
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -83,7 +72,7 @@ mod tests {
             include_str!("../../../domains/droneworld_scan.pddl"),
         ))
         .unwrap();
-        let cols = columns(&d, &static_predicates(&d));
+        let cols = columns(&d, &d.static_predicates());
         let names: Vec<String> = cols
             .iter()
             .map(|c| {
@@ -129,7 +118,7 @@ mod tests {
             (:action x :parameters (?a ?b ?c) :precondition (z) :effect (r ?a ?b ?c)))",
         ))
         .unwrap();
-        let cols = columns(&d, &static_predicates(&d));
+        let cols = columns(&d, &d.static_predicates());
         let edges: Vec<(bool, usize, usize)> = cols
             .iter()
             .filter(|c| c.scope == Scope::Edge)

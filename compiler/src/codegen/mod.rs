@@ -18,7 +18,7 @@ use quote::quote;
 
 use crate::analysis::fingerprint::fingerprint;
 use crate::analysis::invariants::exactly_one_candidates;
-use crate::analysis::layout::{columns, static_predicates, width, Scope};
+use crate::analysis::layout::{columns, width, Scope};
 use crate::semantic::{Domain, TypeId};
 
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -45,7 +45,7 @@ struct Plan<'d> {
 
 impl<'d> Plan<'d> {
     fn new(domain: &'d Domain) -> Plan<'d> {
-        let statics = static_predicates(domain);
+        let statics = domain.static_predicates();
         let groups = exactly_one_candidates(domain);
         let storage: Vec<PredicateStorage> = (0..domain.predicates.len())
             .map(|p| {
@@ -298,7 +298,7 @@ fn module(plan: &Plan<'_>) -> TokenStream {
             .map(|&a| proc_macro2::Literal::u32_unsuffixed(a));
         quote!((#p, &[#(#objects),*]))
     });
-    let cols = columns(domain, &static_predicates(domain));
+    let cols = columns(domain, &domain.static_predicates());
     let (global_width, node_width, edge_width) = (
         width(&cols, Scope::Global),
         width(&cols, Scope::Node),

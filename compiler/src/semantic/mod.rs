@@ -127,6 +127,17 @@ impl Domain {
             .all(|&i| outer.iter().any(|&o| self.subtype[i][o]))
     }
 
+    /// Per predicate: static, that is no schema adds or deletes it.
+    pub fn static_predicates(&self) -> Vec<bool> {
+        let mut s = vec![true; self.predicates.len()];
+        for schema in &self.schemas {
+            for a in schema.add.iter().chain(&schema.delete) {
+                s[a.predicate] = false;
+            }
+        }
+        s
+    }
+
     /// An object whose declared types are `object_types` belongs to `set`.
     pub fn is_of(&self, object_types: &[TypeId], set: &[TypeId]) -> bool {
         object_types

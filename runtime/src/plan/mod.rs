@@ -4,15 +4,13 @@ mod validate;
 
 pub use validate::{read_plan, validate, Failure, Step, Validation};
 
-use crate::task::{ActionId, Task};
-
 /// IPC plan text: one `(action arg ...)` a line, lower case, then `; cost = N (unit cost)`.
-pub fn format_plan(task: &Task, plan: &[ActionId]) -> String {
+pub fn format_plan<S: AsRef<str>>(steps: &[S]) -> String {
     let mut out = String::new();
-    for &a in plan {
-        out.push_str(&task.action_text(a));
+    for step in steps {
+        out.push_str(step.as_ref());
         out.push('\n');
     }
-    out.push_str(&format!("; cost = {} (unit cost)\n", plan.len()));
+    out.push_str(&format!("; cost = {} (unit cost)\n", steps.len()));
     out
 }

@@ -323,12 +323,7 @@ impl Context<'_> {
 }
 
 pub fn ground(domain: &Domain, problem: &Problem) -> Task {
-    let mut static_predicates = vec![true; domain.predicates.len()];
-    for s in &domain.schemas {
-        for a in s.add.iter().chain(&s.delete) {
-            static_predicates[a.predicate] = false;
-        }
-    }
+    let static_predicates = domain.static_predicates();
     let mut ctx = Context {
         problem,
         atoms: AtomTable::new(domain, problem.objects.len()),
