@@ -64,29 +64,28 @@ impl<D: CompiledDomain> SearchTask for CompiledTask<D> {
         let inst = &self.instance;
         let (schema, args) = inst.decode(label);
         out.copy_from_slice(state);
-        let ground = |a: &Atom| -> Vec<u32> {
-            a.args
-                .iter()
-                .map(|t| match *t {
-                    Term::Param(i) => args[i],
-                    Term::Object(o) => o as u32,
-                })
-                .collect()
+        let mut buf: Vec<u32> = Vec::new();
+        let ground = |a: &Atom, buf: &mut Vec<u32>| {
+            buf.clear();
+            buf.extend(a.args.iter().map(|t| match *t {
+                Term::Param(i) => args[i],
+                Term::Object(o) => o as u32,
+            }));
         };
         let (add, delete) = &inst.schemas[schema];
         for d in delete {
             if inst.spec.predicates[d.predicate].storage == Storage::Bits {
-                if let Some(b) = inst.bit(d.predicate, &ground(d)) {
+                ground(d, &mut buf);
+                if let Some(b) = inst.bit(d.predicate, &buf) {
                     bitset::clear(out, b);
                 }
             }
         }
         for a in add {
+            ground(a, &mut buf);
             match inst.spec.predicates[a.predicate].storage {
-                Storage::Bits => {
-                    bitset::set(out, inst.bit(a.predicate, &ground(a)).expect("typed atom"))
-                }
-                Storage::Group { .. } => inst.write(out, a.predicate, &ground(a)),
+                Storage::Bits => bitset::set(out, inst.bit(a.predicate, &buf).expect("typed atom")),
+                Storage::Group { .. } => inst.write(out, a.predicate, &buf),
                 Storage::Static => unreachable!("no schema adds a static atom"),
             }
         }
