@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use common::{corpus_dirs, load, shared};
 use gasp_compiler::analysis::fingerprint::fingerprint;
 use gasp_compiler::{Domain, GroundAtom, Problem};
-use gasp_runtime::compiled::{CompiledDomain, CompiledTask, Instance, Visitor};
+use gasp_runtime::compiled::{CompiledDomain, CompiledTask, Instance, InstantiateError, Visitor};
 use gasp_runtime::search::SearchTask;
 use gasp_runtime::state::bitset;
 use gasp_runtime::Task;
@@ -234,4 +234,36 @@ fn every_corpus_domain_compiles_to_rust_that_parses() {
         compiled += 1;
     }
     assert_eq!(compiled, 33);
+}
+
+#[test]
+fn instantiation_refuses_another_domain_and_a_broken_packing() {
+    let simple = load::domain(&repo("domains/droneworld_simple.pddl")).unwrap();
+    let scan = load::domain(&repo("domains/droneworld_scan.pddl")).unwrap();
+    let text = "(define (problem p) (:domain droneworld_simple_dir)
+      (:objects drone - unit p_0_0 p_1_0 - position)
+      (:init (east-of p_1_0 p_0_0))
+      (:goal (at drone p_1_0)))";
+    let problem =
+        gasp_compiler::load_problem(&simple, &gasp_compiler::Source::new("p.pddl", text)).unwrap();
+    let spec = &gasp_generated::droneworld_scan::SPEC;
+    match Instance::new(spec, &simple, &problem) {
+        Err(InstantiateError::Mismatch {
+            domain, compiled, ..
+        }) => {
+            assert_eq!(
+                (domain.as_str(), compiled.as_str()),
+                ("droneworld_simple_dir", "droneworld_scan")
+            )
+        }
+        other => panic!("{:?}", other.err()),
+    }
+    assert_ne!(fingerprint(&simple), fingerprint(&scan));
+    let err = Instance::new(&gasp_generated::droneworld_simple::SPEC, &simple, &problem)
+        .err()
+        .expect("no `at` atom");
+    assert_eq!(
+        err.to_string(),
+        "the compiled state packing assumes exactly one `at` atom per group, but the group of (drone) has no atom in :init"
+    );
 }
