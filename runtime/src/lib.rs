@@ -3,6 +3,7 @@
 
 pub mod compiled;
 pub mod heuristics;
+pub mod nn;
 pub mod plan;
 pub mod search;
 pub mod state;

@@ -1,0 +1,1 @@
+//! Neural-network core: reverse-mode autodiff over whole nalgebra matrices.
