@@ -65,10 +65,33 @@ impl Relation {
 }
 
 /// Where a group's field for one combination of fixed arguments lives.
+///
+/// Rationale: a frozen group (see [`super::PredicateSpec::moving`]) has the same value in
+/// every state, so it takes no bits of the state; on droneworld_scan this keeps a state with
+/// four targets in one word instead of two.
 #[derive(Clone, Copy)]
-struct Slot {
-    word: u32,
-    shift: u32,
+enum Slot {
+    Field { word: u32, shift: u32 },
+    Frozen(u32),
+}
+
+impl Slot {
+    #[inline(always)]
+    fn value(self, state: &[u64], mask: u64) -> u32 {
+        match self {
+            Slot::Field { word, shift } => ((state[word as usize] >> shift) & mask) as u32,
+            Slot::Frozen(value) => value,
+        }
+    }
+
+    /// `(word, mask, value)` such that `state[word] & mask == value` iff the field holds
+    /// `v`; a frozen slot tests as a constant (word 0 always exists).
+    fn test(self, mask: u64, v: u32) -> (usize, u64, u64) {
+        match self {
+            Slot::Field { word, shift } => (word as usize, mask << shift, u64::from(v) << shift),
+            Slot::Frozen(value) => (0, 0, u64::from(value != v)),
+        }
+    }
 }
 
 /// An argument position in a mixed-radix number: (position, type set, stride).
@@ -101,6 +124,8 @@ pub struct Instance {
     groups: Vec<Option<Group>>,
     bits: Vec<Option<Bits>>,
     words: usize,
+    /// State bits in use: every higher bit of a state is zero.
+    bits_used: usize,
     init: Vec<u64>,
     /// Goal literals as (word, mask, value): `state[word] & mask == value` for each.
     goal: Vec<(usize, u64, u64, bool)>,
@@ -108,8 +133,9 @@ pub struct Instance {
     /// Per schema: the first label of the schema; a label is `base + sum(arg_i * n^i)`.
     label_base: Vec<u64>,
     constant_tests: Vec<Option<(usize, u64, u64)>>,
-    /// Per constant slot of the spec: (word, shift, mask).
-    constant_slots: Vec<(usize, u32, u64)>,
+    /// Per constant slot of the spec: (word, shift, mask, constant); the field's value is
+    /// `(state[word] >> shift) & mask | constant` (mask 0 for a frozen group).
+    constant_slots: Vec<(usize, u32, u64, u32)>,
     /// Per group predicate with moving groups: the initial atoms of the other (frozen)
     /// groups as (values ascending, fixed tuples flattened in the same order).
     frozen: Vec<Option<(Vec<u32>, Vec<u32>)>>,
@@ -161,6 +187,7 @@ impl Instance {
             groups: Vec::new(),
             bits: Vec::new(),
             words: 0,
+            bits_used: 0,
             init: Vec::new(),
             goal: Vec::new(),
             goal_unreachable: problem.goal_contradiction,
@@ -204,6 +231,10 @@ impl Instance {
                     }
                     let value = inst.encode(p, &args);
                     inst.write_slot(&mut init, p, k, value);
+                    let slot = &mut inst.groups[p].as_mut().expect("group").slots[k];
+                    if let Slot::Frozen(frozen) = slot {
+                        *frozen = value;
+                    }
                 }
             }
         }
@@ -237,8 +268,10 @@ impl Instance {
                 for (&(pos, _, _), &o) in g.fixed.iter().zip(objects) {
                     args[pos] = o;
                 }
-                let slot = g.slots[inst.group_instance(g, &args)];
-                (slot.word as usize, slot.shift, g.mask)
+                match g.slots[inst.group_instance(g, &args)] {
+                    Slot::Field { word, shift } => (word as usize, shift, g.mask, 0),
+                    Slot::Frozen(value) => (0, 0, 0, value),
+                }
             })
             .collect();
         for lit in &problem.goal {
@@ -257,13 +290,8 @@ impl Instance {
                 Storage::Group { .. } => {
                     let g = inst.groups[p].as_ref().expect("group");
                     let slot = g.slots[inst.group_instance(g, &args)];
-                    let value = u64::from(inst.encode(p, &args));
-                    inst.goal.push((
-                        slot.word as usize,
-                        g.mask << slot.shift,
-                        value << slot.shift,
-                        lit.positive,
-                    ));
+                    let (word, mask, value) = slot.test(g.mask, inst.encode(p, &args));
+                    inst.goal.push((word, mask, value, lit.positive));
                 }
             }
         }
@@ -419,13 +447,30 @@ impl Instance {
                     .collect()
             };
             let width = (64 - values.saturating_sub(1).leading_zeros()).max(1);
+            let fixed_digits = digits(fixed, fixed_stride);
+            let moving: Option<Vec<usize>> = pred.moving.map(|tuples| {
+                tuples
+                    .iter()
+                    .map(|tuple| {
+                        tuple
+                            .iter()
+                            .zip(&fixed_digits)
+                            .map(|(&o, &(_, set, stride))| self.index(set, o) * stride)
+                            .sum::<u32>() as usize
+                    })
+                    .collect()
+            });
             let mut slots = Vec::with_capacity(instances as usize);
-            for _ in 0..instances {
+            for k in 0..instances as usize {
+                if moving.as_ref().is_some_and(|m| !m.contains(&k)) {
+                    slots.push(Slot::Frozen(0));
+                    continue;
+                }
                 if shift + width > 64 {
                     word += 1;
                     shift = 0;
                 }
-                slots.push(Slot { word, shift });
+                slots.push(Slot::Field { word, shift });
                 shift += width;
             }
             let mask = if width == 64 {
@@ -434,7 +479,7 @@ impl Instance {
                 (1u64 << width) - 1
             };
             self.groups.push(Some(Group {
-                fixed: digits(fixed, fixed_stride),
+                fixed: fixed_digits,
                 counted: digits(&counted_positions, counted_stride),
                 mask,
                 slots,
@@ -460,7 +505,8 @@ impl Instance {
             }));
             next_bit += size;
         }
-        self.words = bitset::words_for(next_bit as usize);
+        self.bits_used = next_bit as usize;
+        self.words = bitset::words_for(self.bits_used).max(1);
         Ok(())
     }
 
@@ -500,15 +546,21 @@ impl Instance {
             .collect()
     }
 
+    /// Invariant: only moving groups are written after instantiation, and they are fields.
     fn write_slot(&self, state: &mut [u64], p: usize, k: usize, value: u32) {
         let g = self.groups[p].as_ref().expect("group predicate");
-        let slot = g.slots[k];
-        let w = &mut state[slot.word as usize];
-        *w = (*w & !(g.mask << slot.shift)) | (u64::from(value) << slot.shift);
+        if let Slot::Field { word, shift } = g.slots[k] {
+            let w = &mut state[word as usize];
+            *w = (*w & !(g.mask << shift)) | (u64::from(value) << shift);
+        }
     }
 
     pub fn state_words(&self) -> usize {
         self.words
+    }
+
+    pub fn state_bits(&self) -> usize {
+        self.bits_used
     }
 
     pub fn initial_state(&self) -> &[u64] {
@@ -543,8 +595,7 @@ impl Instance {
     #[inline(always)]
     pub fn read(&self, state: &[u64], p: usize, args: &[u32]) -> u32 {
         let g = self.groups[p].as_ref().expect("group predicate");
-        let slot = g.slots[self.group_instance(g, args)];
-        ((state[slot.word as usize] >> slot.shift) & g.mask) as u32
+        g.slots[self.group_instance(g, args)].value(state, g.mask)
     }
 
     /// The object at counted position `pos` of the atom a group value stands for.
@@ -585,22 +636,21 @@ impl Instance {
     #[inline(always)]
     pub fn holds(&self, state: &[u64], p: usize, args: &[u32]) -> bool {
         let g = self.groups[p].as_ref().expect("group predicate");
-        let slot = g.slots[self.group_instance(g, args)];
-        let current = ((state[slot.word as usize] >> slot.shift) & g.mask) as u32;
+        let current = g.slots[self.group_instance(g, args)].value(state, g.mask);
         self.value(p, args) == Some(current)
     }
 
     /// The value of the `k`-th constant group field of the spec.
     #[inline(always)]
     pub fn read_constant(&self, state: &[u64], k: usize) -> u32 {
-        let (w, shift, mask) = self.constant_slots[k];
-        ((state[w] >> shift) & mask) as u32
+        let (w, shift, mask, constant) = self.constant_slots[k];
+        ((state[w] >> shift) & mask) as u32 | constant
     }
 
     /// [`write`](Instance::write) into the `k`-th constant group field of the spec.
     #[inline(always)]
     pub fn write_constant(&self, state: &mut [u64], k: usize, p: usize, args: &[u32]) {
-        let (w, shift, mask) = self.constant_slots[k];
+        let (w, shift, mask, _) = self.constant_slots[k];
         let value = u64::from(self.encode(p, args));
         state[w] = (state[w] & !(mask << shift)) | (value << shift);
     }
@@ -698,13 +748,8 @@ impl Instance {
                 .map(|b| ((b >> 6) as usize, 1u64 << (b & 63), 1u64 << (b & 63))),
             Storage::Group { .. } => {
                 let g = self.groups[p].as_ref().expect("group predicate");
-                let slot = g.slots[self.group_instance(g, args)];
-                let value = u64::from(self.value(p, args)?);
-                Some((
-                    slot.word as usize,
-                    g.mask << slot.shift,
-                    value << slot.shift,
-                ))
+                let value = self.value(p, args)?;
+                Some(g.slots[self.group_instance(g, args)].test(g.mask, value))
             }
         }
     }
@@ -719,7 +764,7 @@ impl Instance {
                 Storage::Group { .. } => {
                     let g = self.groups[p].as_ref().expect("group predicate");
                     for (k, slot) in g.slots.iter().enumerate() {
-                        let value = ((state[slot.word as usize] >> slot.shift) & g.mask) as u32;
+                        let value = slot.value(state, g.mask);
                         let mut args = vec![0usize; pred.args.len()];
                         for (&(pos, _, _), o) in g.fixed.iter().zip(self.decode_fixed(g, k)) {
                             args[pos] = o as usize;

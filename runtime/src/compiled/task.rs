@@ -44,6 +44,10 @@ impl<D: CompiledDomain> SearchTask for CompiledTask<D> {
         self.instance.state_words()
     }
 
+    fn state_bits(&self) -> usize {
+        self.instance.state_bits()
+    }
+
     fn initial_state(&self) -> Vec<u64> {
         self.instance.initial_state().to_vec()
     }

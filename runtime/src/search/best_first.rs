@@ -25,7 +25,7 @@ pub fn astar<T: SearchTask, H: Heuristic<T::Action>>(
 ) -> Outcome<T::Action> {
     let clock = Clock::new(limits);
     let mut stats = Stats::default();
-    let mut registry = StateRegistry::new(task.state_len());
+    let mut registry = StateRegistry::new(task.state_len(), task.state_bits());
     let mut parents = Parents::new();
     let mut g: Vec<u32> = Vec::new();
     let mut hv: Vec<u32> = Vec::new();
@@ -186,7 +186,7 @@ fn lazy_gbfs<T: SearchTask, H: Heuristic<T::Action>>(
 ) -> Outcome<T::Action> {
     let clock = Clock::new(config.limits);
     let mut stats = Stats::default();
-    let mut registry = StateRegistry::new(task.state_len());
+    let mut registry = StateRegistry::new(task.state_len(), task.state_bits());
     let mut parents = Parents::new();
     let mut preferred: Vec<T::Action> = Vec::new();
     let mut open: [BinaryHeap<Reverse<LazyEntry<T::Action>>>; 2] =
@@ -263,7 +263,7 @@ fn eager_gbfs<T: SearchTask, H: Heuristic<T::Action>>(
 ) -> Outcome<T::Action> {
     let clock = Clock::new(config.limits);
     let mut stats = Stats::default();
-    let mut registry = StateRegistry::new(task.state_len());
+    let mut registry = StateRegistry::new(task.state_len(), task.state_bits());
     let mut parents = Parents::new();
     let mut preferred: Vec<T::Action> = Vec::new();
     let mut preferred_of: Vec<Vec<T::Action>> = Vec::new();

@@ -17,7 +17,7 @@ pub struct BfsConfig {
 pub fn bfs<T: SearchTask>(task: &T, config: &BfsConfig) -> Outcome<T::Action> {
     let clock = Clock::new(config.limits);
     let mut stats = Stats::default();
-    let mut registry = StateRegistry::new(task.state_len());
+    let mut registry = StateRegistry::new(task.state_len(), task.state_bits());
     let mut parents = Parents::new();
     let init = task.initial_state();
     registry.insert(&init);

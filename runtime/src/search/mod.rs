@@ -26,6 +26,10 @@ pub trait SearchTask {
     type Action: Copy + Ord + std::fmt::Debug;
 
     fn state_len(&self) -> usize;
+    /// How many low bits of a state can be set (the registry indexes small states directly).
+    fn state_bits(&self) -> usize {
+        self.state_len() * 64
+    }
     fn initial_state(&self) -> Vec<u64>;
     fn is_goal(&self, state: &[u64]) -> bool;
     /// Appends the actions applicable in `state`, in a deterministic order.
@@ -55,6 +59,10 @@ impl SearchTask for Task {
 
     fn state_len(&self) -> usize {
         self.state_words()
+    }
+
+    fn state_bits(&self) -> usize {
+        self.fluents.len()
     }
 
     fn initial_state(&self) -> Vec<u64> {
