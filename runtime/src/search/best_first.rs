@@ -64,10 +64,12 @@ pub fn astar<T: SearchTask, H: Heuristic<T::Action>>(
         stats.expanded += 1;
         applicable.clear();
         task.applicable(&state, &mut applicable);
+        let parent_hash = registry.hash(&state);
         for &a in &applicable {
             task.apply(&state, a, &mut succ);
             stats.generated += 1;
-            let (sid, new) = registry.insert(&succ);
+            let (sid, new) =
+                registry.insert_hashed(&succ, registry.successor_hash(parent_hash, &state, &succ));
             let s = sid as usize;
             let cost = g[i] + 1;
             if new {
@@ -311,10 +313,12 @@ fn eager_gbfs<T: SearchTask, H: Heuristic<T::Action>>(
         let helpful = std::mem::take(&mut preferred_of[id as usize]);
         applicable.clear();
         task.applicable(&state, &mut applicable);
+        let parent_hash = registry.hash(&state);
         for &a in &applicable {
             task.apply(&state, a, &mut succ);
             stats.generated += 1;
-            let (sid, new) = registry.insert(&succ);
+            let (sid, new) =
+                registry.insert_hashed(&succ, registry.successor_hash(parent_hash, &state, &succ));
             if !new {
                 continue;
             }

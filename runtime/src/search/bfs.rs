@@ -40,11 +40,12 @@ pub fn bfs<T: SearchTask>(task: &T, config: &BfsConfig) -> Outcome<T::Action> {
             break limit;
         }
         state.copy_from_slice(registry.get(next));
+        let h = registry.hash(&state);
         stats.expanded += 1;
         let parent = next;
         task.for_each_successor(&state, &mut scratch, |a, succ| {
             stats.generated += 1;
-            let (id, new) = registry.insert(succ);
+            let (id, new) = registry.insert_hashed(succ, registry.successor_hash(h, &state, succ));
             if new {
                 parents.set(id, parent, a);
                 if goal.is_none() && task.is_goal(succ) {

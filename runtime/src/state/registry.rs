@@ -41,22 +41,39 @@ fn same(a: &[u64], b: &[u64]) -> bool {
     a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x == y)
 }
 
-/// The state's 32-bit hash, as stored in the table: each word xored in, multiplied and
-/// folded, then MurmurHash3's finalizer.
-///
-/// Rationale: FxHash (add, multiply) maps one-hot words to `2^b * K^m`, whose low bits are
-/// zero: states of a long bitset that differ in one bit collide by the thousand.
+/// Word `i`'s share of a state's hash: the word keyed by its position, then MurmurHash3's
+/// 64-bit finalizer.
 #[inline]
-fn hash(state: &[u64]) -> u32 {
-    let mut h: u64 = 0x243f_6a88_85a3_08d3;
-    for &w in state {
-        h = (h ^ w).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-        h ^= h >> 29;
-    }
+fn mix(i: usize, w: u64) -> u64 {
+    let mut h = w ^ (i as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15);
     h ^= h >> 33;
     h = h.wrapping_mul(0xff51_afd7_ed55_8ccd);
     h ^= h >> 33;
-    (h >> 32) as u32
+    h = h.wrapping_mul(0xc4ce_b9fe_1a85_ec53);
+    h ^ (h >> 33)
+}
+
+/// A state's 64-bit hash: the xor of its words' [`mix`]es, so that a successor's hash follows
+/// from its parent's by re-mixing only the words that differ ([`successor_hash`]).
+///
+/// Rationale: FxHash (add, multiply) maps one-hot words to `2^b * K^m`, whose low bits are
+/// zero: states of a long bitset that differ in one bit collide by the thousand. A full
+/// finalizer per word avoids that, and the xor makes the hash incremental.
+#[inline]
+pub fn hash(state: &[u64]) -> u64 {
+    state.iter().enumerate().fold(0, |h, (i, &w)| h ^ mix(i, w))
+}
+
+/// The [`hash`] of `succ`, given `h`, the hash of `parent`: a pass of word comparisons plus
+/// two mixes per changed word, instead of a mix per word.
+#[inline]
+pub fn successor_hash(h: u64, parent: &[u64], succ: &[u64]) -> u64 {
+    parent
+        .iter()
+        .zip(succ)
+        .enumerate()
+        .filter(|(_, (p, s))| p != s)
+        .fold(h, |h, (i, (&p, &s))| h ^ mix(i, p) ^ mix(i, s))
 }
 
 /// The table's 64-bit hash of a stored 32-bit one.
@@ -82,10 +99,36 @@ impl StateRegistry {
         }
     }
 
+    /// The hash [`insert_hashed`](Self::insert_hashed) wants for `state` (no work, and 0, for
+    /// a dense index).
+    #[inline]
+    pub fn hash(&self, state: &[u64]) -> u64 {
+        match self.index {
+            Index::Dense(_) => 0,
+            Index::Hashed(_) => hash(state),
+        }
+    }
+
+    /// [`hash`](Self::hash) of `succ`, a successor of `parent` whose hash is `h`.
+    #[inline]
+    pub fn successor_hash(&self, h: u64, parent: &[u64], succ: &[u64]) -> u64 {
+        match self.index {
+            Index::Dense(_) => 0,
+            Index::Hashed(_) => successor_hash(h, parent, succ),
+        }
+    }
+
     /// The id of `state`, inserting it if new; the flag says whether it was new.
     #[inline]
     pub fn insert(&mut self, state: &[u64]) -> (StateId, bool) {
+        self.insert_hashed(state, self.hash(state))
+    }
+
+    /// [`insert`](Self::insert) with the state's [`hash`](Self::hash) already known.
+    #[inline]
+    pub fn insert_hashed(&mut self, state: &[u64], full: u64) -> (StateId, bool) {
         debug_assert_eq!(state.len(), self.len);
+        debug_assert_eq!(full, self.hash(state));
         let id = self.count as StateId;
         match &mut self.index {
             Index::Dense(ids) => {
@@ -96,7 +139,7 @@ impl StateRegistry {
                 *entry = id + 1;
             }
             Index::Hashed(table) => {
-                let h = hash(state);
+                let h = (full >> 32) as u32;
                 let (words, len) = (&self.words, self.len);
                 let found = table.find(spread(h), |&(eh, id)| {
                     eh == h && same(&words[id as usize * len..(id as usize + 1) * len], state)
@@ -134,7 +177,7 @@ impl StateRegistry {
 
 #[cfg(test)]
 mod tests {
-    use super::{hash, spread, StateRegistry};
+    use super::{hash, spread, successor_hash, StateRegistry};
 
     /// One-hot states of a long bitset (an interpreted grid task's states differ like this)
     /// must get distinct hashes that spread over the buckets, or probes cluster.
@@ -147,9 +190,12 @@ mod tests {
                 s
             })
             .collect();
-        let hashes: std::collections::HashSet<u32> = states.iter().map(|s| hash(s)).collect();
-        let buckets: std::collections::HashSet<u64> =
-            states.iter().map(|s| spread(hash(s)) & 0x3fff).collect();
+        let hashes: std::collections::HashSet<u32> =
+            states.iter().map(|s| (hash(s) >> 32) as u32).collect();
+        let buckets: std::collections::HashSet<u64> = states
+            .iter()
+            .map(|s| spread((hash(s) >> 32) as u32) & 0x3fff)
+            .collect();
         assert!(hashes.len() >= 9_990, "{} distinct hashes", hashes.len());
         assert!(
             buckets.len() >= 7_000,
@@ -210,5 +256,30 @@ mod tests {
         assert_eq!(dense, run(64));
         assert_eq!(dense.1, 50_000usize.min(65_521));
         assert_eq!(dense.0[0], (0, true));
+    }
+
+    /// A successor's incremental hash equals its full hash, whichever words changed.
+    #[test]
+    fn successor_hash_equals_full_hash() {
+        let parent: Vec<u64> = (0..157u64)
+            .map(|i| i.wrapping_mul(0x1234_5678_9abc))
+            .collect();
+        for changed in [
+            vec![],
+            vec![0],
+            vec![156],
+            vec![3, 4, 99],
+            (0..157).collect(),
+        ] {
+            let mut succ = parent.clone();
+            for &i in &changed {
+                succ[i] ^= 1 << (i % 64);
+            }
+            assert_eq!(
+                successor_hash(hash(&parent), &parent, &succ),
+                hash(&succ),
+                "{changed:?}"
+            );
+        }
     }
 }
