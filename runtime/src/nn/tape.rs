@@ -1399,3 +1399,6 @@ impl Tape<'_> {
         grads.give(self, x, Matrix::from_fn(r, c, |_, j| g[j]));
     }
 }
+
+#[cfg(test)]
+mod tests;
