@@ -2,6 +2,7 @@
 //! plans and their validation. Generic over domains: nothing here names one.
 
 pub mod compiled;
+pub mod graph;
 pub mod heuristics;
 pub mod nn;
 pub mod plan;

@@ -1,0 +1,235 @@
+//! From a problem and a state to a graph: objects are nodes, facts fill the feature columns
+//! of a [`FeatureLayout`], and goal atoms fill the goal channels.
+//!
+//! Rationale: everything that does not change from state to state (object types, static
+//! facts, goal channels, coordinates and goal offsets, and in sparse mode the edges of static
+//! and goal facts) is laid out once per problem in a [`ProblemGraph`]; encoding a state copies
+//! it and adds the fluent atoms, so a GBFS-GNN evaluation pays only for what moves.
+
+use std::collections::HashMap;
+
+use gasp_compiler::{Domain, GroundAtom, ObjectId, Problem};
+
+use super::layout::{FeatureLayout, GraphMode, TARGET_FEATURES};
+use super::spatial::{towards, Grid, GridError};
+
+/// One state's graph. Features are item-major: node `i`'s features are
+/// `node_x[i * node_width..][..node_width]`, and likewise for edges.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Graph {
+    pub nodes: usize,
+    pub node_x: Vec<f32>,
+    pub src: Vec<u32>,
+    pub dst: Vec<u32>,
+    pub edge_x: Vec<f32>,
+    pub global_x: Vec<f32>,
+}
+
+impl Graph {
+    pub fn edges(&self) -> usize {
+        self.src.len()
+    }
+}
+
+/// The state-independent part of a problem's graphs.
+#[derive(Clone, Debug)]
+pub struct ProblemGraph {
+    base: Graph,
+    /// Sparse mode: the edge of each ordered object pair that has one.
+    pairs: HashMap<(u32, u32), u32>,
+    grid: Option<Grid>,
+    static_predicates: Vec<bool>,
+}
+
+/// Most edges one graph may have (the edge index is 32 bits).
+const MAX_EDGES: usize = u32::MAX as usize;
+
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum GraphError {
+    #[error(transparent)]
+    Grid(#[from] GridError),
+    #[error("a graph of {objects} objects in full mode has {edges} edges, more than {MAX_EDGES}")]
+    TooLarge { objects: usize, edges: u128 },
+    #[error("the layout is for domain `{layout}`, not `{domain}`")]
+    WrongDomain { layout: String, domain: String },
+}
+
+impl ProblemGraph {
+    pub fn new(
+        layout: &FeatureLayout,
+        domain: &Domain,
+        problem: &Problem,
+    ) -> Result<ProblemGraph, GraphError> {
+        if layout.domain != domain.name {
+            return Err(GraphError::WrongDomain {
+                layout: layout.domain.clone(),
+                domain: domain.name.clone(),
+            });
+        }
+        let n = problem.objects.len();
+        let grid = layout
+            .spatial
+            .as_ref()
+            .map(|s| Grid::new(s, problem))
+            .transpose()?;
+        let mut base = Graph {
+            nodes: n,
+            node_x: vec![0.0; n * layout.node_width],
+            src: Vec::new(),
+            dst: Vec::new(),
+            edge_x: Vec::new(),
+            global_x: vec![0.0; layout.global_width],
+        };
+        if layout.config.mode == GraphMode::Full {
+            let edges = (n as u128) * (n as u128);
+            if edges > MAX_EDGES as u128 {
+                return Err(GraphError::TooLarge { objects: n, edges });
+            }
+            for a in 0..n as u32 {
+                for b in 0..n as u32 {
+                    base.src.push(a);
+                    base.dst.push(b);
+                }
+            }
+            base.edge_x = vec![0.0; n * n * layout.edge_width];
+        }
+        for (i, o) in problem.objects.iter().enumerate() {
+            for t in 0..layout.types {
+                if domain.is_of(&o.types, &[t]) {
+                    base.node_x[i * layout.node_width + t] = 1.0;
+                }
+            }
+        }
+        let static_predicates = domain.static_predicates();
+        let none = HashMap::new();
+        let mut pairs = HashMap::new();
+        for atom in problem
+            .init
+            .iter()
+            .filter(|a| static_predicates[a.predicate])
+        {
+            set(layout, &mut base, &none, &mut pairs, atom, 0);
+        }
+        if layout.config.goal_aware {
+            for lit in problem.goal.iter().filter(|l| l.positive) {
+                set(layout, &mut base, &none, &mut pairs, &lit.atom, 1);
+            }
+        }
+        let mut graph = ProblemGraph {
+            base,
+            pairs,
+            grid,
+            static_predicates,
+        };
+        if let (Some(grid), Some(base)) = (&graph.grid, layout.spatial_base()) {
+            let w = layout.node_width;
+            let goal = grid.goal_cell.and_then(|c| grid.coords[c]);
+            for (i, c) in grid.coords.iter().enumerate() {
+                let x = &mut graph.base.node_x[i * w + base..];
+                match c {
+                    Some((cx, cy)) => {
+                        x[0] = *cx;
+                        x[1] = *cy;
+                    }
+                    None => x[2] = 1.0,
+                }
+                if layout.config.goal_aware {
+                    x[3..7].copy_from_slice(&towards(*c, goal));
+                }
+            }
+        }
+        Ok(graph)
+    }
+
+    pub fn nodes(&self) -> usize {
+        self.base.nodes
+    }
+
+    /// The graph of the state whose true fluent atoms are `atoms` (static atoms are ignored:
+    /// they are already in).
+    pub fn encode<'a>(
+        &self,
+        layout: &FeatureLayout,
+        atoms: impl IntoIterator<Item = &'a GroundAtom>,
+    ) -> Graph {
+        let mut g = self.base.clone();
+        let mut dynamic_pairs: HashMap<(u32, u32), u32> = HashMap::new();
+        let mut targets_done: Vec<ObjectId> = Vec::new();
+        let mut target_cells: Vec<(ObjectId, ObjectId)> = Vec::new();
+        let targets = layout.spatial.as_ref().and_then(|s| s.targets.as_ref());
+        for atom in atoms {
+            if self.static_predicates[atom.predicate] {
+                continue;
+            }
+            set(layout, &mut g, &self.pairs, &mut dynamic_pairs, atom, 0);
+            if let Some(t) = targets {
+                if atom.predicate == t.predicate {
+                    targets_done.push(atom.args[t.object]);
+                }
+                if atom.predicate == t.located_by {
+                    target_cells.push((atom.args[t.located_object], atom.args[t.located_cell]));
+                }
+            }
+        }
+        if let (Some(grid), Some(base), true) =
+            (&self.grid, layout.spatial_base(), layout.config.goal_aware)
+        {
+            let w = layout.node_width;
+            for (slot, &t) in grid.targets.iter().enumerate() {
+                let done = f32::from(u8::from(targets_done.contains(&t)));
+                let cell = target_cells
+                    .iter()
+                    .find(|&&(o, _)| o == t)
+                    .and_then(|&(_, c)| grid.coords[c]);
+                let at = base + 7 + slot * TARGET_FEATURES;
+                for (i, c) in grid.coords.iter().enumerate() {
+                    let x = &mut g.node_x[i * w + at..][..TARGET_FEATURES];
+                    x[0] = done;
+                    x[1..].copy_from_slice(&towards(*c, cell));
+                }
+            }
+        }
+        g
+    }
+}
+
+/// Sets the feature of `atom` in `channel` of `graph`. In sparse mode an edge is looked up in
+/// `fixed` (the problem's edges), then in `pairs`, and added to both `graph` and `pairs` if
+/// in neither.
+fn set(
+    layout: &FeatureLayout,
+    graph: &mut Graph,
+    fixed: &HashMap<(u32, u32), u32>,
+    pairs: &mut HashMap<(u32, u32), u32>,
+    atom: &GroundAtom,
+    channel: usize,
+) {
+    let p = atom.predicate;
+    if let Some(c) = layout.global_column[p][channel] {
+        graph.global_x[c] = 1.0;
+    }
+    if let Some(c) = layout.node_column[p][channel] {
+        graph.node_x[atom.args[0] * layout.node_width + layout.types + c] = 1.0;
+    }
+    let n = graph.nodes as u32;
+    for &(c, s, t) in &layout.edge_columns[p][channel] {
+        let pair = (atom.args[s] as u32, atom.args[t] as u32);
+        let edge = match layout.config.mode {
+            GraphMode::Full => pair.0 * n + pair.1,
+            GraphMode::Sparse => match fixed.get(&pair).or_else(|| pairs.get(&pair)) {
+                Some(&e) => e,
+                None => {
+                    let e = graph.src.len() as u32;
+                    graph.src.push(pair.0);
+                    graph.dst.push(pair.1);
+                    graph
+                        .edge_x
+                        .extend(std::iter::repeat(0.0).take(layout.edge_width));
+                    pairs.insert(pair, e);
+                    e
+                }
+            },
+        };
+        graph.edge_x[edge as usize * layout.edge_width + c] = 1.0;
+    }
+}

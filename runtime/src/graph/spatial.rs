@@ -1,0 +1,360 @@
+//! The spatial sidecar of a grid domain (`domains/NAME.toml`) and the cell coordinates it
+//! derives from a problem's direction facts.
+//!
+//! A sidecar names the direction predicates (`[[step]]`: the fact `(P a b)` says that
+//! argument `to` is one step of `(dx, dy)` from argument `from`), the goal atom whose argument
+//! is the goal cell (`[goal]`) and, for multi-target domains, the goal atoms that name the
+//! targets and the atom that locates each target on a cell (`[targets]`).
+//!
+//! Invariant: coordinates come only from direction facts, never from object names. The
+//! component of the direction graph that holds the goal cell (else the first cell) is laid
+//! out; cells the facts do not reach from it get no coordinates.
+
+use std::collections::VecDeque;
+use std::sync::Arc;
+
+use gasp_compiler::{Domain, Error, ErrorKind, ObjectId, PredicateId, Problem, Source, Span};
+use serde::Deserialize;
+use toml::Spanned;
+
+/// A direction predicate, resolved against the domain.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Step {
+    pub predicate: PredicateId,
+    pub from: usize,
+    pub to: usize,
+    pub dx: i32,
+    pub dy: i32,
+}
+
+/// The goal atom whose argument `cell` is the goal cell.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GoalCell {
+    pub predicate: PredicateId,
+    pub cell: usize,
+}
+
+/// Targets: the objects at argument `object` of the goal atoms of `predicate` (the atom
+/// holding in a state is the target's "done" flag), located by `(located_by ... )` with the
+/// target at `located_object` and its cell at `located_cell`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Targets {
+    pub predicate: PredicateId,
+    pub object: usize,
+    pub located_by: PredicateId,
+    pub located_object: usize,
+    pub located_cell: usize,
+    /// Feature slots for targets; a problem with more targets is an error.
+    pub slots: usize,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpatialConfig {
+    pub steps: Vec<Step>,
+    pub goal: Option<GoalCell>,
+    pub targets: Option<Targets>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawConfig {
+    step: Vec<RawStep>,
+    goal: Option<RawGoal>,
+    targets: Option<RawTargets>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawStep {
+    predicate: Spanned<String>,
+    from: Spanned<usize>,
+    to: Spanned<usize>,
+    dx: i32,
+    dy: i32,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawGoal {
+    predicate: Spanned<String>,
+    cell: Spanned<usize>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTargets {
+    predicate: Spanned<String>,
+    object: Spanned<usize>,
+    located_by: Spanned<String>,
+    located_object: Spanned<usize>,
+    located_cell: Spanned<usize>,
+    slots: Spanned<usize>,
+}
+
+/// Most target slots a sidecar may ask for.
+const MAX_SLOTS: usize = 64;
+
+impl SpatialConfig {
+    /// Parses and checks a sidecar against `domain`: every predicate must exist and every
+    /// argument position must be within its arity.
+    pub fn parse(source: &Arc<Source>, domain: &Domain) -> Result<SpatialConfig, Error> {
+        let malformed = |span: std::ops::Range<usize>, message: String, label: &str| {
+            Error::new(
+                ErrorKind::Malformed { message },
+                source.clone(),
+                Span::new(span.start, span.end.max(span.start + 1)),
+                label,
+            )
+        };
+        let raw: RawConfig = toml::from_str(source.text()).map_err(|e| {
+            let span = e.span().unwrap_or(0..1);
+            malformed(
+                span,
+                format!("invalid sidecar: {}", e.message()),
+                "expected a sidecar entry here",
+            )
+        })?;
+        let predicate = |name: &Spanned<String>| -> Result<PredicateId, Error> {
+            domain
+                .predicates
+                .iter()
+                .position(|p| p.name == *name.get_ref())
+                .ok_or_else(|| {
+                    malformed(
+                        name.span(),
+                        format!(
+                            "unknown predicate `{}` in the sidecar of domain `{}`",
+                            name.get_ref(),
+                            domain.name
+                        ),
+                        "not a predicate of the domain",
+                    )
+                })
+        };
+        let position = |p: PredicateId, pos: &Spanned<usize>| -> Result<usize, Error> {
+            let arity = domain.predicates[p].arity();
+            if *pos.get_ref() < arity {
+                Ok(*pos.get_ref())
+            } else {
+                Err(malformed(
+                    pos.span(),
+                    format!(
+                        "argument position {} is out of range: `{}` has {arity} argument{}",
+                        pos.get_ref(),
+                        domain.predicates[p].name,
+                        if arity == 1 { "" } else { "s" }
+                    ),
+                    "expected a position from 0",
+                ))
+            }
+        };
+        let mut steps = Vec::new();
+        for s in &raw.step {
+            let p = predicate(&s.predicate)?;
+            let (from, to) = (position(p, &s.from)?, position(p, &s.to)?);
+            if from == to {
+                return Err(malformed(
+                    s.to.span(),
+                    "a step's `from` and `to` must be different arguments".into(),
+                    "same as `from`",
+                ));
+            }
+            steps.push(Step {
+                predicate: p,
+                from,
+                to,
+                dx: s.dx,
+                dy: s.dy,
+            });
+        }
+        let goal = raw
+            .goal
+            .as_ref()
+            .map(|g| -> Result<GoalCell, Error> {
+                let p = predicate(&g.predicate)?;
+                Ok(GoalCell {
+                    predicate: p,
+                    cell: position(p, &g.cell)?,
+                })
+            })
+            .transpose()?;
+        let targets = raw
+            .targets
+            .as_ref()
+            .map(|t| -> Result<Targets, Error> {
+                let p = predicate(&t.predicate)?;
+                let l = predicate(&t.located_by)?;
+                let slots = *t.slots.get_ref();
+                if slots == 0 || slots > MAX_SLOTS {
+                    return Err(malformed(
+                        t.slots.span(),
+                        format!("`slots` must be between 1 and {MAX_SLOTS}"),
+                        "out of range",
+                    ));
+                }
+                Ok(Targets {
+                    predicate: p,
+                    object: position(p, &t.object)?,
+                    located_by: l,
+                    located_object: position(l, &t.located_object)?,
+                    located_cell: position(l, &t.located_cell)?,
+                    slots,
+                })
+            })
+            .transpose()?;
+        Ok(SpatialConfig {
+            steps,
+            goal,
+            targets,
+        })
+    }
+}
+
+/// Why a problem cannot be laid out on a grid.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum GridError {
+    #[error("the direction facts place cell `{cell}` at two different coordinates")]
+    Inconsistent { cell: String },
+    #[error("the goal names {count} goal cells; the goal-aware features need at most one")]
+    ManyGoalCells { count: usize },
+    #[error("the problem has {count} targets, but the domain's sidecar has {slots} target slots")]
+    TooManyTargets { count: usize, slots: usize },
+}
+
+/// Normalized coordinates of a problem's cells.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Grid {
+    /// Per object: `(x, y)` scaled by the grid's larger side, or `None` for an object the
+    /// direction facts do not place.
+    pub coords: Vec<Option<(f32, f32)>>,
+    /// The larger side of the laid-out component, in cells.
+    pub side: usize,
+    pub goal_cell: Option<ObjectId>,
+    /// The target objects, ordered by their initial cell (row, then column), then by id.
+    pub targets: Vec<ObjectId>,
+}
+
+impl Grid {
+    pub fn new(config: &SpatialConfig, problem: &Problem) -> Result<Grid, GridError> {
+        let n = problem.objects.len();
+        let mut adjacent: Vec<Vec<(ObjectId, i32, i32)>> = vec![Vec::new(); n];
+        let mut is_cell = vec![false; n];
+        for atom in &problem.init {
+            for s in config
+                .steps
+                .iter()
+                .filter(|s| s.predicate == atom.predicate)
+            {
+                let (a, b) = (atom.args[s.from], atom.args[s.to]);
+                adjacent[a].push((b, s.dx, s.dy));
+                adjacent[b].push((a, -s.dx, -s.dy));
+                is_cell[a] = true;
+                is_cell[b] = true;
+            }
+        }
+        let goal_cells: Vec<ObjectId> = config.goal.as_ref().map_or(Vec::new(), |g| {
+            let mut cells: Vec<ObjectId> = problem
+                .goal
+                .iter()
+                .filter(|l| l.positive && l.atom.predicate == g.predicate)
+                .map(|l| l.atom.args[g.cell])
+                .collect();
+            cells.dedup();
+            cells
+        });
+        if goal_cells.len() > 1 {
+            return Err(GridError::ManyGoalCells {
+                count: goal_cells.len(),
+            });
+        }
+        let goal_cell = goal_cells.first().copied();
+        let anchor = goal_cell
+            .filter(|&c| is_cell[c])
+            .or_else(|| is_cell.iter().position(|&c| c));
+        let mut raw: Vec<Option<(i64, i64)>> = vec![None; n];
+        if let Some(anchor) = anchor {
+            raw[anchor] = Some((0, 0));
+            let mut queue = VecDeque::from([anchor]);
+            while let Some(c) = queue.pop_front() {
+                let (x, y) = raw[c].expect("queued cells are placed");
+                for &(d, dx, dy) in &adjacent[c] {
+                    let at = (x + i64::from(dx), y + i64::from(dy));
+                    match raw[d] {
+                        None => {
+                            raw[d] = Some(at);
+                            queue.push_back(d);
+                        }
+                        Some(p) if p != at => {
+                            return Err(GridError::Inconsistent {
+                                cell: problem.objects[d].name.clone(),
+                            })
+                        }
+                        Some(_) => {}
+                    }
+                }
+            }
+        }
+        let placed = || raw.iter().flatten();
+        let (min_x, max_x) = (
+            placed().map(|p| p.0).min().unwrap_or(0),
+            placed().map(|p| p.0).max().unwrap_or(0),
+        );
+        let (min_y, max_y) = (
+            placed().map(|p| p.1).min().unwrap_or(0),
+            placed().map(|p| p.1).max().unwrap_or(0),
+        );
+        let side = (max_x - min_x + 1).max(max_y - min_y + 1).max(1) as usize;
+        let scale = side as f32;
+        let coords: Vec<Option<(f32, f32)>> = raw
+            .iter()
+            .map(|p| p.map(|(x, y)| ((x - min_x) as f32 / scale, (y - min_y) as f32 / scale)))
+            .collect();
+        let targets = match &config.targets {
+            None => Vec::new(),
+            Some(t) => {
+                let mut targets: Vec<ObjectId> = problem
+                    .goal
+                    .iter()
+                    .filter(|l| l.atom.predicate == t.predicate)
+                    .map(|l| l.atom.args[t.object])
+                    .collect();
+                targets.sort_unstable();
+                targets.dedup();
+                if targets.len() > t.slots {
+                    return Err(GridError::TooManyTargets {
+                        count: targets.len(),
+                        slots: t.slots,
+                    });
+                }
+                let cell_of = |o: ObjectId| {
+                    problem
+                        .init
+                        .iter()
+                        .find(|a| a.predicate == t.located_by && a.args[t.located_object] == o)
+                        .and_then(|a| raw[a.args[t.located_cell]])
+                };
+                targets.sort_by_key(|&o| (cell_of(o).map(|(x, y)| (y, x)), o));
+                targets
+            }
+        };
+        Ok(Grid {
+            coords,
+            side,
+            goal_cell,
+            targets,
+        })
+    }
+}
+
+/// The paper's spatial descriptors of a node at `from` towards `to`: the offset
+/// `(dx, dy)`, the Euclidean distance and the angle in radians (all zeros if either end has
+/// no coordinates).
+pub fn towards(from: Option<(f32, f32)>, to: Option<(f32, f32)>) -> [f32; 4] {
+    match (from, to) {
+        (Some((x, y)), Some((tx, ty))) => {
+            let (dx, dy) = (tx - x, ty - y);
+            [dx, dy, (dx * dx + dy * dy).sqrt(), dy.atan2(dx)]
+        }
+        _ => [0.0; 4],
+    }
+}

@@ -1,0 +1,364 @@
+use std::f32::consts::FRAC_PI_4;
+use std::sync::Arc;
+
+use gasp_compiler::{load_domain, load_problem, Domain, Problem, Source};
+
+use super::*;
+
+const SIMPLE: &str = include_str!("../../../domains/droneworld_simple.pddl");
+const SIMPLE_SIDECAR: &str = include_str!("../../../domains/droneworld_simple.toml");
+const SCAN: &str = include_str!("../../../domains/droneworld_scan.pddl");
+const SCAN_SIDECAR: &str = include_str!("../../../domains/droneworld_scan.toml");
+
+/// A 3x2 grid whose cell p_2_1 is an obstacle (in no adjacency fact); the drone starts at
+/// p_0_0 and must reach p_2_0.
+const SIMPLE_3X2: &str = "(define (problem g) (:domain droneworld_simple_dir)
+  (:objects drone - unit p_0_0 p_1_0 p_2_0 p_0_1 p_1_1 p_2_1 - position)
+  (:init (at drone p_0_0)
+    (north-of p_0_1 p_0_0) (south-of p_0_0 p_0_1) (north-of p_1_1 p_1_0) (south-of p_1_0 p_1_1)
+    (east-of p_1_0 p_0_0) (west-of p_0_0 p_1_0) (east-of p_2_0 p_1_0) (west-of p_1_0 p_2_0)
+    (east-of p_1_1 p_0_1) (west-of p_0_1 p_1_1))
+  (:goal (at drone p_2_0)))";
+
+fn load(domain: &str, problem: &str) -> (Domain, Problem) {
+    let d = load_domain(&Source::new("d.pddl", domain)).unwrap();
+    let p = load_problem(&d, &Source::new("p.pddl", problem)).unwrap();
+    (d, p)
+}
+
+fn layout(d: &Domain, sidecar: Option<&str>, config: GraphConfig) -> FeatureLayout {
+    let spatial = sidecar.map(|s| SpatialConfig::parse(&Source::new("d.toml", s), d).unwrap());
+    FeatureLayout::new(d, None, spatial, config)
+}
+
+/// The graph of the initial state.
+fn initial(l: &FeatureLayout, d: &Domain, p: &Problem) -> Graph {
+    ProblemGraph::new(l, d, p).unwrap().encode(l, &p.init)
+}
+
+/// Checks named node features of named objects.
+fn check_nodes(l: &FeatureLayout, p: &Problem, g: &Graph, expected: &[(&str, &str, f32)]) {
+    for &(object, feature, value) in expected {
+        let i = p.objects.iter().position(|o| o.name == object).unwrap();
+        let f = l.feature_names()[0]
+            .iter()
+            .position(|n| n == feature)
+            .unwrap();
+        let found = g.node_x[i * l.node_width + f];
+        assert!(
+            (found - value).abs() < 1e-6,
+            "{object} {feature}: {found}, expected {value}"
+        );
+    }
+}
+
+/// The edges as (source, target, names of the features set).
+fn edges(l: &FeatureLayout, p: &Problem, g: &Graph) -> Vec<(String, String, Vec<String>)> {
+    let mut out: Vec<_> = (0..g.edges())
+        .map(|e| {
+            let names = (0..l.edge_width)
+                .filter(|&c| g.edge_x[e * l.edge_width + c] != 0.0)
+                .map(|c| l.feature_names()[1][c].clone())
+                .collect();
+            (
+                p.objects[g.src[e] as usize].name.clone(),
+                p.objects[g.dst[e] as usize].name.clone(),
+                names,
+            )
+        })
+        .filter(|(_, _, names): &(String, String, Vec<String>)| !names.is_empty())
+        .collect();
+    out.sort();
+    out
+}
+
+#[test]
+fn droneworld_simple_layout_names_every_feature() {
+    let (d, _) = load(SIMPLE, SIMPLE_3X2);
+    let l = layout(&d, Some(SIMPLE_SIDECAR), GraphConfig::default());
+    assert_eq!(
+        l.feature_names()[0],
+        [
+            "type:object",
+            "type:unit",
+            "type:position",
+            "x",
+            "y",
+            "no-coordinates",
+            "goal:dx",
+            "goal:dy",
+            "goal:distance",
+            "goal:angle"
+        ]
+    );
+    assert_eq!(
+        l.feature_names()[1],
+        [
+            "at[0->1]",
+            "north-of[0->1]",
+            "south-of[0->1]",
+            "east-of[0->1]",
+            "west-of[0->1]",
+            "goal:at[0->1]"
+        ]
+    );
+    assert!(l.feature_names()[2].is_empty());
+    let plain = layout(
+        &d,
+        Some(SIMPLE_SIDECAR),
+        GraphConfig {
+            goal_aware: false,
+            ..GraphConfig::default()
+        },
+    );
+    assert_eq!(plain.node_width, 6);
+    assert_eq!(plain.edge_width, 5);
+}
+
+#[test]
+fn goal_aware_node_features_follow_the_direction_facts() {
+    let (d, p) = load(SIMPLE, SIMPLE_3X2);
+    let l = layout(&d, Some(SIMPLE_SIDECAR), GraphConfig::default());
+    let g = initial(&l, &d, &p);
+    let third = 1.0 / 3.0;
+    check_nodes(
+        &l,
+        &p,
+        &g,
+        &[
+            ("p_0_0", "x", 0.0),
+            ("p_0_0", "y", 0.0),
+            ("p_0_0", "type:position", 1.0),
+            ("p_0_0", "type:unit", 0.0),
+            ("p_0_0", "goal:dx", 2.0 * third),
+            ("p_0_0", "goal:dy", 0.0),
+            ("p_0_0", "goal:distance", 2.0 * third),
+            ("p_0_0", "goal:angle", 0.0),
+            ("p_1_1", "x", third),
+            ("p_1_1", "y", third),
+            ("p_1_1", "goal:dx", third),
+            ("p_1_1", "goal:dy", -third),
+            ("p_1_1", "goal:distance", 2f32.sqrt() * third),
+            ("p_1_1", "goal:angle", -FRAC_PI_4),
+            ("p_2_0", "goal:distance", 0.0),
+            ("p_2_0", "no-coordinates", 0.0),
+            ("p_2_1", "no-coordinates", 1.0),
+            ("p_2_1", "goal:dx", 0.0),
+            ("p_2_1", "goal:distance", 0.0),
+            ("drone", "no-coordinates", 1.0),
+            ("drone", "type:unit", 1.0),
+            ("drone", "type:object", 1.0),
+        ],
+    );
+}
+
+#[test]
+fn sparse_edges_are_the_facts_and_full_edges_every_pair() {
+    let (d, p) = load(SIMPLE, SIMPLE_3X2);
+    let l = layout(&d, Some(SIMPLE_SIDECAR), GraphConfig::default());
+    let g = initial(&l, &d, &p);
+    assert_eq!(
+        g.edges(),
+        12,
+        "10 direction facts, the drone's cell, the goal cell"
+    );
+    let e = edges(&l, &p, &g);
+    assert!(e.contains(&("drone".into(), "p_0_0".into(), vec!["at[0->1]".into()])));
+    assert!(e.contains(&("drone".into(), "p_2_0".into(), vec!["goal:at[0->1]".into()])));
+    assert!(e.contains(&(
+        "p_0_1".into(),
+        "p_0_0".into(),
+        vec!["north-of[0->1]".into()]
+    )));
+
+    let full = layout(
+        &d,
+        Some(SIMPLE_SIDECAR),
+        GraphConfig {
+            mode: GraphMode::Full,
+            goal_aware: true,
+        },
+    );
+    let fg = initial(&full, &d, &p);
+    assert_eq!(fg.edges(), 7 * 7);
+    assert_eq!(
+        edges(&full, &p, &fg),
+        e,
+        "the same facts on the dense graph"
+    );
+    assert_eq!(fg.node_x, g.node_x);
+}
+
+#[test]
+fn a_state_at_the_goal_cell_shares_the_goal_edge() {
+    let (d, p) = load(SIMPLE, SIMPLE_3X2);
+    let l = layout(&d, Some(SIMPLE_SIDECAR), GraphConfig::default());
+    let pg = ProblemGraph::new(&l, &d, &p).unwrap();
+    let mut state = p.init.clone();
+    state[0].args[1] = p.objects.iter().position(|o| o.name == "p_2_0").unwrap();
+    let g = pg.encode(&l, &state);
+    assert_eq!(g.edges(), 11);
+    assert!(edges(&l, &p, &g).contains(&(
+        "drone".into(),
+        "p_2_0".into(),
+        vec!["at[0->1]".into(), "goal:at[0->1]".into()]
+    )));
+}
+
+/// A 3x1 corridor with two targets; t2's cell comes first in row-major order.
+const SCAN_3X1: &str = "(define (problem s) (:domain droneworld_scan)
+  (:objects t1 t2 - unit p_0_0 p_1_0 p_2_0 - position)
+  (:init (at drone p_0_0) (drone-to east) (safe-at p_0_0)
+    (adjacent-east p_0_0 p_1_0) (adjacent-west p_1_0 p_0_0)
+    (adjacent-east p_1_0 p_2_0) (adjacent-west p_2_0 p_1_0)
+    (at t1 p_2_0) (at t2 p_1_0) (scanned t1))
+  (:goal (and (scanned t1) (scanned t2) (at drone p_0_0))))";
+
+#[test]
+fn targets_are_ordered_by_cell_and_carry_their_scanned_flag() {
+    let (d, p) = load(SCAN, SCAN_3X1);
+    let l = layout(&d, Some(SCAN_SIDECAR), GraphConfig::default());
+    assert_eq!(l.node_width, 4 + 5 + 3 + 4 + 4 * 5);
+    let g = initial(&l, &d, &p);
+    let third = 1.0 / 3.0;
+    check_nodes(
+        &l,
+        &p,
+        &g,
+        &[
+            ("p_0_0", "target0:done", 0.0),
+            ("p_0_0", "target0:dx", third),
+            ("p_0_0", "target1:done", 1.0),
+            ("p_0_0", "target1:dx", 2.0 * third),
+            ("p_0_0", "target1:distance", 2.0 * third),
+            ("p_2_0", "target1:dx", 0.0),
+            ("p_2_0", "target0:angle", std::f32::consts::PI),
+            ("drone", "target1:done", 1.0),
+            ("drone", "target1:dx", 0.0),
+            ("p_1_0", "target2:done", 0.0),
+            ("p_1_0", "drone-to", 0.0),
+            ("east", "drone-to", 1.0),
+            ("t1", "goal:scanned", 1.0),
+            ("t1", "scanned", 1.0),
+            ("t2", "scanned", 0.0),
+            ("p_0_0", "safe-at", 1.0),
+            ("p_1_0", "safe-at", 0.0),
+        ],
+    );
+}
+
+#[test]
+fn grid_errors_are_reported() {
+    let (d, _) = load(SIMPLE, SIMPLE_3X2);
+    let l = layout(&d, Some(SIMPLE_SIDECAR), GraphConfig::default());
+    let check = |problem: &str, expected: GraphError| {
+        let p = load_problem(&d, &Source::new("p.pddl", problem)).unwrap();
+        assert_eq!(ProblemGraph::new(&l, &d, &p).unwrap_err(), expected);
+    };
+    check(
+        "(define (problem g) (:domain droneworld_simple_dir)
+          (:objects drone - unit a b c - position)
+          (:init (at drone a) (north-of b a) (north-of c b) (north-of c a))
+          (:goal (at drone c)))",
+        GraphError::Grid(GridError::Inconsistent { cell: "a".into() }),
+    );
+    check(
+        "(define (problem g) (:domain droneworld_simple_dir)
+          (:objects drone - unit a b - position)
+          (:init (at drone a) (north-of b a))
+          (:goal (and (at drone a) (at drone b))))",
+        GraphError::Grid(GridError::ManyGoalCells { count: 2 }),
+    );
+    let (sd, _) = load(SCAN, SCAN_3X1);
+    let sl = layout(&sd, Some(SCAN_SIDECAR), GraphConfig::default());
+    let many = "(define (problem s) (:domain droneworld_scan)
+      (:objects t1 t2 t3 t4 t5 - unit p - position) (:init (at drone p))
+      (:goal (and (scanned t1) (scanned t2) (scanned t3) (scanned t4) (scanned t5))))";
+    let p = load_problem(&sd, &Source::new("p.pddl", many)).unwrap();
+    assert_eq!(
+        ProblemGraph::new(&sl, &sd, &p).unwrap_err(),
+        GraphError::Grid(GridError::TooManyTargets { count: 5, slots: 4 })
+    );
+    let p = load_problem(&sd, &Source::new("p.pddl", SCAN_3X1)).unwrap();
+    assert!(matches!(
+        ProblemGraph::new(&l, &sd, &p).unwrap_err(),
+        GraphError::WrongDomain { .. }
+    ));
+}
+
+#[test]
+fn sidecar_errors_point_at_the_offending_text() {
+    let (d, _) = load(SIMPLE, SIMPLE_3X2);
+    let check = |text: &str, line_col: (usize, usize), snippet: &str, message: &str| {
+        let source: Arc<Source> = Source::new("d.toml", text);
+        let e = SpatialConfig::parse(&source, &d).unwrap_err();
+        let loc = e.location();
+        assert_eq!((loc.line, loc.col), line_col, "{text}: {e}");
+        assert_eq!(e.snippet(), snippet, "{text}");
+        assert!(e.to_string().contains(message), "{e}");
+    };
+    let step = |body: &str| format!("[[step]]\n{body}\n");
+    check(
+        &step("predicate = \"up-of\"\nfrom = 1\nto = 0\ndx = 0\ndy = 1"),
+        (2, 13),
+        "\"up-of\"",
+        "unknown predicate `up-of`",
+    );
+    check(
+        &step("predicate = \"north-of\"\nfrom = 2\nto = 0\ndx = 0\ndy = 1"),
+        (3, 8),
+        "2",
+        "argument position 2 is out of range",
+    );
+    check(
+        &step("predicate = \"north-of\"\nfrom = 0\nto = 0\ndx = 0\ndy = 1"),
+        (4, 6),
+        "0",
+        "must be different",
+    );
+    check(
+        &step("predicate = \"north-of\"\nfrom = 1\nto = 0\ndx = 0\ndy = 1\nextra = 3"),
+        (7, 1),
+        "extra",
+        "unknown field `extra`",
+    );
+    check("[[step]\n", (1, 7), "]", "invalid sidecar");
+    check(
+        &step("predicate = \"north-of\"\nfrom = \"one\"\nto = 0\ndx = 0\ndy = 1"),
+        (3, 8),
+        "\"one\"",
+        "invalid type",
+    );
+}
+
+#[test]
+fn a_batch_renumbers_nodes_and_segments_by_graph() {
+    let (d, p) = load(SIMPLE, SIMPLE_3X2);
+    let l = layout(&d, Some(SIMPLE_SIDECAR), GraphConfig::default());
+    let g = initial(&l, &d, &p);
+    let b = Batch::new(&[&g, &g], (l.node_width, l.edge_width, l.global_width));
+    assert_eq!((b.graphs, b.nodes, b.edges), (2, 14, 24));
+    assert_eq!(b.node_offsets, [0, 7, 14]);
+    assert_eq!(b.src[12], g.src[0] + 7);
+    assert_eq!(&b.node_graph[5..9], &[0, 0, 1, 1]);
+    assert_eq!(b.edge_graph[11..13], [0, 1]);
+    assert_eq!(b.node_x.shape(), (10, 14));
+    assert_eq!(
+        b.node_x[(3, 8)],
+        g.node_x[10 + 3],
+        "column = node, row = feature"
+    );
+    let actions = ActionLayout::new(&d);
+    assert_eq!(actions.width, 4 + 2 * 5);
+    assert_eq!(actions.max_arity, 3);
+    let a = [ActionRef {
+        schema: 1,
+        args: vec![0, 1, 4],
+    }];
+    let ab = ActionBatch::new(&actions, &b, &[&a, &a]);
+    assert_eq!(ab.actions, 2);
+    assert_eq!(&*ab.state, &[0, 1]);
+    assert_eq!(&*ab.args[2].1, &[4, 11]);
+    assert_eq!(ab.x[(1, 1)], 1.0);
+    assert_eq!(ab.x[(0, 1)], 0.0);
+}
