@@ -2095,3 +2095,32 @@ fn a_closed_output_pipe_ends_quietly() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
+
+/// 8,200 blocks need 8200^2 bits for `on` alone, more than a compiled state may have: the
+/// compiled engine refuses it with the reason (the interpreted one would ground 67M actions).
+#[test]
+fn a_problem_too_large_for_compiled_states_is_refused() {
+    let dir = TempDir::new().unwrap();
+    let n = 8200;
+    let objects: Vec<String> = (0..n).map(|i| format!("b{i}")).collect();
+    let init: Vec<String> = (0..n)
+        .map(|i| format!("(ontable b{i}) (clear b{i})"))
+        .collect();
+    let problem = write(
+        &dir,
+        "big.pddl",
+        format!(
+            "(define (problem big) (:domain blocks) (:objects {}) (:init (handempty) {}) (:goal (on b0 b1)))",
+            objects.join(" "),
+            init.join(" ")
+        ),
+    );
+    let domain = domain_file("blocksworld.pddl");
+    let run = gasp(&["plan", p(&domain), p(&problem), "--engine", "compiled"]);
+    assert_eq!(run.code, 2, "{run:?}");
+    assert!(
+        run.stderr
+            .contains("too large for the compiled engine: more than 67108864 state bits"),
+        "{run:?}"
+    );
+}
