@@ -563,10 +563,15 @@ impl Tape<'_> {
 }
 
 /// nalgebra hands a product to matrixmultiply's blocked SIMD sgemm only when every
-/// dimension exceeds 5; smaller products use the loops below.
+/// dimension exceeds 5; smaller products use the loops below, each arranged so its inner loop
+/// runs over a long contiguous column (an output or input of 1 to 5 rows, such as a value
+/// head, would otherwise leave the inner loop a few entries long).
 fn blocked(m: usize, k: usize, n: usize) -> bool {
     m > 5 && k > 5 && n > 5
 }
+
+/// Below this many rows a column is too short to be an inner loop.
+const SHORT: usize = 8;
 
 /// `a` transposed, as a strided view of its storage (no copy).
 fn transposed(a: &Matrix) -> DMatrixView<'_, f32, Dyn, Dyn> {
@@ -579,15 +584,14 @@ fn gemm_nn(c: &mut Matrix, a: &Matrix, b: &Matrix) {
     let (m, k, n) = (a.nrows(), a.ncols(), b.ncols());
     if blocked(m, k, n) {
         c.gemm(1.0, a, b, 1.0);
-        return;
-    }
-    let (cs, av, bv) = (c.as_mut_slice(), a.as_slice(), b.as_slice());
-    for j in 0..n {
-        let cj = &mut cs[j * m..(j + 1) * m];
-        for p in 0..k {
-            let s = bv[p + j * k];
-            for (c, &a) in cj.iter_mut().zip(&av[p * m..(p + 1) * m]) {
-                *c += a * s;
+    } else if m < SHORT {
+        dots(c, &a.transpose(), b);
+    } else {
+        for j in 0..n {
+            let bj = col(b, j);
+            let cj = col_mut(c, j);
+            for (p, &s) in bj.iter().enumerate() {
+                axpy(cj, col(a, p), s);
             }
         }
     }
@@ -598,20 +602,20 @@ fn gemm_nt(c: &mut Matrix, a: &Matrix, b: &Matrix) {
     let (m, n, k) = (a.nrows(), a.ncols(), b.nrows());
     if blocked(m, n, k) {
         c.gemm(1.0, a, &transposed(b), 1.0);
-        return;
-    }
-    let cs = c.as_mut_slice();
-    for p in 0..n {
-        let (ap, bp) = (col(a, p), col(b, p));
-        if m == 1 {
-            for (c, &b) in cs.iter_mut().zip(bp) {
-                *c += ap[0] * b;
+    } else if m < SHORT {
+        let mut ct = Matrix::zeros(k, m);
+        for p in 0..n {
+            let (ap, bp) = (col(a, p), col(b, p));
+            for (i, &s) in ap.iter().enumerate() {
+                axpy(col_mut(&mut ct, i), bp, s);
             }
-            continue;
         }
-        for (q, &s) in bp.iter().enumerate() {
-            for (c, &a) in cs[q * m..(q + 1) * m].iter_mut().zip(ap) {
-                *c += a * s;
+        *c += ct.transpose();
+    } else {
+        for p in 0..n {
+            let (ap, bp) = (col(a, p), col(b, p));
+            for (q, &s) in bp.iter().enumerate() {
+                axpy(col_mut(c, q), ap, s);
             }
         }
     }
@@ -622,9 +626,46 @@ fn gemm_tn(c: &mut Matrix, a: &Matrix, b: &Matrix) {
     let (m, k, n) = (a.nrows(), a.ncols(), b.ncols());
     if blocked(k, m, n) {
         c.gemm(1.0, &transposed(a), b, 1.0);
+    } else if k < SHORT {
+        dots(c, a, b);
     } else {
         gemm_nn(c, &a.transpose(), b);
     }
+}
+
+/// `c[q, j] += a[:, q] · b[:, j]`, i.e. `c += aᵀ b` as dot products of contiguous columns.
+fn dots(c: &mut Matrix, a: &Matrix, b: &Matrix) {
+    for j in 0..b.ncols() {
+        let bj = col(b, j);
+        for q in 0..a.ncols() {
+            c[(q, j)] += dot(col(a, q), bj);
+        }
+    }
+}
+
+fn axpy(y: &mut [f32], x: &[f32], s: f32) {
+    for (y, &x) in y.iter_mut().zip(x) {
+        *y += x * s;
+    }
+}
+
+/// Dot product over eight interleaved partial sums (a fixed order, so still deterministic),
+/// which lets the compiler keep them in one SIMD register.
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let mut lanes = [0.0f32; 8];
+    let (a8, b8) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail: f32 = a8
+        .remainder()
+        .iter()
+        .zip(b8.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in a8.zip(b8) {
+        for l in 0..8 {
+            lanes[l] += x[l] * y[l];
+        }
+    }
+    lanes.iter().sum::<f32>() + tail
 }
 
 // ---- broadcasting and elementwise --------------------------------------------------------
@@ -847,7 +888,7 @@ impl Tape<'_> {
 
     /// `x` clamped to `[lo, hi]`; the gradient is zero where `x` lies outside.
     pub fn clamp(&mut self, x: Var, lo: f32, hi: f32) -> Result<Var> {
-        if !(lo <= hi) {
+        if lo.is_nan() || hi.is_nan() || lo > hi {
             return Err(NnError::Argument {
                 op: "clamp",
                 detail: format!("empty range [{lo}, {hi}]"),
@@ -858,7 +899,7 @@ impl Tape<'_> {
 
     fn clamp_backward(&self, x: Var, lo: f32, hi: f32, mut g: Matrix, grads: &mut Grads) {
         for (g, &v) in g.iter_mut().zip(self.value(x).iter()) {
-            if !(lo <= v && v <= hi) {
+            if !(lo..=hi).contains(&v) {
                 *g = 0.0;
             }
         }

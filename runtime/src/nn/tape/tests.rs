@@ -210,6 +210,7 @@ fn matmul_kernels_match_a_reference_at_every_shape() {
         (8, 7, 9),
         (2, 8, 8),
         (8, 8, 2),
+        (12, 3, 10),
         (3, 4, 0),
         (0, 4, 3),
         (3, 0, 4),
@@ -248,7 +249,8 @@ fn binary_ops_refuse_mismatched_shapes() {
     let a = t.constant(random(2, 3, 1));
     let b = t.constant(random(3, 2, 2));
     let col3 = t.constant(random(3, 1, 3));
-    let ops: [(&str, fn(&mut Tape, Var, Var, Var) -> Result<Var>); 14] = [
+    type Build = fn(&mut Tape, Var, Var, Var) -> Result<Var>;
+    let ops: [(&str, Build); 14] = [
         ("matmul", |t, a, _, _| t.matmul(a, a)),
         ("linear", |t, a, b, c| t.linear(a, b, Some(c))),
         ("add_bias", |t, a, _, c| t.add_bias(a, c)),
