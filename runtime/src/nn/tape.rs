@@ -729,8 +729,12 @@ impl Tape<'_> {
     }
 
     fn add_backward(&self, a: Var, b: Var, g: Matrix, grads: &mut Grads) {
-        grads.add(self, a, &g);
-        grads.give(self, b, g);
+        if self.grad(b) {
+            grads.add(self, a, &g);
+            grads.give(self, b, g);
+        } else {
+            grads.give(self, a, g);
+        }
     }
 
     pub fn sub(&mut self, a: Var, b: Var) -> Result<Var> {
@@ -752,8 +756,10 @@ impl Tape<'_> {
         if self.grad(a) {
             grads.give(self, a, g.component_mul(self.value(b)));
         }
-        g.component_mul_assign(self.value(a));
-        grads.give(self, b, g);
+        if self.grad(b) {
+            g.component_mul_assign(self.value(a));
+            grads.give(self, b, g);
+        }
     }
 
     /// Elementwise quotient (division by zero follows IEEE: infinities or NaN).
@@ -868,22 +874,22 @@ impl Tape<'_> {
     /// Sends each entry of `g` to `a` where `to_a(a, b)`, else to `b`.
     fn route(&self, a: Var, b: Var, to_a: impl Fn(f32, f32) -> bool, g: Matrix, grads: &mut Grads) {
         let (av, bv) = (self.value(a), self.value(b));
-        if self.grad(a) {
-            let mut ga = g.clone();
-            for ((g, &x), &y) in ga.iter_mut().zip(av.iter()).zip(bv.iter()) {
-                if !to_a(x, y) {
+        let keep = |mut g: Matrix, side_a: bool| {
+            for ((g, &x), &y) in g.iter_mut().zip(av.iter()).zip(bv.iter()) {
+                if to_a(x, y) != side_a {
                     *g = 0.0;
                 }
             }
-            grads.give(self, a, ga);
-        }
-        let mut gb = g;
-        for ((g, &x), &y) in gb.iter_mut().zip(av.iter()).zip(bv.iter()) {
-            if to_a(x, y) {
-                *g = 0.0;
+            g
+        };
+        match (self.grad(a), self.grad(b)) {
+            (true, true) => {
+                grads.give(self, a, keep(g.clone(), true));
+                grads.give(self, b, keep(g, false));
             }
+            (true, false) => grads.give(self, a, keep(g, true)),
+            (false, _) => grads.give(self, b, keep(g, false)),
         }
-        grads.give(self, b, gb);
     }
 
     /// `x` clamped to `[lo, hi]`; the gradient is zero where `x` lies outside.

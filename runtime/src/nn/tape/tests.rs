@@ -162,6 +162,30 @@ gradient_checks! {
         => |t, v| t.segment_log_softmax(v[0], idx(&[0, 0, 1, 2, 2, 2, 0]), 4);
     segment_softmax: [random(1, 7, 1) * 3.0]
         => |t, v| t.segment_softmax(v[0], idx(&[0, 0, 1, 2, 2, 2, 0]), 4);
+    add_constant: [random(3, 4, 1)] => |t, v| {
+        let c = t.constant(random(3, 4, 2));
+        t.add(v[0], c)
+    };
+    sub_from_constant: [random(3, 4, 1)] => |t, v| {
+        let c = t.constant(random(3, 4, 2));
+        t.sub(c, v[0])
+    };
+    mul_constant_by: [random(3, 4, 1)] => |t, v| {
+        let c = t.constant(random(3, 4, 2));
+        t.mul(c, v[0])
+    };
+    div_constant_by: [away(3, 4, 1, 0.5)] => |t, v| {
+        let c = t.constant(random(3, 4, 2));
+        t.div(c, v[0])
+    };
+    minimum_with_constant: [random(4, 5, 1)] => |t, v| {
+        let c = t.constant(apart(&random(4, 5, 1), 2));
+        t.minimum(c, v[0])
+    };
+    maximum_with_constant: [random(4, 5, 1)] => |t, v| {
+        let c = t.constant(apart(&random(4, 5, 1), 2));
+        t.maximum(v[0], c)
+    };
     sum: [random(3, 4, 1)] => |t, v| t.sum(v[0]);
     mean: [random(3, 4, 1)] => |t, v| t.mean(v[0]);
     row_sums: [random(3, 4, 1)] => |t, v| t.row_sums(v[0]);
