@@ -4,8 +4,10 @@
 pub mod compiled;
 pub mod graph;
 pub mod heuristics;
+pub mod model;
 pub mod nn;
 pub mod plan;
+pub mod rl;
 pub mod search;
 pub mod state;
 pub mod task;

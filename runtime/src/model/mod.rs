@@ -1,0 +1,191 @@
+//! The policy/value network of the paper (Training and Optimization): stacked GN blocks
+//! (Battaglia et al. 2018) over the state graph, a score for every applicable action, and a
+//! value head on the global embedding.
+//!
+//! Per block: edge update from `[e, v_src, v_dst, u]`, node update from `[v, sum of incoming
+//! edge messages, u]`, global update from `[u, aggregate of edges, aggregate of nodes]`. An
+//! action's embedding is its schema and effect features ([`crate::graph::ActionLayout`])
+//! with the embeddings of its argument objects and of its state's global;
+//! `score(a, s) = MLP([e_a; x_s])`, `pi(a|s)` the softmax over the state's applicable
+//! actions, and `V(s) = MLP(u)`.
+//!
+//! Rationale: the first layer of every update is split by input part: each part is projected
+//! once where it lives (nodes, globals) and gathered and added per item ([`Tape::gather_add`]),
+//! so no per-edge concatenation `[e; v_src; v_dst; u]` is ever materialized.
+
+mod block;
+mod checkpoint;
+mod policy;
+
+pub use checkpoint::{Checkpoint, CheckpointError, CheckpointMeta};
+pub use policy::{Forward, Policy};
+
+use crate::nn::{NnError, ParamId, ParamStore, Tape, Var};
+use std::sync::Arc;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Activation {
+    Relu,
+    Tanh,
+}
+
+/// How a global update aggregates a graph's edges and nodes.
+///
+/// Rationale: a mean keeps the global's input on one scale whatever the grid size, so a
+/// policy trained on 5x5 grids reads a 100x100 grid's global in the range it was trained
+/// on; a sum (Battaglia et al.'s default) grows with the number of cells.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Aggregation {
+    Sum,
+    Mean,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct ModelConfig {
+    /// Width of every latent (paper: 512).
+    pub hidden: usize,
+    /// GN blocks stacked (paper: 2).
+    pub blocks: usize,
+    /// Layers of every MLP (each a linear map and the activation); the heads add an output
+    /// layer.
+    pub mlp_layers: usize,
+    pub activation: Activation,
+    pub global_aggregation: Aggregation,
+    /// Seed of the initial weights.
+    pub seed: u64,
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        ModelConfig {
+            hidden: 512,
+            blocks: 2,
+            mlp_layers: 2,
+            activation: Activation::Relu,
+            global_aggregation: Aggregation::Mean,
+            seed: 0,
+        }
+    }
+}
+
+/// The first layer of an update over inputs that live on different items: one weight per
+/// input part, gathered onto the updated items and added, then the activation.
+struct Split {
+    weights: Vec<ParamId>,
+    bias: ParamId,
+}
+
+/// Further dense layers of an MLP.
+struct Dense {
+    layers: Vec<(ParamId, ParamId)>,
+}
+
+/// Adds parameters with consecutive initialization streams.
+struct Builder<'a> {
+    store: &'a mut ParamStore,
+    seed: u64,
+    stream: u64,
+}
+
+impl Builder<'_> {
+    fn weight(&mut self, name: String, out: usize, inp: usize, fan_in: usize) -> ParamId {
+        use crate::nn::{Init, SplitMix64};
+        self.stream += 1;
+        let mut rng = SplitMix64::with_stream(self.seed, self.stream);
+        self.store
+            .add(name, Init::he_uniform(out, inp, fan_in, &mut rng))
+            .expect("parameter names are unique")
+    }
+
+    fn bias(&mut self, name: String, out: usize) -> ParamId {
+        self.store
+            .add(name, crate::nn::Init::bias(out))
+            .expect("parameter names are unique")
+    }
+
+    fn split(&mut self, name: &str, parts: &[(&str, usize)], out: usize) -> Split {
+        let fan_in: usize = parts.iter().map(|p| p.1).sum();
+        Split {
+            weights: parts
+                .iter()
+                .map(|&(part, width)| self.weight(format!("{name}.w_{part}"), out, width, fan_in))
+                .collect(),
+            bias: self.bias(format!("{name}.b_0"), out),
+        }
+    }
+
+    fn dense(&mut self, name: &str, widths: &[usize]) -> Dense {
+        Dense {
+            layers: widths
+                .windows(2)
+                .enumerate()
+                .map(|(i, w)| {
+                    (
+                        self.weight(format!("{name}.w_{}", i + 1), w[1], w[0], w[0]),
+                        self.bias(format!("{name}.b_{}", i + 1), w[1]),
+                    )
+                })
+                .collect(),
+        }
+    }
+}
+
+impl Split {
+    /// `act(sum_k W_k x_k[:, index_k] + b)`; `parts[k]` is `(x_k, index_k)`.
+    fn forward(
+        &self,
+        tape: &mut Tape,
+        parts: &[(Var, Arc<[u32]>)],
+        activation: Activation,
+    ) -> Result<Var, NnError> {
+        let mut terms = Vec::with_capacity(parts.len());
+        for (&w, (x, index)) in self.weights.iter().zip(parts) {
+            let w = tape.param(w);
+            terms.push((tape.matmul(w, *x)?, index.clone()));
+        }
+        let b = tape.param(self.bias);
+        match activation {
+            Activation::Relu => tape.gather_add_relu(&terms, Some(b)),
+            Activation::Tanh => {
+                let pre = tape.gather_add(&terms, Some(b))?;
+                tape.tanh(pre)
+            }
+        }
+    }
+}
+
+impl Dense {
+    /// The layers in turn; the last one is linear when `linear_out`.
+    fn forward(
+        &self,
+        tape: &mut Tape,
+        mut x: Var,
+        activation: Activation,
+        linear_out: bool,
+    ) -> Result<Var, NnError> {
+        for (i, &(w, b)) in self.layers.iter().enumerate() {
+            let (w, b) = (tape.param(w), tape.param(b));
+            x = if linear_out && i + 1 == self.layers.len() {
+                tape.linear(w, x, Some(b))?
+            } else {
+                match activation {
+                    Activation::Relu => tape.linear_relu(w, x, Some(b))?,
+                    Activation::Tanh => {
+                        let pre = tape.linear(w, x, Some(b))?;
+                        tape.tanh(pre)?
+                    }
+                }
+            };
+        }
+        Ok(x)
+    }
+}
+
+fn identity(n: usize) -> Arc<[u32]> {
+    (0..n as u32).collect()
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,312 @@
+use gasp_compiler::{load_domain, load_problem, Domain, GroundAtom, Problem, Source};
+
+use super::*;
+use crate::graph::{
+    ActionBatch, ActionLayout, ActionRef, Batch, FeatureLayout, GraphConfig, GraphMode,
+    ProblemGraph, SpatialConfig,
+};
+use crate::nn::Tape;
+use crate::rl::{chunk_ranges, gradient, Chunk, PpoConfig, PpoTargets};
+use crate::Task;
+
+const SIMPLE: &str = include_str!("../../../domains/droneworld_simple.pddl");
+const SIMPLE_SIDECAR: &str = include_str!("../../../domains/droneworld_simple.toml");
+
+const SIMPLE_3X2: &str = "(define (problem g) (:domain droneworld_simple_dir)
+  (:objects drone - unit p_0_0 p_1_0 p_2_0 p_0_1 p_1_1 p_2_1 - position)
+  (:init (at drone p_0_0)
+    (north-of p_0_1 p_0_0) (south-of p_0_0 p_0_1) (north-of p_1_1 p_1_0) (south-of p_1_0 p_1_1)
+    (east-of p_1_0 p_0_0) (west-of p_0_0 p_1_0) (east-of p_2_0 p_1_0) (west-of p_1_0 p_2_0)
+    (east-of p_1_1 p_0_1) (west-of p_0_1 p_1_1))
+  (:goal (at drone p_2_0)))";
+
+struct Fixture {
+    domain: Domain,
+    problem: Problem,
+    layout: FeatureLayout,
+    actions: ActionLayout,
+}
+
+fn fixture(config: GraphConfig) -> Fixture {
+    let domain = load_domain(&Source::new("d.pddl", SIMPLE)).unwrap();
+    let problem = load_problem(&domain, &Source::new("p.pddl", SIMPLE_3X2)).unwrap();
+    let spatial = SpatialConfig::parse(&Source::new("d.toml", SIMPLE_SIDECAR), &domain).unwrap();
+    let layout = FeatureLayout::new(&domain, None, Some(spatial), config);
+    let actions = ActionLayout::new(&domain);
+    Fixture {
+        domain,
+        problem,
+        layout,
+        actions,
+    }
+}
+
+/// The states along a fixed walk from the initial state: each one's graph and applicable
+/// actions.
+fn states(f: &Fixture, count: usize) -> Vec<(crate::graph::Graph, Vec<ActionRef>)> {
+    let task = Task::ground(&f.domain, &f.problem);
+    let pg = ProblemGraph::new(&f.layout, &f.domain, &f.problem).unwrap();
+    let mut state = task.init.clone();
+    let mut next = state.clone();
+    let mut out = Vec::new();
+    for step in 0..count {
+        let atoms: Vec<GroundAtom> = (0..task.fluents.len())
+            .filter(|&i| state[i / 64] >> (i % 64) & 1 == 1)
+            .map(|i| task.fluents[i].clone())
+            .collect();
+        let mut applicable = Vec::new();
+        task.applicable(&state, &mut applicable);
+        let refs = applicable
+            .iter()
+            .map(|&a| ActionRef {
+                schema: task.actions.schema[a as usize] as usize,
+                args: task.actions.args.row(a as usize).to_vec(),
+            })
+            .collect();
+        out.push((pg.encode(&f.layout, &atoms), refs));
+        task.apply(&state, applicable[step % applicable.len()], &mut next);
+        std::mem::swap(&mut state, &mut next);
+    }
+    out
+}
+
+fn small(activation: Activation) -> ModelConfig {
+    ModelConfig {
+        hidden: 6,
+        blocks: 2,
+        mlp_layers: 2,
+        activation,
+        global_aggregation: Aggregation::Mean,
+        seed: 7,
+    }
+}
+
+/// Chunks of `per_chunk` states with fixed targets.
+fn chunks(
+    f: &Fixture,
+    states: &[(crate::graph::Graph, Vec<ActionRef>)],
+    per_chunk: usize,
+) -> Vec<Chunk> {
+    let widths = (
+        f.layout.node_width,
+        f.layout.edge_width,
+        f.layout.global_width,
+    );
+    let edges: Vec<usize> = states.iter().map(|s| s.0.edges()).collect();
+    let budget = edges.iter().take(per_chunk).sum();
+    chunk_ranges(&edges, budget)
+        .into_iter()
+        .map(|range| {
+            let part = &states[range.clone()];
+            let graphs: Vec<_> = part.iter().map(|s| &s.0).collect();
+            let lists: Vec<&[ActionRef]> = part.iter().map(|s| s.1.as_slice()).collect();
+            let batch = Batch::new(&graphs, widths);
+            let actions = ActionBatch::new(&f.actions, &batch, &lists);
+            let mut targets = PpoTargets::default();
+            let mut first = 0;
+            for (k, (_, list)) in part.iter().enumerate() {
+                let i = range.start + k;
+                targets.taken.push(first + (i % list.len()) as u32);
+                targets
+                    .old_log_prob
+                    .push(-(list.len() as f32).ln() + 0.05 * (i % 3) as f32);
+                targets.advantage.push(if i % 2 == 0 { 1.0 } else { -0.5 });
+                targets.returns.push(0.3 * i as f32);
+                first += list.len() as u32;
+            }
+            Chunk {
+                batch,
+                actions,
+                targets,
+            }
+        })
+        .collect()
+}
+
+fn loss(policy: &Policy, chunks: &[Chunk]) -> f64 {
+    gradient(policy, chunks, &PpoConfig::default())
+        .unwrap()
+        .1
+        .loss
+        / chunks.iter().map(|c| c.batch.graphs).sum::<usize>() as f64
+}
+
+#[test]
+fn log_probabilities_are_a_distribution_per_state() {
+    let f = fixture(GraphConfig::default());
+    let s = states(&f, 3);
+    let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions);
+    let c = chunks(&f, &s, 3);
+    let mut tape = Tape::new(&policy.params);
+    let out = policy
+        .forward(&mut tape, &c[0].batch, &c[0].actions)
+        .unwrap();
+    let lp = tape.value(out.log_probs);
+    assert_eq!(lp.ncols(), s.iter().map(|x| x.1.len()).sum::<usize>());
+    let mut first = 0;
+    for (_, list) in &s {
+        let total: f32 = (first..first + list.len()).map(|j| lp[(0, j)].exp()).sum();
+        assert!((total - 1.0).abs() < 1e-5, "{total}");
+        first += list.len();
+    }
+    assert_eq!(tape.shape(out.values), (1, 3));
+}
+
+/// The whole network and PPO loss against central finite differences, for a few entries of
+/// every parameter (tanh, so the loss is smooth; float64 accumulation of float32 sums).
+#[test]
+fn the_policy_gradient_matches_finite_differences() {
+    let f = fixture(GraphConfig::default());
+    let s = states(&f, 4);
+    let c = chunks(&f, &s, 2);
+    let mut policy = Policy::new(small(Activation::Tanh), &f.layout, &f.actions);
+    let (grads, _) = gradient(&policy, &c, &PpoConfig::default()).unwrap();
+    let ids: Vec<_> = policy.params.ids().collect();
+    let mut checked = 0;
+    for id in ids {
+        let len = policy.params.value(id).len();
+        for k in [0, len / 2, len.saturating_sub(1)] {
+            if k >= len {
+                continue;
+            }
+            let h = 1e-2f32;
+            let orig = policy.params.value(id)[k];
+            policy.params.value_mut(id)[k] = orig + h;
+            let up = loss(&policy, &c);
+            policy.params.value_mut(id)[k] = orig - h;
+            let down = loss(&policy, &c);
+            policy.params.value_mut(id)[k] = orig;
+            let numeric = (up - down) / (2.0 * f64::from(h));
+            let analytic = f64::from(grads.get(id)[k]);
+            let tol = 2e-3 + 2e-2 * numeric.abs().max(analytic.abs());
+            assert!(
+                (numeric - analytic).abs() <= tol,
+                "{}[{k}]: analytic {analytic}, numeric {numeric}",
+                policy.params.name(id)
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 60, "{checked} entries checked");
+    assert!(grads.global_norm() > 0.0);
+}
+
+/// The gradient is bit-identical whatever the number of threads.
+#[test]
+fn gradients_do_not_depend_on_the_thread_count() {
+    let f = fixture(GraphConfig::default());
+    let s = states(&f, 8);
+    let c = chunks(&f, &s, 2);
+    let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions);
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| gradient(&policy, &c, &PpoConfig::default()).unwrap())
+    };
+    let (one, r1) = run(1);
+    for threads in [2, 3] {
+        let (many, r) = run(threads);
+        assert_eq!(r.loss.to_bits(), r1.loss.to_bits());
+        for (a, b) in one.as_slice().iter().zip(many.as_slice()) {
+            assert!(a
+                .iter()
+                .zip(b.iter())
+                .all(|(x, y)| x.to_bits() == y.to_bits()));
+        }
+    }
+    let whole = chunks(&f, &s, 8);
+    assert_eq!(whole.len(), 1);
+    let (g, r) = gradient(&policy, &whole, &PpoConfig::default()).unwrap();
+    assert!((r.loss - r1.loss).abs() < 1e-5 * r1.loss.abs().max(1.0));
+    for (a, b) in one.as_slice().iter().zip(g.as_slice()) {
+        assert!(a.iter().zip(b.iter()).all(|(x, y)| (x - y).abs() < 1e-5));
+    }
+}
+
+#[test]
+fn a_batch_of_another_width_is_refused() {
+    let f = fixture(GraphConfig::default());
+    let plain = fixture(GraphConfig {
+        goal_aware: false,
+        ..GraphConfig::default()
+    });
+    let s = states(&plain, 2);
+    let c = chunks(&plain, &s, 2);
+    let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions);
+    let mut tape = Tape::new(&policy.params);
+    let e = policy
+        .forward(&mut tape, &c[0].batch, &c[0].actions)
+        .err()
+        .unwrap();
+    assert!(
+        e.to_string()
+            .contains("policy input: expected feature widths (10, 6, 0, 14, 3)"),
+        "{e}"
+    );
+}
+
+#[test]
+fn checkpoints_round_trip_and_refuse_another_layout() {
+    let f = fixture(GraphConfig::default());
+    let s = states(&f, 3);
+    let c = chunks(&f, &s, 3);
+    let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions);
+    let (weights, json) = Checkpoint::to_bytes(&policy, &f.layout, &f.actions).unwrap();
+    let loaded = Checkpoint::from_bytes(&weights, &json, &f.layout, &f.actions).unwrap();
+    let run = |p: &Policy| {
+        let mut tape = Tape::new(&p.params);
+        let out = p.forward(&mut tape, &c[0].batch, &c[0].actions).unwrap();
+        (
+            tape.value(out.log_probs).clone(),
+            tape.value(out.values).clone(),
+        )
+    };
+    assert_eq!(run(&policy), run(&loaded));
+    let meta: CheckpointMeta = serde_json::from_str(&json).unwrap();
+    assert_eq!(meta.features["node"][3], "x");
+    assert_eq!(meta.model, policy.config);
+
+    let err = |weights: &[u8], json: &str, layout: &FeatureLayout| {
+        Checkpoint::from_bytes(weights, json, layout, &f.actions)
+            .err()
+            .unwrap()
+            .to_string()
+    };
+    let full = FeatureLayout::new(
+        &f.domain,
+        None,
+        Some(SpatialConfig::parse(&Source::new("d.toml", SIMPLE_SIDECAR), &f.domain).unwrap()),
+        GraphConfig {
+            mode: GraphMode::Full,
+            goal_aware: true,
+        },
+    );
+    assert!(err(&weights, &json, &full).contains("trained on GraphConfig { mode: Sparse"));
+    let no_spatial = FeatureLayout::new(&f.domain, None, None, GraphConfig::default());
+    assert_eq!(
+        err(&weights, &json, &no_spatial),
+        "the checkpoint's node features differ from this domain's: 3 here, 10 in the checkpoint; \
+         the first difference is at column 3: `(none)` here, `x` there"
+    );
+    let other = json.replace("droneworld_simple_dir", "elsewhere");
+    assert!(err(&weights, &other, &f.layout).contains("trained on domain `elsewhere`"));
+    assert!(err(&weights, "{", &f.layout).starts_with("invalid checkpoint description"));
+    assert!(
+        err(&weights[..weights.len() - 4], &json, &f.layout).starts_with("invalid weights file")
+    );
+    let mut bigger = small(Activation::Relu);
+    bigger.hidden = 8;
+    let wide = Policy::new(bigger, &f.layout, &f.actions);
+    let (wide_weights, _) = Checkpoint::to_bytes(&wide, &f.layout, &f.actions).unwrap();
+    assert!(err(&wide_weights, &json, &f.layout)
+        .contains("tensor `block0.edge.w_edge`: expected F32 [6, 6], found F32 [8, 6]"));
+}
+
+#[test]
+fn chunks_are_cut_by_the_edge_budget_alone() {
+    assert_eq!(chunk_ranges(&[3, 3, 3, 3], 6), [0..2, 2..4]);
+    assert_eq!(chunk_ranges(&[10, 1, 1], 5), [0..1, 1..3]);
+    assert_eq!(chunk_ranges(&[], 5), Vec::<std::ops::Range<usize>>::new());
+}

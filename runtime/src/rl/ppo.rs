@@ -1,0 +1,193 @@
+//! The PPO objective (Schulman et al. 2017) over a batch of states, and its gradient computed
+//! over chunks of the batch in parallel.
+//!
+//! Per state `s` with taken action `a`: ratio `r = exp(log pi(a|s) - log pi_old(a|s))`,
+//! policy loss `-min(r A, clip(r, 1-eps, 1+eps) A)`, value loss `(V(s) - R)^2` and entropy
+//! bonus `H(pi(.|s))`; the loss is their mean over the batch, weighted
+//! `policy + value_coef * value - entropy_coef * entropy`.
+//!
+//! Invariant: the batch is cut into chunks by a rule that reads only the data (consecutive
+//! states up to an edge budget), each chunk's forward and backward pass runs on one thread,
+//! and the chunk gradients are summed in chunk order; so the gradient is bit-identical for a
+//! fixed batch whatever the number of threads, and memory holds only the chunks in flight.
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use crate::graph::{ActionBatch, Batch};
+use crate::model::Policy;
+use crate::nn::{Gradients, Matrix, NnError, Tape};
+
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PpoConfig {
+    /// The clipping ratio (paper: 0.2).
+    pub clip: f32,
+    pub value_coef: f32,
+    /// Entropy regularization (paper: 0.01).
+    pub entropy_coef: f32,
+}
+
+impl Default for PpoConfig {
+    fn default() -> Self {
+        PpoConfig {
+            clip: 0.2,
+            value_coef: 0.5,
+            entropy_coef: 0.01,
+        }
+    }
+}
+
+/// What the rollouts say of each state of a chunk.
+#[derive(Clone, Debug, Default)]
+pub struct PpoTargets {
+    /// Per state: the taken action, as an index into the chunk's [`ActionBatch`].
+    pub taken: Vec<u32>,
+    pub old_log_prob: Vec<f32>,
+    pub advantage: Vec<f32>,
+    pub returns: Vec<f32>,
+}
+
+/// A chunk of a batch: its graphs, their actions and their targets.
+pub struct Chunk {
+    pub batch: Batch,
+    pub actions: ActionBatch,
+    pub targets: PpoTargets,
+}
+
+/// Sums of the loss terms over a batch (divide by the batch's states for means).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepReport {
+    pub loss: f64,
+    pub policy_loss: f64,
+    pub value_loss: f64,
+    pub entropy: f64,
+    /// States whose ratio left the clip range.
+    pub clipped: u64,
+    /// Sum of `log pi_old - log pi` (an estimate of the KL divergence, times the states).
+    pub approx_kl: f64,
+    /// The most bytes one chunk's tape held.
+    pub peak_tape_bytes: usize,
+}
+
+/// The gradient of the PPO loss of all `chunks` (each chunk's loss is its sum of per-state
+/// terms divided by `states`, the batch's state count, so the chunks add up to the batch
+/// mean), with the loss terms.
+pub fn gradient(
+    policy: &Policy,
+    chunks: &[Chunk],
+    config: &PpoConfig,
+) -> Result<(Gradients, StepReport), NnError> {
+    let states: usize = chunks.iter().map(|c| c.batch.graphs).sum();
+    let parts: Vec<Result<(Gradients, StepReport), NnError>> = chunks
+        .par_iter()
+        .map(|c| chunk_gradient(policy, c, config, states))
+        .collect();
+    let mut total = Gradients::zeros(&policy.params);
+    let mut report = StepReport::default();
+    for part in parts {
+        let (g, r) = part?;
+        total.add_assign(&g);
+        report.loss += r.loss;
+        report.policy_loss += r.policy_loss;
+        report.value_loss += r.value_loss;
+        report.entropy += r.entropy;
+        report.clipped += r.clipped;
+        report.approx_kl += r.approx_kl;
+        report.peak_tape_bytes = report.peak_tape_bytes.max(r.peak_tape_bytes);
+    }
+    Ok((total, report))
+}
+
+fn row(values: &[f32]) -> Matrix {
+    Matrix::from_row_slice(1, values.len(), values)
+}
+
+fn chunk_gradient(
+    policy: &Policy,
+    chunk: &Chunk,
+    config: &PpoConfig,
+    states: usize,
+) -> Result<(Gradients, StepReport), NnError> {
+    let t = &chunk.targets;
+    let n = chunk.batch.graphs;
+    for (what, len) in [
+        ("taken", t.taken.len()),
+        ("old_log_prob", t.old_log_prob.len()),
+        ("advantage", t.advantage.len()),
+        ("returns", t.returns.len()),
+    ] {
+        if len != n {
+            return Err(NnError::Argument {
+                op: "ppo targets",
+                detail: format!("{what} has {len} entries for {n} states"),
+            });
+        }
+    }
+    let mut tape = Tape::new(&policy.params);
+    let out = policy.forward(&mut tape, &chunk.batch, &chunk.actions)?;
+    let taken: Arc<[u32]> = t.taken.iter().copied().collect();
+    let log_prob = tape.gather_cols(out.log_probs, taken)?;
+    let old = tape.constant(row(&t.old_log_prob));
+    let advantage = tape.constant(row(&t.advantage));
+    let returns = tape.constant(row(&t.returns));
+    let diff = tape.sub(log_prob, old)?;
+    let ratio = tape.exp(diff)?;
+    let unclipped = tape.mul(ratio, advantage)?;
+    let clipped_ratio = tape.clamp(ratio, 1.0 - config.clip, 1.0 + config.clip)?;
+    let clipped = tape.mul(clipped_ratio, advantage)?;
+    let surrogate = tape.minimum(unclipped, clipped)?;
+    let policy_sum = tape.sum(surrogate)?;
+    let policy_loss = tape.neg(policy_sum)?;
+    let error = tape.sub(out.values, returns)?;
+    let squared = tape.square(error)?;
+    let value_loss = tape.sum(squared)?;
+    let probs = tape.exp(out.log_probs)?;
+    let plogp = tape.mul(probs, out.log_probs)?;
+    let neg_entropy = tape.sum(plogp)?;
+    let weighted_value = tape.scale(value_loss, config.value_coef)?;
+    let weighted_entropy = tape.scale(neg_entropy, config.entropy_coef)?;
+    let with_value = tape.add(policy_loss, weighted_value)?;
+    let total = tape.add(with_value, weighted_entropy)?;
+    let loss = tape.scale(total, 1.0 / states.max(1) as f32)?;
+    let grads = tape.backward(loss)?;
+    let scalar = |v| f64::from(tape.value(v)[(0, 0)]);
+    let ratios = tape.value(ratio);
+    let report = StepReport {
+        loss: scalar(loss) * states as f64,
+        policy_loss: scalar(policy_loss),
+        value_loss: scalar(value_loss),
+        entropy: -scalar(neg_entropy),
+        clipped: ratios
+            .iter()
+            .filter(|&&r| (r - 1.0).abs() > config.clip)
+            .count() as u64,
+        approx_kl: t
+            .old_log_prob
+            .iter()
+            .zip(tape.value(log_prob).iter())
+            .map(|(&o, &l)| f64::from(o - l))
+            .sum(),
+        peak_tape_bytes: tape.bytes(),
+    };
+    Ok((grads, report))
+}
+
+/// Cuts `edges` (per state, in batch order) into consecutive chunks of at most `max_edges`
+/// edges each (a state with more is a chunk of its own).
+pub fn chunk_ranges(edges: &[usize], max_edges: usize) -> Vec<std::ops::Range<usize>> {
+    let mut out = Vec::new();
+    let (mut start, mut sum) = (0, 0);
+    for (i, &e) in edges.iter().enumerate() {
+        if i > start && sum + e > max_edges {
+            out.push(start..i);
+            start = i;
+            sum = 0;
+        }
+        sum += e;
+    }
+    if start < edges.len() {
+        out.push(start..edges.len());
+    }
+    out
+}
