@@ -271,10 +271,6 @@ impl<'p> Tape<'p> {
         }
     }
 
-    fn grad(&self, v: Var) -> bool {
-        self.nodes[v.index()].grad
-    }
-
     /// Gradients of the 1x1 `loss` with respect to every parameter of the store: a parameter
     /// the loss does not depend on gets zeros.
     ///
@@ -532,7 +528,9 @@ impl Tape<'_> {
             }
             out
         };
-        let grad = self.grad(w) || self.grad(x) || b.is_some_and(|b| self.grad(b));
+        let grad = self.requires_grad(w)
+            || self.requires_grad(x)
+            || b.is_some_and(|b| self.requires_grad(b));
         Ok(self.push(out, Op::Linear { w, x, b, relu }, grad))
     }
 
@@ -689,7 +687,7 @@ impl Tape<'_> {
             }
             out
         };
-        let grad = self.grad(x) || self.grad(b);
+        let grad = self.requires_grad(x) || self.requires_grad(b);
         Ok(self.push(out, Op::AddBias { x, b }, grad))
     }
 
@@ -702,7 +700,7 @@ impl Tape<'_> {
 
     fn unary(&mut self, name: &'static str, x: Var, f: impl Fn(f32) -> f32, op: Op) -> Result<Var> {
         let out = self.check(name, x)?.map(f);
-        let grad = self.grad(x);
+        let grad = self.requires_grad(x);
         Ok(self.push(out, op, grad))
     }
 
@@ -720,7 +718,7 @@ impl Tape<'_> {
             same_shape(name, av, bv)?;
             av.zip_map(bv, f)
         };
-        let grad = self.grad(a) || self.grad(b);
+        let grad = self.requires_grad(a) || self.requires_grad(b);
         Ok(self.push(out, op, grad))
     }
 
@@ -729,7 +727,7 @@ impl Tape<'_> {
     }
 
     fn add_backward(&self, a: Var, b: Var, g: Matrix, grads: &mut Grads) {
-        if self.grad(b) {
+        if self.requires_grad(b) {
             grads.add(self, a, &g);
             grads.give(self, b, g);
         } else {
@@ -753,10 +751,10 @@ impl Tape<'_> {
     }
 
     fn mul_backward(&self, a: Var, b: Var, mut g: Matrix, grads: &mut Grads) {
-        if self.grad(a) {
+        if self.requires_grad(a) {
             grads.give(self, a, g.component_mul(self.value(b)));
         }
-        if self.grad(b) {
+        if self.requires_grad(b) {
             g.component_mul_assign(self.value(a));
             grads.give(self, b, g);
         }
@@ -769,7 +767,7 @@ impl Tape<'_> {
 
     fn div_backward(&self, a: Var, b: Var, out: &Matrix, mut g: Matrix, grads: &mut Grads) {
         g.component_div_assign(self.value(b));
-        if self.grad(b) {
+        if self.requires_grad(b) {
             grads.give(self, b, -g.component_mul(out));
         }
         grads.give(self, a, g);
@@ -882,7 +880,7 @@ impl Tape<'_> {
             }
             g
         };
-        match (self.grad(a), self.grad(b)) {
+        match (self.requires_grad(a), self.requires_grad(b)) {
             (true, true) => {
                 grads.give(self, a, keep(g.clone(), true));
                 grads.give(self, b, keep(g, false));
@@ -993,7 +991,7 @@ impl Tape<'_> {
             }
             out
         };
-        let grad = parts.iter().any(|&p| self.grad(p));
+        let grad = parts.iter().any(|&p| self.requires_grad(p));
         let parts = parts.to_vec();
         Ok(self.push(out, Op::ConcatRows { parts }, grad))
     }
@@ -1002,7 +1000,7 @@ impl Tape<'_> {
         let mut offset = 0;
         for &p in parts {
             let rows = self.value(p).nrows();
-            if self.grad(p) {
+            if self.requires_grad(p) {
                 grads.give(self, p, g.rows(offset, rows).into_owned());
             }
             offset += rows;
@@ -1022,7 +1020,7 @@ impl Tape<'_> {
             }
             xv.rows(start, len).into_owned()
         };
-        let grad = self.grad(x);
+        let grad = self.requires_grad(x);
         Ok(self.push(out, Op::SliceRows { x, start }, grad))
     }
 
@@ -1044,7 +1042,7 @@ impl Tape<'_> {
             }
             out
         };
-        let grad = self.grad(x);
+        let grad = self.requires_grad(x);
         Ok(self.push(out, Op::GatherCols { x, index }, grad))
     }
 
@@ -1124,7 +1122,8 @@ impl Tape<'_> {
             }
             out
         };
-        let grad = terms.iter().any(|(x, _)| self.grad(*x)) || bias.is_some_and(|b| self.grad(b));
+        let grad = terms.iter().any(|(x, _)| self.requires_grad(*x))
+            || bias.is_some_and(|b| self.requires_grad(b));
         let terms = terms.to_vec();
         Ok(self.push(out, Op::GatherAdd { terms, bias, relu }, grad))
     }
@@ -1201,12 +1200,12 @@ impl Tape<'_> {
             }
             out
         };
-        let grad = self.grad(x);
+        let grad = self.requires_grad(x);
         Ok(self.push(out, Op::SegmentSum { x, segment }, grad))
     }
 
     fn segment_sum_backward(&self, x: Var, segment: &[u32], g: Matrix, grads: &mut Grads) {
-        if self.grad(x) {
+        if self.requires_grad(x) {
             let mut dx = Matrix::zeros(g.nrows(), segment.len());
             for (j, &s) in segment.iter().enumerate() {
                 col_mut(&mut dx, j).copy_from_slice(col(&g, s as usize));
@@ -1234,7 +1233,7 @@ impl Tape<'_> {
             }
             (out, inv_count)
         };
-        let grad = self.grad(x);
+        let grad = self.requires_grad(x);
         let op = Op::SegmentMean {
             x,
             segment,
@@ -1251,7 +1250,7 @@ impl Tape<'_> {
         g: Matrix,
         grads: &mut Grads,
     ) {
-        if self.grad(x) {
+        if self.requires_grad(x) {
             let mut dx = Matrix::zeros(g.nrows(), segment.len());
             for (j, &s) in segment.iter().enumerate() {
                 let inv = inv_count[s as usize];
@@ -1296,7 +1295,7 @@ impl Tape<'_> {
                 segment.iter().zip(xs).map(|(&s, &v)| v - log_z[s as usize]),
             )
         };
-        let grad = self.grad(x);
+        let grad = self.requires_grad(x);
         let op = Op::SegmentLogSoftmax {
             x,
             segment,
@@ -1339,7 +1338,7 @@ impl Tape<'_> {
                 }),
             )
         };
-        let grad = self.grad(x);
+        let grad = self.requires_grad(x);
         let op = Op::SegmentSoftmax {
             x,
             segment,
@@ -1380,7 +1379,7 @@ impl Tape<'_> {
             .iter()
             .map(|&v| f64::from(v))
             .sum::<f64>();
-        let grad = self.grad(x);
+        let grad = self.requires_grad(x);
         Ok(self.push(
             Matrix::from_element(1, 1, total as f32),
             Op::Sum { x },
@@ -1401,7 +1400,7 @@ impl Tape<'_> {
         }
         let total = xv.iter().map(|&v| f64::from(v)).sum::<f64>();
         let mean = (total / xv.len() as f64) as f32;
-        let grad = self.grad(x);
+        let grad = self.requires_grad(x);
         Ok(self.push(Matrix::from_element(1, 1, mean), Op::Mean { x }, grad))
     }
 
@@ -1418,7 +1417,7 @@ impl Tape<'_> {
             add_row_sums(&mut out, xv);
             out
         };
-        let grad = self.grad(x);
+        let grad = self.requires_grad(x);
         Ok(self.push(out, Op::RowSums { x }, grad))
     }
 
@@ -1437,7 +1436,7 @@ impl Tape<'_> {
                 (0..xv.ncols()).map(|j| col(xv, j).iter().sum()),
             )
         };
-        let grad = self.grad(x);
+        let grad = self.requires_grad(x);
         Ok(self.push(out, Op::ColumnSums { x }, grad))
     }
 
