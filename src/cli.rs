@@ -188,6 +188,81 @@ pub struct InspectArgs {
 pub enum BenchCommand {
     /// Time parsing, grounding and one search; print one JSON line.
     Search(BenchSearchArgs),
+    /// One forward + backward pass of the PPO loss on a batch of generated droneworld_simple
+    /// states; print one JSON line with the graph sizes, peak memory and time.
+    Memory(BenchMemoryArgs),
+    /// Latency of encoding one droneworld_simple state and one forward pass of the network.
+    Forward(BenchForwardArgs),
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GraphModeArg {
+    /// An edge only where a fact relates two objects.
+    Sparse,
+    /// An edge for every ordered pair of objects.
+    Full,
+}
+
+/// The network's shape.
+#[derive(Args, Debug, Clone)]
+pub struct ModelArgs {
+    /// Width of every latent (the paper: 512).
+    #[arg(long, default_value_t = 512)]
+    pub hidden: usize,
+    /// GN blocks (the paper: 2).
+    #[arg(long, default_value_t = 2)]
+    pub blocks: usize,
+    /// Layers of every MLP.
+    #[arg(long, default_value_t = 2)]
+    pub mlp_layers: usize,
+    /// Seed of the initial weights.
+    #[arg(long, default_value_t = 0)]
+    pub model_seed: u64,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchMemoryArgs {
+    #[arg(long, value_enum, default_value = "sparse")]
+    pub mode: GraphModeArg,
+    /// Grid width (and height) of the generated problems.
+    #[arg(long, default_value_t = 10)]
+    pub width: usize,
+    /// States in the batch (one generated problem each, seeds seed.., initial states).
+    #[arg(long, default_value_t = 200)]
+    pub batch: usize,
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Edge budget of a chunk: the batch is cut into chunks of consecutive states with at
+    /// most this many edges in all (a larger state is a chunk of its own).
+    #[arg(long, default_value_t = 16384)]
+    pub chunk_edges: usize,
+    /// Worker threads (0: one per core). The result does not depend on it.
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Refuse to run a configuration whose estimated peak exceeds this many GiB.
+    #[arg(long, default_value_t = 20.0)]
+    pub max_gb: f64,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchForwardArgs {
+    #[arg(long, value_enum, default_value = "sparse")]
+    pub mode: GraphModeArg,
+    #[arg(long, default_value_t = 100)]
+    pub width: usize,
+    #[arg(long, default_value_t = 64)]
+    pub hidden: usize,
+    #[arg(long, default_value_t = 2)]
+    pub blocks: usize,
+    #[arg(long, default_value_t = 2)]
+    pub mlp_layers: usize,
+    /// Timed repetitions (the median is printed).
+    #[arg(long, default_value_t = 20)]
+    pub repeats: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]

@@ -15,6 +15,12 @@ pub enum CliError {
     },
     #[error(transparent)]
     Generate(#[from] crate::generators::droneworld::GenerateError),
+    #[error(transparent)]
+    Graph(#[from] gasp_runtime::graph::GraphError),
+    #[error(transparent)]
+    Nn(#[from] gasp_runtime::nn::NnError),
+    #[error(transparent)]
+    Checkpoint(#[from] gasp_runtime::model::CheckpointError),
     #[error("{0}")]
     Usage(String),
 }

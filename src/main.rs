@@ -2,6 +2,7 @@
 //!
 //! Exit codes: 0 solved / valid, 1 no plan found / plan invalid, 2 bad input or usage.
 
+mod builtin;
 mod cli;
 mod commands;
 mod error;

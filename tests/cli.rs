@@ -2124,3 +2124,90 @@ fn a_problem_too_large_for_compiled_states_is_refused() {
         "{run:?}"
     );
 }
+
+fn bench_json(args: &[&str]) -> (Run, serde_json::Value) {
+    let run = gasp(args);
+    let json = serde_json::from_str(run.stdout.trim()).unwrap_or(serde_json::Value::Null);
+    (run, json)
+}
+
+/// One PPO forward + backward on a small batch: sizes as generated, and the same loss and
+/// gradient norm with one thread as with two.
+#[test]
+fn bench_memory_reports_the_batch_and_is_thread_count_independent() {
+    let args = |threads: &'static str| {
+        vec![
+            "bench",
+            "memory",
+            "--width",
+            "4",
+            "--batch",
+            "6",
+            "--hidden",
+            "8",
+            "--chunk-edges",
+            "60",
+            "--threads",
+            threads,
+        ]
+    };
+    let (run, one) = bench_json(&args("1"));
+    assert_eq!(run.code, 0, "{run:?}");
+    assert_eq!(one["nodes"], 6 * 17, "16 cells and the drone per state");
+    assert_eq!(one["mode"], "sparse");
+    assert_eq!(one["fits"], true);
+    assert!(one["chunks"].as_u64().unwrap() > 1, "{one}");
+    for key in [
+        "edges",
+        "peak_rss_mb",
+        "wall_s",
+        "loss",
+        "grad_norm",
+        "params",
+    ] {
+        assert!(one[key].is_number(), "{key}: {one}");
+    }
+    let (_, two) = bench_json(&args("2"));
+    assert_eq!(one["loss"], two["loss"]);
+    assert_eq!(one["grad_norm"], two["grad_norm"]);
+    let (run, full) = bench_json(&[
+        "bench", "memory", "--mode", "full", "--width", "3", "--batch", "2", "--hidden", "4",
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    assert_eq!(
+        full["edges"],
+        2 * 10 * 10,
+        "every ordered pair of 10 objects"
+    );
+}
+
+#[test]
+fn bench_memory_refuses_what_would_not_fit_and_bad_sizes() {
+    let (run, json) = bench_json(&[
+        "bench", "memory", "--width", "4", "--batch", "2", "--hidden", "8", "--max-gb", "0.000001",
+    ]);
+    assert_eq!(run.code, 1, "{run:?}");
+    assert_eq!(json["fits"], false);
+    assert!(json["estimated_gb"].as_f64().unwrap() > 0.000001);
+    let run = gasp(&["bench", "memory", "--batch", "0"]);
+    assert_eq!(run.code, 2, "{run:?}");
+    assert!(run.stderr.contains("--batch must be at least 1"), "{run:?}");
+}
+
+#[test]
+fn bench_forward_times_one_state() {
+    let (run, json) = bench_json(&[
+        "bench",
+        "forward",
+        "--width",
+        "5",
+        "--hidden",
+        "8",
+        "--repeats",
+        "3",
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    assert_eq!(json["nodes"], 26);
+    assert!(json["forward_ms"].as_f64().unwrap() > 0.0);
+    assert!(json["actions"].as_u64().unwrap() >= 1);
+}

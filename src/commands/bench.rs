@@ -14,6 +14,8 @@ use crate::files;
 pub fn run(cmd: BenchCommand) -> Result<CommandOutcome, CliError> {
     match cmd {
         BenchCommand::Search(args) => search(args),
+        BenchCommand::Memory(args) => super::learn_bench::memory(args),
+        BenchCommand::Forward(args) => super::learn_bench::forward(args),
     }
 }
 

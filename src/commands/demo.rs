@@ -15,8 +15,6 @@ use crate::cli::DemoArgs;
 use crate::error::CliError;
 use crate::generators::droneworld::{generate, DroneDomain, DroneworldConfig};
 
-const SCAN_DOMAIN: &str = include_str!("../../domains/droneworld_scan.pddl");
-
 pub fn run(args: DemoArgs) -> Result<CommandOutcome, CliError> {
     let start = Instant::now();
     let config = DroneworldConfig {
@@ -28,8 +26,7 @@ pub fn run(args: DemoArgs) -> Result<CommandOutcome, CliError> {
         seed: args.seed,
     };
     let generated = generate(&config)?;
-    let domain =
-        gasp_compiler::load_domain(&Source::new("domains/droneworld_scan.pddl", SCAN_DOMAIN))?;
+    let domain = crate::builtin::domain(DroneDomain::Scan)?;
     let problem_source: Arc<Source> =
         Source::new(format!("{}.pddl", generated.name), generated.pddl.clone());
     let problem = gasp_compiler::load_problem(&domain, &problem_source)?;

@@ -6,6 +6,7 @@ mod demo;
 mod engine;
 mod generate;
 mod inspect;
+mod learn_bench;
 mod plan;
 mod validate;
 

@@ -12,6 +12,7 @@ use gasp_compiler::Domain;
 
 use super::encode::Graph;
 
+#[derive(Clone, Debug)]
 pub struct Batch {
     pub graphs: usize,
     pub nodes: usize,
@@ -140,7 +141,18 @@ pub struct ActionRef {
     pub args: Vec<u32>,
 }
 
+impl ActionRef {
+    /// Ground action `a` of an interpreted task.
+    pub fn of_task(task: &crate::Task, a: crate::ActionId) -> ActionRef {
+        ActionRef {
+            schema: task.actions.schema[a as usize] as usize,
+            args: task.actions.args.row(a as usize).to_vec(),
+        }
+    }
+}
+
 /// The applicable actions of every state of a batch.
+#[derive(Clone, Debug)]
 pub struct ActionBatch {
     pub actions: usize,
     /// Per action: its state (graph) in the batch.

@@ -1,4 +1,4 @@
-use gasp_compiler::{load_domain, load_problem, Domain, GroundAtom, Problem, Source};
+use gasp_compiler::{load_domain, load_problem, Domain, Problem, Source};
 
 use super::*;
 use crate::graph::{
@@ -50,20 +50,13 @@ fn states(f: &Fixture, count: usize) -> Vec<(crate::graph::Graph, Vec<ActionRef>
     let mut next = state.clone();
     let mut out = Vec::new();
     for step in 0..count {
-        let atoms: Vec<GroundAtom> = (0..task.fluents.len())
-            .filter(|&i| state[i / 64] >> (i % 64) & 1 == 1)
-            .map(|i| task.fluents[i].clone())
-            .collect();
         let mut applicable = Vec::new();
         task.applicable(&state, &mut applicable);
         let refs = applicable
             .iter()
-            .map(|&a| ActionRef {
-                schema: task.actions.schema[a as usize] as usize,
-                args: task.actions.args.row(a as usize).to_vec(),
-            })
+            .map(|&a| ActionRef::of_task(&task, a))
             .collect();
-        out.push((pg.encode(&f.layout, &atoms), refs));
+        out.push((pg.encode(&f.layout, task.true_atoms(&state)), refs));
         task.apply(&state, applicable[step % applicable.len()], &mut next);
         std::mem::swap(&mut state, &mut next);
     }

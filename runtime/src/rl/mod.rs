@@ -2,4 +2,4 @@
 
 pub mod ppo;
 
-pub use ppo::{chunk_ranges, gradient, Chunk, PpoConfig, PpoTargets, StepReport};
+pub use ppo::{chunk_ranges, gradient, gradient_with, Chunk, PpoConfig, PpoTargets, StepReport};

@@ -7,9 +7,10 @@
 //! `policy + value_coef * value - entropy_coef * entropy`.
 //!
 //! Invariant: the batch is cut into chunks by a rule that reads only the data (consecutive
-//! states up to an edge budget), each chunk's forward and backward pass runs on one thread,
-//! and the chunk gradients are summed in chunk order; so the gradient is bit-identical for a
-//! fixed batch whatever the number of threads, and memory holds only the chunks in flight.
+//! states up to an edge budget), each chunk is encoded and its forward and backward pass run
+//! on one thread, and the chunk gradients are summed in chunk order, then scaled by the state
+//! count; so the gradient is bit-identical for a fixed batch whatever the number of threads,
+//! and memory holds only the chunks in flight.
 
 use std::sync::Arc;
 
@@ -49,13 +50,14 @@ pub struct PpoTargets {
 }
 
 /// A chunk of a batch: its graphs, their actions and their targets.
+#[derive(Clone, Debug)]
 pub struct Chunk {
     pub batch: Batch,
     pub actions: ActionBatch,
     pub targets: PpoTargets,
 }
 
-/// Sums of the loss terms over a batch (divide by the batch's states for means).
+/// Sums of the per-state loss terms over a batch (divide by the batch's states for means).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StepReport {
     pub loss: f64,
@@ -70,24 +72,47 @@ pub struct StepReport {
     pub peak_tape_bytes: usize,
 }
 
-/// The gradient of the PPO loss of all `chunks` (each chunk's loss is its sum of per-state
-/// terms divided by `states`, the batch's state count, so the chunks add up to the batch
-/// mean), with the loss terms.
+/// The gradient of the PPO loss (the batch mean) of all `chunks`, with the loss terms.
 pub fn gradient(
     policy: &Policy,
     chunks: &[Chunk],
     config: &PpoConfig,
 ) -> Result<(Gradients, StepReport), NnError> {
-    let states: usize = chunks.iter().map(|c| c.batch.graphs).sum();
-    let parts: Vec<Result<(Gradients, StepReport), NnError>> = chunks
+    gradient_with(
+        policy,
+        chunks,
+        |c| Ok(std::borrow::Cow::Borrowed(c)),
+        config,
+    )
+}
+
+/// [`gradient`] over chunks that `encode` builds from `items` on the thread that runs them,
+/// so only the chunks in flight are ever in memory.
+pub fn gradient_with<'c, I, E>(
+    policy: &Policy,
+    items: &'c [I],
+    encode: E,
+    config: &PpoConfig,
+) -> Result<(Gradients, StepReport), NnError>
+where
+    I: Sync,
+    E: Fn(&'c I) -> Result<std::borrow::Cow<'c, Chunk>, NnError> + Sync,
+{
+    let parts: Vec<Result<(Gradients, StepReport, usize), NnError>> = items
         .par_iter()
-        .map(|c| chunk_gradient(policy, c, config, states))
+        .map(|item| {
+            let chunk = encode(item)?;
+            let (g, r) = chunk_gradient(policy, &chunk, config)?;
+            Ok((g, r, chunk.batch.graphs))
+        })
         .collect();
     let mut total = Gradients::zeros(&policy.params);
     let mut report = StepReport::default();
+    let mut states = 0;
     for part in parts {
-        let (g, r) = part?;
+        let (g, r, n) = part?;
         total.add_assign(&g);
+        states += n;
         report.loss += r.loss;
         report.policy_loss += r.policy_loss;
         report.value_loss += r.value_loss;
@@ -96,6 +121,7 @@ pub fn gradient(
         report.approx_kl += r.approx_kl;
         report.peak_tape_bytes = report.peak_tape_bytes.max(r.peak_tape_bytes);
     }
+    total.scale(1.0 / states.max(1) as f32);
     Ok((total, report))
 }
 
@@ -103,11 +129,11 @@ fn row(values: &[f32]) -> Matrix {
     Matrix::from_row_slice(1, values.len(), values)
 }
 
+/// The gradient of the chunk's summed (not averaged) per-state loss terms.
 fn chunk_gradient(
     policy: &Policy,
     chunk: &Chunk,
     config: &PpoConfig,
-    states: usize,
 ) -> Result<(Gradients, StepReport), NnError> {
     let t = &chunk.targets;
     let n = chunk.batch.graphs;
@@ -148,13 +174,12 @@ fn chunk_gradient(
     let weighted_value = tape.scale(value_loss, config.value_coef)?;
     let weighted_entropy = tape.scale(neg_entropy, config.entropy_coef)?;
     let with_value = tape.add(policy_loss, weighted_value)?;
-    let total = tape.add(with_value, weighted_entropy)?;
-    let loss = tape.scale(total, 1.0 / states.max(1) as f32)?;
+    let loss = tape.add(with_value, weighted_entropy)?;
     let grads = tape.backward(loss)?;
     let scalar = |v| f64::from(tape.value(v)[(0, 0)]);
     let ratios = tape.value(ratio);
     let report = StepReport {
-        loss: scalar(loss) * states as f64,
+        loss: scalar(loss),
         policy_loss: scalar(policy_loss),
         value_loss: scalar(value_loss),
         entropy: -scalar(neg_entropy),

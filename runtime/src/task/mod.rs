@@ -90,6 +90,13 @@ impl Task {
         bitset::words_for(self.fluents.len())
     }
 
+    /// The fluent atoms true in `state`.
+    pub fn true_atoms<'a>(&'a self, state: &'a [u64]) -> impl Iterator<Item = &'a GroundAtom> {
+        (0..self.fluents.len())
+            .filter(move |&f| bitset::get(state, f as FluentId))
+            .map(move |f| &self.fluents[f])
+    }
+
     pub fn is_goal(&self, state: &[u64]) -> bool {
         !self.goal_unreachable
             && self.goal_pos.iter().all(|&f| bitset::get(state, f))

@@ -1,0 +1,36 @@
+//! The drone domains built into the binary (the files of `domains/`, embedded), so the main
+//! job and the learning benchmarks run without any input file.
+
+use gasp_compiler::{Domain, Source};
+use gasp_runtime::graph::SpatialConfig;
+
+use crate::error::CliError;
+use crate::generators::droneworld::DroneDomain;
+
+/// `(path, PDDL text, sidecar text)` of a built-in domain.
+fn texts(domain: DroneDomain) -> (&'static str, &'static str, &'static str) {
+    match domain {
+        DroneDomain::Simple => (
+            "domains/droneworld_simple.pddl",
+            include_str!("../domains/droneworld_simple.pddl"),
+            include_str!("../domains/droneworld_simple.toml"),
+        ),
+        DroneDomain::Scan => (
+            "domains/droneworld_scan.pddl",
+            include_str!("../domains/droneworld_scan.pddl"),
+            include_str!("../domains/droneworld_scan.toml"),
+        ),
+    }
+}
+
+pub fn domain(domain: DroneDomain) -> Result<Domain, CliError> {
+    let (path, pddl, _) = texts(domain);
+    Ok(gasp_compiler::load_domain(&Source::new(path, pddl))?)
+}
+
+/// The domain's spatial sidecar, checked against `parsed`.
+pub fn sidecar(domain: DroneDomain, parsed: &Domain) -> Result<SpatialConfig, CliError> {
+    let (path, _, toml) = texts(domain);
+    let path = path.replace(".pddl", ".toml");
+    Ok(SpatialConfig::parse(&Source::new(path, toml), parsed)?)
+}
