@@ -33,6 +33,49 @@ pub enum Command {
     Bench(BenchCommand),
     /// Print the Rust module the domain compiler generates for a domain file.
     Compile(CompileArgs),
+    /// Policy checkpoints: create an untrained one, or describe one and check it fits a domain.
+    #[command(subcommand)]
+    Model(ModelCommand),
+}
+
+#[derive(Subcommand, Debug)]
+pub enum ModelCommand {
+    /// Write an untrained policy for a domain: PATH.safetensors (weights) and PATH.json
+    /// (model config and feature layout). A grid domain's sidecar is DOMAIN with extension
+    /// `.toml`, read when it exists.
+    Init(ModelInitArgs),
+    /// Describe a checkpoint as JSON; with --domain, check that it can read that domain.
+    Info(ModelInfoArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct GraphArgs {
+    #[arg(long, value_enum, default_value = "sparse")]
+    pub mode: GraphModeArg,
+    /// Leave out the goal channels and goal-aware spatial features (the paper's ablation).
+    #[arg(long)]
+    pub no_goal_features: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct ModelInitArgs {
+    pub domain: PathBuf,
+    /// Checkpoint path, without extension (or ending in .safetensors or .json).
+    #[arg(short = 'o', long)]
+    pub output: PathBuf,
+    #[command(flatten)]
+    pub model: ModelArgs,
+    #[command(flatten)]
+    pub graph: GraphArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct ModelInfoArgs {
+    /// Checkpoint path, without extension (or ending in .safetensors or .json).
+    pub checkpoint: PathBuf,
+    /// A domain file the checkpoint must fit (same layout of features).
+    #[arg(long)]
+    pub domain: Option<PathBuf>,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]

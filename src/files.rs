@@ -24,6 +24,22 @@ pub fn load_problem(domain: &Domain, path: &Path) -> Result<Problem, CliError> {
     Ok(gasp_compiler::load_problem(domain, &read_source(path)?)?)
 }
 
+/// The spatial sidecar of the domain file at `path` (the same path with extension `.toml`),
+/// checked against `domain`, if the file exists.
+pub fn load_sidecar(
+    path: &Path,
+    domain: &Domain,
+) -> Result<Option<gasp_runtime::graph::SpatialConfig>, CliError> {
+    let sidecar = path.with_extension("toml");
+    if !sidecar.exists() {
+        return Ok(None);
+    }
+    let source = read_source(&sidecar)?;
+    Ok(Some(gasp_runtime::graph::SpatialConfig::parse(
+        &source, domain,
+    )?))
+}
+
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
     let io = |source| CliError::Io {
         path: path.into(),

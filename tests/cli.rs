@@ -2211,3 +2211,92 @@ fn bench_forward_times_one_state() {
     assert!(json["forward_ms"].as_f64().unwrap() > 0.0);
     assert!(json["actions"].as_u64().unwrap() >= 1);
 }
+
+/// `gasp model init` writes a checkpoint whose weights file follows the safetensors format
+/// (an 8-byte little-endian header length, a JSON header of dtype, shape and data offsets,
+/// row-major little-endian data), and `gasp model info --domain` accepts it for its domain.
+#[test]
+fn model_init_writes_a_safetensors_checkpoint_that_fits_its_domain() {
+    let dir = TempDir::new().unwrap();
+    let stem = dir.path().join("policy");
+    let run = gasp(&["model", "init", p(&scan()), "-o", p(&stem), "--hidden", "8"]);
+    assert_eq!(run.code, 0, "{run:?}");
+    let bytes = std::fs::read(dir.path().join("policy.safetensors")).unwrap();
+    let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+    let header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + n]).unwrap();
+    let w = &header["block0.edge.w_src"];
+    assert_eq!(w["dtype"], "F32");
+    assert_eq!(
+        w["shape"],
+        serde_json::json!([8, 36]),
+        "(out, in): 36 node features"
+    );
+    let offsets = w["data_offsets"].as_array().unwrap();
+    let size = offsets[1].as_u64().unwrap() - offsets[0].as_u64().unwrap();
+    assert_eq!(size, 8 * 36 * 4);
+    let tensors = header
+        .as_object()
+        .unwrap()
+        .keys()
+        .filter(|k| *k != "__metadata__")
+        .count();
+    assert_eq!(tensors, 54);
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("policy.json")).unwrap())
+            .unwrap();
+    assert_eq!(meta["domain"], "droneworld_scan");
+    assert_eq!(meta["features"]["node"][4], "drone-to");
+    assert_eq!(meta["model"]["hidden"], 8);
+
+    let (run, info) = bench_json(&["model", "info", p(&stem), "--domain", p(&scan())]);
+    assert_eq!(run.code, 0, "{run:?}");
+    assert_eq!(info["tensors"], 54);
+    assert_eq!(info["widths"]["node"], 36);
+}
+
+#[test]
+fn a_checkpoint_is_refused_by_another_domain_or_layout() {
+    let dir = TempDir::new().unwrap();
+    let stem = dir.path().join("policy");
+    let run = gasp(&["model", "init", p(&scan()), "-o", p(&stem), "--hidden", "4"]);
+    assert_eq!(run.code, 0, "{run:?}");
+    let check = |domain: &Path, expected: &str| {
+        let run = gasp(&["model", "info", p(&stem), "--domain", p(domain)]);
+        assert_eq!(run.code, 2, "{run:?}");
+        assert!(run.stderr.contains(expected), "{run:?}");
+    };
+    check(
+        &simple(),
+        "trained on domain `droneworld_scan`, not `droneworld_simple_dir`",
+    );
+    let bare = write(&dir, "scan.pddl", std::fs::read(scan()).unwrap());
+    check(
+        &bare,
+        "node features differ from this domain's: 9 here, 36 in the checkpoint; the first \
+         difference is at column 9: `(none)` here, `x` there",
+    );
+    let weights = dir.path().join("policy.safetensors");
+    let bytes = std::fs::read(&weights).unwrap();
+    std::fs::write(&weights, &bytes[..bytes.len() / 2]).unwrap();
+    check(&scan(), "invalid weights file");
+    std::fs::remove_file(dir.path().join("policy.json")).unwrap();
+    check(&scan(), "policy.json: No such file or directory");
+}
+
+#[test]
+fn a_bad_sidecar_is_reported_at_its_line() {
+    let dir = TempDir::new().unwrap();
+    let domain = write(&dir, "scan.pddl", std::fs::read(scan()).unwrap());
+    write(
+        &dir,
+        "scan.toml",
+        "[[step]]\npredicate = \"adjacent-up\"\nfrom = 0\nto = 1\ndx = 0\ndy = 1\n",
+    );
+    let run = gasp(&["model", "init", p(&domain), "-o", p(&dir.path().join("x"))]);
+    assert_eq!(run.code, 2, "{run:?}");
+    assert!(
+        run.stderr
+            .contains("scan.toml:2:13: unknown predicate `adjacent-up`"),
+        "{run:?}"
+    );
+}

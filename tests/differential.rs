@@ -267,3 +267,33 @@ fn instantiation_refuses_another_domain_and_a_broken_packing() {
         "the compiled state packing assumes exactly one `at` atom per group, but the group of (drone) has no atom in :init"
     );
 }
+
+/// The feature layout the graph encoder reads from a compiled domain is the one it computes
+/// at run time for the same domain interpreted, for every compiled domain.
+#[test]
+fn compiled_feature_layouts_equal_run_time_ones() {
+    use gasp_runtime::graph::{FeatureLayout, GraphConfig};
+    let mut seen = 0;
+    for entry in std::fs::read_dir(repo("domains")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "pddl") {
+            continue;
+        }
+        let domain = load::domain(&path).unwrap();
+        let spec = gasp_generated::DOMAINS
+            .iter()
+            .find(|s| s.fingerprint == fingerprint(&domain))
+            .unwrap_or_else(|| panic!("{} is compiled", path.display()));
+        let config = GraphConfig::default();
+        let compiled = FeatureLayout::new(&domain, Some(spec.layout), None, config);
+        let run_time = FeatureLayout::new(&domain, None, None, config);
+        assert_eq!(
+            compiled.feature_names(),
+            run_time.feature_names(),
+            "{}",
+            path.display()
+        );
+        seen += 1;
+    }
+    assert_eq!(seen, gasp_generated::DOMAINS.len());
+}

@@ -72,9 +72,8 @@ fn sample(domain: &Domain, width: usize, seed: u64) -> Result<Sample, CliError> 
 
 fn layout(domain: &Domain, graph: GraphMode) -> Result<FeatureLayout, CliError> {
     let spatial = crate::builtin::sidecar(DroneDomain::Simple, domain)?;
-    Ok(FeatureLayout::new(
+    Ok(super::feature_layout(
         domain,
-        None,
         Some(spatial),
         GraphConfig {
             mode: graph,

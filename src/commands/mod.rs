@@ -7,6 +7,7 @@ mod engine;
 mod generate;
 mod inspect;
 mod learn_bench;
+mod model;
 mod plan;
 mod validate;
 
@@ -19,6 +20,17 @@ use gasp_runtime::search::{
 
 use crate::cli::{Cli, Command, EvaluationArg, SearchArgs, SearchKind, TiesArg};
 use crate::error::CliError;
+
+/// The feature layout of `domain`: the compiled domain's column table when `domain` has the
+/// structure of a compiled one, else the same table computed at run time.
+pub fn feature_layout(
+    domain: &gasp_compiler::Domain,
+    spatial: Option<gasp_runtime::graph::SpatialConfig>,
+    config: gasp_runtime::graph::GraphConfig,
+) -> gasp_runtime::graph::FeatureLayout {
+    let compiled = engine::compiled_match(domain).ok().map(|spec| spec.layout);
+    gasp_runtime::graph::FeatureLayout::new(domain, compiled, spatial, config)
+}
 
 /// How a command ended, as the process exit code.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -36,6 +48,7 @@ pub fn run(cli: Cli) -> Result<CommandOutcome, CliError> {
         Command::Inspect(args) => inspect::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Compile(args) => compile::run(args),
+        Command::Model(cmd) => model::run(cmd),
     }
 }
 

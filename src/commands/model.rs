@@ -1,0 +1,141 @@
+//! `gasp model`: policy checkpoints on disk (weights `.safetensors` + description `.json`,
+//! both written atomically).
+
+use std::path::{Path, PathBuf};
+
+use gasp_compiler::Domain;
+use gasp_runtime::graph::{ActionLayout, FeatureLayout, GraphConfig, GraphMode};
+use gasp_runtime::model::{Checkpoint, CheckpointMeta, ModelConfig, Policy};
+use serde_json::json;
+
+use super::CommandOutcome;
+use crate::cli::{GraphArgs, GraphModeArg, ModelCommand, ModelInfoArgs, ModelInitArgs};
+use crate::error::CliError;
+use crate::files;
+
+pub fn run(cmd: ModelCommand) -> Result<CommandOutcome, CliError> {
+    match cmd {
+        ModelCommand::Init(args) => init(args),
+        ModelCommand::Info(args) => info(args),
+    }
+}
+
+/// `(weights, description)` paths of the checkpoint named by `path`.
+pub fn checkpoint_paths(path: &Path) -> (PathBuf, PathBuf) {
+    let stem = match path.extension().and_then(|e| e.to_str()) {
+        Some("safetensors" | "json") => path.with_extension(""),
+        _ => path.to_path_buf(),
+    };
+    let with = |ext: &str| {
+        let mut s = stem.clone().into_os_string();
+        s.push(ext);
+        PathBuf::from(s)
+    };
+    (with(".safetensors"), with(".json"))
+}
+
+pub fn graph_config(args: &GraphArgs) -> GraphConfig {
+    GraphConfig {
+        mode: match args.mode {
+            GraphModeArg::Sparse => GraphMode::Sparse,
+            GraphModeArg::Full => GraphMode::Full,
+        },
+        goal_aware: !args.no_goal_features,
+    }
+}
+
+/// The layouts of the domain file at `path` under `graph`.
+fn layouts(
+    path: &Path,
+    graph: GraphConfig,
+) -> Result<(Domain, FeatureLayout, ActionLayout), CliError> {
+    let domain = files::load_domain(path)?;
+    let spatial = files::load_sidecar(path, &domain)?;
+    let layout = super::feature_layout(&domain, spatial, graph);
+    let actions = ActionLayout::new(&domain);
+    Ok((domain, layout, actions))
+}
+
+pub fn save(
+    path: &Path,
+    policy: &Policy,
+    layout: &FeatureLayout,
+    actions: &ActionLayout,
+) -> Result<(), CliError> {
+    let (weights, json) = Checkpoint::to_bytes(policy, layout, actions)?;
+    let (wpath, jpath) = checkpoint_paths(path);
+    files::write_atomic(&wpath, &weights)?;
+    files::write_atomic(&jpath, json.as_bytes())
+}
+
+fn read(path: &Path) -> Result<(Vec<u8>, String), CliError> {
+    let (wpath, jpath) = checkpoint_paths(path);
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| CliError::Io { path, source }
+    };
+    let weights = std::fs::read(&wpath).map_err(io(&wpath))?;
+    let json = std::fs::read_to_string(&jpath).map_err(io(&jpath))?;
+    Ok((weights, json))
+}
+
+/// The policy of the checkpoint at `path`, checked against the domain file `domain`.
+pub fn load(path: &Path, domain: &Path) -> Result<(Policy, FeatureLayout, ActionLayout), CliError> {
+    let (weights, json) = read(path)?;
+    let meta: CheckpointMeta = serde_json::from_str(&json)
+        .map_err(|e| CliError::Checkpoint(gasp_runtime::model::CheckpointError::Json(e)))?;
+    let (_, layout, actions) = layouts(domain, meta.graph)?;
+    let policy = Checkpoint::from_bytes(&weights, &json, &layout, &actions)
+        .map_err(|e| CliError::Usage(format!("{}: {e}", checkpoint_paths(path).1.display())))?;
+    Ok((policy, layout, actions))
+}
+
+fn init(args: ModelInitArgs) -> Result<CommandOutcome, CliError> {
+    let (_, layout, actions) = layouts(&args.domain, graph_config(&args.graph))?;
+    let m = &args.model;
+    if m.hidden == 0 || m.blocks == 0 || m.mlp_layers == 0 {
+        return Err(CliError::Usage(
+            "--hidden, --blocks and --mlp-layers must be at least 1".into(),
+        ));
+    }
+    let config = ModelConfig {
+        hidden: m.hidden,
+        blocks: m.blocks,
+        mlp_layers: m.mlp_layers,
+        seed: m.model_seed,
+        ..ModelConfig::default()
+    };
+    let policy = Policy::new(config, &layout, &actions);
+    save(&args.output, &policy, &layout, &actions)?;
+    let (w, j) = checkpoint_paths(&args.output);
+    eprintln!(
+        "wrote {} and {} ({} parameters)",
+        w.display(),
+        j.display(),
+        policy.params.scalar_count()
+    );
+    Ok(CommandOutcome::Success)
+}
+
+fn info(args: ModelInfoArgs) -> Result<CommandOutcome, CliError> {
+    let (weights, json) = read(&args.checkpoint)?;
+    let meta: CheckpointMeta = serde_json::from_str(&json)
+        .map_err(|e| CliError::Checkpoint(gasp_runtime::model::CheckpointError::Json(e)))?;
+    let mut out = json!({
+        "format": meta.format,
+        "domain": meta.domain,
+        "model": meta.model,
+        "graph": meta.graph,
+        "widths": meta.features.iter().map(|(k, v)| (k.clone(), v.len())).collect::<std::collections::BTreeMap<_, _>>(),
+    });
+    if let Some(domain) = &args.domain {
+        let (policy, _, _) = load(&args.checkpoint, domain)?;
+        out["fits_domain"] = json!(domain.display().to_string());
+        out["parameters"] = json!(policy.params.scalar_count());
+        out["tensors"] = json!(policy.params.len());
+    } else {
+        out["weights_bytes"] = json!(weights.len());
+    }
+    println!("{out}");
+    Ok(CommandOutcome::Success)
+}
