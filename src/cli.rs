@@ -246,6 +246,15 @@ pub enum GraphModeArg {
     Full,
 }
 
+impl GraphModeArg {
+    pub fn mode(self) -> gasp_runtime::graph::GraphMode {
+        match self {
+            GraphModeArg::Sparse => gasp_runtime::graph::GraphMode::Sparse,
+            GraphModeArg::Full => gasp_runtime::graph::GraphMode::Full,
+        }
+    }
+}
+
 /// The network's shape.
 #[derive(Args, Debug, Clone)]
 pub struct ModelArgs {
@@ -306,6 +315,9 @@ pub struct BenchForwardArgs {
     pub repeats: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Refuse to run a configuration whose estimated peak exceeds this many GiB.
+    #[arg(long, default_value_t = 20.0)]
+    pub max_gb: f64,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]

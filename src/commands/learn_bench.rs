@@ -16,7 +16,7 @@ use gasp_runtime::Task;
 use serde_json::json;
 
 use super::CommandOutcome;
-use crate::cli::{BenchForwardArgs, BenchMemoryArgs, GraphModeArg, ModelArgs};
+use crate::cli::{BenchForwardArgs, BenchMemoryArgs, ModelArgs};
 use crate::error::CliError;
 use crate::files;
 use crate::generators::droneworld::{generate, DroneDomain, DroneworldConfig};
@@ -26,13 +26,6 @@ struct Sample {
     problem: Problem,
     atoms: Vec<GroundAtom>,
     actions: Vec<ActionRef>,
-}
-
-fn mode(arg: GraphModeArg) -> GraphMode {
-    match arg {
-        GraphModeArg::Sparse => GraphMode::Sparse,
-        GraphModeArg::Full => GraphMode::Full,
-    }
 }
 
 fn model_config(args: &ModelArgs) -> ModelConfig {
@@ -90,18 +83,14 @@ pub fn memory(args: BenchMemoryArgs) -> Result<CommandOutcome, CliError> {
     }
     let setup = Instant::now();
     let domain = crate::builtin::domain(DroneDomain::Simple)?;
-    let layout = layout(&domain, mode(args.mode))?;
+    let layout = layout(&domain, args.mode.mode())?;
     let action_layout = ActionLayout::new(&domain);
     let samples = (0..args.batch as u64)
         .map(|i| sample(&domain, args.width, args.seed + i))
         .collect::<Result<Vec<_>, _>>()?;
     let sizes = samples
         .iter()
-        .map(|s| {
-            let pg = ProblemGraph::new(&layout, &domain, &s.problem)?;
-            let g = pg.encode(&layout, &s.atoms);
-            Ok((g.nodes, g.edges()))
-        })
+        .map(|s| graph_size(&layout, &domain, s))
         .collect::<Result<Vec<(usize, usize)>, CliError>>()?;
     let nodes: usize = sizes.iter().map(|s| s.0).sum();
     let edges: usize = sizes.iter().map(|s| s.1).sum();
@@ -121,13 +110,13 @@ pub fn memory(args: BenchMemoryArgs) -> Result<CommandOutcome, CliError> {
             let (n, e) = sizes[r.clone()]
                 .iter()
                 .fold((0, 0), |acc, s| (acc.0 + s.0, acc.1 + s.1));
-            estimate_bytes(&config, n, e)
+            estimate_bytes(&config, &layout, n, e)
         })
         .max()
         .unwrap_or(0);
     let estimated_gb = (largest * threads.min(ranges.len())) as f64 / f64::from(1u32 << 30);
     let mut line = json!({
-        "mode": match args.mode { GraphModeArg::Sparse => "sparse", GraphModeArg::Full => "full" },
+        "mode": layout.config.mode.name(),
         "width": args.width,
         "batch": args.batch,
         "hidden": args.model.hidden,
@@ -144,7 +133,7 @@ pub fn memory(args: BenchMemoryArgs) -> Result<CommandOutcome, CliError> {
         println!("{line}");
         return Ok(CommandOutcome::Failure);
     }
-    let policy = Policy::new(config, &layout, &action_layout);
+    let policy = Policy::new(config, &layout, &action_layout)?;
     let setup_s = setup.elapsed().as_secs_f64();
     let widths = (layout.node_width, layout.edge_width, layout.global_width);
     let encode = |range: &std::ops::Range<usize>| -> Result<Cow<Chunk>, NnError> {
@@ -198,22 +187,43 @@ pub fn memory(args: BenchMemoryArgs) -> Result<CommandOutcome, CliError> {
     line["loss"] = json!(report.loss / args.batch as f64);
     line["grad_norm"] = json!(grads.global_norm());
     line["params"] = json!(policy.params.scalar_count());
-    line["peak_tape_mb"] = json!(report.peak_tape_bytes as f64 / f64::from(1u32 << 20));
+    line["forward_tape_mb"] = json!(report.peak_tape_bytes as f64 / f64::from(1u32 << 20));
     line["peak_rss_mb"] = json!(files::peak_rss_mb());
     println!("{line}");
     Ok(CommandOutcome::Success)
 }
 
-/// A rough upper bound on one chunk's tape: per block about four edge-sized and six
-/// node-sized latents, plus the head, in `f32`, doubled for the backward pass's gradients.
-fn estimate_bytes(config: &ModelConfig, nodes: usize, edges: usize) -> usize {
-    let per_block = 4 * edges + 6 * nodes;
-    2 * (config.blocks * per_block + 2 * nodes) * config.hidden * 4
+/// A state's node and edge count; in full mode without building its graph (`n^2` edges).
+fn graph_size(
+    layout: &FeatureLayout,
+    domain: &Domain,
+    s: &Sample,
+) -> Result<(usize, usize), CliError> {
+    let n = s.problem.objects.len();
+    if layout.config.mode == GraphMode::Full {
+        return Ok((n, n * n));
+    }
+    let pg = ProblemGraph::new(layout, domain, &s.problem)?;
+    Ok((n, pg.encode(layout, &s.atoms).edges()))
+}
+
+/// A rough estimate of one chunk's peak: the input features, and per block and MLP layer an
+/// edge-sized and a node-sized latent plus the first layers' projections, in `f32`, doubled
+/// for the backward pass's gradients.
+fn estimate_bytes(
+    config: &ModelConfig,
+    layout: &FeatureLayout,
+    nodes: usize,
+    edges: usize,
+) -> usize {
+    let inputs = edges * (layout.edge_width + 3) + nodes * (layout.node_width + 1);
+    let per_block = (config.mlp_layers + 1) * (edges + 2 * nodes);
+    4 * inputs + 2 * (config.blocks * per_block + 2 * nodes) * config.hidden * 4
 }
 
 pub fn forward(args: BenchForwardArgs) -> Result<CommandOutcome, CliError> {
     let domain = crate::builtin::domain(DroneDomain::Simple)?;
-    let layout = layout(&domain, mode(args.mode))?;
+    let layout = layout(&domain, args.mode.mode())?;
     let action_layout = ActionLayout::new(&domain);
     let s = sample(&domain, args.width, args.seed)?;
     let config = ModelConfig {
@@ -222,7 +232,18 @@ pub fn forward(args: BenchForwardArgs) -> Result<CommandOutcome, CliError> {
         mlp_layers: args.mlp_layers,
         ..ModelConfig::default()
     };
-    let policy = Policy::new(config, &layout, &action_layout);
+    let (nodes, edges) = graph_size(&layout, &domain, &s)?;
+    let estimated_gb =
+        estimate_bytes(&config, &layout, nodes, edges) as f64 / f64::from(1u32 << 30);
+    if estimated_gb > args.max_gb {
+        return Err(CliError::Usage(format!(
+            "a {} graph of {nodes} nodes and {edges} edges needs about {estimated_gb:.1} GiB, \
+             more than --max-gb {}",
+            layout.config.mode.name(),
+            args.max_gb
+        )));
+    }
+    let policy = Policy::new(config, &layout, &action_layout)?;
     let t = Instant::now();
     let pg = ProblemGraph::new(&layout, &domain, &s.problem)?;
     let problem_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -248,7 +269,7 @@ pub fn forward(args: BenchForwardArgs) -> Result<CommandOutcome, CliError> {
         v[v.len() / 2]
     };
     let line = json!({
-        "mode": match args.mode { GraphModeArg::Sparse => "sparse", GraphModeArg::Full => "full" },
+        "mode": layout.config.mode.name(),
         "width": args.width,
         "hidden": args.hidden,
         "nodes": nodes_edges.0,

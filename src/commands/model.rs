@@ -4,12 +4,12 @@
 use std::path::{Path, PathBuf};
 
 use gasp_compiler::Domain;
-use gasp_runtime::graph::{ActionLayout, FeatureLayout, GraphConfig, GraphMode};
+use gasp_runtime::graph::{ActionLayout, FeatureLayout, GraphConfig};
 use gasp_runtime::model::{Checkpoint, CheckpointMeta, ModelConfig, Policy};
 use serde_json::json;
 
 use super::CommandOutcome;
-use crate::cli::{GraphArgs, GraphModeArg, ModelCommand, ModelInfoArgs, ModelInitArgs};
+use crate::cli::{GraphArgs, ModelCommand, ModelInfoArgs, ModelInitArgs};
 use crate::error::CliError;
 use crate::files;
 
@@ -36,10 +36,7 @@ pub fn checkpoint_paths(path: &Path) -> (PathBuf, PathBuf) {
 
 pub fn graph_config(args: &GraphArgs) -> GraphConfig {
     GraphConfig {
-        mode: match args.mode {
-            GraphModeArg::Sparse => GraphMode::Sparse,
-            GraphModeArg::Full => GraphMode::Full,
-        },
+        mode: args.mode.mode(),
         goal_aware: !args.no_goal_features,
     }
 }
@@ -93,11 +90,6 @@ pub fn load(path: &Path, domain: &Path) -> Result<(Policy, FeatureLayout, Action
 fn init(args: ModelInitArgs) -> Result<CommandOutcome, CliError> {
     let (_, layout, actions) = layouts(&args.domain, graph_config(&args.graph))?;
     let m = &args.model;
-    if m.hidden == 0 || m.blocks == 0 || m.mlp_layers == 0 {
-        return Err(CliError::Usage(
-            "--hidden, --blocks and --mlp-layers must be at least 1".into(),
-        ));
-    }
     let config = ModelConfig {
         hidden: m.hidden,
         blocks: m.blocks,
@@ -105,7 +97,7 @@ fn init(args: ModelInitArgs) -> Result<CommandOutcome, CliError> {
         seed: m.model_seed,
         ..ModelConfig::default()
     };
-    let policy = Policy::new(config, &layout, &actions);
+    let policy = Policy::new(config, &layout, &actions)?;
     save(&args.output, &policy, &layout, &actions)?;
     let (w, j) = checkpoint_paths(&args.output);
     eprintln!(

@@ -115,6 +115,16 @@ impl ProblemGraph {
                 set(layout, &mut base, &none, &mut pairs, &lit.atom, 1);
             }
         }
+        sort_edges(&mut base, 0, layout.edge_width);
+        if layout.config.mode == GraphMode::Sparse {
+            pairs = base
+                .src
+                .iter()
+                .zip(&base.dst)
+                .enumerate()
+                .map(|(e, (&a, &b))| ((a, b), e as u32))
+                .collect();
+        }
         let mut graph = ProblemGraph {
             base,
             pairs,
@@ -171,16 +181,32 @@ impl ProblemGraph {
                 }
             }
         }
-        if let (Some(grid), Some(base), true) =
-            (&self.grid, layout.spatial_base(), layout.config.goal_aware)
-        {
+        sort_edges(&mut g, self.base.edges(), layout.edge_width);
+        if let (Some(grid), Some(base), true, Some(t)) = (
+            &self.grid,
+            layout.spatial_base(),
+            layout.config.goal_aware,
+            targets,
+        ) {
             let w = layout.node_width;
-            for (slot, &t) in grid.targets.iter().enumerate() {
-                let done = f32::from(u8::from(targets_done.contains(&t)));
-                let cell = target_cells
-                    .iter()
-                    .find(|&&(o, _)| o == t)
-                    .and_then(|&(_, c)| grid.coords[c]);
+            for slot in 0..t.slots {
+                let (done, cell) = match grid.targets.get(slot) {
+                    None => (1.0, None),
+                    Some(&target) => {
+                        let cell = if self.static_predicates[t.located_by] {
+                            grid.target_cells[slot]
+                        } else {
+                            target_cells
+                                .iter()
+                                .find(|&&(o, _)| o == target)
+                                .map(|&(_, c)| c)
+                        };
+                        (
+                            f32::from(u8::from(targets_done.contains(&target))),
+                            cell.and_then(|c| grid.coords[c]),
+                        )
+                    }
+                };
                 let at = base + 7 + slot * TARGET_FEATURES;
                 for (i, c) in grid.coords.iter().enumerate() {
                     let x = &mut g.node_x[i * w + at..][..TARGET_FEATURES];
@@ -232,4 +258,23 @@ fn set(
         };
         graph.edge_x[edge as usize * layout.edge_width + c] = 1.0;
     }
+}
+
+/// Sorts the edges from `start` on by (source, target), so that a graph's edge order (and the
+/// order of every sum over edges) depends on the facts, not on the order they were listed in.
+fn sort_edges(graph: &mut Graph, start: usize, width: usize) {
+    let mut order: Vec<usize> = (start..graph.edges()).collect();
+    order.sort_unstable_by_key(|&e| (graph.src[e], graph.dst[e]));
+    if order.iter().enumerate().all(|(i, &e)| e == start + i) {
+        return;
+    }
+    let src: Vec<u32> = order.iter().map(|&e| graph.src[e]).collect();
+    let dst: Vec<u32> = order.iter().map(|&e| graph.dst[e]).collect();
+    let x: Vec<f32> = order
+        .iter()
+        .flat_map(|&e| graph.edge_x[e * width..(e + 1) * width].iter().copied())
+        .collect();
+    graph.src[start..].copy_from_slice(&src);
+    graph.dst[start..].copy_from_slice(&dst);
+    graph.edge_x[start * width..].copy_from_slice(&x);
 }

@@ -29,6 +29,15 @@ pub enum GraphMode {
     Full,
 }
 
+impl GraphMode {
+    pub fn name(self) -> &'static str {
+        match self {
+            GraphMode::Sparse => "sparse",
+            GraphMode::Full => "full",
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct GraphConfig {
     pub mode: GraphMode,

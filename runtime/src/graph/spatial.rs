@@ -9,6 +9,12 @@
 //! Invariant: coordinates come only from direction facts, never from object names. The
 //! component of the direction graph that holds the goal cell (else the first cell) is laid
 //! out; cells the facts do not reach from it get no coordinates.
+//!
+//! Rationale: coordinates and offsets are divided by the larger side of the laid-out
+//! component, so they lie in `[0, 1)` and `(-1, 1)` whatever the grid's size. That side is
+//! the grid's width `W` (the paper's normalizer) unless a whole border row or column lies
+//! outside the component (droneworld_simple leaves obstacle cells out of its direction
+//! facts), which the facts cannot tell apart from a smaller grid.
 
 use std::collections::VecDeque;
 use std::sync::Arc;
@@ -232,6 +238,8 @@ pub struct Grid {
     pub goal_cell: Option<ObjectId>,
     /// The target objects, ordered by their initial cell (row, then column), then by id.
     pub targets: Vec<ObjectId>,
+    /// Each target's cell in the initial state (where a static locator keeps it).
+    pub target_cells: Vec<Option<ObjectId>>,
 }
 
 impl Grid {
@@ -259,6 +267,7 @@ impl Grid {
                 .filter(|l| l.positive && l.atom.predicate == g.predicate)
                 .map(|l| l.atom.args[g.cell])
                 .collect();
+            cells.sort_unstable();
             cells.dedup();
             cells
         });
@@ -309,13 +318,13 @@ impl Grid {
             .iter()
             .map(|p| p.map(|(x, y)| ((x - min_x) as f32 / scale, (y - min_y) as f32 / scale)))
             .collect();
-        let targets = match &config.targets {
-            None => Vec::new(),
+        let (targets, target_cells) = match &config.targets {
+            None => (Vec::new(), Vec::new()),
             Some(t) => {
                 let mut targets: Vec<ObjectId> = problem
                     .goal
                     .iter()
-                    .filter(|l| l.atom.predicate == t.predicate)
+                    .filter(|l| l.positive && l.atom.predicate == t.predicate)
                     .map(|l| l.atom.args[t.object])
                     .collect();
                 targets.sort_unstable();
@@ -331,10 +340,11 @@ impl Grid {
                         .init
                         .iter()
                         .find(|a| a.predicate == t.located_by && a.args[t.located_object] == o)
-                        .and_then(|a| raw[a.args[t.located_cell]])
+                        .map(|a| a.args[t.located_cell])
                 };
-                targets.sort_by_key(|&o| (cell_of(o).map(|(x, y)| (y, x)), o));
-                targets
+                targets.sort_by_key(|&o| (cell_of(o).and_then(|c| raw[c]).map(|(x, y)| (y, x)), o));
+                let cells = targets.iter().map(|&o| cell_of(o)).collect();
+                (targets, cells)
             }
         };
         Ok(Grid {
@@ -342,6 +352,7 @@ impl Grid {
             side,
             goal_cell,
             targets,
+            target_cells,
         })
     }
 }

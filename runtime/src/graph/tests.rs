@@ -235,7 +235,7 @@ fn targets_are_ordered_by_cell_and_carry_their_scanned_flag() {
             ("p_2_0", "target0:angle", std::f32::consts::PI),
             ("drone", "target1:done", 1.0),
             ("drone", "target1:dx", 0.0),
-            ("p_1_0", "target2:done", 0.0),
+            ("p_1_0", "target2:done", 1.0),
             ("p_1_0", "drone-to", 0.0),
             ("east", "drone-to", 1.0),
             ("t1", "goal:scanned", 1.0),
@@ -361,4 +361,64 @@ fn a_batch_renumbers_nodes_and_segments_by_graph() {
     assert_eq!(&*ab.args[2].1, &[4, 11]);
     assert_eq!(ab.x[(1, 1)], 1.0);
     assert_eq!(ab.x[(0, 1)], 0.0);
+}
+
+/// The same facts listed in another order give the same graph, bit for bit.
+#[test]
+fn the_graph_does_not_depend_on_the_order_of_the_facts() {
+    let (d, p) = load(SIMPLE, SIMPLE_3X2);
+    let l = layout(&d, Some(SIMPLE_SIDECAR), GraphConfig::default());
+    let g = initial(&l, &d, &p);
+    let mut reversed = p.clone();
+    reversed.init.reverse();
+    assert_ne!(reversed.init, p.init);
+    assert_eq!(initial(&l, &d, &reversed), g);
+}
+
+/// Target slots beyond the problem's targets read as done (nothing left to scan there).
+#[test]
+fn empty_target_slots_are_done() {
+    let (d, p) = load(SCAN, SCAN_3X1);
+    let l = layout(&d, Some(SCAN_SIDECAR), GraphConfig::default());
+    let g = initial(&l, &d, &p);
+    check_nodes(
+        &l,
+        &p,
+        &g,
+        &[
+            ("p_0_0", "target2:done", 1.0),
+            ("p_0_0", "target3:done", 1.0),
+            ("p_0_0", "target3:dx", 0.0),
+            ("p_0_0", "target3:distance", 0.0),
+        ],
+    );
+}
+
+/// Targets located by a static predicate get their offsets from the problem's facts.
+#[test]
+fn a_static_locator_places_targets() {
+    let domain = "(define (domain spot) (:types cell thing)
+      (:predicates (east ?a ?b - cell) (in ?t - thing ?c - cell) (here ?c - cell) (seen ?t - thing))
+      (:action go :parameters (?a ?b - cell) :precondition (and (here ?a) (east ?a ?b))
+        :effect (and (not (here ?a)) (here ?b)))
+      (:action look :parameters (?t - thing ?c - cell) :precondition (and (here ?c) (in ?t ?c))
+        :effect (seen ?t)))";
+    let sidecar = "[[step]]\npredicate = \"east\"\nfrom = 0\nto = 1\ndx = 1\ndy = 0\n
+[targets]\npredicate = \"seen\"\nobject = 0\nlocated_by = \"in\"\nlocated_object = 0\nlocated_cell = 1\nslots = 1\n";
+    let problem = "(define (problem s) (:domain spot) (:objects a b c - cell x - thing)
+      (:init (here a) (east a b) (east b c) (in x c)) (:goal (seen x)))";
+    let (d, p) = load(domain, problem);
+    let l = layout(&d, Some(sidecar), GraphConfig::default());
+    let g = initial(&l, &d, &p);
+    check_nodes(
+        &l,
+        &p,
+        &g,
+        &[
+            ("a", "target0:dx", 2.0 / 3.0),
+            ("b", "target0:dx", 1.0 / 3.0),
+            ("c", "target0:distance", 0.0),
+            ("a", "target0:done", 0.0),
+        ],
+    );
 }

@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use super::{identity, Aggregation, Builder, Dense, ModelConfig, Split};
+use super::{identity, Aggregation, Builder, Dense, ModelConfig, NodeMessages, Split};
 use crate::graph::Batch;
 use crate::nn::{NnError, Tape, Var};
 
@@ -40,7 +40,21 @@ impl Block {
                 "edge",
                 &[("edge", we), ("src", wv), ("dst", wv), ("global", wu)],
             ),
-            node: mlp(b, "node", &[("node", wv), ("incoming", h), ("global", wu)]),
+            node: match config.node_messages {
+                NodeMessages::Incoming => {
+                    mlp(b, "node", &[("node", wv), ("incoming", h), ("global", wu)])
+                }
+                NodeMessages::Both => mlp(
+                    b,
+                    "node",
+                    &[
+                        ("node", wv),
+                        ("incoming", h),
+                        ("outgoing", h),
+                        ("global", wu),
+                    ],
+                ),
+            },
             global: mlp(b, "global", &[("global", wu), ("edges", h), ("nodes", h)]),
         }
     }
@@ -70,15 +84,13 @@ impl Block {
         )?;
         let e = self.edge.1.forward(tape, e, act, false)?;
         let incoming = tape.segment_sum(e, batch.dst.clone(), batch.nodes)?;
-        let v = self.node.0.forward(
-            tape,
-            &[
-                (x.v, ids.1.clone()),
-                (incoming, ids.1),
-                (x.u, batch.node_graph.clone()),
-            ],
-            act,
-        )?;
+        let mut parts = vec![(x.v, ids.1.clone()), (incoming, ids.1.clone())];
+        if config.node_messages == NodeMessages::Both {
+            let outgoing = tape.segment_sum(e, batch.src.clone(), batch.nodes)?;
+            parts.push((outgoing, ids.1));
+        }
+        parts.push((x.u, batch.node_graph.clone()));
+        let v = self.node.0.forward(tape, &parts, act)?;
         let v = self.node.1.forward(tape, v, act, false)?;
         let aggregate =
             |tape: &mut Tape, x: Var, segment: &Arc<[u32]>| match config.global_aggregation {

@@ -49,6 +49,8 @@ pub enum CheckpointError {
     },
     #[error("the checkpoint's {scope} features differ from this domain's: {detail}")]
     Layout { scope: String, detail: String },
+    #[error("invalid model in the checkpoint description: {0}")]
+    Model(crate::nn::NnError),
     #[error("tensor `{name}`: {detail}")]
     Tensor { name: String, detail: String },
 }
@@ -151,7 +153,8 @@ impl Checkpoint {
                 });
             }
         }
-        let mut policy = Policy::new(meta.model, layout, actions);
+        let mut policy =
+            Policy::new(meta.model, layout, actions).map_err(CheckpointError::Model)?;
         let tensors = SafeTensors::deserialize(weights)?;
         let ids: Vec<_> = policy.params.ids().collect();
         for id in ids {

@@ -3,7 +3,8 @@
 //! value head on the global embedding.
 //!
 //! Per block: edge update from `[e, v_src, v_dst, u]`, node update from `[v, sum of incoming
-//! edge messages, u]`, global update from `[u, aggregate of edges, aggregate of nodes]`. An
+//! edge messages, (sum of outgoing ones,) u]`, global update from `[u, aggregate of edges,
+//! aggregate of nodes]`. An
 //! action's embedding is its schema and effect features ([`crate::graph::ActionLayout`])
 //! with the embeddings of its argument objects and of its state's global;
 //! `score(a, s) = MLP([e_a; x_s])`, `pi(a|s)` the softmax over the state's applicable
@@ -42,6 +43,19 @@ pub enum Aggregation {
     Mean,
 }
 
+/// Which edge messages a node update reads.
+///
+/// Rationale: facts run from their first argument to the others, so with incoming messages
+/// only (Battaglia et al.'s node update) an object that is only ever a first argument (the
+/// drone of `(at drone cell)`) never hears from its neighbours; reading the sum of outgoing
+/// messages as well costs one node-sized sum and no per-edge memory.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NodeMessages {
+    Incoming,
+    Both,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct ModelConfig {
     /// Width of every latent (paper: 512).
@@ -53,6 +67,7 @@ pub struct ModelConfig {
     pub mlp_layers: usize,
     pub activation: Activation,
     pub global_aggregation: Aggregation,
+    pub node_messages: NodeMessages,
     /// Seed of the initial weights.
     pub seed: u64,
 }
@@ -65,8 +80,32 @@ impl Default for ModelConfig {
             mlp_layers: 2,
             activation: Activation::Relu,
             global_aggregation: Aggregation::Mean,
+            node_messages: NodeMessages::Both,
             seed: 0,
         }
+    }
+}
+
+/// Largest latent width and stack depth a config may ask for.
+const MAX_HIDDEN: usize = 1 << 16;
+const MAX_DEPTH: usize = 64;
+
+impl ModelConfig {
+    /// Every size at least 1 and within bounds (a checkpoint's JSON is input too).
+    pub fn validate(&self) -> Result<(), NnError> {
+        for (name, value, max) in [
+            ("hidden", self.hidden, MAX_HIDDEN),
+            ("blocks", self.blocks, MAX_DEPTH),
+            ("mlp_layers", self.mlp_layers, MAX_DEPTH),
+        ] {
+            if value == 0 || value > max {
+                return Err(NnError::Argument {
+                    op: "model config",
+                    detail: format!("{name} must be between 1 and {max}, found {value}"),
+                });
+            }
+        }
+        Ok(())
     }
 }
 

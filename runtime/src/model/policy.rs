@@ -23,7 +23,12 @@ pub struct Forward {
 }
 
 impl Policy {
-    pub fn new(config: ModelConfig, layout: &FeatureLayout, actions: &ActionLayout) -> Policy {
+    pub fn new(
+        config: ModelConfig,
+        layout: &FeatureLayout,
+        actions: &ActionLayout,
+    ) -> Result<Policy, NnError> {
+        config.validate()?;
         let mut params = ParamStore::new();
         let mut b = Builder {
             store: &mut params,
@@ -48,7 +53,7 @@ impl Policy {
         value_widths.extend(std::iter::repeat(h).take(config.mlp_layers));
         value_widths.push(1);
         let value = b.dense("value", &value_widths);
-        Policy {
+        Ok(Policy {
             config,
             params,
             blocks,
@@ -61,7 +66,7 @@ impl Policy {
                 actions.width,
                 actions.max_arity,
             ),
-        }
+        })
     }
 
     /// Records the network's forward pass over `batch` and its applicable `actions` on `tape`

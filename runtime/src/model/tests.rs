@@ -70,6 +70,7 @@ fn small(activation: Activation) -> ModelConfig {
         mlp_layers: 2,
         activation,
         global_aggregation: Aggregation::Mean,
+        node_messages: NodeMessages::Both,
         seed: 7,
     }
 }
@@ -128,7 +129,7 @@ fn loss(policy: &Policy, chunks: &[Chunk]) -> f64 {
 fn log_probabilities_are_a_distribution_per_state() {
     let f = fixture(GraphConfig::default());
     let s = states(&f, 3);
-    let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions);
+    let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
     let c = chunks(&f, &s, 3);
     let mut tape = Tape::new(&policy.params);
     let out = policy
@@ -152,7 +153,7 @@ fn the_policy_gradient_matches_finite_differences() {
     let f = fixture(GraphConfig::default());
     let s = states(&f, 4);
     let c = chunks(&f, &s, 2);
-    let mut policy = Policy::new(small(Activation::Tanh), &f.layout, &f.actions);
+    let mut policy = Policy::new(small(Activation::Tanh), &f.layout, &f.actions).unwrap();
     let (grads, _) = gradient(&policy, &c, &PpoConfig::default()).unwrap();
     let ids: Vec<_> = policy.params.ids().collect();
     let mut checked = 0;
@@ -190,7 +191,7 @@ fn gradients_do_not_depend_on_the_thread_count() {
     let f = fixture(GraphConfig::default());
     let s = states(&f, 8);
     let c = chunks(&f, &s, 2);
-    let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions);
+    let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
     let run = |threads: usize| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -227,7 +228,7 @@ fn a_batch_of_another_width_is_refused() {
     });
     let s = states(&plain, 2);
     let c = chunks(&plain, &s, 2);
-    let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions);
+    let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
     let mut tape = Tape::new(&policy.params);
     let e = policy
         .forward(&mut tape, &c[0].batch, &c[0].actions)
@@ -245,7 +246,7 @@ fn checkpoints_round_trip_and_refuse_another_layout() {
     let f = fixture(GraphConfig::default());
     let s = states(&f, 3);
     let c = chunks(&f, &s, 3);
-    let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions);
+    let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
     let (weights, json) = Checkpoint::to_bytes(&policy, &f.layout, &f.actions).unwrap();
     let loaded = Checkpoint::from_bytes(&weights, &json, &f.layout, &f.actions).unwrap();
     let run = |p: &Policy| {
@@ -291,7 +292,7 @@ fn checkpoints_round_trip_and_refuse_another_layout() {
     );
     let mut bigger = small(Activation::Relu);
     bigger.hidden = 8;
-    let wide = Policy::new(bigger, &f.layout, &f.actions);
+    let wide = Policy::new(bigger, &f.layout, &f.actions).unwrap();
     let (wide_weights, _) = Checkpoint::to_bytes(&wide, &f.layout, &f.actions).unwrap();
     assert!(err(&wide_weights, &json, &f.layout)
         .contains("tensor `block0.edge.w_edge`: expected F32 [6, 6], found F32 [8, 6]"));
@@ -302,4 +303,56 @@ fn chunks_are_cut_by_the_edge_budget_alone() {
     assert_eq!(chunk_ranges(&[3, 3, 3, 3], 6), [0..2, 2..4]);
     assert_eq!(chunk_ranges(&[10, 1, 1], 5), [0..1, 1..3]);
     assert_eq!(chunk_ranges(&[], 5), Vec::<std::ops::Range<usize>>::new());
+}
+
+#[test]
+fn model_configs_are_validated() {
+    let f = fixture(GraphConfig::default());
+    for (change, expected) in [
+        ((0, 2, 2), "hidden must be between 1 and 65536, found 0"),
+        ((4, 0, 2), "blocks must be between 1 and 64, found 0"),
+        ((4, 2, 0), "mlp_layers must be between 1 and 64, found 0"),
+        (
+            (1 << 20, 2, 2),
+            "hidden must be between 1 and 65536, found 1048576",
+        ),
+    ] {
+        let config = ModelConfig {
+            hidden: change.0,
+            blocks: change.1,
+            mlp_layers: change.2,
+            ..small(Activation::Relu)
+        };
+        let e = Policy::new(config, &f.layout, &f.actions).err().unwrap();
+        assert!(e.to_string().contains(expected), "{e}");
+    }
+}
+
+#[test]
+fn incoming_only_messages_have_no_outgoing_weights() {
+    let f = fixture(GraphConfig::default());
+    let both = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
+    let incoming = Policy::new(
+        ModelConfig {
+            node_messages: NodeMessages::Incoming,
+            ..small(Activation::Relu)
+        },
+        &f.layout,
+        &f.actions,
+    )
+    .unwrap();
+    assert!(both.params.get("block1.node.w_outgoing").is_some());
+    assert!(incoming.params.get("block1.node.w_outgoing").is_none());
+    assert_eq!(both.params.len(), incoming.params.len() + 2);
+}
+
+#[test]
+fn a_taken_action_of_another_state_is_refused() {
+    let f = fixture(GraphConfig::default());
+    let s = states(&f, 2);
+    let mut c = chunks(&f, &s, 2);
+    c[0].targets.taken[0] = c[0].targets.taken[1];
+    let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
+    let e = gradient(&policy, &c, &PpoConfig::default()).err().unwrap();
+    assert!(e.to_string().contains("state 0's taken action"), "{e}");
 }

@@ -20,6 +20,10 @@ use crate::graph::{ActionBatch, Batch};
 use crate::model::Policy;
 use crate::nn::{Gradients, Matrix, NnError, Tape};
 
+/// Bound on `|log r|` before the exponential: a ratio beyond `e^20` is clipped by the objective
+/// anyway, and unbounded it overflows to infinity (and to NaN with a zero advantage).
+const MAX_LOG_RATIO: f32 = 20.0;
+
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PpoConfig {
     /// The clipping ratio (paper: 0.2).
@@ -68,7 +72,8 @@ pub struct StepReport {
     pub clipped: u64,
     /// Sum of `log pi_old - log pi` (an estimate of the KL divergence, times the states).
     pub approx_kl: f64,
-    /// The most bytes one chunk's tape held.
+    /// The most bytes one chunk's tape held after its forward pass (the backward pass's
+    /// gradients come on top).
     pub peak_tape_bytes: usize,
 }
 
@@ -150,6 +155,17 @@ fn chunk_gradient(
             });
         }
     }
+    if let Some((i, &a)) = t
+        .taken
+        .iter()
+        .enumerate()
+        .find(|&(i, &a)| chunk.actions.state.get(a as usize) != Some(&(i as u32)))
+    {
+        return Err(NnError::Argument {
+            op: "ppo targets",
+            detail: format!("state {i}'s taken action {a} is not one of its applicable actions"),
+        });
+    }
     let mut tape = Tape::new(&policy.params);
     let out = policy.forward(&mut tape, &chunk.batch, &chunk.actions)?;
     let taken: Arc<[u32]> = t.taken.iter().copied().collect();
@@ -158,7 +174,8 @@ fn chunk_gradient(
     let advantage = tape.constant(row(&t.advantage));
     let returns = tape.constant(row(&t.returns));
     let diff = tape.sub(log_prob, old)?;
-    let ratio = tape.exp(diff)?;
+    let bounded = tape.clamp(diff, -MAX_LOG_RATIO, MAX_LOG_RATIO)?;
+    let ratio = tape.exp(bounded)?;
     let unclipped = tape.mul(ratio, advantage)?;
     let clipped_ratio = tape.clamp(ratio, 1.0 - config.clip, 1.0 + config.clip)?;
     let clipped = tape.mul(clipped_ratio, advantage)?;
