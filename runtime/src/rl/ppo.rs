@@ -8,9 +8,10 @@
 //!
 //! Invariant: the batch is cut into chunks by a rule that reads only the data (consecutive
 //! states up to an edge budget), each chunk is encoded and its forward and backward pass run
-//! on one thread, and the chunk gradients are summed in chunk order, then scaled by the state
-//! count; so the gradient is bit-identical for a fixed batch whatever the number of threads,
-//! and memory holds only the chunks in flight.
+//! on one thread, and the chunk gradients are added to the total one by one in chunk order,
+//! then scaled by the state count; so the gradient is bit-identical for a fixed batch whatever
+//! the number of threads. Chunks run in windows of one per thread, so memory holds only the
+//! chunks (and chunk gradients) in flight.
 
 use std::sync::Arc;
 
@@ -103,28 +104,30 @@ where
     I: Sync,
     E: Fn(&'c I) -> Result<std::borrow::Cow<'c, Chunk>, NnError> + Sync,
 {
-    let parts: Vec<Result<(Gradients, StepReport, usize), NnError>> = items
-        .par_iter()
-        .map(|item| {
-            let chunk = encode(item)?;
-            let (g, r) = chunk_gradient(policy, &chunk, config)?;
-            Ok((g, r, chunk.batch.graphs))
-        })
-        .collect();
     let mut total = Gradients::zeros(&policy.params);
     let mut report = StepReport::default();
     let mut states = 0;
-    for part in parts {
-        let (g, r, n) = part?;
-        total.add_assign(&g);
-        states += n;
-        report.loss += r.loss;
-        report.policy_loss += r.policy_loss;
-        report.value_loss += r.value_loss;
-        report.entropy += r.entropy;
-        report.clipped += r.clipped;
-        report.approx_kl += r.approx_kl;
-        report.peak_tape_bytes = report.peak_tape_bytes.max(r.peak_tape_bytes);
+    for window in items.chunks(rayon::current_num_threads().max(1)) {
+        let parts: Vec<Result<(Gradients, StepReport, usize), NnError>> = window
+            .par_iter()
+            .map(|item| {
+                let chunk = encode(item)?;
+                let (g, r) = chunk_gradient(policy, &chunk, config)?;
+                Ok((g, r, chunk.batch.graphs))
+            })
+            .collect();
+        for part in parts {
+            let (g, r, n) = part?;
+            total.add_assign(&g);
+            states += n;
+            report.loss += r.loss;
+            report.policy_loss += r.policy_loss;
+            report.value_loss += r.value_loss;
+            report.entropy += r.entropy;
+            report.clipped += r.clipped;
+            report.approx_kl += r.approx_kl;
+            report.peak_tape_bytes = report.peak_tape_bytes.max(r.peak_tape_bytes);
+        }
     }
     total.scale(1.0 / states.max(1) as f32);
     Ok((total, report))
