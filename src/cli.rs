@@ -272,6 +272,18 @@ pub struct ModelArgs {
     pub model_seed: u64,
 }
 
+impl ModelArgs {
+    pub fn config(&self) -> gasp_runtime::model::ModelConfig {
+        gasp_runtime::model::ModelConfig {
+            hidden: self.hidden,
+            blocks: self.blocks,
+            mlp_layers: self.mlp_layers,
+            seed: self.model_seed,
+            ..Default::default()
+        }
+    }
+}
+
 #[derive(Args, Debug)]
 pub struct BenchMemoryArgs {
     #[arg(long, value_enum, default_value = "sparse")]

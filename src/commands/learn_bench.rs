@@ -16,7 +16,7 @@ use gasp_runtime::Task;
 use serde_json::json;
 
 use super::CommandOutcome;
-use crate::cli::{BenchForwardArgs, BenchMemoryArgs, ModelArgs};
+use crate::cli::{BenchForwardArgs, BenchMemoryArgs};
 use crate::error::CliError;
 use crate::files;
 use crate::generators::droneworld::{generate, DroneDomain, DroneworldConfig};
@@ -26,16 +26,6 @@ struct Sample {
     problem: Problem,
     atoms: Vec<GroundAtom>,
     actions: Vec<ActionRef>,
-}
-
-fn model_config(args: &ModelArgs) -> ModelConfig {
-    ModelConfig {
-        hidden: args.hidden,
-        blocks: args.blocks,
-        mlp_layers: args.mlp_layers,
-        seed: args.model_seed,
-        ..ModelConfig::default()
-    }
 }
 
 /// The initial state of a generated droneworld_simple problem of `width x width`.
@@ -98,7 +88,7 @@ pub fn memory(args: BenchMemoryArgs) -> Result<CommandOutcome, CliError> {
         &sizes.iter().map(|s| s.1).collect::<Vec<_>>(),
         args.chunk_edges,
     );
-    let config = model_config(&args.model);
+    let config = args.model.config();
     let threads = if args.threads == 0 {
         rayon::current_num_threads()
     } else {
@@ -135,7 +125,7 @@ pub fn memory(args: BenchMemoryArgs) -> Result<CommandOutcome, CliError> {
     }
     let policy = Policy::new(config, &layout, &action_layout)?;
     let setup_s = setup.elapsed().as_secs_f64();
-    let widths = (layout.node_width, layout.edge_width, layout.global_width);
+    let widths = layout.widths();
     let encode = |range: &std::ops::Range<usize>| -> Result<Cow<Chunk>, NnError> {
         let part = &samples[range.clone()];
         let graphs: Vec<_> = part
@@ -247,7 +237,7 @@ pub fn forward(args: BenchForwardArgs) -> Result<CommandOutcome, CliError> {
     let t = Instant::now();
     let pg = ProblemGraph::new(&layout, &domain, &s.problem)?;
     let problem_ms = t.elapsed().as_secs_f64() * 1e3;
-    let widths = (layout.node_width, layout.edge_width, layout.global_width);
+    let widths = layout.widths();
     let mut encode_ms = Vec::new();
     let mut forward_ms = Vec::new();
     let mut nodes_edges = (0, 0);

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use gasp_compiler::Domain;
 use gasp_runtime::graph::{ActionLayout, FeatureLayout, GraphConfig};
-use gasp_runtime::model::{Checkpoint, CheckpointMeta, ModelConfig, Policy};
+use gasp_runtime::model::{Checkpoint, CheckpointMeta, Policy};
 use serde_json::json;
 
 use super::CommandOutcome;
@@ -89,15 +89,7 @@ pub fn load(path: &Path, domain: &Path) -> Result<(Policy, FeatureLayout, Action
 
 fn init(args: ModelInitArgs) -> Result<CommandOutcome, CliError> {
     let (_, layout, actions) = layouts(&args.domain, graph_config(&args.graph))?;
-    let m = &args.model;
-    let config = ModelConfig {
-        hidden: m.hidden,
-        blocks: m.blocks,
-        mlp_layers: m.mlp_layers,
-        seed: m.model_seed,
-        ..ModelConfig::default()
-    };
-    let policy = Policy::new(config, &layout, &actions)?;
+    let policy = Policy::new(args.model.config(), &layout, &actions)?;
     save(&args.output, &policy, &layout, &actions)?;
     let (w, j) = checkpoint_paths(&args.output);
     eprintln!(

@@ -155,6 +155,11 @@ impl FeatureLayout {
         }
     }
 
+    /// The node, edge and global feature widths, as [`super::Batch::new`] takes them.
+    pub fn widths(&self) -> (usize, usize, usize) {
+        (self.node_width, self.edge_width, self.global_width)
+    }
+
     /// The names of the node, edge and global features, in column order: two layouts are
     /// interchangeable exactly when these (and the graph mode) agree.
     pub fn feature_names(&self) -> &[Vec<String>; 3] {

@@ -336,7 +336,7 @@ fn a_batch_renumbers_nodes_and_segments_by_graph() {
     let (d, p) = load(SIMPLE, SIMPLE_3X2);
     let l = layout(&d, Some(SIMPLE_SIDECAR), GraphConfig::default());
     let g = initial(&l, &d, &p);
-    let b = Batch::new(&[&g, &g], (l.node_width, l.edge_width, l.global_width));
+    let b = Batch::new(&[&g, &g], l.widths());
     assert_eq!((b.graphs, b.nodes, b.edges), (2, 14, 24));
     assert_eq!(b.node_offsets, [0, 7, 14]);
     assert_eq!(b.src[12], g.src[0] + 7);

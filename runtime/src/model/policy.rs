@@ -36,7 +36,7 @@ impl Policy {
             stream: 0,
         };
         let h = config.hidden;
-        let mut widths = (layout.node_width, layout.edge_width, layout.global_width);
+        let mut widths = layout.widths();
         let mut blocks = Vec::new();
         for i in 0..config.blocks {
             blocks.push(Block::new(&mut b, &format!("block{i}"), &config, widths));

@@ -81,11 +81,7 @@ fn chunks(
     states: &[(crate::graph::Graph, Vec<ActionRef>)],
     per_chunk: usize,
 ) -> Vec<Chunk> {
-    let widths = (
-        f.layout.node_width,
-        f.layout.edge_width,
-        f.layout.global_width,
-    );
+    let widths = f.layout.widths();
     let edges: Vec<usize> = states.iter().map(|s| s.0.edges()).collect();
     let budget = edges.iter().take(per_chunk).sum();
     chunk_ranges(&edges, budget)
