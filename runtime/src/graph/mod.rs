@@ -15,4 +15,6 @@ pub use layout::{FeatureLayout, GraphConfig, GraphMode};
 pub use spatial::{Grid, GridError, SpatialConfig};
 
 #[cfg(test)]
+pub(crate) mod fixtures;
+#[cfg(test)]
 mod tests;

@@ -5,20 +5,7 @@ use gasp_compiler::{load_domain, load_problem, Domain, Problem, Source};
 
 use super::*;
 
-const SIMPLE: &str = include_str!("../../../domains/droneworld_simple.pddl");
-const SIMPLE_SIDECAR: &str = include_str!("../../../domains/droneworld_simple.toml");
-const SCAN: &str = include_str!("../../../domains/droneworld_scan.pddl");
-const SCAN_SIDECAR: &str = include_str!("../../../domains/droneworld_scan.toml");
-
-/// A 3x2 grid whose cell p_2_1 is an obstacle (in no adjacency fact); the drone starts at
-/// p_0_0 and must reach p_2_0.
-const SIMPLE_3X2: &str = "(define (problem g) (:domain droneworld_simple_dir)
-  (:objects drone - unit p_0_0 p_1_0 p_2_0 p_0_1 p_1_1 p_2_1 - position)
-  (:init (at drone p_0_0)
-    (north-of p_0_1 p_0_0) (south-of p_0_0 p_0_1) (north-of p_1_1 p_1_0) (south-of p_1_0 p_1_1)
-    (east-of p_1_0 p_0_0) (west-of p_0_0 p_1_0) (east-of p_2_0 p_1_0) (west-of p_1_0 p_2_0)
-    (east-of p_1_1 p_0_1) (west-of p_0_1 p_1_1))
-  (:goal (at drone p_2_0)))";
+use super::fixtures::{SCAN, SCAN_SIDECAR, SIMPLE, SIMPLE_3X2, SIMPLE_SIDECAR};
 
 fn load(domain: &str, problem: &str) -> (Domain, Problem) {
     let d = load_domain(&Source::new("d.pddl", domain)).unwrap();

@@ -9,16 +9,7 @@ use crate::nn::Tape;
 use crate::rl::{chunk_ranges, gradient, Chunk, PpoConfig, PpoTargets};
 use crate::Task;
 
-const SIMPLE: &str = include_str!("../../../domains/droneworld_simple.pddl");
-const SIMPLE_SIDECAR: &str = include_str!("../../../domains/droneworld_simple.toml");
-
-const SIMPLE_3X2: &str = "(define (problem g) (:domain droneworld_simple_dir)
-  (:objects drone - unit p_0_0 p_1_0 p_2_0 p_0_1 p_1_1 p_2_1 - position)
-  (:init (at drone p_0_0)
-    (north-of p_0_1 p_0_0) (south-of p_0_0 p_0_1) (north-of p_1_1 p_1_0) (south-of p_1_0 p_1_1)
-    (east-of p_1_0 p_0_0) (west-of p_0_0 p_1_0) (east-of p_2_0 p_1_0) (west-of p_1_0 p_2_0)
-    (east-of p_1_1 p_0_1) (west-of p_0_1 p_1_1))
-  (:goal (at drone p_2_0)))";
+use crate::graph::fixtures::{SIMPLE, SIMPLE_3X2, SIMPLE_SIDECAR};
 
 struct Fixture {
     domain: Domain,
