@@ -2300,3 +2300,16 @@ fn a_bad_sidecar_is_reported_at_its_line() {
         "{run:?}"
     );
 }
+
+#[test]
+fn bench_forward_refuses_a_graph_beyond_its_memory_budget() {
+    let run = gasp(&[
+        "bench", "forward", "--mode", "full", "--width", "30", "--hidden", "8", "--max-gb", "0.001",
+    ]);
+    assert_eq!(run.code, 2, "{run:?}");
+    assert!(
+        run.stderr
+            .contains("a full graph of 901 nodes and 811801 edges needs about"),
+        "{run:?}"
+    );
+}

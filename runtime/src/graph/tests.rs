@@ -409,3 +409,32 @@ fn a_static_locator_places_targets() {
         ],
     );
 }
+
+/// A full graph over more than 2^16 objects would need more than 2^32 edges: refused before
+/// anything is allocated.
+#[test]
+fn a_full_graph_beyond_32_bit_edge_ids_is_refused() {
+    let (d, _) = load(SIMPLE, SIMPLE_3X2);
+    let cells: Vec<String> = (0..65_536).map(|i| format!("c{i}")).collect();
+    let problem = format!(
+        "(define (problem big) (:domain droneworld_simple_dir)
+          (:objects drone - unit {} - position) (:init (at drone c0)) (:goal (at drone c1)))",
+        cells.join(" ")
+    );
+    let p = load_problem(&d, &Source::new("p.pddl", problem)).unwrap();
+    let full = layout(
+        &d,
+        None,
+        GraphConfig {
+            mode: GraphMode::Full,
+            goal_aware: true,
+        },
+    );
+    assert_eq!(
+        ProblemGraph::new(&full, &d, &p).unwrap_err(),
+        GraphError::TooLarge {
+            objects: 65_537,
+            edges: 65_537u128 * 65_537
+        }
+    );
+}

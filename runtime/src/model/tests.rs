@@ -343,3 +343,46 @@ fn a_taken_action_of_another_state_is_refused() {
     let e = gradient(&policy, &c, &PpoConfig::default()).err().unwrap();
     assert!(e.to_string().contains("state 0's taken action"), "{e}");
 }
+
+/// The remaining refusals of a checkpoint: an unknown format, a model config out of range, a
+/// non-finite weight, and a tensor the model does not have.
+#[test]
+fn checkpoints_with_bad_contents_are_refused() {
+    let f = fixture(GraphConfig::default());
+    let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
+    let (weights, json) = Checkpoint::to_bytes(&policy, &f.layout, &f.actions).unwrap();
+    let err = |weights: &[u8], json: &str| {
+        Checkpoint::from_bytes(weights, json, &f.layout, &f.actions)
+            .err()
+            .unwrap()
+            .to_string()
+    };
+    assert!(
+        err(&weights, &json.replace("gasp-policy/1", "gasp-policy/9"))
+            .contains("unknown checkpoint format `gasp-policy/9`")
+    );
+    assert!(
+        err(&weights, &json.replace("\"hidden\": 6", "\"hidden\": 0"))
+            .contains("invalid model in the checkpoint description: model config: hidden must be")
+    );
+
+    let mut poisoned = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
+    let id = poisoned.params.get("value.b_1").unwrap();
+    poisoned.params.value_mut(id)[0] = f32::NAN;
+    let (bad, _) = Checkpoint::to_bytes(&poisoned, &f.layout, &f.actions).unwrap();
+    assert_eq!(
+        err(&bad, &json),
+        "tensor `value.b_1`: holds a NaN or an infinity"
+    );
+
+    let mut extra = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
+    extra
+        .params
+        .add("stray", crate::nn::Matrix::zeros(1, 1))
+        .unwrap();
+    let (more, _) = Checkpoint::to_bytes(&extra, &f.layout, &f.actions).unwrap();
+    assert_eq!(
+        err(&more, &json),
+        "tensor `stray`: is not a parameter of this model"
+    );
+}
