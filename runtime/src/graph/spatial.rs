@@ -260,17 +260,10 @@ impl Grid {
                 is_cell[b] = true;
             }
         }
-        let goal_cells: Vec<ObjectId> = config.goal.as_ref().map_or(Vec::new(), |g| {
-            let mut cells: Vec<ObjectId> = problem
-                .goal
-                .iter()
-                .filter(|l| l.positive && l.atom.predicate == g.predicate)
-                .map(|l| l.atom.args[g.cell])
-                .collect();
-            cells.sort_unstable();
-            cells.dedup();
-            cells
-        });
+        let goal_cells: Vec<ObjectId> = config
+            .goal
+            .as_ref()
+            .map_or(Vec::new(), |g| goal_arguments(problem, g.predicate, g.cell));
         if goal_cells.len() > 1 {
             return Err(GridError::ManyGoalCells {
                 count: goal_cells.len(),
@@ -321,14 +314,7 @@ impl Grid {
         let (targets, target_cells) = match &config.targets {
             None => (Vec::new(), Vec::new()),
             Some(t) => {
-                let mut targets: Vec<ObjectId> = problem
-                    .goal
-                    .iter()
-                    .filter(|l| l.positive && l.atom.predicate == t.predicate)
-                    .map(|l| l.atom.args[t.object])
-                    .collect();
-                targets.sort_unstable();
-                targets.dedup();
+                let mut targets = goal_arguments(problem, t.predicate, t.object);
                 if targets.len() > t.slots {
                     return Err(GridError::TooManyTargets {
                         count: targets.len(),
@@ -355,6 +341,20 @@ impl Grid {
             target_cells,
         })
     }
+}
+
+/// The distinct objects at argument `position` of the positive goal atoms of `predicate`, in
+/// id order.
+fn goal_arguments(problem: &Problem, predicate: PredicateId, position: usize) -> Vec<ObjectId> {
+    let mut objects: Vec<ObjectId> = problem
+        .goal
+        .iter()
+        .filter(|l| l.positive && l.atom.predicate == predicate)
+        .map(|l| l.atom.args[position])
+        .collect();
+    objects.sort_unstable();
+    objects.dedup();
+    objects
 }
 
 /// The paper's spatial descriptors of a node at `from` towards `to`: the offset

@@ -311,6 +311,15 @@ fn sidecar_errors_point_at_the_offending_text() {
     );
     check("[[step]\n", (1, 7), "]", "invalid sidecar");
     check(
+        &format!(
+            "{}[targets]\npredicate = \"at\"\nobject = 0\nlocated_by = \"at\"\nlocated_object = 0\nlocated_cell = 1\nslots = 0\n",
+            step("predicate = \"north-of\"\nfrom = 1\nto = 0\ndx = 0\ndy = 1")
+        ),
+        (13, 9),
+        "0",
+        "`slots` must be between 1 and 64",
+    );
+    check(
         &step("predicate = \"north-of\"\nfrom = \"one\"\nto = 0\ndx = 0\ndy = 1"),
         (3, 8),
         "\"one\"",

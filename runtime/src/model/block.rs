@@ -12,6 +12,24 @@ pub(super) struct Block {
     global: (Split, Dense),
 }
 
+/// The identity index lists of a batch's edges, nodes and graphs (a per-item term of a
+/// [`Split`] layer gathers through them), built once per forward pass.
+pub(super) struct Identities {
+    edges: Arc<[u32]>,
+    nodes: Arc<[u32]>,
+    graphs: Arc<[u32]>,
+}
+
+impl Identities {
+    pub fn of(batch: &Batch) -> Identities {
+        Identities {
+            edges: identity(batch.edges),
+            nodes: identity(batch.nodes),
+            graphs: identity(batch.graphs),
+        }
+    }
+}
+
 /// A batch's latents: nodes, edges and globals, one column per item.
 #[derive(Clone, Copy)]
 pub(super) struct Latents {
@@ -63,19 +81,15 @@ impl Block {
         &self,
         tape: &mut Tape,
         batch: &Batch,
+        ids: &Identities,
         x: Latents,
         config: &ModelConfig,
     ) -> Result<Latents, NnError> {
         let act = config.activation;
-        let ids = (
-            identity(batch.edges),
-            identity(batch.nodes),
-            identity(batch.graphs),
-        );
         let e = self.edge.0.forward(
             tape,
             &[
-                (x.e, ids.0),
+                (x.e, ids.edges.clone()),
                 (x.v, batch.src.clone()),
                 (x.v, batch.dst.clone()),
                 (x.u, batch.edge_graph.clone()),
@@ -84,10 +98,10 @@ impl Block {
         )?;
         let e = self.edge.1.forward(tape, e, act, false)?;
         let incoming = tape.segment_sum(e, batch.dst.clone(), batch.nodes)?;
-        let mut parts = vec![(x.v, ids.1.clone()), (incoming, ids.1.clone())];
+        let mut parts = vec![(x.v, ids.nodes.clone()), (incoming, ids.nodes.clone())];
         if config.node_messages == NodeMessages::Both {
             let outgoing = tape.segment_sum(e, batch.src.clone(), batch.nodes)?;
-            parts.push((outgoing, ids.1));
+            parts.push((outgoing, ids.nodes.clone()));
         }
         parts.push((x.u, batch.node_graph.clone()));
         let v = self.node.0.forward(tape, &parts, act)?;
@@ -101,7 +115,11 @@ impl Block {
         let nodes = aggregate(tape, v, &batch.node_graph)?;
         let u = self.global.0.forward(
             tape,
-            &[(x.u, ids.2.clone()), (edges, ids.2.clone()), (nodes, ids.2)],
+            &[
+                (x.u, ids.graphs.clone()),
+                (edges, ids.graphs.clone()),
+                (nodes, ids.graphs.clone()),
+            ],
             act,
         )?;
         let u = self.global.1.forward(tape, u, act, false)?;

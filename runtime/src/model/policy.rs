@@ -1,6 +1,6 @@
 //! The whole network: embedding blocks, action scores and values.
 
-use super::block::{Block, Latents};
+use super::block::{Block, Identities, Latents};
 use super::{Builder, Dense, ModelConfig, Split};
 use crate::graph::{ActionBatch, ActionLayout, Batch, FeatureLayout};
 use crate::nn::{NnError, ParamStore, Tape, Var};
@@ -97,18 +97,18 @@ impl Policy {
             e: tape.constant(batch.edge_x.clone()),
             u: tape.constant(batch.global_x.clone()),
         };
+        let ids = Identities::of(batch);
         for block in &self.blocks {
-            x = block.forward(tape, batch, x, &self.config)?;
+            x = block.forward(tape, batch, &ids, x, &self.config)?;
         }
         let act = self.config.activation;
         let features = tape.constant(actions.x.clone());
-        let mut parts = vec![(features, super::identity(actions.actions))];
-        let h = tape.shape(x.v).0;
+        let per_action = super::identity(actions.actions);
+        let mut parts = vec![(features, per_action.clone())];
         for (which, nodes) in &actions.args {
             let gathered = tape.gather_cols(x.v, nodes.clone())?;
             let placed = tape.segment_sum(gathered, which.clone(), actions.actions)?;
-            debug_assert_eq!(tape.shape(placed).0, h);
-            parts.push((placed, super::identity(actions.actions)));
+            parts.push((placed, per_action.clone()));
         }
         parts.push((x.u, actions.state.clone()));
         let hidden = self.action.0.forward(tape, &parts, act)?;

@@ -342,6 +342,15 @@ fn a_taken_action_of_another_state_is_refused() {
     let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
     let e = gradient(&policy, &c, &PpoConfig::default()).err().unwrap();
     assert!(e.to_string().contains("state 0's taken action"), "{e}");
+    let mut short = chunks(&f, &s, 2);
+    short[0].targets.returns.pop();
+    let e = gradient(&policy, &short, &PpoConfig::default())
+        .err()
+        .unwrap();
+    assert!(
+        e.to_string().contains("returns has 1 entries for 2 states"),
+        "{e}"
+    );
 }
 
 /// The remaining refusals of a checkpoint: an unknown format, a model config out of range, a
