@@ -13,6 +13,49 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
+    #[command(flatten)]
+    pub limits: LimitArgs,
+}
+
+/// Limits of the whole command, every phase of it (accepted before or after the subcommand).
+#[derive(Args, Debug, Clone, Copy)]
+pub struct LimitArgs {
+    /// Stop after this many seconds in all: parsing, grounding, search, shortening and
+    /// writing (`inf`: no limit).
+    #[arg(
+        long,
+        global = true,
+        value_name = "SEC",
+        allow_hyphen_values = true,
+        value_parser = seconds
+    )]
+    pub time_limit: Option<Seconds>,
+    /// Memory the command may use, such as 512M or 4G (no unit: MiB; `inf`: no limit);
+    /// default: three quarters of the machine's memory.
+    #[arg(
+        long,
+        global = true,
+        value_name = "SIZE",
+        allow_hyphen_values = true,
+        value_parser = memory
+    )]
+    pub max_memory: Option<Memory>,
+}
+
+/// A validated `--time-limit` (`None`: no limit).
+#[derive(Clone, Copy, Debug)]
+pub struct Seconds(pub Option<std::time::Duration>);
+
+/// A validated `--max-memory` in bytes (`None`: no limit).
+#[derive(Clone, Copy, Debug)]
+pub struct Memory(pub Option<u64>);
+
+fn seconds(text: &str) -> Result<Seconds, String> {
+    crate::limits::parse_seconds(text).map(Seconds)
+}
+
+fn memory(text: &str) -> Result<Memory, String> {
+    crate::limits::parse_memory(text).map(Memory)
 }
 
 #[derive(Subcommand, Debug)]
@@ -106,9 +149,6 @@ pub struct SearchArgs {
     /// The search algorithm.
     #[arg(long, value_enum, default_value = "gbfs-ff")]
     pub search: SearchKind,
-    /// Stop after this many seconds of search (`inf`: no limit).
-    #[arg(long, value_name = "SEC", allow_negative_numbers = true)]
-    pub time_limit: Option<f64>,
     /// Stop after this many expansions.
     #[arg(long, value_name = "N")]
     pub max_expansions: Option<u64>,

@@ -21,6 +21,11 @@ pub enum CliError {
     Nn(#[from] gasp_runtime::nn::NnError),
     #[error(transparent)]
     Checkpoint(#[from] gasp_runtime::model::CheckpointError),
+    #[error(transparent)]
+    Ground(#[from] gasp_runtime::task::GroundError),
+    /// A limit of the command was reached outside the search.
+    #[error("{0}")]
+    Limit(String),
     #[error("{0}")]
     Usage(String),
 }

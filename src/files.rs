@@ -1,27 +1,56 @@
-//! Reading inputs and writing outputs atomically (temp file in the same folder + rename).
+//! Reading inputs and writing outputs: every output path is checked before the work starts
+//! ([`OutputFile::prepare`]) and written at the end, atomically where it is a regular file.
 
 use std::io::Write;
-use std::path::Path;
-use std::sync::Arc;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 
 use gasp_compiler::{Domain, Problem, Source};
 
-use crate::error::CliError;
+use gasp_runtime::budget::bytes_text;
 
+use crate::error::CliError;
+use crate::limits::{in_phase, Phase};
+
+/// Peak bytes of memory per byte of PDDL while parsing it (the text, the parse tree, the
+/// AST), measured on generated droneworld_simple problems of 10 MB and 120 MB (22x).
+const PARSE_BYTES_PER_BYTE: u64 = 24;
+
+/// Reads a file whole, refusing one whose parsing would not fit the memory budget.
 pub fn read_source(path: &Path) -> Result<Arc<Source>, CliError> {
-    let bytes = std::fs::read(path).map_err(|source| CliError::Io {
+    let io = |source| CliError::Io {
         path: path.into(),
         source,
-    })?;
+    };
+    let size = std::fs::metadata(path).map_err(io)?.len();
+    let budget = crate::limits::budget();
+    let needed = size.saturating_mul(PARSE_BYTES_PER_BYTE);
+    if let (Err(_), Some(limit)) = (budget.check_memory(needed), budget.max_bytes) {
+        return Err(CliError::Limit(format!(
+            "{}: parsing {} of PDDL needs about {} ({PARSE_BYTES_PER_BYTE} bytes a byte), \
+             more than the memory limit of {} leaves (--max-memory)",
+            path.display(),
+            bytes_text(size),
+            bytes_text(needed),
+            bytes_text(limit)
+        )));
+    }
+    let bytes = in_phase(Phase::Reading, || std::fs::read(path)).map_err(io)?;
     Ok(Source::from_bytes(path.display().to_string(), bytes)?)
 }
 
 pub fn load_domain(path: &Path) -> Result<Domain, CliError> {
-    Ok(gasp_compiler::load_domain(&read_source(path)?)?)
+    let source = read_source(path)?;
+    Ok(in_phase(Phase::Parsing, || {
+        gasp_compiler::load_domain(&source)
+    })?)
 }
 
 pub fn load_problem(domain: &Domain, path: &Path) -> Result<Problem, CliError> {
-    Ok(gasp_compiler::load_problem(domain, &read_source(path)?)?)
+    let source = read_source(path)?;
+    Ok(in_phase(Phase::Parsing, || {
+        gasp_compiler::load_problem(domain, &source)
+    })?)
 }
 
 /// The spatial sidecar of the domain file at `path` (the same path with extension `.toml`),
@@ -40,33 +69,290 @@ pub fn load_sidecar(
     )?))
 }
 
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
-    let io = |source| CliError::Io {
-        path: path.into(),
-        source,
-    };
-    let dir = match path.parent() {
+/// Temporary files of atomic writes in progress, removed by the limits' backstops when they
+/// end the process during a write.
+static TEMPORARIES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+pub fn remove_temporaries() {
+    if let Ok(list) = TEMPORARIES.try_lock() {
+        for path in list.iter() {
+            let _ = std::fs::remove_file(path);
+        }
+    }
+}
+
+/// An output path checked before the work starts.
+///
+/// Invariant: only a regular file or a missing path is replaced (atomically: a temporary file
+/// beside it, then a rename); a symbolic link is followed to its target; a device, a FIFO or
+/// a path under `/proc` or `/dev/fd` (such as `/dev/stdout`) is written in place; anything
+/// else is refused.
+#[derive(Debug)]
+pub struct OutputFile {
+    /// The path as the user gave it, for messages.
+    shown: PathBuf,
+    /// Where the bytes go: the end of the symbolic links.
+    target: PathBuf,
+    kind: OutputKind,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum OutputKind {
+    /// A regular file that exists, replaced atomically.
+    Replace,
+    /// A path that does not exist yet, created atomically.
+    Create,
+    /// A device, FIFO or file descriptor, written in place.
+    InPlace,
+}
+
+impl OutputFile {
+    /// Checks that `path` can be written, without writing it.
+    pub fn prepare(path: &Path) -> Result<OutputFile, CliError> {
+        let fail = |why: &str| CliError::Usage(format!("cannot write {}: {why}", path.display()));
+        let io = |source| CliError::Io {
+            path: path.into(),
+            source,
+        };
+        let target = follow_links(path).map_err(io)?;
+        if is_descriptor_path(&target) {
+            return Ok(OutputFile {
+                shown: path.into(),
+                target,
+                kind: OutputKind::InPlace,
+            });
+        }
+        let kind = match std::fs::metadata(&target) {
+            Ok(meta) if meta.is_file() => {
+                if !writable(&target) {
+                    return Err(fail("the file is not writable"));
+                }
+                OutputKind::Replace
+            }
+            Ok(meta) if meta.is_dir() => return Err(fail("it is a directory")),
+            Ok(meta) if is_device_or_fifo(&meta) => {
+                if !writable(&target) {
+                    return Err(fail("permission denied"));
+                }
+                OutputKind::InPlace
+            }
+            Ok(_) => return Err(fail("it is neither a file, a device nor a FIFO")),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => OutputKind::Create,
+            Err(e) => return Err(io(e)),
+        };
+        if kind != OutputKind::InPlace {
+            let dir = parent(&target);
+            match std::fs::metadata(dir) {
+                Ok(m) if m.is_dir() => {}
+                Ok(_) => return Err(fail(&format!("{} is not a directory", dir.display()))),
+                Err(_) => {
+                    return Err(fail(&format!(
+                        "the directory {} does not exist",
+                        dir.display()
+                    )))
+                }
+            }
+            if !writable(dir) {
+                return Err(fail(&format!(
+                    "the directory {} is not writable",
+                    dir.display()
+                )));
+            }
+        }
+        Ok(OutputFile {
+            shown: path.into(),
+            target,
+            kind,
+        })
+    }
+
+    pub fn shown(&self) -> &Path {
+        &self.shown
+    }
+
+    /// Whether `other` names the same file: through links, or as the same inode.
+    pub fn same_file(&self, other: &Path) -> bool {
+        let Ok(other) = follow_links(other) else {
+            return false;
+        };
+        same_path(&self.target, &other)
+    }
+
+    /// Writes `bytes`: atomically where the target is (or will be) a regular file.
+    pub fn write(&self, bytes: &[u8]) -> Result<(), CliError> {
+        let io = |source| CliError::Io {
+            path: self.shown.clone(),
+            source,
+        };
+        if self.kind == OutputKind::InPlace {
+            let mut f = std::fs::OpenOptions::new()
+                .write(true)
+                .truncate(true)
+                .open(&self.target)
+                .map_err(io)?;
+            return f.write_all(bytes).and_then(|()| f.flush()).map_err(io);
+        }
+        replace_atomically(&self.target, bytes).map_err(io)
+    }
+
+    /// Removes an existing regular file (a stale result the work could not replace);
+    /// `true` if there was one.
+    pub fn remove_stale(&self) -> Result<bool, CliError> {
+        if self.kind != OutputKind::Replace {
+            return Ok(false);
+        }
+        match std::fs::remove_file(&self.target) {
+            Ok(()) => Ok(true),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(false),
+            Err(source) => Err(CliError::Io {
+                path: self.shown.clone(),
+                source,
+            }),
+        }
+    }
+}
+
+/// Refuses two outputs that are one file, and an output that is one of the inputs.
+pub fn check_distinct(
+    outputs: &[(&str, &OutputFile)],
+    inputs: &[(&str, &Path)],
+) -> Result<(), CliError> {
+    for (i, (flag, out)) in outputs.iter().enumerate() {
+        for (other_flag, other) in &outputs[..i] {
+            if same_path(&other.target, &out.target) {
+                return Err(CliError::Usage(format!(
+                    "{other_flag} and {flag} are the same file ({}): one would overwrite the other",
+                    out.shown.display()
+                )));
+            }
+        }
+        for (what, input) in inputs {
+            if out.kind != OutputKind::InPlace && out.same_file(input) {
+                return Err(CliError::Usage(format!(
+                    "{flag} {} is the {what}: writing it would destroy the input",
+                    out.shown.display()
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Writes `bytes` to standard output, reporting a failed write (a full disk, a closed
+/// descriptor) as an error.
+pub fn print(text: &str) -> Result<(), CliError> {
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())
+        .and_then(|()| out.flush())
+        .map_err(|source| CliError::Io {
+            path: "standard output".into(),
+            source,
+        })
+}
+
+fn parent(path: &Path) -> &Path {
+    match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
+    }
+}
+
+/// `path` with every symbolic link of its last component followed (at most 40, as Linux).
+fn follow_links(path: &Path) -> std::io::Result<PathBuf> {
+    let mut path = path.to_path_buf();
+    for _ in 0..40 {
+        if is_descriptor_path(&path) {
+            return Ok(path);
+        }
+        match std::fs::symlink_metadata(&path) {
+            Ok(m) if m.file_type().is_symlink() => {
+                let link = std::fs::read_link(&path)?;
+                path = parent(&path).join(link);
+            }
+            _ => return Ok(path),
+        }
+    }
+    Err(std::io::Error::other("too many levels of symbolic links"))
+}
+
+/// A path whose links name open descriptors (`/proc/self/fd/1`, `/dev/fd/1`), not files.
+fn is_descriptor_path(path: &Path) -> bool {
+    path.starts_with("/proc") || path.starts_with("/dev/fd")
+}
+
+fn same_path(a: &Path, b: &Path) -> bool {
+    let canonical = |p: &Path| -> Option<PathBuf> {
+        let name = p.file_name()?;
+        Some(std::fs::canonicalize(parent(p)).ok()?.join(name))
     };
+    match (canonical(a), canonical(b)) {
+        (Some(x), Some(y)) => x == y,
+        _ => false,
+    }
+}
+
+#[cfg(unix)]
+fn is_device_or_fifo(meta: &std::fs::Metadata) -> bool {
+    use std::os::unix::fs::FileTypeExt;
+    let t = meta.file_type();
+    t.is_char_device() || t.is_block_device() || t.is_fifo()
+}
+
+#[cfg(not(unix))]
+fn is_device_or_fifo(_: &std::fs::Metadata) -> bool {
+    false
+}
+
+#[cfg(unix)]
+fn writable(path: &Path) -> bool {
+    use std::os::unix::ffi::OsStrExt;
+    let Ok(c) = std::ffi::CString::new(path.as_os_str().as_bytes()) else {
+        return false;
+    };
+    // SAFETY: `c` is a NUL-terminated path; access only reads it.
+    unsafe { libc::access(c.as_ptr(), libc::W_OK) == 0 }
+}
+
+#[cfg(not(unix))]
+fn writable(path: &Path) -> bool {
+    std::fs::metadata(path).is_ok_and(|m| !m.permissions().readonly())
+}
+
+/// Checks `path` as an output and writes `bytes` to it.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
+    OutputFile::prepare(path)?.write(bytes)
+}
+
+/// Writes `bytes` to a temporary file beside `path`, then renames it over `path`, keeping the
+/// permissions of the file it replaces.
+fn replace_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let name = path
         .file_name()
-        .ok_or_else(|| CliError::Usage(format!("{}: not a file name", path.display())))?;
-    let tmp = dir.join(format!(
+        .ok_or_else(|| std::io::Error::other("not a file name"))?;
+    let tmp = parent(path).join(format!(
         ".{}.tmp{}",
         name.to_string_lossy(),
         std::process::id()
     ));
+    if let Ok(mut list) = TEMPORARIES.lock() {
+        list.push(tmp.clone());
+    }
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
+        if let Ok(meta) = std::fs::metadata(path) {
+            std::fs::set_permissions(&tmp, meta.permissions())?;
+        }
         std::fs::rename(&tmp, path)
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
-    result.map_err(io)
+    if let Ok(mut list) = TEMPORARIES.lock() {
+        list.retain(|p| p != &tmp);
+    }
+    result
 }
 
 /// Peak resident set size of this process in MiB (Linux `VmHWM`), if the platform tells.

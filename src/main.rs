@@ -1,6 +1,7 @@
 //! `gasp`: the command line of the Goal-Aware Sparse Planner.
 //!
-//! Exit codes: 0 solved / valid, 1 no plan found / plan invalid, 2 bad input or usage.
+//! Exit codes: 0 solved / valid, 1 no plan found / plan invalid, 2 bad input or usage (see
+//! [`limits`] for the codes of a limit reached).
 
 mod builtin;
 mod cli;
@@ -8,10 +9,15 @@ mod commands;
 mod error;
 mod files;
 mod generators;
+mod limits;
 
 use std::process::ExitCode;
 
 use clap::Parser;
+
+/// Counts the heap for `--max-memory` (see [`gasp_runtime::budget`]).
+#[global_allocator]
+static ALLOCATOR: gasp_runtime::budget::CountingAllocator = gasp_runtime::budget::CountingAllocator;
 
 fn main() -> ExitCode {
     restore_sigpipe();

@@ -882,19 +882,18 @@ fn negative_time_limit_is_a_usage_error() {
         "p.pddl",
         &["--domain", "droneworld_simple", "--width", "3"],
     );
-    // `-1` after `--time-limit` is taken for an option by clap.
-    let run = gasp(&["plan", p(&simple()), p(&gen), "--time-limit", "-1"]);
-    assert_eq!(run.code, 2, "{run:?}");
-    assert!(run.stdout.is_empty(), "{run:?}");
-    // `=-1` reaches GASP's own check.
-    for limit in ["-1", "0", "NaN"] {
+    for limit in ["-1", "0", "NaN", "-inf"] {
         let arg = format!("--time-limit={limit}");
+        let apart = gasp(&["plan", p(&simple()), p(&gen), "--time-limit", limit]);
+        assert_eq!(apart.code, 2, "{apart:?}");
         let run = gasp(&["plan", p(&simple()), p(&gen), &arg]);
+        assert_eq!(run.stderr, apart.stderr);
         assert_eq!(run.code, 2, "{arg}\n{run:?}");
         assert!(run.stdout.is_empty(), "{arg}\n{run:?}");
         assert!(
-            run.first_stderr_line()
-                .starts_with("error: --time-limit must be a positive number of seconds"),
+            run.first_stderr_line().contains(&format!(
+                "'--time-limit <SEC>': must be a positive number of seconds (or `inf`), got `{limit}`"
+            )),
             "{arg}\n{run:?}"
         );
     }
@@ -914,8 +913,16 @@ fn output_into_a_missing_folder_is_an_error_naming_it() {
     let run = gasp(&["plan", p(&simple()), p(&gen), "-o", p(&out)]);
     assert_eq!(run.code, 2, "{run:?}");
     assert!(
-        run.stderr.contains(&format!("error: {}: ", p(&out))),
+        run.stderr.contains(&format!(
+            "error: cannot write {}: the directory {} does not exist",
+            p(&out),
+            p(out.parent().unwrap())
+        )),
         "{run:?}"
+    );
+    assert!(
+        !run.stderr.contains("solved"),
+        "refused before the search\n{run:?}"
     );
 }
 

@@ -9,6 +9,7 @@ use std::time::Duration;
 
 use common::{load, shared};
 use gasp_compiler::{Domain, GroundAtom, Literal, Problem, Term};
+use gasp_runtime::budget::Budget;
 use gasp_runtime::heuristics::{Relaxation, RelaxedHeuristic};
 use gasp_runtime::plan::{validate, Step};
 use gasp_runtime::search::{self, BfsConfig, GbfsConfig, Limits, Outcome, Status, TieBreak};
@@ -211,12 +212,12 @@ fn gbfs_ff_solves_the_small_corpus_problems_and_the_plans_validate() {
         let hard = HARD_FOR_GBFS_FF.contains(&name.as_str());
         let limits = if hard {
             Limits {
-                time: None,
                 max_expansions: Some(2000),
+                ..Limits::default()
             }
         } else {
             Limits {
-                time: Some(Duration::from_secs(120)),
+                budget: Budget::starting_now(Some(Duration::from_secs(120)), None),
                 max_expansions: None,
             }
         };

@@ -1,6 +1,7 @@
 //! GASP's runtime: grounded tasks on bitset states, classical search and its heuristics,
 //! plans and their validation. Generic over domains: nothing here names one.
 
+pub mod budget;
 pub mod compiled;
 pub mod graph;
 pub mod heuristics;

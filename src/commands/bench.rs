@@ -2,34 +2,35 @@
 
 use std::time::Instant;
 
+use gasp_runtime::budget::Budget;
 use gasp_runtime::search::Status;
 use serde_json::json;
 
-use super::engine;
-use super::CommandOutcome;
+use super::{engine, CommandOutcome, SearchConfig};
 use crate::cli::{BenchCommand, BenchSearchArgs};
 use crate::error::CliError;
 use crate::files;
 
-pub fn run(cmd: BenchCommand) -> Result<CommandOutcome, CliError> {
+pub fn run(cmd: BenchCommand, budget: Budget) -> Result<CommandOutcome, CliError> {
     match cmd {
-        BenchCommand::Search(args) => search(args),
+        BenchCommand::Search(args) => search(args, budget),
         BenchCommand::Memory(args) => super::learn_bench::memory(args),
         BenchCommand::Forward(args) => super::learn_bench::forward(args),
     }
 }
 
-fn search(args: BenchSearchArgs) -> Result<CommandOutcome, CliError> {
+fn search(args: BenchSearchArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
     let t = Instant::now();
+    let config = SearchConfig::new(&args.search, budget, args.exhaust)?;
     let domain = files::load_domain(&args.domain)?;
     let problem = files::load_problem(&domain, &args.problem)?;
     let parse_s = t.elapsed().as_secs_f64();
-    let report = engine::solve(&domain, &problem, &args.search, args.exhaust)?;
+    let report = engine::solve(&domain, &problem, &config)?;
     let s = &report.stats;
     let line = json!({
         "engine": report.engine,
         "engine_fallback": report.fallback,
-        "search": args.search.search.name(),
+        "search": config.kind.name(),
         "exhaust": args.exhaust,
         "problem": problem.name,
         "status": report.status,
@@ -45,7 +46,7 @@ fn search(args: BenchSearchArgs) -> Result<CommandOutcome, CliError> {
         "search_mb": s.search_bytes as f64 / (1024.0 * 1024.0),
         "peak_rss_mb": files::peak_rss_mb(),
     });
-    println!("{line}");
+    files::print(&format!("{line}\n"))?;
     Ok(if report.status == Status::Solved || args.exhaust {
         CommandOutcome::Success
     } else {

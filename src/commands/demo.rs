@@ -5,17 +5,20 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use gasp_compiler::Source;
+use gasp_runtime::budget::Budget;
 use gasp_runtime::heuristics::{Relaxation, RelaxedHeuristic};
 use gasp_runtime::plan::{format_plan, read_plan, validate};
-use gasp_runtime::search::{self, GbfsConfig, Status};
+use gasp_runtime::search::{self, GbfsConfig, Limits, ShortenConfig, Status};
 use gasp_runtime::Task;
 
 use super::CommandOutcome;
 use crate::cli::DemoArgs;
 use crate::error::CliError;
+use crate::files::print;
 use crate::generators::droneworld::{generate, DroneDomain, DroneworldConfig};
+use crate::limits::{in_phase, Phase};
 
-pub fn run(args: DemoArgs) -> Result<CommandOutcome, CliError> {
+pub fn run(args: DemoArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
     let start = Instant::now();
     let config = DroneworldConfig {
         domain: DroneDomain::Scan,
@@ -30,42 +33,56 @@ pub fn run(args: DemoArgs) -> Result<CommandOutcome, CliError> {
     let problem_source: Arc<Source> =
         Source::new(format!("{}.pddl", generated.name), generated.pddl.clone());
     let problem = gasp_compiler::load_problem(&domain, &problem_source)?;
-    let task = Task::ground(&domain, &problem);
-    let mut h = RelaxedHeuristic::new(&task, Relaxation::FF);
-    let outcome = search::gbfs(
-        &task,
-        &mut h,
-        &GbfsConfig {
-            preferred_operators: true,
-            ..GbfsConfig::default()
-        },
-    );
-    println!(
-        "droneworld_scan {w}x{w}, {} targets, {:.0}% obstacles, seed {}: {} fluents, {} ground actions",
+    let task = in_phase(Phase::Grounding, || {
+        Task::ground_within(&domain, &problem, &budget)
+    })?;
+    let outcome = in_phase(Phase::Searching, || {
+        let mut h = RelaxedHeuristic::new(&task, Relaxation::FF);
+        search::gbfs(
+            &task,
+            &mut h,
+            &GbfsConfig {
+                preferred_operators: true,
+                limits: Limits {
+                    budget,
+                    max_expansions: None,
+                },
+                ..GbfsConfig::default()
+            },
+        )
+    });
+    print(&format!(
+        "droneworld_scan {w}x{w}, {} targets, {:.0}% obstacles, seed {}: {} fluents, {} ground actions\n",
         args.targets,
         args.obstacles * 100.0,
         args.seed,
         task.num_fluents(),
         task.actions.len(),
         w = args.width
-    );
+    ))?;
     let Some(plan) = outcome.plan.filter(|_| outcome.status == Status::Solved) else {
-        println!("no plan found ({:?})", outcome.status);
+        print(&format!("no plan found ({:?})\n", outcome.status))?;
         return Ok(CommandOutcome::Failure);
     };
     let found = plan.len();
-    let plan = search::shorten(&task, &plan, 3);
+    let shorten = ShortenConfig {
+        budget,
+        ..ShortenConfig::default()
+    };
+    let plan = in_phase(Phase::Shortening, || {
+        search::shorten(&task, &plan, &shorten)
+    });
     let steps: Vec<String> = plan.iter().map(|&a| task.action_text(a)).collect();
     let text = format_plan(&steps);
     let steps = read_plan(&domain, &problem, &Source::new("plan", text.clone()))?;
     let validation = validate(&domain, &problem, &steps);
-    println!(
-        "gbfs-ff: plan of {} steps ({found} as found), {} states expanded; validated: {}; {:.3} s in all",
+    print(&format!(
+        "gbfs-ff: plan of {} steps ({found} as found), {} states expanded; validated: {}; {:.3} s in all\n",
         plan.len(),
         outcome.stats.expanded,
         if validation.is_valid() { "yes" } else { "NO" },
         start.elapsed().as_secs_f64()
-    );
+    ))?;
     let visited: Vec<(usize, usize)> = text
         .lines()
         .filter(|l| l.contains("-forward"))
@@ -76,9 +93,9 @@ pub fn run(args: DemoArgs) -> Result<CommandOutcome, CliError> {
                 .and_then(cell)
         })
         .collect();
-    println!("{}", draw(args.width, &generated, &visited));
+    print(&format!("{}\n", draw(args.width, &generated, &visited)))?;
     if args.print_plan {
-        print!("{text}");
+        print(&text)?;
     }
     Ok(if validation.is_valid() {
         CommandOutcome::Success

@@ -10,8 +10,10 @@ use gasp_runtime::heuristics::RelaxedHeuristic;
 use gasp_runtime::search::{self, SearchTask, Stats, Status};
 use gasp_runtime::Task;
 
-use crate::cli::{EngineArg, SearchArgs, SearchKind};
+use super::SearchConfig;
+use crate::cli::{EngineArg, SearchKind};
 use crate::error::CliError;
+use crate::limits::{in_phase, set_phase, Phase};
 
 /// What a search on either engine produced, in engine-independent terms.
 pub struct Report {
@@ -33,7 +35,7 @@ pub struct Report {
 struct Run<'a> {
     engine: &'static str,
     fallback: Option<String>,
-    args: &'a SearchArgs,
+    config: &'a SearchConfig,
     ground_s: f64,
 }
 
@@ -47,7 +49,9 @@ impl Run<'_> {
         let found_length = outcome.plan.as_ref().map(Vec::len);
         let t = Instant::now();
         if let Some(plan) = &mut outcome.plan {
-            *plan = search::shorten(task, plan, self.args.shorten);
+            *plan = in_phase(Phase::Shortening, || {
+                search::shorten(task, plan, &self.config.shorten)
+            });
             outcome.stats.plan_length = Some(plan.len());
         }
         Report {
@@ -64,26 +68,26 @@ impl Run<'_> {
     }
 }
 
+fn ground(domain: &Domain, problem: &Problem, config: &SearchConfig) -> Result<Task, CliError> {
+    Ok(in_phase(Phase::Grounding, || {
+        Task::ground_within(domain, problem, &config.limits.budget)
+    })?)
+}
+
 fn interpreted(
     domain: &Domain,
     problem: &Problem,
-    args: &SearchArgs,
-    exhaust: bool,
+    config: &SearchConfig,
     fallback: Option<String>,
 ) -> Result<Report, CliError> {
     let t = Instant::now();
-    let task = Task::ground(domain, problem);
+    let task = ground(domain, problem, config)?;
     let ground_s = t.elapsed().as_secs_f64();
-    let outcome = super::search(
-        &task,
-        |kind| RelaxedHeuristic::new(&task, kind),
-        args,
-        exhaust,
-    )?;
+    let outcome = super::search(&task, |kind| RelaxedHeuristic::new(&task, kind), config);
     let run = Run {
         engine: "interpreted",
         fallback,
-        args,
+        config,
         ground_s,
     };
     Ok(run.report(&task, outcome, |a| task.action_text(a)))
@@ -92,8 +96,7 @@ fn interpreted(
 struct Compiled<'a> {
     domain: &'a Domain,
     problem: &'a Problem,
-    args: &'a SearchArgs,
-    exhaust: bool,
+    config: &'a SearchConfig,
 }
 
 impl Visitor for Compiled<'_> {
@@ -101,23 +104,20 @@ impl Visitor for Compiled<'_> {
 
     fn visit<D: CompiledDomain>(self) -> Self::Output {
         let t = Instant::now();
+        set_phase(Phase::Grounding);
         let instance = match Instance::new(D::spec(), self.domain, self.problem) {
             Ok(i) => i,
             Err(e) => return Ok(Err(e.to_string())),
         };
         let task = CompiledTask::<D>::new(instance);
-        let (outcome, ground_s) = if self.args.search == SearchKind::Bfs {
+        set_phase(Phase::Working);
+        self.config.limits.budget.check()?;
+        let (outcome, ground_s) = if self.config.kind == SearchKind::Bfs {
             let ground_s = t.elapsed().as_secs_f64();
-            (
-                super::blind_search(&task, self.args, self.exhaust)?,
-                ground_s,
-            )
-        } else if self.exhaust {
-            return Err(CliError::Usage(
-                "--exhaust applies to --search bfs only".into(),
-            ));
+            let outcome = in_phase(Phase::Searching, || super::blind_search(&task, self.config));
+            (outcome, ground_s)
         } else {
-            let grounded = Task::ground(self.domain, self.problem);
+            let grounded = ground(self.domain, self.problem, self.config)?;
             let ground_s = t.elapsed().as_secs_f64();
             let h = |kind| {
                 FluentView::new(
@@ -126,12 +126,12 @@ impl Visitor for Compiled<'_> {
                     &task.instance,
                 )
             };
-            (super::heuristic_search(&task, h, self.args)?, ground_s)
+            (super::search(&task, h, self.config), ground_s)
         };
         let run = Run {
             engine: "compiled",
             fallback: None,
-            args: self.args,
+            config: self.config,
             ground_s,
         };
         Ok(Ok(run.report(&task, outcome, |a| task.action_text(a))))
@@ -163,19 +163,17 @@ pub fn compiled_match(
 pub fn solve(
     domain: &Domain,
     problem: &Problem,
-    args: &SearchArgs,
-    exhaust: bool,
+    config: &SearchConfig,
 ) -> Result<Report, CliError> {
-    if args.engine == EngineArg::Interpreted {
-        return interpreted(domain, problem, args, exhaust, None);
+    if config.engine == EngineArg::Interpreted {
+        return interpreted(domain, problem, config, None);
     }
     let reason = match compiled_match(domain) {
         Ok(spec) => {
             let visitor = Compiled {
                 domain,
                 problem,
-                args,
-                exhaust,
+                config,
             };
             match gasp_generated::visit(spec.fingerprint, visitor)
                 .expect("a registered fingerprint")?
@@ -186,8 +184,8 @@ pub fn solve(
         }
         Err(why) => why,
     };
-    if args.engine == EngineArg::Compiled {
+    if config.engine == EngineArg::Compiled {
         return Err(CliError::Usage(format!("--engine compiled: {reason}")));
     }
-    interpreted(domain, problem, args, exhaust, Some(reason))
+    interpreted(domain, problem, config, Some(reason))
 }

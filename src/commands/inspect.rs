@@ -2,6 +2,7 @@
 
 use std::time::Instant;
 
+use gasp_runtime::budget::Budget;
 use gasp_runtime::compiled::{Instance, Storage};
 use gasp_runtime::Task;
 use serde_json::{json, Value};
@@ -10,8 +11,9 @@ use super::CommandOutcome;
 use crate::cli::InspectArgs;
 use crate::error::CliError;
 use crate::files;
+use crate::limits::{in_phase, Phase};
 
-pub fn run(args: InspectArgs) -> Result<CommandOutcome, CliError> {
+pub fn run(args: InspectArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
     let domain = files::load_domain(&args.domain)?;
     let static_preds = domain.static_predicates();
     let name_list = |pick: bool| -> Vec<String> {
@@ -52,7 +54,9 @@ pub fn run(args: InspectArgs) -> Result<CommandOutcome, CliError> {
     if let Some(path) = &args.problem {
         let problem = files::load_problem(&domain, path)?;
         let t = Instant::now();
-        let task = Task::ground(&domain, &problem);
+        let task = in_phase(Phase::Grounding, || {
+            Task::ground_within(&domain, &problem, &budget)
+        })?;
         let ground_s = t.elapsed().as_secs_f64();
         let extra = json!({
             "problem": problem.name,
@@ -87,7 +91,7 @@ pub fn run(args: InspectArgs) -> Result<CommandOutcome, CliError> {
         }
     }
     if args.json {
-        println!("{summary}");
+        files::print(&format!("{summary}\n"))?;
     } else if let Value::Object(fields) = &summary {
         for (k, v) in fields
             .iter()
@@ -102,7 +106,11 @@ pub fn run(args: InspectArgs) -> Result<CommandOutcome, CliError> {
                 Value::String(s) => s.clone(),
                 other => other.to_string(),
             };
-            println!("{:<30} {}", format!("{}:", k.replace('_', " ")), shown);
+            files::print(&format!(
+                "{:<30} {}\n",
+                format!("{}:", k.replace('_', " ")),
+                shown
+            ))?;
         }
     }
     Ok(CommandOutcome::Success)

@@ -89,11 +89,7 @@ pub fn memory(args: BenchMemoryArgs) -> Result<CommandOutcome, CliError> {
         args.chunk_edges,
     );
     let config = args.model.config();
-    let threads = if args.threads == 0 {
-        rayon::current_num_threads()
-    } else {
-        args.threads
-    };
+    let threads = crate::limits::worker_threads(args.threads);
     let largest = ranges
         .iter()
         .map(|r| {

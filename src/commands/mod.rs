@@ -11,15 +11,15 @@ mod model;
 mod plan;
 mod validate;
 
-use std::time::Duration;
-
+use gasp_runtime::budget::Budget;
 use gasp_runtime::heuristics::{Heuristic, Relaxation};
 use gasp_runtime::search::{
-    self, BfsConfig, Evaluation, GbfsConfig, Limits, Outcome, SearchTask, TieBreak,
+    self, BfsConfig, Evaluation, GbfsConfig, Limits, Outcome, SearchTask, ShortenConfig, TieBreak,
 };
 
-use crate::cli::{Cli, Command, EvaluationArg, SearchArgs, SearchKind, TiesArg};
+use crate::cli::{Cli, Command, EngineArg, EvaluationArg, SearchArgs, SearchKind, TiesArg};
 use crate::error::CliError;
+use crate::limits::{in_phase, CommandLimits, Phase};
 
 /// The feature layout of `domain`: the compiled domain's column table when `domain` has the
 /// structure of a compiled one, else the same table computed at run time.
@@ -40,94 +40,112 @@ pub enum CommandOutcome {
 }
 
 pub fn run(cli: Cli) -> Result<CommandOutcome, CliError> {
+    let limits = CommandLimits::start(
+        cli.limits.time_limit.and_then(|s| s.0),
+        cli.limits
+            .max_memory
+            .map_or(Some(crate::limits::default_memory()), |m| m.0),
+    );
+    limits.install();
+    let budget = limits.budget;
     match cli.command {
-        Command::Demo(args) => demo::run(args),
-        Command::Plan(args) => plan::run(args),
+        Command::Demo(args) => demo::run(args, budget),
+        Command::Plan(args) => plan::run(args, budget),
         Command::Validate(args) => validate::run(args),
         Command::Generate(args) => generate::run(args),
-        Command::Inspect(args) => inspect::run(args),
-        Command::Bench(args) => bench::run(args),
+        Command::Inspect(args) => inspect::run(args, budget),
+        Command::Bench(args) => bench::run(args, budget),
         Command::Compile(args) => compile::run(args),
         Command::Model(cmd) => model::run(cmd),
     }
 }
 
-fn limits(args: &SearchArgs) -> Result<Limits, CliError> {
-    let time = match args.time_limit {
-        None => None,
-        Some(t) if t == f64::INFINITY => None,
-        Some(t) if t.is_finite() && t > 0.0 => Some(Duration::from_secs_f64(t)),
-        Some(t) => {
-            return Err(CliError::Usage(format!(
-                "--time-limit must be a positive number of seconds (or inf), got {t}"
-            )))
+/// A validated search configuration: the algorithm, its limits and what follows it.
+#[derive(Clone, Copy, Debug)]
+pub struct SearchConfig {
+    pub kind: SearchKind,
+    pub engine: EngineArg,
+    pub limits: Limits,
+    /// Plan shortening (depth 0 after an optimal search: its plan cannot get shorter).
+    pub shorten: ShortenConfig,
+    pub evaluation: Evaluation,
+    pub ties: TieBreak,
+    /// Breadth-first search only: expand the whole reachable space.
+    pub exhaust: bool,
+}
+
+impl SearchConfig {
+    pub fn new(args: &SearchArgs, budget: Budget, exhaust: bool) -> Result<SearchConfig, CliError> {
+        if exhaust && args.search != SearchKind::Bfs {
+            return Err(CliError::Usage(
+                "--exhaust applies to --search bfs only".into(),
+            ));
         }
-    };
-    Ok(Limits {
-        time,
-        max_expansions: args.max_expansions,
-    })
+        let optimal = matches!(args.search, SearchKind::Bfs | SearchKind::AstarHmax);
+        Ok(SearchConfig {
+            kind: args.search,
+            engine: args.engine,
+            limits: Limits {
+                budget,
+                max_expansions: args.max_expansions,
+            },
+            shorten: ShortenConfig {
+                depth: if optimal { 0 } else { args.shorten },
+                budget,
+                ..ShortenConfig::default()
+            },
+            evaluation: match args.evaluation {
+                EvaluationArg::Lazy => Evaluation::Lazy,
+                EvaluationArg::Eager => Evaluation::Eager,
+            },
+            ties: match args.ties {
+                TiesArg::Lifo => TieBreak::Lifo,
+                TiesArg::Fifo => TieBreak::Fifo,
+            },
+            exhaust,
+        })
+    }
 }
 
 /// Runs the chosen search on `task`; `heuristic` makes the relaxation heuristics.
 fn search<T: SearchTask, H: Heuristic<T::Action>>(
     task: &T,
     heuristic: impl Fn(Relaxation) -> H,
-    args: &SearchArgs,
-    exhaust: bool,
-) -> Result<Outcome<T::Action>, CliError> {
-    match args.search {
-        SearchKind::Bfs => blind_search(task, args, exhaust),
-        _ if exhaust => Err(CliError::Usage(
-            "--exhaust applies to --search bfs only".into(),
-        )),
-        _ => heuristic_search(task, heuristic, args),
-    }
+    config: &SearchConfig,
+) -> Outcome<T::Action> {
+    in_phase(Phase::Searching, || match config.kind {
+        SearchKind::Bfs => blind_search(task, config),
+        _ => heuristic_search(task, heuristic, config),
+    })
 }
 
 /// Breadth-first search (the only search that needs no heuristic).
-fn blind_search<T: SearchTask>(
-    task: &T,
-    args: &SearchArgs,
-    exhaust: bool,
-) -> Result<Outcome<T::Action>, CliError> {
-    Ok(search::bfs(
+fn blind_search<T: SearchTask>(task: &T, config: &SearchConfig) -> Outcome<T::Action> {
+    search::bfs(
         task,
         &BfsConfig {
-            limits: limits(args)?,
-            exhaust,
+            limits: config.limits,
+            exhaust: config.exhaust,
         },
-    ))
+    )
 }
 
 fn heuristic_search<T: SearchTask, H: Heuristic<T::Action>>(
     task: &T,
     heuristic: impl Fn(Relaxation) -> H,
-    args: &SearchArgs,
-) -> Result<Outcome<T::Action>, CliError> {
-    let limits = limits(args)?;
+    config: &SearchConfig,
+) -> Outcome<T::Action> {
+    let limits = config.limits;
     let greedy = |preferred_operators| GbfsConfig {
         limits,
         preferred_operators,
-        evaluation: match args.evaluation {
-            EvaluationArg::Lazy => Evaluation::Lazy,
-            EvaluationArg::Eager => Evaluation::Eager,
-        },
-        ties: match args.ties {
-            TiesArg::Lifo => TieBreak::Lifo,
-            TiesArg::Fifo => TieBreak::Fifo,
-        },
+        evaluation: config.evaluation,
+        ties: config.ties,
     };
-    Ok(match args.search {
-        SearchKind::Bfs => search::bfs(
-            task,
-            &BfsConfig {
-                limits,
-                exhaust: false,
-            },
-        ),
+    match config.kind {
+        SearchKind::Bfs => blind_search(task, config),
         SearchKind::AstarHmax => search::astar(task, &mut heuristic(Relaxation::Max), limits),
         SearchKind::GbfsHadd => search::gbfs(task, &mut heuristic(Relaxation::Add), &greedy(false)),
         SearchKind::GbfsFf => search::gbfs(task, &mut heuristic(Relaxation::FF), &greedy(true)),
-    })
+    }
 }

@@ -2,35 +2,66 @@
 
 use std::time::Instant;
 
+use gasp_runtime::budget::Budget;
 use gasp_runtime::plan::format_plan;
 use gasp_runtime::search::Status;
 use serde_json::json;
 
-use super::engine;
-use super::CommandOutcome;
+use super::{engine, CommandOutcome, SearchConfig};
 use crate::cli::PlanArgs;
 use crate::error::CliError;
-use crate::files;
+use crate::files::{self, OutputFile};
+use crate::limits::{in_phase, Phase};
 
-pub fn run(args: PlanArgs) -> Result<CommandOutcome, CliError> {
+pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
     let start = Instant::now();
+    let config = SearchConfig::new(&args.search, budget, false)?;
+    let output = args
+        .output
+        .as_deref()
+        .map(OutputFile::prepare)
+        .transpose()?;
+    let stats_json = args
+        .stats_json
+        .as_deref()
+        .map(OutputFile::prepare)
+        .transpose()?;
+    let outputs: Vec<(&str, &OutputFile)> = [
+        ("-o", output.as_ref()),
+        ("--stats-json", stats_json.as_ref()),
+    ]
+    .into_iter()
+    .filter_map(|(flag, out)| out.map(|o| (flag, o)))
+    .collect();
+    files::check_distinct(
+        &outputs,
+        &[
+            ("domain file", &args.domain),
+            ("problem file", &args.problem),
+        ],
+    )?;
     let domain = files::load_domain(&args.domain)?;
     let problem = files::load_problem(&domain, &args.problem)?;
     let parse_s = start.elapsed().as_secs_f64();
-    let report = engine::solve(&domain, &problem, &args.search, false)?;
+    let report = engine::solve(&domain, &problem, &config)?;
     let solved = report.status == Status::Solved;
-    if let Some(plan) = &report.plan {
-        let text = format_plan(plan);
-        match &args.output {
-            Some(path) => files::write_atomic(path, text.as_bytes())?,
-            None => print!("{text}"),
+    let mut removed_stale = false;
+    in_phase(Phase::Writing, || -> Result<(), CliError> {
+        match (&report.plan, &output) {
+            (Some(plan), Some(out)) => out.write(format_plan(plan).as_bytes()),
+            (Some(plan), None) => files::print(&format_plan(plan)),
+            (None, Some(out)) => {
+                removed_stale = out.remove_stale()?;
+                Ok(())
+            }
+            (None, None) => Ok(()),
         }
-    }
+    })?;
     let s = &report.stats;
     let stats = json!({
         "solved": solved,
         "status": report.status,
-        "search": args.search.search.name(),
+        "search": config.kind.name(),
         "engine": report.engine,
         "engine_fallback": report.fallback,
         "domain": domain.name,
@@ -49,8 +80,10 @@ pub fn run(args: PlanArgs) -> Result<CommandOutcome, CliError> {
         "wall_s": start.elapsed().as_secs_f64(),
         "peak_rss_mb": files::peak_rss_mb(),
     });
-    if let Some(path) = &args.stats_json {
-        files::write_atomic(path, format!("{stats:#}\n").as_bytes())?;
+    if let Some(out) = &stats_json {
+        in_phase(Phase::Writing, || {
+            out.write(format!("{stats:#}\n").as_bytes())
+        })?;
     }
     if args.verbose {
         let why = report
@@ -79,10 +112,15 @@ pub fn run(args: PlanArgs) -> Result<CommandOutcome, CliError> {
         Status::Unsolvable => "no plan exists (search space exhausted)".to_string(),
         Status::TimeLimit => "no plan found: time limit reached".to_string(),
         Status::NodeLimit => "no plan found: expansion limit reached".to_string(),
+        Status::MemoryLimit => "no plan found: memory limit reached".to_string(),
+    };
+    let status = match (&output, removed_stale) {
+        (Some(out), true) => format!("{status} (removed the old {})", out.shown().display()),
+        _ => status,
     };
     eprintln!(
         "{}: {status}; {} expanded, {} generated, {} evaluated in {:.3} s",
-        args.search.search.name(),
+        config.kind.name(),
         s.expanded,
         s.generated,
         s.evaluated,

@@ -9,14 +9,15 @@ mod best_first;
 mod bfs;
 mod shorten;
 
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use serde::Serialize;
 
 pub use best_first::{astar, gbfs, Evaluation, GbfsConfig, TieBreak};
 pub use bfs::{bfs, BfsConfig};
-pub use shorten::shorten;
+pub use shorten::{shorten, ShortenConfig};
 
+use crate::budget::{Budget, Exhausted};
 use crate::state::{StateId, StateRegistry};
 use crate::task::{ActionId, Task};
 
@@ -82,9 +83,11 @@ impl SearchTask for Task {
     }
 }
 
+/// When a search stops without a result: its share of the command's [`Budget`] and an
+/// expansion limit of its own.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Limits {
-    pub time: Option<Duration>,
+    pub budget: Budget,
     pub max_expansions: Option<u64>,
 }
 
@@ -97,6 +100,8 @@ pub enum Status {
     Unsolvable,
     TimeLimit,
     NodeLimit,
+    /// The memory in use reached the budget's limit.
+    MemoryLimit,
 }
 
 #[derive(Clone, Debug, Default, Serialize)]
@@ -119,17 +124,33 @@ pub struct Outcome<A = ActionId> {
     pub stats: Stats,
 }
 
-/// Limit checks, made every 256 expansions to keep `Instant::now` off the hot path.
+/// Limit checks. Reading the clock costs ~25 ns, so it is read every `stride` expansions,
+/// the stride adapting to keep checks about a millisecond apart: 256 when expansions are
+/// cheap, down to every expansion when one takes long (large tasks, slow heuristics).
+///
+/// Rationale: the search stops for memory while half as much again as it holds would still
+/// fit ([`Budget::check_with_growth`]): its tables grow by doubling, and a growth that does
+/// not fit would meet the allocator's ceiling (see [`crate::budget`]) and end the process
+/// instead of the search.
 struct Clock {
     start: Instant,
     limits: Limits,
+    stride: std::cell::Cell<u64>,
+    next_check: std::cell::Cell<u64>,
+    last_check: std::cell::Cell<Instant>,
 }
+
+const MAX_STRIDE: u64 = 256;
 
 impl Clock {
     fn new(limits: Limits) -> Clock {
+        let start = Instant::now();
         Clock {
-            start: Instant::now(),
+            start,
             limits,
+            stride: std::cell::Cell::new(1),
+            next_check: std::cell::Cell::new(0),
+            last_check: std::cell::Cell::new(start),
         }
     }
 
@@ -137,10 +158,27 @@ impl Clock {
         if self.limits.max_expansions.is_some_and(|m| expanded >= m) {
             return Some(Status::NodeLimit);
         }
-        if expanded % 256 == 0 && self.limits.time.is_some_and(|t| self.start.elapsed() >= t) {
-            return Some(Status::TimeLimit);
+        if expanded < self.next_check.get() {
+            return None;
         }
-        None
+        let now = Instant::now();
+        let since = now.duration_since(self.last_check.get());
+        let stride = self.stride.get();
+        let stride = if since.as_micros() > 2000 {
+            (stride / 2).max(1)
+        } else if since.as_micros() < 500 {
+            (stride * 2).min(MAX_STRIDE)
+        } else {
+            stride
+        };
+        self.stride.set(stride);
+        self.next_check.set(expanded + stride);
+        self.last_check.set(now);
+        match self.limits.budget.check_with_growth() {
+            Ok(()) => None,
+            Err(Exhausted::Time) => Some(Status::TimeLimit),
+            Err(Exhausted::Memory { .. }) => Some(Status::MemoryLimit),
+        }
     }
 }
 

@@ -6,26 +6,63 @@
 //! walked the long way round); shortcuts of a few steps straighten them at a cost linear in
 //! the plan length. Every step of the result is a real transition of the task, so the result
 //! is as valid as the input.
+//!
+//! Invariant: the work is bounded. A local search explores `b^depth` states for branching
+//! factor `b`, so it stops after [`ShortenConfig::max_states_per_step`] states (keeping the
+//! best shortcut found so far), and when the budget runs out the rest of the plan is kept as
+//! it is: the result is always a valid plan no longer than the input.
 
 use rustc_hash::FxHashMap;
 
 use super::SearchTask;
+use crate::budget::Budget;
 
-pub fn shorten<T: SearchTask>(task: &T, plan: &[T::Action], depth: usize) -> Vec<T::Action> {
+#[derive(Clone, Copy, Debug)]
+pub struct ShortenConfig {
+    /// Steps a shortcut may have (0: no shortening).
+    pub depth: usize,
+    /// States one local search may generate.
+    pub max_states_per_step: usize,
+    pub budget: Budget,
+}
+
+impl Default for ShortenConfig {
+    fn default() -> ShortenConfig {
+        ShortenConfig {
+            depth: 3,
+            max_states_per_step: 4096,
+            budget: Budget::UNLIMITED,
+        }
+    }
+}
+
+pub fn shorten<T: SearchTask>(
+    task: &T,
+    plan: &[T::Action],
+    config: &ShortenConfig,
+) -> Vec<T::Action> {
     let mut plan = plan.to_vec();
-    if depth == 0 {
+    if config.depth == 0 {
         return plan;
     }
     loop {
-        let shorter = shorten_once(task, &plan, depth);
+        let (shorter, complete) = shorten_once(task, &plan, config);
         if shorter.len() >= plan.len() {
             return plan;
         }
         plan = shorter;
+        if !complete {
+            return plan;
+        }
     }
 }
 
-fn shorten_once<T: SearchTask>(task: &T, plan: &[T::Action], depth: usize) -> Vec<T::Action> {
+/// One pass; `false` if the budget ran out before its end (the rest of the plan is kept).
+fn shorten_once<T: SearchTask>(
+    task: &T,
+    plan: &[T::Action],
+    config: &ShortenConfig,
+) -> (Vec<T::Action>, bool) {
     let mut states = vec![task.initial_state()];
     let mut next = vec![0u64; task.state_len()];
     for &a in plan {
@@ -40,11 +77,15 @@ fn shorten_once<T: SearchTask>(task: &T, plan: &[T::Action], depth: usize) -> Ve
     let mut applicable = Vec::new();
     let mut i = 0;
     while i < plan.len() {
+        if config.budget.check().is_err() {
+            out.extend_from_slice(&plan[i..]);
+            return (out, false);
+        }
         let mut layer: Vec<(Vec<u64>, Vec<T::Action>)> = vec![(states[i].clone(), Vec::new())];
         let mut seen: FxHashMap<Vec<u64>, ()> = FxHashMap::default();
         seen.insert(states[i].clone(), ());
         let mut best: Option<(usize, Vec<T::Action>)> = None;
-        for d in 1..=depth {
+        'local: for d in 1..=config.depth {
             let mut next_layer = Vec::new();
             for (state, path) in &layer {
                 applicable.clear();
@@ -62,6 +103,9 @@ fn shorten_once<T: SearchTask>(task: &T, plan: &[T::Action], depth: usize) -> Ve
                             best = Some((j, p.clone()));
                         }
                     }
+                    if seen.len() > config.max_states_per_step {
+                        break 'local;
+                    }
                     next_layer.push((next.clone(), p));
                 }
             }
@@ -78,12 +122,13 @@ fn shorten_once<T: SearchTask>(task: &T, plan: &[T::Action], depth: usize) -> Ve
             }
         }
     }
-    out
+    (out, true)
 }
 
 #[cfg(test)]
 mod tests {
-    use super::shorten;
+    use super::{shorten, ShortenConfig};
+    use crate::budget::Budget;
     use crate::search::SearchTask;
 
     /// A line of cells 0..n with moves left and right: state = one-hot position.
@@ -115,6 +160,13 @@ mod tests {
         }
     }
 
+    fn depth(depth: usize) -> ShortenConfig {
+        ShortenConfig {
+            depth,
+            ..ShortenConfig::default()
+        }
+    }
+
     fn replay(task: &Line, plan: &[u32]) -> Vec<u64> {
         let mut s = task.initial_state();
         let mut next = vec![0];
@@ -133,7 +185,7 @@ mod tests {
         let task = Line(6);
         let detour = [1, 1, 0, 1, 1, 0, 1, 1, 1];
         assert!(task.is_goal(&replay(&task, &detour)));
-        let short = shorten(&task, &detour, 3);
+        let short = shorten(&task, &detour, &depth(3));
         assert_eq!(short, vec![1, 1, 1, 1, 1]);
         assert!(task.is_goal(&replay(&task, &short)));
     }
@@ -141,7 +193,59 @@ mod tests {
     #[test]
     fn depth_zero_and_optimal_plans_are_unchanged() {
         let task = Line(4);
-        assert_eq!(shorten(&task, &[1, 0, 1, 1, 1], 0), vec![1, 0, 1, 1, 1]);
-        assert_eq!(shorten(&task, &[1, 1, 1], 3), vec![1, 1, 1]);
+        assert_eq!(
+            shorten(&task, &[1, 0, 1, 1, 1], &depth(0)),
+            vec![1, 0, 1, 1, 1]
+        );
+        assert_eq!(shorten(&task, &[1, 1, 1], &depth(3)), vec![1, 1, 1]);
+    }
+
+    /// A tree of branching 30: state `n` has children `30 n + 1 ..= 30 n + 30`, so no local
+    /// search finds a shortcut and an unbounded one of depth 3 generates 27,930 states.
+    struct Tree(std::cell::Cell<usize>);
+
+    impl SearchTask for Tree {
+        type Action = u64;
+
+        fn state_len(&self) -> usize {
+            1
+        }
+        fn initial_state(&self) -> Vec<u64> {
+            vec![0]
+        }
+        fn is_goal(&self, _: &[u64]) -> bool {
+            false
+        }
+        fn applicable(&self, _: &[u64], out: &mut Vec<u64>) {
+            out.extend(1..=30);
+        }
+        fn apply(&self, s: &[u64], a: u64, out: &mut [u64]) {
+            self.0.set(self.0.get() + 1);
+            out[0] = s[0] * 30 + a;
+        }
+    }
+
+    #[test]
+    fn a_spent_budget_keeps_the_plan_and_the_states_per_step_are_bounded() {
+        let task = Line(6);
+        let detour = [1, 1, 0, 1, 1, 0, 1, 1, 1];
+        let spent = ShortenConfig {
+            budget: Budget::starting_now(Some(std::time::Duration::ZERO), None),
+            ..depth(3)
+        };
+        assert_eq!(shorten(&task, &detour, &spent), detour.to_vec());
+
+        let applies = |max_states_per_step| {
+            let tree = Tree(std::cell::Cell::new(0));
+            let plan = [1, 2, 3, 4];
+            let config = ShortenConfig {
+                max_states_per_step,
+                ..depth(3)
+            };
+            assert_eq!(shorten(&tree, &plan, &config), plan.to_vec());
+            tree.0.get()
+        };
+        assert!(applies(usize::MAX) > 4 * 27_000);
+        assert!(applies(100) <= 4 + 4 * 101, "{}", applies(100));
     }
 }

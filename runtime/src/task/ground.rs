@@ -11,18 +11,68 @@
 //! Actions whose positive preconditions hold two distinct atoms of one mutex group (see
 //! [`gasp_compiler::analysis::invariants`]) are never applicable and are not grounded.
 //!
+//! Invariant: grounding holds to its [`Budget`]. The bindings tried are counted as the joins
+//! proceed, and every [`CHECK_EVERY`] of them the deadline and the memory in use are checked
+//! ([`Budget::check_with_growth`]: the tables grow by doubling);
+//! grounding then stops with a [`GroundError`] that says how far it got and how large the
+//! schema it was in could become, instead of allocating until the process dies.
+//!
 //! Rationale: the exploration is semi-naive. In round `r` a binding is only enumerated from a
 //! seed atom new in round `r - 1` (the delta); any action first instantiable in round `r` uses
 //! at least one such atom, so nothing is missed, and old combinations are not rejoined.
 
 use gasp_compiler::analysis::invariants::{balanced_candidates, MutexCandidate};
 use gasp_compiler::{Domain, GroundAtom, Literal, Problem, Schema, Term};
-use rustc_hash::{FxHashMap, FxHashSet};
+use hashbrown::HashTable;
+use rustc_hash::{FxHashMap, FxHashSet, FxHasher};
 
 use super::{Actions, Csr, Names, Task};
+use crate::budget::{bytes_text, Budget, Exhausted};
 use crate::state::bitset;
 
 const UNBOUND: u32 = u32::MAX;
+
+/// Bindings tried between two checks of the budget.
+const CHECK_EVERY: u64 = 4096;
+
+/// Grounding ran out of its budget.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error(
+    "grounding stopped: {exhausted} after {bindings} bindings tried and {actions} ground \
+     actions; action `{schema}` has {params} parameter(s) over up to {objects} object(s) \
+     each, up to {} bindings{}",
+    format_count(*.candidates),
+    .estimate.map(|b| format!(" (about {} as ground actions)", bytes_text(b))).unwrap_or_default()
+)]
+pub struct GroundError {
+    pub exhausted: Exhausted,
+    /// The schema being instantiated when the budget ran out.
+    pub schema: String,
+    pub params: usize,
+    /// The most objects any of its parameters' types admits.
+    pub objects: usize,
+    /// The cross product of its parameters' domains, as a float (it may exceed `u64`).
+    pub candidates: f64,
+    /// Bytes the whole cross product would take as ground actions, when it fits in `u64`.
+    pub estimate: Option<u64>,
+    pub bindings: u64,
+    pub actions: usize,
+}
+
+fn row_hash(row: &[u32]) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = FxHasher::default();
+    row.hash(&mut h);
+    h.finish()
+}
+
+fn format_count(n: f64) -> String {
+    if n < 1e6 {
+        format!("{n:.0}")
+    } else {
+        format!("{n:.1e}")
+    }
+}
 
 /// Atoms reached so far, numbered; `key` is `[predicate, args...]`.
 struct AtomTable {
@@ -151,6 +201,7 @@ fn prepare<'d>(
 /// What grounding reads while a round runs: the reached atoms do not change within a round.
 struct Context<'a> {
     problem: &'a Problem,
+    budget: &'a Budget,
     atoms: AtomTable,
     static_predicates: Vec<bool>,
     init_static: FxHashSet<Box<[u32]>>,
@@ -159,9 +210,14 @@ struct Context<'a> {
 /// What a round writes.
 #[derive(Default)]
 struct Output {
-    seen_actions: FxHashSet<Box<[u32]>>,
-    /// Ground actions found: `[schema, args...]`.
-    found: Vec<Box<[u32]>>,
+    /// Bindings tried so far, counted for the budget.
+    bindings: u64,
+    /// Set when the budget ran out: every loop unwinds.
+    stopped: Option<(Exhausted, usize)>,
+    /// The rows of `found`, by the hash of their contents.
+    seen_actions: HashTable<u32>,
+    /// Ground actions found: rows `[schema, args...]`.
+    found: Csr,
     pending_atoms: Vec<Box<[u32]>>,
     /// Parameters bound so far, in binding order (undone by truncation).
     trail: Vec<usize>,
@@ -216,6 +272,9 @@ impl Context<'_> {
         let atom = prep.positive[next];
         joined[next] = true;
         for &id in candidates {
+            if self.spent(prep, out) {
+                break;
+            }
             let mark = out.trail.len();
             if self.bind(prep, atom, id, binding, &mut out.trail) {
                 self.join(prep, joined, binding, out);
@@ -256,6 +315,21 @@ impl Context<'_> {
         true
     }
 
+    /// Counts one binding tried; `true` once the budget ran out (now or before).
+    fn spent(&self, prep: &Prepared<'_>, out: &mut Output) -> bool {
+        if out.stopped.is_some() {
+            return true;
+        }
+        out.bindings += 1;
+        if out.bindings % CHECK_EVERY == 0 {
+            if let Err(e) = self.budget.check_with_growth() {
+                out.stopped = Some((e, prep.index));
+                return true;
+            }
+        }
+        false
+    }
+
     fn complete(&self, prep: &Prepared<'_>, k: usize, binding: &mut [u32], out: &mut Output) {
         if k == prep.free.len() {
             self.emit(prep, binding, out);
@@ -263,6 +337,9 @@ impl Context<'_> {
         }
         let p = prep.free[k];
         for obj in 0..self.problem.objects.len() {
+            if self.spent(prep, out) {
+                break;
+            }
             if prep.allowed[p][obj] {
                 binding[p] = obj as u32;
                 self.complete(prep, k + 1, binding, out);
@@ -308,8 +385,17 @@ impl Context<'_> {
             key.clear();
             key.push(prep.index as u32);
             key.extend_from_slice(binding);
-            if out.seen_actions.insert(key[..].into()) {
-                out.found.push(key[..].into());
+            let Output {
+                seen_actions,
+                found,
+                ..
+            } = out;
+            let hash = row_hash(&key);
+            let row = |&i: &u32| found.row(i as usize);
+            if seen_actions.find(hash, |i| row(i) == &key[..]).is_none() {
+                let id = found.len() as u32;
+                found.push_row(key.iter().copied());
+                seen_actions.insert_unique(hash, id, |&i| row_hash(found.row(i as usize)));
                 for add in &prep.schema.add {
                     instantiate(add, binding, &mut key);
                     if !self.atoms.ids.contains_key(&key[..]) {
@@ -322,15 +408,20 @@ impl Context<'_> {
     }
 }
 
-pub fn ground(domain: &Domain, problem: &Problem) -> Task {
+/// Grounds `problem` within `budget`.
+pub fn ground(domain: &Domain, problem: &Problem, budget: &Budget) -> Result<Task, GroundError> {
     let static_predicates = domain.static_predicates();
     let mut ctx = Context {
         problem,
+        budget,
         atoms: AtomTable::new(domain, problem.objects.len()),
         static_predicates,
         init_static: FxHashSet::default(),
     };
-    let mut out = Output::default();
+    let mut out = Output {
+        found: Csr::new(),
+        ..Output::default()
+    };
     let mut delta = Vec::with_capacity(problem.init.len());
     for atom in &problem.init {
         let key = atom_key(atom);
@@ -355,6 +446,13 @@ pub fn ground(domain: &Domain, problem: &Problem) -> Task {
         binding.resize(prep.schema.params.len(), UNBOUND);
         ctx.complete(prep, 0, &mut binding, &mut out);
     }
+    let stop = |out: &Output, prepared: &[Prepared<'_>]| {
+        out.stopped
+            .map(|(e, schema)| stopped(problem, &prepared[schema], e, out))
+    };
+    if let Some(e) = stop(&out, &prepared) {
+        return Err(e);
+    }
     loop {
         for &id in &delta {
             let predicate = ctx.atoms.keys[id as usize][0] as usize;
@@ -372,6 +470,9 @@ pub fn ground(domain: &Domain, problem: &Problem) -> Task {
                         joined[seed] = true;
                         ctx.join(prep, &mut joined, &mut binding, &mut out);
                     }
+                    if let Some(e) = stop(&out, &prepared) {
+                        return Err(e);
+                    }
                 }
             }
         }
@@ -385,7 +486,60 @@ pub fn ground(domain: &Domain, problem: &Problem) -> Task {
             break;
         }
     }
-    finish(domain, problem, ctx, out.found, mutexes)
+    let table_bytes: u64 = (0..out.found.len())
+        .map(|a| action_bytes(&domain.schemas[out.found.row(a)[0] as usize]))
+        .sum();
+    if let Err(e) = budget.check_memory(table_bytes) {
+        let last = out
+            .found
+            .len()
+            .checked_sub(1)
+            .map_or(0, |a| out.found.row(a)[0] as usize);
+        return Err(stopped(problem, &prepared[last], e, &out));
+    }
+    Ok(finish(domain, problem, ctx, out.found, mutexes))
+}
+
+/// Bytes a ground action of `schema` takes in the task's tables (schema id, arguments,
+/// precondition and effect lists, their row offsets, and its entry in the watch lists).
+fn action_bytes(schema: &Schema) -> u64 {
+    let ids = 1
+        + schema.params.len()
+        + schema.precondition.len()
+        + schema.add.len()
+        + schema.delete.len();
+    (4 * ids + 4 * 5 + 8) as u64
+}
+
+fn stopped(
+    problem: &Problem,
+    prep: &Prepared<'_>,
+    exhausted: Exhausted,
+    out: &Output,
+) -> GroundError {
+    let sizes: Vec<usize> = prep
+        .allowed
+        .iter()
+        .map(|a| a.iter().filter(|&&ok| ok).count())
+        .collect();
+    let candidates: f64 = sizes.iter().map(|&n| n as f64).product();
+    let per_action = action_bytes(prep.schema) as f64 + 16.0 * (1 + sizes.len()) as f64;
+    let estimate = candidates * per_action;
+    GroundError {
+        exhausted,
+        schema: prep.schema.name.clone(),
+        params: sizes.len(),
+        objects: sizes
+            .iter()
+            .copied()
+            .max()
+            .unwrap_or(0)
+            .min(problem.objects.len()),
+        candidates,
+        estimate: (estimate < u64::MAX as f64).then_some(estimate as u64),
+        bindings: out.bindings,
+        actions: out.found.len(),
+    }
 }
 
 /// The domain's balanced mutex candidates whose groups hold at most one atom initially.
@@ -417,7 +571,7 @@ fn finish(
     domain: &Domain,
     problem: &Problem,
     ctx: Context<'_>,
-    found: Vec<Box<[u32]>>,
+    found: Csr,
     mutexes: Vec<MutexCandidate>,
 ) -> Task {
     let Context {
@@ -451,7 +605,7 @@ fn finish(
     let mut neg = Vec::new();
     let mut add = Vec::new();
     let mut del = Vec::new();
-    for action in &found {
+    for action in (0..found.len()).map(|a| found.row(a)) {
         let schema = &domain.schemas[action[0] as usize];
         let binding = &action[1..];
         let inst = |atom: &gasp_compiler::Atom, key: &mut Vec<u32>| {
@@ -556,4 +710,60 @@ fn finish(
     };
     task.build_watch();
     task
+}
+
+#[cfg(test)]
+mod tests {
+    use std::time::Duration;
+
+    use gasp_compiler::{load_domain, load_problem, Source};
+
+    use super::*;
+
+    /// An action of `params` untyped parameters with no precondition over `objects` objects:
+    /// `objects^params` ground actions.
+    fn cross_product(params: usize, objects: usize) -> (Domain, Problem) {
+        let vars: String = (0..params).map(|i| format!(" ?x{i}")).collect();
+        let domain = format!(
+            "(define (domain wide) (:predicates (p{vars}))
+               (:action spread :parameters ({vars}) :precondition () :effect (p{vars})))"
+        );
+        let objs: String = (0..objects).map(|i| format!(" o{i}")).collect();
+        let problem = format!(
+            "(define (problem w) (:domain wide) (:objects{objs}) (:init) (:goal (p{})))",
+            " o0".repeat(params)
+        );
+        let domain = load_domain(&Source::new("d.pddl", domain)).unwrap();
+        let problem = load_problem(&domain, &Source::new("p.pddl", problem)).unwrap();
+        (domain, problem)
+    }
+
+    #[test]
+    fn grounding_stops_at_the_deadline_and_the_memory_limit_with_the_schema_and_its_size() {
+        let (domain, problem) = cross_product(8, 50);
+        let budgets = [
+            Budget::starting_now(Some(Duration::from_millis(50)), None),
+            Budget {
+                deadline: None,
+                max_bytes: Some(Budget::used_bytes() + (64 << 20)),
+            },
+        ];
+        for budget in budgets {
+            let e = ground(&domain, &problem, &budget).unwrap_err();
+            assert_eq!(e.schema, "spread");
+            assert_eq!((e.params, e.objects), (8, 50));
+            assert_eq!(e.candidates, 50f64.powi(8));
+            assert!(e.bindings >= CHECK_EVERY && e.actions > 0, "{e}");
+            let text = e.to_string();
+            assert!(text.contains("3.9e13 bindings"), "{text}");
+        }
+    }
+
+    #[test]
+    fn a_task_within_the_budget_grounds_completely() {
+        let (domain, problem) = cross_product(3, 5);
+        let budget = Budget::starting_now(Some(Duration::from_secs(600)), Some(u64::MAX));
+        let task = ground(&domain, &problem, &budget).unwrap();
+        assert_eq!(task.actions.len(), 125);
+    }
 }

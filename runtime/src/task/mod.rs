@@ -15,7 +15,9 @@ use gasp_compiler::analysis::invariants::MutexCandidate;
 use gasp_compiler::{Domain, GroundAtom, Problem};
 
 pub use csr::Csr;
+pub use ground::GroundError;
 
+use crate::budget::Budget;
 use crate::state::bitset;
 
 pub type FluentId = u32;
@@ -77,9 +79,21 @@ pub struct Task {
 }
 
 impl Task {
-    /// Grounds `problem` of `domain` by relaxed reachability.
+    /// Grounds `problem` of `domain` by relaxed reachability, without limits.
     pub fn ground(domain: &Domain, problem: &Problem) -> Task {
-        ground::ground(domain, problem)
+        match ground::ground(domain, problem, &Budget::UNLIMITED) {
+            Ok(task) => task,
+            Err(e) => unreachable!("an unlimited budget is never exhausted: {e}"),
+        }
+    }
+
+    /// Grounds `problem` of `domain` within `budget`.
+    pub fn ground_within(
+        domain: &Domain,
+        problem: &Problem,
+        budget: &Budget,
+    ) -> Result<Task, GroundError> {
+        ground::ground(domain, problem, budget)
     }
 
     pub fn num_fluents(&self) -> usize {

@@ -1,0 +1,160 @@
+//! A global allocator that counts the live heap and enforces a ceiling.
+//!
+//! A program installs it with `#[global_allocator]`; [`live_bytes`] then reports the bytes
+//! allocated and not yet freed, and [`CountingAllocator::set_ceiling`] makes an allocation
+//! that would take the live heap past the ceiling call the program's hook instead of
+//! allocating. The hook never returns: it is where a command line reports the limit and
+//! exits, instead of the operating system killing the process or Rust aborting.
+//!
+//! Rationale: phases poll their [`Budget`](super::Budget) where they can stop cleanly, but
+//! one allocation (a table doubling, a weight matrix) can cross the limit between two polls;
+//! the ceiling is the backstop that makes the limit hold for every allocation.
+//!
+//! Invariant: the hook runs inside an allocation; the ceiling is lifted before it is called,
+//! so the hook's own allocations (its message) are not refused again.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicUsize, Ordering};
+
+/// Called with (requested bytes, bytes in use, limit) when an allocation would pass the
+/// ceiling.
+pub type CeilingHook = fn(usize, usize, usize) -> !;
+
+static LIVE: AtomicUsize = AtomicUsize::new(0);
+static PEAK: AtomicUsize = AtomicUsize::new(0);
+static CEILING: AtomicUsize = AtomicUsize::new(usize::MAX);
+static RESERVE: AtomicUsize = AtomicUsize::new(0);
+static INSTALLED: AtomicBool = AtomicBool::new(false);
+static HOOK: AtomicPtr<()> = AtomicPtr::new(std::ptr::null_mut());
+
+/// The system allocator, counting.
+pub struct CountingAllocator;
+
+/// Bytes the system allocator takes for a request of `size`: glibc's chunks (the size plus an
+/// 8-byte header, in 16-byte steps, at least 32) below its mmap threshold, whole pages above.
+///
+/// Rationale: counting requested bytes alone misses a third of the memory in a heap of small
+/// allocations (36-byte rows take 48-byte chunks), and the limit is on the process's memory.
+#[inline]
+fn footprint(size: usize) -> usize {
+    if size < 128 << 10 {
+        (size.saturating_add(8 + 15) & !15).max(32)
+    } else {
+        size.saturating_add(4095) & !4095
+    }
+}
+
+impl CountingAllocator {
+    /// Counts `reserve` bytes as in use besides the heap (the program, its stacks), and
+    /// refuses allocations that would take the memory in use past `limit` (`None`: no
+    /// ceiling), calling `hook` instead.
+    pub fn set_ceiling(limit: Option<u64>, reserve: u64, hook: CeilingHook) {
+        HOOK.store(hook as *mut (), Ordering::SeqCst);
+        let reserve = usize::try_from(reserve).unwrap_or(usize::MAX);
+        RESERVE.store(reserve, Ordering::SeqCst);
+        let ceiling = limit.map_or(usize::MAX, |b| {
+            usize::try_from(b)
+                .unwrap_or(usize::MAX)
+                .saturating_sub(reserve)
+        });
+        CEILING.store(ceiling, Ordering::SeqCst);
+    }
+
+    /// Counts `size` more bytes; `false` (after calling the hook, if there is one) if they
+    /// would pass the ceiling.
+    #[inline]
+    fn reserve(size: usize) -> bool {
+        let live = LIVE.fetch_add(size, Ordering::Relaxed).wrapping_add(size);
+        let ceiling = CEILING.load(Ordering::Relaxed);
+        if live > ceiling {
+            LIVE.fetch_sub(size, Ordering::Relaxed);
+            let hook = HOOK.load(Ordering::SeqCst);
+            if !hook.is_null() {
+                CEILING.store(usize::MAX, Ordering::SeqCst);
+                // SAFETY: HOOK only ever holds a `CeilingHook` stored by `set_ceiling`.
+                let hook = unsafe { std::mem::transmute::<*mut (), CeilingHook>(hook) };
+                let reserve = RESERVE.load(Ordering::Relaxed);
+                hook(size, live - size + reserve, ceiling + reserve);
+            }
+            return false;
+        }
+        PEAK.fetch_max(live, Ordering::Relaxed);
+        true
+    }
+
+    #[inline]
+    fn release(size: usize) {
+        LIVE.fetch_sub(size, Ordering::Relaxed);
+    }
+}
+
+// SAFETY: every method forwards to `System` with the same layout; the counters do not
+// affect the memory returned.
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if !INSTALLED.load(Ordering::Relaxed) {
+            INSTALLED.store(true, Ordering::Relaxed);
+        }
+        let size = footprint(layout.size());
+        if !CountingAllocator::reserve(size) {
+            return std::ptr::null_mut();
+        }
+        let p = System.alloc(layout);
+        if p.is_null() {
+            CountingAllocator::release(size);
+        }
+        p
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        if !INSTALLED.load(Ordering::Relaxed) {
+            INSTALLED.store(true, Ordering::Relaxed);
+        }
+        let size = footprint(layout.size());
+        if !CountingAllocator::reserve(size) {
+            return std::ptr::null_mut();
+        }
+        let p = System.alloc_zeroed(layout);
+        if p.is_null() {
+            CountingAllocator::release(size);
+        }
+        p
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout);
+        CountingAllocator::release(footprint(layout.size()));
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let (old, new) = (footprint(layout.size()), footprint(new_size));
+        if new > old && !CountingAllocator::reserve(new - old) {
+            return std::ptr::null_mut();
+        }
+        let p = System.realloc(ptr, layout, new_size);
+        if p.is_null() {
+            if new > old {
+                CountingAllocator::release(new - old);
+            }
+        } else if new < old {
+            CountingAllocator::release(old - new);
+        }
+        p
+    }
+}
+
+/// Memory in use: the heap's allocations not yet freed plus the reserve, if the program
+/// installed [`CountingAllocator`].
+pub fn live_bytes() -> Option<u64> {
+    INSTALLED
+        .load(Ordering::Relaxed)
+        .then(|| (LIVE.load(Ordering::Relaxed) + RESERVE.load(Ordering::Relaxed)) as u64)
+}
+
+/// The most memory in use at once so far (as [`live_bytes`] counts it), if the program
+/// installed [`CountingAllocator`].
+pub fn peak_bytes() -> Option<u64> {
+    INSTALLED
+        .load(Ordering::Relaxed)
+        .then(|| (PEAK.load(Ordering::Relaxed) + RESERVE.load(Ordering::Relaxed)) as u64)
+}

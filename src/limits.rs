@@ -1,0 +1,324 @@
+//! The whole command's limits: `--time-limit` and `--max-memory`, validated once before any
+//! work, turned into one [`Budget`] that every phase receives, and two backstops for what a
+//! phase cannot interrupt: a watchdog thread for the deadline (parsing a huge file) and the
+//! counting allocator's ceiling for memory (one allocation past the limit).
+//!
+//! Exit codes when a limit is reached: 1 while searching (no plan was found within the
+//! limits, as when the search itself stops), 2 in any other phase (the command could not do
+//! its work: an error, with the phase named).
+//!
+//! Rationale: the backstops print and exit from a thread or from inside the allocator, so
+//! they must not need the main thread: they remove the temporary files of atomic writes
+//! (registered in [`crate::files`]) themselves. The allocator lifts its ceiling before it
+//! calls the hook, so the hook may allocate its message (the limit is below the machine's
+//! memory).
+
+use std::sync::atomic::{AtomicU8, Ordering};
+use std::time::{Duration, Instant};
+
+use gasp_runtime::budget::{bytes_text, Budget, CountingAllocator};
+
+use crate::error::CliError;
+
+/// The part of a command running now, for the backstops' messages and exit codes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Phase {
+    Starting = 0,
+    Reading,
+    Parsing,
+    Grounding,
+    Searching,
+    Shortening,
+    Writing,
+    Working,
+}
+
+static PHASE: AtomicU8 = AtomicU8::new(Phase::Starting as u8);
+
+pub fn set_phase(phase: Phase) {
+    PHASE.store(phase as u8, Ordering::SeqCst);
+}
+
+/// Runs `work` as `phase`, then returns to [`Phase::Working`].
+pub fn in_phase<R>(phase: Phase, work: impl FnOnce() -> R) -> R {
+    set_phase(phase);
+    let result = work();
+    set_phase(Phase::Working);
+    result
+}
+
+fn phase() -> Phase {
+    const ALL: [Phase; 8] = [
+        Phase::Starting,
+        Phase::Reading,
+        Phase::Parsing,
+        Phase::Grounding,
+        Phase::Searching,
+        Phase::Shortening,
+        Phase::Writing,
+        Phase::Working,
+    ];
+    ALL[usize::from(PHASE.load(Ordering::SeqCst)).min(ALL.len() - 1)]
+}
+
+impl Phase {
+    fn doing(self) -> &'static str {
+        match self {
+            Phase::Starting => "starting",
+            Phase::Reading => "reading the input",
+            Phase::Parsing => "parsing",
+            Phase::Grounding => "grounding",
+            Phase::Searching => "searching",
+            Phase::Shortening => "shortening the plan",
+            Phase::Writing => "writing the output",
+            Phase::Working => "working",
+        }
+    }
+
+    fn exit_code(self) -> i32 {
+        match self {
+            Phase::Searching => 1,
+            _ => 2,
+        }
+    }
+}
+
+/// Seconds past the deadline the watchdog grants a phase to stop by itself.
+const GRACE: Duration = Duration::from_millis(500);
+
+/// Memory kept out of the heap's share of `--max-memory`: the program, its stacks and the
+/// allocator's own overhead.
+const RESERVE: u64 = 24 << 20;
+
+/// The smallest `--max-memory` accepted.
+pub const MIN_MEMORY: u64 = 64 << 20;
+
+/// The validated limits of one command.
+#[derive(Clone, Copy, Debug)]
+pub struct CommandLimits {
+    pub time: Option<Duration>,
+    /// `--max-memory` as given or its default (`None`: no limit).
+    pub max_memory: Option<u64>,
+    pub budget: Budget,
+}
+
+impl CommandLimits {
+    /// The limits from now on.
+    pub fn start(time: Option<Duration>, max_memory: Option<u64>) -> CommandLimits {
+        CommandLimits {
+            time,
+            max_memory,
+            budget: Budget::starting_now(time, max_memory),
+        }
+    }
+
+    /// Arms the allocator's ceiling (the heap may hold `max_memory` less [`RESERVE`]) and,
+    /// with a deadline, the watchdog; makes the budget [`budget`]'s.
+    pub fn install(&self) {
+        let _ = BUDGET.set(self.budget);
+        CountingAllocator::set_ceiling(self.max_memory, RESERVE, out_of_memory);
+        if let Some(memory) = self.max_memory {
+            let _ = MEMORY_TEXT.set(bytes_text(memory));
+        }
+        if let (Some(deadline), Some(time)) = (self.budget.deadline, self.time) {
+            let text = format!("{} s", time.as_secs_f64());
+            std::thread::spawn(move || watchdog(deadline + GRACE, text));
+        }
+    }
+}
+
+static BUDGET: std::sync::OnceLock<Budget> = std::sync::OnceLock::new();
+
+/// The command's budget, for what reads inputs (unlimited before [`CommandLimits::install`]).
+pub fn budget() -> Budget {
+    BUDGET.get().copied().unwrap_or(Budget::UNLIMITED)
+}
+
+/// `--max-memory` in words, for the allocator's hook.
+static MEMORY_TEXT: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+
+/// Three quarters of the machine's physical memory (16 GiB where it cannot be read).
+pub fn default_memory() -> u64 {
+    physical_memory().map_or(16 << 30, |m| m / 4 * 3)
+}
+
+fn physical_memory() -> Option<u64> {
+    #[cfg(unix)]
+    {
+        // SAFETY: sysconf only reads system configuration.
+        let (pages, size) = unsafe {
+            (
+                libc::sysconf(libc::_SC_PHYS_PAGES),
+                libc::sysconf(libc::_SC_PAGESIZE),
+            )
+        };
+        if pages > 0 && size > 0 {
+            return Some(pages as u64 * size as u64);
+        }
+    }
+    None
+}
+
+fn watchdog(deadline: Instant, limit: String) {
+    loop {
+        let now = Instant::now();
+        if now >= deadline {
+            break;
+        }
+        std::thread::sleep(deadline - now);
+    }
+    let phase = phase();
+    exit_with(
+        phase.exit_code(),
+        &format!(
+            "error: time limit of {limit} reached while {}\n",
+            phase.doing()
+        ),
+    );
+}
+
+fn out_of_memory(requested: usize, used: usize, _limit: usize) -> ! {
+    let phase = phase();
+    let limit = MEMORY_TEXT.get().map_or("the limit", String::as_str);
+    exit_with(
+        phase.exit_code(),
+        &format!(
+            "error: memory limit of {limit} (--max-memory) reached while {}: {} in use, \
+             {} more requested\n",
+            phase.doing(),
+            bytes_text(used as u64),
+            bytes_text(requested as u64),
+        ),
+    );
+}
+
+fn exit_with(code: i32, message: &str) -> ! {
+    crate::files::remove_temporaries();
+    use std::io::Write;
+    let mut err = std::io::stderr().lock();
+    let _ = err.write_all(message.as_bytes());
+    let _ = err.flush();
+    // SAFETY: `_exit` ends the process at once, without running destructors or atexit
+    // handlers that other threads' state could make unsafe.
+    unsafe { libc::_exit(code) }
+}
+
+/// `--time-limit`: positive seconds, `inf` or a value past the clock's range for none.
+pub fn parse_seconds(text: &str) -> Result<Option<Duration>, String> {
+    let t: f64 = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{text}` is not a number of seconds (or `inf`)"))?;
+    if t.is_nan() || t <= 0.0 {
+        return Err(format!(
+            "must be a positive number of seconds (or `inf`), got `{text}`"
+        ));
+    }
+    Ok(Duration::try_from_secs_f64(t).ok())
+}
+
+/// `--max-memory`: a size with an optional binary unit (`K`, `M`, `G`, `T`, also `KiB`.. or
+/// `KB`..; no unit means MiB, as in Fast Downward), or `inf` for no limit beyond the
+/// machine's.
+pub fn parse_memory(text: &str) -> Result<Option<u64>, String> {
+    let t = text.trim();
+    if t.eq_ignore_ascii_case("inf") || t.eq_ignore_ascii_case("none") {
+        return Ok(None);
+    }
+    let number = t.trim_end_matches(|c: char| c.is_ascii_alphabetic());
+    let unit = &t[number.len()..];
+    let shift = match unit.to_ascii_uppercase().as_str() {
+        "" | "M" | "MB" | "MIB" => 20,
+        "B" => 0,
+        "K" | "KB" | "KIB" => 10,
+        "G" | "GB" | "GIB" => 30,
+        "T" | "TB" | "TIB" => 40,
+        _ => {
+            return Err(format!(
+                "`{text}`: the unit must be K, M, G or T (binary units; no unit: MiB)"
+            ))
+        }
+    };
+    let value: f64 = number
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{text}` is not a size such as 512M, 4G or inf"))?;
+    if value.is_nan() || value <= 0.0 || value.is_infinite() {
+        return Err(format!(
+            "must be a positive size such as 512M, 4G or inf, got `{text}`"
+        ));
+    }
+    let bytes = value * (1u64 << shift) as f64;
+    if bytes < MIN_MEMORY as f64 {
+        return Err(format!(
+            "`{text}` is less than the {} GASP needs to run",
+            bytes_text(MIN_MEMORY)
+        ));
+    }
+    Ok(Some(if bytes >= u64::MAX as f64 {
+        u64::MAX
+    } else {
+        bytes as u64
+    }))
+}
+
+/// Worker threads for `requested` (0: one per core), capped at the cores with a warning.
+pub fn worker_threads(requested: usize) -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    match requested {
+        0 => cores,
+        n if n > cores => {
+            eprintln!(
+                "warning: --threads {n} is more than the {cores} core(s) here; using {cores}"
+            );
+            cores
+        }
+        n => n,
+    }
+}
+
+impl From<gasp_runtime::budget::Exhausted> for CliError {
+    fn from(e: gasp_runtime::budget::Exhausted) -> CliError {
+        CliError::Limit(format!("{e} while {}", phase().doing()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn time_limits() {
+        let check = |text: &str, expected: Result<Option<Duration>, ()>| {
+            assert_eq!(parse_seconds(text).map_err(|_| ()), expected, "{text}");
+        };
+        check("1.5", Ok(Some(Duration::from_millis(1500))));
+        check("inf", Ok(None));
+        check("1e20", Ok(None));
+        check("0", Err(()));
+        check("-1", Err(()));
+        check("NaN", Err(()));
+        check("ten", Err(()));
+    }
+
+    #[test]
+    fn memory_limits() {
+        let check = |text: &str, expected: Result<Option<u64>, ()>| {
+            assert_eq!(parse_memory(text).map_err(|_| ()), expected, "{text}");
+        };
+        check("512", Ok(Some(512 << 20)));
+        check("512M", Ok(Some(512 << 20)));
+        check("4G", Ok(Some(4 << 30)));
+        check("1.5GiB", Ok(Some(3 << 29)));
+        check("2t", Ok(Some(2 << 40)));
+        check("inf", Ok(None));
+        check("1e30G", Ok(Some(u64::MAX)));
+        check("1K", Err(()));
+        check("0", Err(()));
+        check("-1G", Err(()));
+        check("NaN", Err(()));
+        check("4X", Err(()));
+        check("", Err(()));
+    }
+}

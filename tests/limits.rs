@@ -1,0 +1,604 @@
+//! The binary under hostile but realistic use: output paths that are not plain files, limits
+//! that must hold for the whole command, and inputs that would exhaust time or memory.
+//!
+//! Exit codes: 0 solved, 1 no plan found (a search limit included), 2 an error or a limit
+//! reached outside the search; never 101 (panic) or 134 (abort). Memory limits are checked
+//! against the child's peak resident set as the kernel reports it (`wait4`).
+
+use std::io::Read;
+use std::os::unix::fs::FileTypeExt;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use tempfile::TempDir;
+
+const GASP: &str = env!("CARGO_BIN_EXE_gasp");
+
+struct Run {
+    code: i32,
+    stdout: String,
+    stderr: String,
+    elapsed: Duration,
+    /// Peak resident set of the process, in bytes.
+    peak_rss: u64,
+}
+
+impl std::fmt::Debug for Run {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let cut = |s: &str| -> String { s.chars().take(4000).collect() };
+        write!(
+            f,
+            "exit code {} after {:?}, peak {} MiB\n--- stdout ---\n{}\n--- stderr ---\n{}",
+            self.code,
+            self.elapsed,
+            self.peak_rss >> 20,
+            cut(&self.stdout),
+            cut(&self.stderr)
+        )
+    }
+}
+
+/// Runs gasp with `stdout` as its standard output (a pipe when `None`).
+fn gasp_to<S: AsRef<std::ffi::OsStr>>(args: &[S], stdout: Option<std::fs::File>) -> Run {
+    let started = Instant::now();
+    let piped = stdout.is_none();
+    let mut child = Command::new(GASP)
+        .args(args)
+        .env("NO_COLOR", "1")
+        .env_remove("RUST_BACKTRACE")
+        .stdout(stdout.map_or(Stdio::piped(), Stdio::from))
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run gasp");
+    let read = |mut r: Box<dyn Read + Send>| {
+        std::thread::spawn(move || {
+            let mut s = Vec::new();
+            r.read_to_end(&mut s).unwrap();
+            String::from_utf8_lossy(&s).into_owned()
+        })
+    };
+    let out = piped.then(|| read(Box::new(child.stdout.take().unwrap())));
+    let err = read(Box::new(child.stderr.take().unwrap()));
+    let mut status = 0;
+    // SAFETY: an all-zero rusage is valid; wait4 fills it for our own child.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let pid = unsafe { libc::wait4(child.id() as i32, &mut status, 0, &mut usage) };
+    assert_eq!(pid, child.id() as i32);
+    assert!(libc::WIFEXITED(status), "gasp ended by signal {status}");
+    Run {
+        code: libc::WEXITSTATUS(status),
+        stdout: out.map(|t| t.join().unwrap()).unwrap_or_default(),
+        stderr: err.join().unwrap(),
+        elapsed: started.elapsed(),
+        peak_rss: usage.ru_maxrss as u64 * 1024,
+    }
+}
+
+fn gasp<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Run {
+    gasp_to(args, None)
+}
+
+fn p(path: &Path) -> &str {
+    path.to_str().expect("temp paths are UTF-8")
+}
+
+fn domain(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("domains")
+        .join(name)
+}
+
+fn generated(dir: &TempDir, name: &str, args: &[&str]) -> PathBuf {
+    let path = dir.path().join(name);
+    let mut all = vec!["generate", "--seed", "1", "-o", p(&path)];
+    all.extend_from_slice(args);
+    let run = gasp(&all);
+    assert_eq!(run.code, 0, "{all:?}\n{run:?}");
+    path
+}
+
+/// A 5x5 droneworld_simple problem and its domain.
+fn small(dir: &TempDir) -> (PathBuf, PathBuf) {
+    let problem = generated(
+        dir,
+        "p.pddl",
+        &["--domain", "droneworld_simple", "--width", "5"],
+    );
+    (domain("droneworld_simple.pddl"), problem)
+}
+
+/// A domain whose one action has `params` parameters and no static precondition, over
+/// `objects` objects: `objects^params` ground actions.
+fn cross_product(dir: &TempDir, params: usize, objects: usize) -> (PathBuf, PathBuf) {
+    let vars: String = (0..params).map(|i| format!(" ?x{i}")).collect();
+    let objs: String = (0..objects).map(|i| format!(" o{i}")).collect();
+    let d = dir.path().join("wide.pddl");
+    let pr = dir.path().join("wide-p.pddl");
+    std::fs::write(
+        &d,
+        format!(
+            "(define (domain wide) (:predicates (p{vars}) (q))
+               (:action spread :parameters ({vars}) :precondition (q) :effect (p{vars})))"
+        ),
+    )
+    .unwrap();
+    std::fs::write(
+        &pr,
+        format!(
+            "(define (problem w) (:domain wide) (:objects{objs}) (:init (q)) (:goal (p{})))",
+            " o1".repeat(params)
+        ),
+    )
+    .unwrap();
+    (d, pr)
+}
+
+fn assert_plan(text: &str) {
+    assert!(text.starts_with("(move-"), "{text:?}");
+    assert!(text.ends_with("(unit cost)\n"), "{text:?}");
+}
+
+fn mkfifo(path: &Path) {
+    let c = std::ffi::CString::new(p(path)).unwrap();
+    // SAFETY: a NUL-terminated path.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Output files
+
+#[test]
+fn links_are_followed_and_devices_and_fifos_written_in_place() {
+    let dir = TempDir::new().unwrap();
+    let (d, pr) = small(&dir);
+    let target = dir.path().join("real.plan");
+    let link = dir.path().join("link.plan");
+    std::os::unix::fs::symlink("real.plan", &link).unwrap();
+    for round in 0..2 {
+        let run = gasp(&["plan", p(&d), p(&pr), "-o", p(&link)]);
+        assert_eq!(run.code, 0, "round {round}: {run:?}");
+        assert!(std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink());
+        assert_plan(&std::fs::read_to_string(&target).unwrap());
+    }
+
+    let run = gasp(&[
+        "plan",
+        p(&d),
+        p(&pr),
+        "-o",
+        "/dev/null",
+        "--stats-json",
+        "/dev/stdout",
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    assert!(run.stdout.contains("\"solved\": true"), "{run:?}");
+    assert!(std::fs::metadata("/dev/null")
+        .unwrap()
+        .file_type()
+        .is_char_device());
+    assert!(std::fs::symlink_metadata("/dev/stdout")
+        .unwrap()
+        .file_type()
+        .is_symlink());
+
+    let run = gasp(&["plan", p(&d), p(&pr), "-o", "/dev/stdout"]);
+    assert_eq!(run.code, 0, "{run:?}");
+    assert_plan(&run.stdout);
+
+    let fifo = dir.path().join("plan.fifo");
+    mkfifo(&fifo);
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::read_to_string(fifo).unwrap())
+    };
+    let run = gasp(&["plan", p(&d), p(&pr), "-o", p(&fifo)]);
+    assert_eq!(run.code, 0, "{run:?}");
+    assert_plan(&reader.join().unwrap());
+    assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo());
+
+    let run = gasp(&[
+        "generate",
+        "--domain",
+        "droneworld_simple",
+        "--width",
+        "3",
+        "--seed",
+        "1",
+        "-o",
+        "/dev/null",
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    assert!(std::fs::metadata("/dev/null")
+        .unwrap()
+        .file_type()
+        .is_char_device());
+}
+
+#[test]
+fn a_replaced_file_keeps_its_permissions() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = TempDir::new().unwrap();
+    let (d, pr) = small(&dir);
+    let out = dir.path().join("out.plan");
+    std::fs::write(&out, "old").unwrap();
+    std::fs::set_permissions(&out, std::fs::Permissions::from_mode(0o640)).unwrap();
+    let run = gasp(&["plan", p(&d), p(&pr), "-o", p(&out)]);
+    assert_eq!(run.code, 0, "{run:?}");
+    assert_plan(&std::fs::read_to_string(&out).unwrap());
+    let mode = std::fs::metadata(&out).unwrap().permissions().mode() & 0o777;
+    assert_eq!(mode, 0o640);
+}
+
+#[test]
+fn unwritable_outputs_are_refused_before_any_work() {
+    let dir = TempDir::new().unwrap();
+    let (d, pr) = small(&dir);
+    let plan = dir.path().join("plan.txt");
+    let missing = dir.path().join("missing").join("s.json");
+    let under_file = plan.join("x");
+    let cases: [(&[&str], String); 3] = [
+        (
+            &["--stats-json", p(&missing)],
+            format!(
+                "error: cannot write {}: the directory {} does not exist",
+                p(&missing),
+                p(missing.parent().unwrap())
+            ),
+        ),
+        (
+            &["--stats-json", p(dir.path())],
+            format!("error: cannot write {}: it is a directory", p(dir.path())),
+        ),
+        (
+            &["--stats-json", p(&under_file)],
+            format!(
+                "error: cannot write {}: the directory {} does not exist",
+                p(&under_file),
+                p(&plan)
+            ),
+        ),
+    ];
+    for (extra, expected) in cases {
+        let mut args = vec!["plan", p(&d), p(&pr), "-o", p(&plan)];
+        args.extend_from_slice(extra);
+        let run = gasp(&args);
+        assert_eq!(run.code, 2, "{extra:?}\n{run:?}");
+        assert_eq!(
+            run.stderr.lines().next(),
+            Some(expected.as_str()),
+            "{run:?}"
+        );
+        assert!(!run.stderr.contains("solved"), "searched first\n{run:?}");
+        assert!(!plan.exists(), "the plan was written\n{run:?}");
+    }
+}
+
+#[test]
+fn no_plan_removes_the_stale_plan_file_and_says_so() {
+    let dir = TempDir::new().unwrap();
+    let pr = generated(
+        &dir,
+        "p.pddl",
+        &["--domain", "droneworld_simple", "--width", "20"],
+    );
+    let d = domain("droneworld_simple.pddl");
+    let out = dir.path().join("out.plan");
+    std::fs::write(&out, "(stale plan)\n").unwrap();
+    let run = gasp(&[
+        "plan",
+        p(&d),
+        p(&pr),
+        "-o",
+        p(&out),
+        "--max-expansions",
+        "1",
+    ]);
+    assert_eq!(run.code, 1, "{run:?}");
+    assert!(!out.exists(), "{run:?}");
+    assert!(
+        run.stderr.contains(&format!(
+            "no plan found: expansion limit reached (removed the old {})",
+            p(&out)
+        )),
+        "{run:?}"
+    );
+}
+
+#[test]
+fn one_file_for_two_outputs_or_an_output_over_an_input_is_refused() {
+    let dir = TempDir::new().unwrap();
+    let (d, pr) = small(&dir);
+    let out = dir.path().join("out");
+    let alias = dir.path().join("alias");
+    std::fs::write(&out, "keep").unwrap();
+    std::os::unix::fs::symlink(&out, &alias).unwrap();
+    let problem_text = std::fs::read_to_string(&pr).unwrap();
+    let cases: [(&[&str], String); 4] = [
+        (
+            &["-o", p(&out), "--stats-json", p(&out)],
+            format!(
+                "error: -o and --stats-json are the same file ({}): one would overwrite the other",
+                p(&out)
+            ),
+        ),
+        (
+            &["-o", p(&out), "--stats-json", p(&alias)],
+            format!(
+                "error: -o and --stats-json are the same file ({}): one would overwrite the other",
+                p(&alias)
+            ),
+        ),
+        (
+            &["-o", p(&pr)],
+            format!(
+                "error: -o {} is the problem file: writing it would destroy the input",
+                p(&pr)
+            ),
+        ),
+        (
+            &["--stats-json", p(&d)],
+            format!(
+                "error: --stats-json {} is the domain file: writing it would destroy the input",
+                p(&d)
+            ),
+        ),
+    ];
+    for (extra, expected) in cases {
+        let mut args = vec!["plan", p(&d), p(&pr)];
+        args.extend_from_slice(extra);
+        let run = gasp(&args);
+        assert_eq!(run.code, 2, "{extra:?}\n{run:?}");
+        assert_eq!(
+            run.stderr.lines().next(),
+            Some(expected.as_str()),
+            "{run:?}"
+        );
+        assert_eq!(std::fs::read_to_string(&out).unwrap(), "keep");
+        assert_eq!(std::fs::read_to_string(&pr).unwrap(), problem_text);
+    }
+}
+
+#[test]
+fn a_full_device_is_a_write_error() {
+    let dir = TempDir::new().unwrap();
+    let (d, pr) = small(&dir);
+    let full = || {
+        std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap()
+    };
+    let run = gasp_to(&["plan", p(&d), p(&pr)], Some(full()));
+    assert_eq!(run.code, 2, "{run:?}");
+    assert_eq!(
+        run.stderr.lines().next(),
+        Some("error: standard output: No space left on device (os error 28)"),
+        "{run:?}"
+    );
+    let run = gasp(&["plan", p(&d), p(&pr), "-o", "/dev/full"]);
+    assert_eq!(run.code, 2, "{run:?}");
+    assert_eq!(
+        run.stderr.lines().next(),
+        Some("error: /dev/full: No space left on device (os error 28)"),
+        "{run:?}"
+    );
+    let run = gasp_to(&["inspect", p(&d), p(&pr), "--json"], Some(full()));
+    assert_eq!(run.code, 2, "{run:?}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Limits
+
+#[test]
+fn time_limits_beyond_the_clock_mean_no_limit() {
+    let dir = TempDir::new().unwrap();
+    let (d, pr) = small(&dir);
+    for limit in ["1e20", "1e300", "inf"] {
+        let run = gasp(&["plan", p(&d), p(&pr), "--time-limit", limit]);
+        assert_eq!(run.code, 0, "{limit}: {run:?}");
+        assert_plan(&run.stdout);
+    }
+}
+
+#[test]
+fn memory_limits_are_sizes() {
+    let dir = TempDir::new().unwrap();
+    let (d, pr) = small(&dir);
+    for ok in ["512M", "2G", "1024", "inf"] {
+        let run = gasp(&["plan", p(&d), p(&pr), "--max-memory", ok]);
+        assert_eq!(run.code, 0, "{ok}: {run:?}");
+    }
+    for (bad, why) in [
+        ("NaN", "the unit must be K, M, G or T"),
+        ("-1", "must be a positive size"),
+        ("0", "must be a positive size"),
+        ("1K", "is less than the 64.0 MiB GASP needs to run"),
+        ("4X", "the unit must be K, M, G or T"),
+    ] {
+        let run = gasp(&["plan", p(&d), p(&pr), "--max-memory", bad]);
+        assert_eq!(run.code, 2, "{bad}: {run:?}");
+        let first = run.stderr.lines().next().unwrap_or("");
+        assert!(
+            first.contains("'--max-memory <SIZE>'") && first.contains(why),
+            "{bad}: {run:?}"
+        );
+    }
+}
+
+#[test]
+fn grounding_a_cross_product_stops_at_the_time_limit_with_the_estimate() {
+    let dir = TempDir::new().unwrap();
+    let (d, pr) = cross_product(&dir, 8, 50);
+    for command in ["plan", "inspect"] {
+        let run = gasp(&[command, p(&d), p(&pr), "--time-limit", "1"]);
+        assert_eq!(run.code, 2, "{command}: {run:?}");
+        assert!(
+            run.stderr
+                .starts_with("error: grounding stopped: time limit reached after "),
+            "{command}: {run:?}"
+        );
+        assert!(
+            run.stderr.contains(
+                "action `spread` has 8 parameter(s) over up to 50 object(s) each, up to 3.9e13 bindings"
+            ),
+            "{command}: {run:?}"
+        );
+        assert!(run.elapsed < Duration::from_secs(2), "{command}: {run:?}");
+    }
+}
+
+#[test]
+fn grounding_a_cross_product_stops_at_the_memory_limit() {
+    let dir = TempDir::new().unwrap();
+    let (d, pr) = cross_product(&dir, 5, 30);
+    for command in ["plan", "inspect"] {
+        let run = gasp(&[command, p(&d), p(&pr), "--max-memory", "200M"]);
+        assert_eq!(run.code, 2, "{command}: {run:?}");
+        assert!(
+            run.stderr
+                .starts_with("error: grounding stopped: memory limit of 200 MiB reached ("),
+            "{command}: {run:?}"
+        );
+        assert!(
+            run.stderr.contains("up to 2.4e7 bindings"),
+            "{command}: {run:?}"
+        );
+        assert!(run.peak_rss <= 200 << 20, "{command}: {run:?}");
+    }
+}
+
+#[test]
+fn a_search_stops_at_the_memory_limit_and_the_process_stays_below_it() {
+    let dir = TempDir::new().unwrap();
+    let pr = generated(
+        &dir,
+        "scan.pddl",
+        &[
+            "--domain",
+            "droneworld_scan",
+            "--width",
+            "100",
+            "--targets",
+            "4",
+        ],
+    );
+    let d = domain("droneworld_scan.pddl");
+    let stats = dir.path().join("stats.json");
+    let run = gasp(&[
+        "plan",
+        p(&d),
+        p(&pr),
+        "--search",
+        "bfs",
+        "--engine",
+        "interpreted",
+        "--max-memory",
+        "150M",
+        "--stats-json",
+        p(&stats),
+    ]);
+    assert_eq!(run.code, 1, "{run:?}");
+    assert!(
+        run.stderr
+            .contains("bfs: no plan found: memory limit reached"),
+        "{run:?}"
+    );
+    assert!(run.peak_rss <= 150 << 20, "{run:?}");
+    let stats: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    assert_eq!(stats["status"], "memory-limit");
+}
+
+#[test]
+fn a_search_stops_at_the_time_limit_of_the_whole_command() {
+    let dir = TempDir::new().unwrap();
+    let pr = generated(
+        &dir,
+        "scan.pddl",
+        &[
+            "--domain",
+            "droneworld_scan",
+            "--width",
+            "100",
+            "--targets",
+            "8",
+        ],
+    );
+    let d = domain("droneworld_scan.pddl");
+    let run = gasp(&[
+        "plan",
+        p(&d),
+        p(&pr),
+        "--search",
+        "bfs",
+        "--time-limit",
+        "0.5",
+    ]);
+    assert_eq!(run.code, 1, "{run:?}");
+    assert!(
+        run.stderr
+            .contains("bfs: no plan found: time limit reached"),
+        "{run:?}"
+    );
+    assert!(run.elapsed < Duration::from_millis(1500), "{run:?}");
+}
+
+#[test]
+fn parsing_is_bounded_by_the_time_limit_and_refused_beyond_the_memory_limit() {
+    let dir = TempDir::new().unwrap();
+    let pr = generated(
+        &dir,
+        "big.pddl",
+        &["--domain", "droneworld_simple", "--width", "600"],
+    );
+    let d = domain("droneworld_simple.pddl");
+    let run = gasp(&["plan", p(&d), p(&pr), "--time-limit", "0.5"]);
+    assert_eq!(run.code, 2, "{run:?}");
+    assert!(
+        run.stderr
+            .starts_with("error: time limit of 0.5 s reached while "),
+        "{run:?}"
+    );
+    assert!(run.elapsed < Duration::from_millis(1500), "{run:?}");
+
+    let run = gasp(&["plan", p(&d), p(&pr), "--max-memory", "256M"]);
+    assert_eq!(run.code, 2, "{run:?}");
+    let first = run.stderr.lines().next().unwrap_or("");
+    assert!(
+        first.starts_with(&format!("error: {}: parsing 40.8 MiB of PDDL", p(&pr)))
+            && first.contains(" needs about 980 MiB (24 bytes a byte)")
+            && first.ends_with("more than the memory limit of 256 MiB leaves (--max-memory)"),
+        "{run:?}"
+    );
+    assert!(run.peak_rss < 64 << 20, "{run:?}");
+}
+
+#[test]
+fn threads_beyond_the_cores_are_capped_with_a_warning() {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let run = gasp(&[
+        "bench",
+        "memory",
+        "--width",
+        "3",
+        "--batch",
+        "2",
+        "--hidden",
+        "8",
+        "--threads",
+        "100000",
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    assert!(
+        run.stderr.contains(&format!(
+            "warning: --threads 100000 is more than the {cores} core(s) here; using {cores}"
+        )),
+        "{run:?}"
+    );
+    let line: serde_json::Value = serde_json::from_str(run.stdout.trim()).unwrap();
+    assert_eq!(line["threads"], cores);
+}
