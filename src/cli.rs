@@ -30,8 +30,8 @@ pub struct LimitArgs {
         value_parser = seconds
     )]
     pub time_limit: Option<Seconds>,
-    /// Memory the command may use, such as 512M or 4G (no unit: MiB; `inf`: no limit);
-    /// default: three quarters of the machine's memory.
+    /// Memory the command may use, such as 512M or 4G (no unit: MiB; `inf`: the machine's
+    /// memory); default: three quarters of the machine's memory.
     #[arg(
         long,
         global = true,
@@ -46,7 +46,7 @@ pub struct LimitArgs {
 #[derive(Clone, Copy, Debug)]
 pub struct Seconds(pub Option<std::time::Duration>);
 
-/// A validated `--max-memory` in bytes (`None`: no limit).
+/// A validated `--max-memory` in bytes (`None`: the machine's memory).
 #[derive(Clone, Copy, Debug)]
 pub struct Memory(pub Option<u64>);
 

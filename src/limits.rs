@@ -32,6 +32,7 @@ pub enum Phase {
     Shortening,
     Writing,
     Working,
+    Generating,
 }
 
 static PHASE: AtomicU8 = AtomicU8::new(Phase::Starting as u8);
@@ -49,7 +50,7 @@ pub fn in_phase<R>(phase: Phase, work: impl FnOnce() -> R) -> R {
 }
 
 fn phase() -> Phase {
-    const ALL: [Phase; 8] = [
+    const ALL: [Phase; 9] = [
         Phase::Starting,
         Phase::Reading,
         Phase::Parsing,
@@ -58,6 +59,7 @@ fn phase() -> Phase {
         Phase::Shortening,
         Phase::Writing,
         Phase::Working,
+        Phase::Generating,
     ];
     ALL[usize::from(PHASE.load(Ordering::SeqCst)).min(ALL.len() - 1)]
 }
@@ -73,6 +75,7 @@ impl Phase {
             Phase::Shortening => "shortening the plan",
             Phase::Writing => "writing the output",
             Phase::Working => "working",
+            Phase::Generating => "generating the problem",
         }
     }
 
@@ -98,18 +101,18 @@ pub const MIN_MEMORY: u64 = 64 << 20;
 #[derive(Clone, Copy, Debug)]
 pub struct CommandLimits {
     pub time: Option<Duration>,
-    /// `--max-memory` as given or its default (`None`: no limit).
-    pub max_memory: Option<u64>,
+    /// `--max-memory` as given or its default.
+    pub max_memory: u64,
     pub budget: Budget,
 }
 
 impl CommandLimits {
     /// The limits from now on.
-    pub fn start(time: Option<Duration>, max_memory: Option<u64>) -> CommandLimits {
+    pub fn start(time: Option<Duration>, max_memory: u64) -> CommandLimits {
         CommandLimits {
             time,
             max_memory,
-            budget: Budget::starting_now(time, max_memory),
+            budget: Budget::starting_now(time, Some(max_memory)),
         }
     }
 
@@ -117,10 +120,8 @@ impl CommandLimits {
     /// with a deadline, the watchdog; makes the budget [`budget`]'s.
     pub fn install(&self) {
         let _ = BUDGET.set(self.budget);
-        CountingAllocator::set_ceiling(self.max_memory, RESERVE, out_of_memory);
-        if let Some(memory) = self.max_memory {
-            let _ = MEMORY_TEXT.set(bytes_text(memory));
-        }
+        CountingAllocator::set_ceiling(Some(self.max_memory), RESERVE, out_of_memory);
+        let _ = MEMORY_TEXT.set(bytes_text(self.max_memory));
         if let (Some(deadline), Some(time)) = (self.budget.deadline, self.time) {
             let text = format!("{} s", time.as_secs_f64());
             std::thread::spawn(move || watchdog(deadline + GRACE, text));
@@ -141,6 +142,11 @@ static MEMORY_TEXT: std::sync::OnceLock<String> = std::sync::OnceLock::new();
 /// Three quarters of the machine's physical memory (16 GiB where it cannot be read).
 pub fn default_memory() -> u64 {
     physical_memory().map_or(16 << 30, |m| m / 4 * 3)
+}
+
+/// `--max-memory inf`: the machine's physical memory (no limit where it cannot be read).
+pub fn machine_memory() -> u64 {
+    physical_memory().unwrap_or(u64::MAX)
 }
 
 fn physical_memory() -> Option<u64> {
@@ -219,8 +225,8 @@ pub fn parse_seconds(text: &str) -> Result<Option<Duration>, String> {
 }
 
 /// `--max-memory`: a size with an optional binary unit (`K`, `M`, `G`, `T`, also `KiB`.. or
-/// `KB`..; no unit means MiB, as in Fast Downward), or `inf` for no limit beyond the
-/// machine's.
+/// `KB`..; no unit means MiB, as in Fast Downward), or `inf` (`None`) for no limit beyond
+/// the machine's.
 pub fn parse_memory(text: &str) -> Result<Option<u64>, String> {
     let t = text.trim();
     if t.eq_ignore_ascii_case("inf") || t.eq_ignore_ascii_case("none") {

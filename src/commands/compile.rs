@@ -9,9 +9,6 @@ use crate::files;
 pub fn run(args: CompileArgs) -> Result<CommandOutcome, CliError> {
     let domain = files::load_domain(&args.domain)?;
     let origin = args.domain.display().to_string();
-    print!(
-        "{}",
-        gasp_compiler::codegen::compile_domain(&domain, &origin)
-    );
+    files::print(&gasp_compiler::codegen::compile_domain(&domain, &origin))?;
     Ok(CommandOutcome::Success)
 }

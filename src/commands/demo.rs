@@ -28,7 +28,7 @@ pub fn run(args: DemoArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
         targets: args.targets,
         seed: args.seed,
     };
-    let generated = generate(&config)?;
+    let generated = in_phase(Phase::Generating, || generate(&config))?;
     let domain = crate::builtin::domain(DroneDomain::Scan)?;
     let problem_source: Arc<Source> =
         Source::new(format!("{}.pddl", generated.name), generated.pddl.clone());

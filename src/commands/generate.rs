@@ -3,8 +3,9 @@
 use super::CommandOutcome;
 use crate::cli::{DroneDomainArg, GenerateArgs};
 use crate::error::CliError;
-use crate::files;
+use crate::files::{self, OutputFile};
 use crate::generators::droneworld::{generate, DroneDomain, DroneworldConfig};
+use crate::limits::{in_phase, Phase};
 
 pub fn run(args: GenerateArgs) -> Result<CommandOutcome, CliError> {
     let domain = match args.domain {
@@ -23,10 +24,15 @@ pub fn run(args: GenerateArgs) -> Result<CommandOutcome, CliError> {
         targets,
         seed: args.seed,
     };
-    let problem = generate(&config)?;
-    match &args.output {
-        Some(path) => files::write_atomic(path, problem.pddl.as_bytes())?,
-        None => print!("{}", problem.pddl),
+    let output = args
+        .output
+        .as_deref()
+        .map(OutputFile::prepare)
+        .transpose()?;
+    let problem = in_phase(Phase::Generating, || generate(&config))?;
+    match &output {
+        Some(out) => out.write(problem.pddl.as_bytes())?,
+        None => files::print(&problem.pddl)?,
     }
     Ok(CommandOutcome::Success)
 }

@@ -44,9 +44,12 @@ pub fn run(cli: Cli) -> Result<CommandOutcome, CliError> {
         cli.limits.time_limit.and_then(|s| s.0),
         cli.limits
             .max_memory
-            .map_or(Some(crate::limits::default_memory()), |m| m.0),
+            .map_or_else(crate::limits::default_memory, |m| {
+                m.0.unwrap_or_else(crate::limits::machine_memory)
+            }),
     );
     limits.install();
+    crate::limits::set_phase(Phase::Working);
     let budget = limits.budget;
     match cli.command {
         Command::Demo(args) => demo::run(args, budget),
