@@ -12,6 +12,9 @@ use std::fmt;
 use std::sync::Arc;
 
 /// A named source text (a PDDL or plan file).
+///
+/// A lone CR (a classic Mac line end) is read as a line feed: byte offsets stay those of the
+/// file, and the parser, [`Source::location`] and the rendered snippet count the same lines.
 #[derive(Debug)]
 pub struct Source {
     name: String,
@@ -22,7 +25,7 @@ impl Source {
     pub fn new(name: impl Into<String>, text: impl Into<String>) -> Arc<Source> {
         Arc::new(Source {
             name: name.into(),
-            text: text.into(),
+            text: lone_cr_to_lf(text.into()),
         })
     }
 
@@ -34,12 +37,11 @@ impl Source {
             Err(err) => {
                 let offset = err.utf8_error().valid_up_to();
                 let text = String::from_utf8_lossy(err.as_bytes()).into_owned();
-                let lossy_offset = String::from_utf8_lossy(&err.as_bytes()[..offset]).len();
                 let source = Source::new(name, text);
                 Err(Error::new(
                     ErrorKind::NotUtf8 { offset },
                     source,
-                    Span::new(lossy_offset, lossy_offset + 1),
+                    Span::new(offset, offset + 1),
                     "this byte is not UTF-8",
                 ))
             }
@@ -58,16 +60,73 @@ impl Source {
     pub fn location(&self, offset: usize) -> Location {
         let offset = offset.min(self.text.len());
         let before = &self.text.as_bytes()[..offset];
-        let line_start = before
-            .iter()
-            .rposition(|&b| b == b'\n')
-            .map_or(0, |i| i + 1);
         let line = 1 + before.iter().filter(|&&b| b == b'\n').count();
-        let col = 1 + String::from_utf8_lossy(&before[line_start..])
+        let col = 1 + String::from_utf8_lossy(&before[self.line_start(offset)..])
             .chars()
             .count();
         Location { line, col }
     }
+
+    /// The offset where the line holding `offset` starts.
+    fn line_start(&self, offset: usize) -> usize {
+        self.text.as_bytes()[..offset]
+            .iter()
+            .rposition(|&b| b == b'\n')
+            .map_or(0, |i| i + 1)
+    }
+
+    /// The offset where the line holding `offset` ends, before its `\n` or `\r\n`.
+    fn line_end(&self, offset: usize) -> usize {
+        let bytes = self.text.as_bytes();
+        match bytes[offset..].iter().position(|&b| b == b'\n') {
+            None => bytes.len(),
+            Some(i) if offset + i > 0 && bytes[offset + i - 1] == b'\r' => offset + i - 1,
+            Some(i) => offset + i,
+        }
+    }
+
+    /// The largest char boundary at or below `offset`.
+    fn floor(&self, mut offset: usize) -> usize {
+        offset = offset.min(self.text.len());
+        while !self.text.is_char_boundary(offset) {
+            offset -= 1;
+        }
+        offset
+    }
+
+    /// A miette label for `span`. A span whose lines are longer than an excerpt is cut to
+    /// [`MAX_LABEL`] bytes of its first line, so that it fits the excerpt `read_span` shows.
+    pub fn label(&self, span: Span, text: impl Into<String>) -> miette::LabeledSpan {
+        let end = span.end.min(self.text.len());
+        let start = span.start.min(end);
+        let end = if self.line_end(end) - self.line_start(start) > MAX_EXCERPT {
+            end.min(self.line_end(start))
+                .min(self.floor(start + MAX_LABEL))
+                .max(start)
+        } else {
+            end
+        };
+        miette::LabeledSpan::new_with_span(
+            Some(text.into()),
+            miette::SourceSpan::new(start.into(), end - start),
+        )
+    }
+}
+
+/// `text` with each CR that is not followed by LF replaced by LF (same length, same offsets).
+fn lone_cr_to_lf(text: String) -> String {
+    if !text.contains('\r') {
+        return text;
+    }
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text.as_str();
+    while let Some(i) = rest.find('\r') {
+        out.push_str(&rest[..i]);
+        rest = &rest[i + 1..];
+        out.push(if rest.starts_with('\n') { '\r' } else { '\n' });
+    }
+    out.push_str(rest);
+    out
 }
 
 /// A byte range in a [`Source`].
@@ -225,33 +284,48 @@ impl std::error::Error for Error {}
 /// Longest excerpt a diagnostic shows; longer lines are cut around the labelled text.
 const MAX_EXCERPT: usize = 240;
 
+/// Longest label underline on a line that is cut to an excerpt.
+const MAX_LABEL: usize = MAX_EXCERPT / 4;
+
 impl Source {
-    /// At most [`MAX_EXCERPT`] bytes of the line holding `span`, around its start.
-    fn excerpt(&self, span: &miette::SourceSpan) -> Box<dyn miette::SpanContents<'_> + '_> {
-        let text = self.text.as_str();
-        let floor = |mut i: usize| {
-            while !text.is_char_boundary(i) {
-                i -= 1;
+    /// The bytes from the `before`-th line above the one holding `start` to the end of the
+    /// `after`-th line below the one holding `end`; with no lines before (after), from `start`
+    /// (to `end`), as miette's own sources do.
+    fn lines_around(
+        &self,
+        start: usize,
+        end: usize,
+        before: usize,
+        after: usize,
+    ) -> (usize, usize) {
+        let mut from = start;
+        if before > 0 {
+            from = self.line_start(start);
+            for _ in 0..before {
+                if from == 0 {
+                    break;
+                }
+                from = self.line_start(from - 1);
             }
-            i
-        };
-        let offset = span.offset().min(text.len());
-        let line_start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
-        let line_end = text[offset..].find('\n').map_or(text.len(), |i| offset + i);
-        let start = floor(offset.saturating_sub(MAX_EXCERPT / 2).max(line_start));
-        let end = floor((start + MAX_EXCERPT).min(line_end).max(offset));
-        let location = self.location(start);
-        Box::new(miette::MietteSpanContents::new_named(
-            self.name.clone(),
-            &text.as_bytes()[start..end],
-            miette::SourceSpan::new(start.into(), end - start),
-            location.line - 1,
-            location.col - 1,
-            1,
-        ))
+        }
+        let mut to = end;
+        if after > 0 {
+            to = self.line_end(end);
+            for _ in 0..after {
+                match self.text[to..].find('\n') {
+                    Some(i) => to = self.line_end(to + i + 1),
+                    None => break,
+                }
+            }
+        }
+        (from, to)
     }
 }
 
+/// Spans are shown with the lines around them, or, when those are longer than
+/// [`MAX_EXCERPT`], with their own lines, or, when those are too, with an excerpt of the
+/// first line around the span's start. Line and column come from [`Source::location`], so
+/// the snippet's header names the place the `error:` line does.
 impl miette::SourceCode for Source {
     fn read_span<'a>(
         &'a self,
@@ -259,19 +333,51 @@ impl miette::SourceCode for Source {
         context_lines_before: usize,
         context_lines_after: usize,
     ) -> Result<Box<dyn miette::SpanContents<'a> + 'a>, miette::MietteError> {
-        let contents = self
-            .text
-            .read_span(span, context_lines_before, context_lines_after)?;
-        if contents.data().len() > MAX_EXCERPT {
-            return Ok(self.excerpt(span));
+        let start = span.offset();
+        let end = start + span.len();
+        if end > self.text.len() {
+            return Err(miette::MietteError::OutOfBounds);
         }
+        let mut window = self.lines_around(start, end, context_lines_before, context_lines_after);
+        if window.1 - window.0 > MAX_EXCERPT {
+            window = (
+                if context_lines_before == 0 {
+                    start
+                } else {
+                    self.line_start(start)
+                },
+                if context_lines_after == 0 {
+                    end
+                } else {
+                    self.line_end(end)
+                },
+            );
+        }
+        if window.1 - window.0 > MAX_EXCERPT {
+            let from = if context_lines_before == 0 {
+                start
+            } else {
+                self.floor(
+                    start
+                        .saturating_sub(MAX_EXCERPT / 2)
+                        .max(self.line_start(start)),
+                )
+            };
+            let to = self
+                .floor((from + MAX_EXCERPT).min(self.line_end(start)))
+                .max(from);
+            window = (from, to);
+        }
+        let (from, to) = window;
+        let data = &self.text.as_bytes()[from..to];
+        let location = self.location(from);
         Ok(Box::new(miette::MietteSpanContents::new_named(
             self.name.clone(),
-            contents.data(),
-            *contents.span(),
-            contents.line(),
-            contents.column(),
-            contents.line_count(),
+            data,
+            miette::SourceSpan::new(from.into(), to - from),
+            location.line - 1,
+            location.col - 1,
+            data.iter().filter(|&&b| b == b'\n').count(),
         )))
     }
 }
@@ -292,11 +398,102 @@ impl miette::Diagnostic for Error {
     }
 
     fn labels(&self) -> Option<Box<dyn Iterator<Item = miette::LabeledSpan> + '_>> {
-        let len = self.span.end.saturating_sub(self.span.start);
-        let label = miette::LabeledSpan::new_with_span(
-            Some(self.label.clone()),
-            miette::SourceSpan::new(self.span.start.into(), len),
-        );
+        let label = self.source.label(self.span, self.label.clone());
         Some(Box::new(std::iter::once(label)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use miette::SourceCode;
+
+    use super::*;
+
+    /// `Source::location` of `offset` in `text` and the place miette's snippet header takes
+    /// from `read_span` (the span's own contents) are both `expected`.
+    fn check(text: &str, offset: usize, expected: (usize, usize)) {
+        let source = Source::new("f", text);
+        let location = source.location(offset);
+        let span = miette::SourceSpan::new(offset.into(), text.len() - offset);
+        let contents = source.read_span(&span, 0, 0).unwrap();
+        assert_eq!(
+            (
+                (location.line, location.col),
+                (contents.line() + 1, contents.column() + 1)
+            ),
+            (expected, expected),
+            "{text:?} at {offset}"
+        );
+    }
+
+    #[test]
+    fn the_header_and_the_snippet_name_one_place() {
+        check("a\nb\nc", 4, (3, 1));
+        check("a\rb\rc", 4, (3, 1));
+        check("a\r\nb\r\nc", 6, (3, 1));
+        check("a\r\rb", 3, (3, 1));
+        check("h\u{e9}llo x", 7, (1, 7));
+        check("\t\u{1F600}x", 5, (1, 3));
+        let long = format!("a\n{}x", "y".repeat(1000));
+        check(&long, 1002, (2, 1001));
+        check(&long, 2, (2, 1));
+    }
+
+    #[test]
+    fn a_lone_cr_is_a_line_feed_at_the_same_offset() {
+        let source = Source::new("f", "a\rb\r\nc\r");
+        assert_eq!(source.text(), "a\nb\r\nc\n");
+    }
+
+    #[test]
+    fn invalid_utf8_is_located_at_its_first_bad_byte_in_both_places() {
+        let err = Source::from_bytes("f", b"ab\n\xc3\xa9\xff\n".to_vec()).unwrap_err();
+        assert_eq!(err.kind, ErrorKind::NotUtf8 { offset: 5 });
+        let contents = err.source.read_span(&(5, 1).into(), 0, 0).unwrap();
+        let location = err.location();
+        assert_eq!(
+            (
+                location.line,
+                location.col,
+                contents.line(),
+                contents.column()
+            ),
+            (2, 2, 1, 1)
+        );
+    }
+
+    /// A label on `span` of `text` is `expected` bytes long and lies inside what `read_span`
+    /// shows for it with one line of context.
+    fn check_label(text: &str, span: Span, expected: usize) {
+        let source = Source::new("f", text);
+        let label = source.label(span, "here");
+        let shown = source.read_span(label.inner(), 1, 1).unwrap();
+        let (from, to) = (
+            shown.span().offset(),
+            shown.span().offset() + shown.span().len(),
+        );
+        assert_eq!(label.len(), expected, "{span:?}");
+        assert!(shown.data().len() <= MAX_EXCERPT, "{span:?}");
+        assert!(
+            from <= label.offset() && label.offset() + label.len() <= to,
+            "{span:?}: label {:?} outside {from}..{to}",
+            label.inner()
+        );
+    }
+
+    #[test]
+    fn labels_fit_the_excerpt_shown() {
+        let name = format!("(p {})", "x".repeat(1 << 20));
+        check_label(&name, Span::new(1, name.len() - 1), MAX_LABEL);
+        check_label(&name, Span::new(500_000, 500_010), 10);
+        check_label("(a\n b)\n(c)", Span::new(0, 6), 6);
+        let long_context = format!("{}\n(a\n b)\n{}", "y".repeat(300), "z".repeat(300));
+        check_label(&long_context, Span::new(301, 307), 6);
+        let long_first_line = format!("(a {}\n b)", "y".repeat(300));
+        check_label(
+            &long_first_line,
+            Span::new(0, long_first_line.len()),
+            MAX_LABEL,
+        );
     }
 }

@@ -24,11 +24,8 @@ pub fn run(args: ValidateArgs) -> Result<CommandOutcome, CliError> {
         );
         let diagnostic = miette::MietteDiagnostic::new(headline)
             .with_code("gasp::invalid_plan")
-            .with_label(miette::LabeledSpan::at(span.start..span.end, label));
-        let report = miette::Report::new(diagnostic).with_source_code(miette::NamedSource::new(
-            source.name(),
-            source.text().to_string(),
-        ));
+            .with_label(source.label(span, label));
+        let report = miette::Report::new(diagnostic).with_source_code(source.clone());
         eprint!("{}", render(report.as_ref()));
         Ok(CommandOutcome::Failure)
     };
