@@ -69,6 +69,11 @@ fn with(text: &str, from: &str, to: &str) -> String {
     text.replacen(from, to, 1)
 }
 
+/// A name of one mebibyte.
+fn huge(prefix: &str) -> String {
+    format!("{prefix}{}", "x".repeat(1 << 20))
+}
+
 /// Which file of a [`Case`] the diagnostic is about.
 #[derive(Clone, Copy)]
 enum Bad {
@@ -179,6 +184,149 @@ fn check(case: Case, bad: Bad, code: i32, message: &str, line: usize, col: usize
 fn check_ok(case: Case) {
     let (_dir, _, run) = case.run();
     assert_eq!(run.code, 0, "{run:?}");
+}
+
+// --- 10: output is bounded ---------------------------------------------------------------------
+
+/// The excerpt of a huge name as messages quote it: 60 characters, then its length.
+fn cut(name: &str) -> String {
+    format!("{}… ({} bytes)", &name[..60], name.len())
+}
+
+#[test]
+fn a_huge_predicate_name_in_a_domain_is_quoted_as_an_excerpt() {
+    let name = huge("clear");
+    let d = with(DOMAIN, "(clear ?b)\n", &format!("({name} ?b)\n"));
+    let run = check(
+        Case::domain(d),
+        Bad::Domain,
+        2,
+        &format!("unknown predicate `{}`", cut(&name)),
+        8,
+        20,
+    );
+    assert!(run.stderr.contains("╰── not declared"), "{run:?}");
+}
+
+#[test]
+fn a_huge_type_name_is_quoted_as_an_excerpt_in_expected_and_found() {
+    let ty = huge("big");
+    let d = with(
+        DOMAIN,
+        "(:types block table)",
+        &format!("(:types block table {ty})"),
+    );
+    let p = with(PROBLEM, "b1 b2 - block", &format!("b1 - {ty} b2 - block"));
+    let run = check(
+        Case::domain(d).with_problem(p),
+        Bad::Problem,
+        2,
+        &format!(
+            "object `b1` has type `{}`, but `block` is expected",
+            cut(&ty)
+        ),
+        4,
+        17,
+    );
+    assert!(run.stderr.contains("╰── expected `block`"), "{run:?}");
+}
+
+#[test]
+fn a_huge_domain_name_is_quoted_as_an_excerpt() {
+    let name = huge("blocks");
+    let d = with(DOMAIN, "(domain blocks)", &format!("(domain {name})"));
+    let run = check(
+        Case::domain(d),
+        Bad::Problem,
+        2,
+        &format!("defines `{}`", cut(&name)),
+        2,
+        12,
+    );
+    assert!(run
+        .stderr
+        .contains(&format!("╰── expected `{}`", cut(&name))));
+}
+
+#[test]
+fn a_huge_object_name_in_a_problem_is_quoted_as_an_excerpt() {
+    let name = huge("b");
+    let p = with(PROBLEM, "(clear b1)", &format!("(clear {name})"));
+    check(
+        Case::problem(p),
+        Bad::Problem,
+        2,
+        &format!("unknown object or constant `{}`", cut(&name)),
+        4,
+        17,
+    );
+}
+
+#[test]
+fn a_huge_token_in_a_syntax_error_is_quoted_as_an_excerpt() {
+    let token = huge("junk");
+    let d = with(DOMAIN, "(:types", &format!("{token} (:types"));
+    let run = check(Case::domain(d), Bad::Domain, 2, "syntax error", 3, 3);
+    assert!(
+        run.stderr.contains(&format!("found `{}`", cut(&token))),
+        "{run:?}"
+    );
+}
+
+#[test]
+fn a_huge_action_name_in_a_plan_is_quoted_as_an_excerpt() {
+    let name = huge("put");
+    check(
+        Case::plan(format!("({name} b1 t0)\n")),
+        Bad::Plan,
+        1,
+        &format!("unknown action `{}`", cut(&name)),
+        1,
+        2,
+    );
+}
+
+#[test]
+fn a_failing_step_with_a_huge_object_name_is_quoted_as_an_excerpt() {
+    let name = huge("b");
+    let p = with(PROBLEM, "b1 b2 - block", &format!("b1 {name} - block"));
+    let step = format!("(put {name} t0)");
+    let run = check(
+        Case::plan(format!("{step}\n")).with_problem(p),
+        Bad::Plan,
+        1,
+        &format!(
+            "step 1 {} is not applicable: {} does not hold",
+            cut(&step),
+            cut(&format!("(clear {name})"))
+        ),
+        1,
+        1,
+    );
+    assert!(run.stdout.starts_with("invalid plan: step 1"), "{run:?}");
+}
+
+#[test]
+fn a_goal_of_many_atoms_lists_the_first_unsatisfied_ones() {
+    let objects: Vec<String> = (0..5000).map(|i| format!("b{i}")).collect();
+    let goal: Vec<String> = objects.iter().map(|o| format!("(on {o} t0)")).collect();
+    let p = format!(
+        "(define (problem p1) (:domain blocks) (:objects {} - block) (:init) (:goal (and {})))",
+        objects.join(" "),
+        goal.join(" ")
+    );
+    let run = check(
+        Case::plan("").with_problem(p),
+        Bad::Plan,
+        1,
+        "(on b0 t0) (on b1 t0)",
+        1,
+        1,
+    );
+    assert!(
+        run.stdout.contains("(on b9 t0) and 4990 more unsatisfied"),
+        "{run:?}"
+    );
 }
 
 // --- 11: one place for the header and the snippet ------------------------------------------

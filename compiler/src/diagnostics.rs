@@ -8,7 +8,7 @@
 //! Rationale: the library never formats diagnostics itself; it keeps spans from the parser
 //! onward and leaves rendering to the edge.
 
-use std::fmt;
+use std::fmt::{self, Write as _};
 use std::sync::Arc;
 
 /// A named source text (a PDDL or plan file).
@@ -129,6 +129,36 @@ fn lone_cr_to_lf(text: String) -> String {
     out
 }
 
+/// Most characters of a quoted name or text that a message shows.
+pub const MAX_QUOTE: usize = 60;
+
+/// `text` as a message quotes it: in full up to [`MAX_QUOTE`] characters, else its first
+/// [`MAX_QUOTE`] characters and its length (`abc… (1048576 bytes)`); control characters are
+/// escaped.
+pub fn excerpt(text: &str) -> Excerpt<'_> {
+    Excerpt(text)
+}
+
+/// See [`excerpt`].
+pub struct Excerpt<'a>(&'a str);
+
+impl fmt::Display for Excerpt<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let cut = self.0.char_indices().nth(MAX_QUOTE).map(|(i, _)| i);
+        for c in self.0[..cut.unwrap_or(self.0.len())].chars() {
+            if c.is_control() {
+                write!(f, "{}", c.escape_debug())?;
+            } else {
+                f.write_char(c)?;
+            }
+        }
+        match cut {
+            Some(_) => write!(f, "… ({} bytes)", self.0.len()),
+            None => Ok(()),
+        }
+    }
+}
+
 /// A byte range in a [`Source`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
 pub struct Span {
@@ -158,6 +188,9 @@ impl fmt::Display for Location {
 }
 
 /// What went wrong. The `Display` text is the headline of the diagnostic.
+///
+/// Name fields hold the full text and are cut to an [`excerpt`] in the headline; the
+/// descriptions in `WrongType` and `Malformed` are written by the caller, with excerpts.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum ErrorKind {
     #[error("the file is not valid UTF-8 (first bad byte at offset {offset})")]
@@ -168,23 +201,23 @@ pub enum ErrorKind {
     Syntax { expected: String },
     #[error("unsupported PDDL feature: {feature}")]
     Unsupported { feature: String },
-    #[error("unknown requirement `{name}`")]
+    #[error("unknown requirement `{}`", excerpt(.name))]
     UnknownRequirement { name: String },
-    #[error("unknown section `{name}`")]
+    #[error("unknown section `{}`", excerpt(.name))]
     UnknownSection { name: String },
-    #[error("unknown type `{name}`")]
+    #[error("unknown type `{}`", excerpt(.name))]
     UnknownType { name: String },
-    #[error("the type hierarchy has a cycle through `{name}`")]
+    #[error("the type hierarchy has a cycle through `{}`", excerpt(.name))]
     CyclicType { name: String },
-    #[error("unknown predicate `{name}`")]
+    #[error("unknown predicate `{}`", excerpt(.name))]
     UnknownPredicate { name: String },
-    #[error("unknown object or constant `{name}`")]
+    #[error("unknown object or constant `{}`", excerpt(.name))]
     UnknownObject { name: String },
-    #[error("undeclared variable `?{name}`")]
+    #[error("undeclared variable `?{}`", excerpt(.name))]
     UndeclaredVariable { name: String },
-    #[error("unknown action `{name}`")]
+    #[error("unknown action `{}`", excerpt(.name))]
     UnknownAction { name: String },
-    #[error("`{name}` takes {expected} argument{} but is given {found}", if *.expected == 1 { "" } else { "s" })]
+    #[error("`{}` takes {expected} argument{} but is given {found}", excerpt(.name), if *.expected == 1 { "" } else { "s" })]
     WrongArity {
         name: String,
         expected: usize,
@@ -196,9 +229,9 @@ pub enum ErrorKind {
         found: String,
         expected: String,
     },
-    #[error("duplicate {what} `{name}`")]
+    #[error("duplicate {what} `{}`", excerpt(.name))]
     Duplicate { what: &'static str, name: String },
-    #[error("the problem is for domain `{found}`, but the domain file defines `{expected}`")]
+    #[error("the problem is for domain `{}`, but the domain file defines `{}`", excerpt(.found), excerpt(.expected))]
     DomainMismatch { expected: String, found: String },
     #[error("{message}")]
     Malformed { message: String },
@@ -460,6 +493,25 @@ mod tests {
             ),
             (2, 2, 1, 1)
         );
+    }
+
+    fn check_excerpt(text: &str, expected: &str) {
+        assert_eq!(excerpt(text).to_string(), expected, "{text:?}");
+    }
+
+    #[test]
+    fn excerpts_cut_long_texts_and_escape_control_characters() {
+        check_excerpt("clear", "clear");
+        check_excerpt(&"x".repeat(MAX_QUOTE), &"x".repeat(MAX_QUOTE));
+        check_excerpt(
+            &"x".repeat(1 << 20),
+            &format!("{}… (1048576 bytes)", "x".repeat(MAX_QUOTE)),
+        );
+        check_excerpt(
+            &"\u{e4}".repeat(100),
+            &format!("{}… (200 bytes)", "\u{e4}".repeat(MAX_QUOTE)),
+        );
+        check_excerpt("a\0b\n", "a\\0b\\n");
     }
 
     /// A label on `span` of `text` is `expected` bytes long and lies inside what `read_span`

@@ -10,5 +10,5 @@ pub mod diagnostics;
 pub mod semantic;
 pub mod syntax;
 
-pub use diagnostics::{Error, ErrorKind, Location, Source, Span};
+pub use diagnostics::{excerpt, Error, ErrorKind, Location, Source, Span};
 pub use semantic::*;

@@ -1,15 +1,19 @@
 //! `gasp validate`: replay a plan, report the first failing step or unmet goal.
 //!
 //! An invalid plan prints one `invalid plan: ...` line on standard output and, on standard
-//! error, `error: PLAN:LINE:COL: ...` with the plan line rendered; exit code 1.
+//! error, `error: PLAN:LINE:COL: ...` with the plan line rendered; exit code 1. Names and
+//! literals are quoted as excerpts, and at most [`MAX_LISTED`] unsatisfied goal literals.
 
-use gasp_compiler::{ErrorKind, Span};
+use gasp_compiler::{excerpt, ErrorKind, Span};
 use gasp_runtime::plan::{read_plan, validate, Failure};
 
 use super::CommandOutcome;
 use crate::cli::ValidateArgs;
 use crate::error::{render, CliError};
 use crate::files;
+
+/// Most unsatisfied goal literals an invalid-plan message lists.
+const MAX_LISTED: usize = 10;
 
 pub fn run(args: ValidateArgs) -> Result<CommandOutcome, CliError> {
     let domain = files::load_domain(&args.domain)?;
@@ -48,17 +52,29 @@ pub fn run(args: ValidateArgs) -> Result<CommandOutcome, CliError> {
             literal,
             span,
         }) => invalid(
-            format!("step {step} {action} is not applicable: {literal} does not hold"),
+            format!(
+                "step {step} {} is not applicable: {} does not hold",
+                excerpt(&action),
+                excerpt(&literal)
+            ),
             span,
-            format!("precondition {literal} does not hold"),
+            format!("precondition {} does not hold", excerpt(&literal)),
         ),
         Some(Failure::Goal { unsatisfied }) => {
             let span = steps.last().map_or(Span::new(0, 0), |s| s.span);
+            let mut listed: Vec<String> = unsatisfied
+                .iter()
+                .take(MAX_LISTED)
+                .map(|l| excerpt(l).to_string())
+                .collect();
+            if unsatisfied.len() > MAX_LISTED {
+                listed.push(format!("and {} more", unsatisfied.len() - MAX_LISTED));
+            }
             invalid(
                 format!(
                     "the goal does not hold after all {} step(s): {} unsatisfied",
                     result.steps,
-                    unsatisfied.join(" ")
+                    listed.join(" ")
                 ),
                 span,
                 "the plan ends here".to_string(),

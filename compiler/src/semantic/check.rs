@@ -5,7 +5,7 @@ use std::sync::Arc;
 use rustc_hash::FxHashMap;
 
 use super::*;
-use crate::diagnostics::{Error, ErrorKind, Source, Span};
+use crate::diagnostics::{excerpt, Error, ErrorKind, Source, Span};
 use crate::syntax::ast;
 
 type Result<T> = std::result::Result<T, Error>;
@@ -309,8 +309,8 @@ impl Scope<'_> {
             };
             if !ok {
                 let what = match arg {
-                    ast::Term::Variable(n) => format!("parameter `?{}`", n.text),
-                    ast::Term::Constant(n) => format!("constant `{}`", n.text),
+                    ast::Term::Variable(n) => format!("parameter `?{}`", excerpt(&n.text)),
+                    ast::Term::Constant(n) => format!("constant `{}`", excerpt(&n.text)),
                 };
                 return Err(ck.error(
                     ErrorKind::WrongType {
@@ -411,7 +411,7 @@ pub(super) fn problem(
                 found: ast.domain.text.clone(),
             },
             ast.domain.span,
-            format!("expected `{}`", domain.name),
+            format!("expected `{}`", excerpt(&domain.name)),
         ));
     }
     let table = TypeTable {
@@ -468,7 +468,7 @@ pub(super) fn problem(
                 ast::Term::Variable(n) => {
                     return Err(ck.error(
                         ErrorKind::Malformed {
-                            message: format!("variable `?{}` in {section}", n.text),
+                            message: format!("variable `?{}` in {section}", excerpt(&n.text)),
                         },
                         n.span,
                         format!("{section} atoms are ground: expected an object"),
@@ -487,7 +487,7 @@ pub(super) fn problem(
             if !domain.is_of(&objects[obj].types, expected) {
                 return Err(ck.error(
                     ErrorKind::WrongType {
-                        what: format!("object `{}`", n.text),
+                        what: format!("object `{}`", excerpt(&n.text)),
                         found: domain.type_name(&objects[obj].types),
                         expected: domain.type_name(expected),
                     },
@@ -545,7 +545,7 @@ pub(super) fn problem(
                         }
                         ast::Term::Variable(n) => Err(ck.error(
                             ErrorKind::Malformed {
-                                message: format!("variable `?{}` in :goal", n.text),
+                                message: format!("variable `?{}` in :goal", excerpt(&n.text)),
                             },
                             *span,
                             ":goal literals are ground: expected an object",

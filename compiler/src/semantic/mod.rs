@@ -9,7 +9,7 @@ mod check;
 
 use std::sync::Arc;
 
-use crate::diagnostics::{Error, Source, Span};
+use crate::diagnostics::{excerpt, Error, Source, Span};
 use crate::syntax;
 
 pub type TypeId = usize;
@@ -112,10 +112,10 @@ pub struct Domain {
 impl Domain {
     pub fn type_name(&self, set: &[TypeId]) -> String {
         match set {
-            [one] => format!("`{}`", self.types[*one].name),
+            [one] => format!("`{}`", excerpt(&self.types[*one].name)),
             many => {
                 let names: Vec<_> = many.iter().map(|t| self.types[*t].name.as_str()).collect();
-                format!("`(either {})`", names.join(" "))
+                format!("`{}`", excerpt(&format!("(either {})", names.join(" "))))
             }
         }
     }

@@ -15,7 +15,7 @@ use std::sync::Arc;
 
 use pest::Parser as _;
 
-use crate::diagnostics::{Error, ErrorKind, Source, Span};
+use crate::diagnostics::{excerpt, Error, ErrorKind, Source, Span};
 pub use ast::*;
 
 #[derive(pest_derive::Parser)]
@@ -157,8 +157,7 @@ fn token_at(text: &str, pos: usize) -> (String, usize) {
             let len = rest
                 .find(|c: char| c.is_whitespace() || c == '(' || c == ')' || c == ';')
                 .unwrap_or(rest.len());
-            let token: String = rest[..len].chars().take(40).collect();
-            (format!("`{}`", token.escape_debug()), pos + len)
+            (format!("`{}`", excerpt(&rest[..len])), pos + len)
         }
     }
 }

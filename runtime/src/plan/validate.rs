@@ -5,7 +5,8 @@
 use std::sync::Arc;
 
 use gasp_compiler::{
-    syntax, Domain, Error, ErrorKind, GroundAtom, Literal, ObjectId, Problem, Source, Span, Term,
+    excerpt, syntax, Domain, Error, ErrorKind, GroundAtom, Literal, ObjectId, Problem, Source,
+    Span, Term,
 };
 use rustc_hash::{FxHashMap, FxHashSet};
 
@@ -70,7 +71,7 @@ pub fn read_plan(
                     name: raw.action.text.clone(),
                 },
                 raw.action.span,
-                format!("domain `{}` has no such action", domain.name),
+                format!("domain `{}` has no such action", excerpt(&domain.name)),
             ));
         };
         let params = &domain.schemas[schema].params;
@@ -99,14 +100,14 @@ pub fn read_plan(
             if !domain.is_of(&problem.objects[obj].types, &param.types) {
                 return Err(err(
                     ErrorKind::WrongType {
-                        what: format!("object `{}`", name.text),
+                        what: format!("object `{}`", excerpt(&name.text)),
                         found: domain.type_name(&problem.objects[obj].types),
                         expected: domain.type_name(&param.types),
                     },
                     name.span,
                     format!(
                         "parameter `?{}` is {}",
-                        param.name,
+                        excerpt(&param.name),
                         domain.type_name(&param.types)
                     ),
                 ));
