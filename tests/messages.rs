@@ -386,3 +386,61 @@ fn invalid_utf8_is_reported_at_its_first_bad_byte() {
     plan.extend(b" t0)\r\n");
     check(Case::plan(plan), Bad::Plan, 2, "not valid UTF-8", 2, 7);
 }
+
+// --- 12: messages that say what is allowed -------------------------------------------------
+
+#[test]
+fn a_problem_without_a_goal_is_an_error_at_its_end() {
+    let p = with(PROBLEM, "\n  (:goal (on b1 t0)))", ")");
+    let run = check(
+        Case::problem(p),
+        Bad::Problem,
+        2,
+        "the problem has no `:goal` section",
+        4,
+        21,
+    );
+    assert!(run.stderr.contains("(:goal (and))"), "{run:?}");
+    check_ok(Case::problem(with(
+        PROBLEM,
+        "(:goal (on b1 t0))",
+        "(:goal (and))",
+    )));
+}
+
+#[test]
+fn a_negated_atom_in_init_says_what_init_holds() {
+    let p = with(
+        PROBLEM,
+        "(:init (clear b1))",
+        "(:init (clear b1) (not (on b1 t0)))",
+    );
+    check(
+        Case::problem(p),
+        Bad::Problem,
+        2,
+        ":init holds only positive ground atoms",
+        4,
+        21,
+    );
+}
+
+#[test]
+fn a_character_outside_pddl_names_says_which_ones_are_allowed() {
+    let allowed = "a name may contain only ASCII letters, digits, `-` and `_`";
+    let d = with(DOMAIN, "(:action put", "(:action pu.t");
+    let run = check(Case::domain(d), Bad::Domain, 2, allowed, 6, 14);
+    assert!(run.stderr.contains("`pu.t` is not a PDDL name"), "{run:?}");
+    let p = with(PROBLEM, "b1 b2 - block", "b1 b\u{e4}r - block");
+    let run = check(Case::problem(p), Bad::Problem, 2, allowed, 3, 17);
+    assert!(run.stderr.contains("`\u{e4}` is not allowed"), "{run:?}");
+    let plan = "(put b1 t0)\n(put b1 t.0)\n";
+    check(
+        Case::plan(plan),
+        Bad::Plan,
+        2,
+        "`t.0` is not a PDDL name",
+        2,
+        10,
+    );
+}

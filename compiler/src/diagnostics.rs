@@ -233,6 +233,10 @@ pub enum ErrorKind {
     Duplicate { what: &'static str, name: String },
     #[error("the problem is for domain `{}`, but the domain file defines `{}`", excerpt(.found), excerpt(.expected))]
     DomainMismatch { expected: String, found: String },
+    #[error("the problem has no `{section}` section")]
+    MissingSection { section: &'static str },
+    #[error("`{}` is not a PDDL name: a name may contain only ASCII letters, digits, `-` and `_`", excerpt(.name))]
+    InvalidName { name: String },
     #[error("{message}")]
     Malformed { message: String },
 }
@@ -257,6 +261,8 @@ impl ErrorKind {
             ErrorKind::WrongType { .. } => "gasp::wrong_type",
             ErrorKind::Duplicate { .. } => "gasp::duplicate",
             ErrorKind::DomainMismatch { .. } => "gasp::domain_mismatch",
+            ErrorKind::MissingSection { .. } => "gasp::missing_section",
+            ErrorKind::InvalidName { .. } => "gasp::invalid_name",
             ErrorKind::Malformed { .. } => "gasp::malformed",
         }
     }

@@ -35,7 +35,14 @@ pub fn run(args: ValidateArgs) -> Result<CommandOutcome, CliError> {
     };
     let steps = match read_plan(&domain, &problem, &source) {
         Ok(steps) => steps,
-        Err(e) if matches!(e.kind, ErrorKind::Syntax { .. } | ErrorKind::TooDeep { .. }) => {
+        Err(e)
+            if matches!(
+                e.kind,
+                ErrorKind::Syntax { .. }
+                    | ErrorKind::TooDeep { .. }
+                    | ErrorKind::InvalidName { .. }
+            ) =>
+        {
             return Err(e.into())
         }
         Err(e) => return invalid(e.kind.to_string(), e.span, e.label),

@@ -104,6 +104,68 @@ fn syntax_errors() {
 }
 
 #[test]
+fn goals_init_and_names() {
+    check(
+        DOMAIN,
+        Some(&problem_with("\n  (:goal (at r b)))", ")")),
+        "gasp::missing_section",
+        3,
+        29,
+    );
+    check(
+        DOMAIN,
+        Some(&problem_with(
+            "(:goal (at r b))",
+            "(:goal ()) (:goal (at r b))",
+        )),
+        "gasp::duplicate",
+        4,
+        14,
+    );
+    check(
+        DOMAIN,
+        Some(&problem_with("(adj a b))", "(adj a b) (not (adj b a)))")),
+        "gasp::malformed",
+        3,
+        29,
+    );
+    check(
+        &domain_with("(:action move", "(:action mo.ve"),
+        None,
+        "gasp::invalid_name",
+        6,
+        14,
+    );
+    check(
+        DOMAIN,
+        Some(&problem_with("a b - cell", "a b\u{e4} - cell")),
+        "gasp::invalid_name",
+        2,
+        16,
+    );
+    check(
+        DOMAIN,
+        Some(&problem_with("a b - cell", "a ?b - cell")),
+        "gasp::syntax",
+        2,
+        15,
+    );
+    check(
+        &domain_with("(at ?u ?to))", "(at ?u ?to) (= ?u ?u))"),
+        None,
+        "gasp::syntax",
+        9,
+        51,
+    );
+    for goal in ["(:goal ())", "(:goal (and))"] {
+        let d = load_domain(&Source::new("d.pddl", DOMAIN)).unwrap();
+        let p = problem_with("(:goal (at r b))", goal);
+        let p = load_problem(&d, &Source::new("p.pddl", p)).unwrap();
+        assert!(p.goal.is_empty(), "{goal}");
+    }
+}
+
+#[test]
 fn nesting_and_encoding() {
     let deep = "(".repeat(300);
     check(&deep, None, "gasp::too_deep", 1, 257);

@@ -101,7 +101,13 @@ impl<'s> Builder<'s> {
             init: Vec::new(),
             goal: None,
         };
+        let mut goal_seen = false;
+        // The end of the last list read: `(:domain NAME)`, then each section.
+        let mut end = super::skip_blank(self.source.text(), ast.domain.span.end) + 1;
         for item in items {
+            if item.as_rule() != Rule::EOI {
+                end = span_of(&item).end;
+            }
             match item.as_rule() {
                 Rule::requirements => ast.requirements.extend(self.requirements(item)?),
                 Rule::objects => ast
@@ -111,6 +117,17 @@ impl<'s> Builder<'s> {
                     for el in item.into_inner() {
                         match el.as_rule() {
                             Rule::atom => ast.init.push(self.atom(el)),
+                            Rule::init_not => {
+                                return Err(self.error(
+                                    ErrorKind::Malformed {
+                                        message: "`(not ...)` in :init: :init holds only \
+                                                  positive ground atoms"
+                                            .into(),
+                                    },
+                                    span_of(&el),
+                                    "every atom :init does not list is false",
+                                ))
+                            }
                             Rule::unsupported_init => {
                                 let kw = el.clone().into_inner().next().expect("keyword");
                                 let feature = if kw.as_str() == "=" {
@@ -133,7 +150,7 @@ impl<'s> Builder<'s> {
                 }
                 Rule::goal => {
                     let span = span_of(&item);
-                    if ast.goal.is_some() {
+                    if goal_seen {
                         return Err(self.error(
                             ErrorKind::Duplicate {
                                 what: "section",
@@ -143,6 +160,7 @@ impl<'s> Builder<'s> {
                             "a problem has one :goal",
                         ));
                     }
+                    goal_seen = true;
                     let cond = item.into_inner().nth(1).expect("goal condition");
                     ast.goal = self.condition(cond)?;
                 }
@@ -152,6 +170,16 @@ impl<'s> Builder<'s> {
                 Rule::EOI => {}
                 _ => unreachable!("problem item {:?}", item.as_rule()),
             }
+        }
+        if !goal_seen {
+            let close = super::skip_blank(self.source.text(), end);
+            return Err(self
+                .error(
+                    ErrorKind::MissingSection { section: ":goal" },
+                    Span::new(close, close + 1),
+                    "the problem ends here without a :goal",
+                )
+                .with_help("the empty goal is written `(:goal (and))`"));
         }
         self.finish(ast)
     }

@@ -106,6 +106,9 @@ fn syntax_error(
     };
     let text = source.text();
     let pos = skip_blank(text, pos);
+    if let Some(error) = invalid_name(source, pos) {
+        return error;
+    }
     if let (true, Some(open)) = (pos == text.len(), unclosed) {
         return Error::new(
             ErrorKind::Syntax {
@@ -127,6 +130,31 @@ fn syntax_error(
         Span::new(pos, end),
         format!("found {found}"),
     )
+}
+
+/// The error for a character at `pos` that no PDDL name may contain (`a.b`, `bä`), if it is
+/// one: a non-ASCII character, or ASCII punctuation next to letters or digits.
+fn invalid_name(source: &Arc<Source>, pos: usize) -> Option<Error> {
+    let text = source.text();
+    let c = text[pos..].chars().next()?;
+    let delimiter = |c: char| c.is_whitespace() || c.is_control() || "();".contains(c);
+    let start = text[..pos].rfind(delimiter).map_or(0, |i| {
+        i + text[i..].chars().next().map_or(1, char::len_utf8)
+    });
+    let end = text[pos..].find(delimiter).map_or(text.len(), |i| pos + i);
+    let word = &text[start..end];
+    let allowed = c.is_ascii_alphanumeric() || c == '-' || c == '_';
+    let sigil = pos == start && (c == '?' || c == ':');
+    let near_name = word.chars().any(|c| c.is_ascii_alphanumeric());
+    if allowed || sigil || delimiter(c) || (c.is_ascii() && !near_name) {
+        return None;
+    }
+    Some(Error::new(
+        ErrorKind::InvalidName { name: word.into() },
+        source.clone(),
+        Span::new(pos, pos + c.len_utf8()),
+        format!("`{c}` is not allowed in a name"),
+    ))
 }
 
 /// The first offset from `pos` that is not white space or inside a comment.
@@ -233,7 +261,7 @@ fn describe(rule: Rule) -> &'static str {
         Rule::term => "a variable or a name",
         Rule::condition => "a condition",
         Rule::effect => "an effect",
-        Rule::init_element => "an atom `(predicate arg ...)`",
+        Rule::init_element | Rule::init_not => "an atom `(predicate arg ...)`",
         Rule::domain_section | Rule::problem_section => "a section such as `(:action ...)`",
         Rule::sexpr | Rule::sexpr_atom => "an s-expression",
         Rule::WHITESPACE | Rule::COMMENT | Rule::name_char => "white space",
