@@ -409,6 +409,28 @@ fn a_problem_without_a_goal_is_an_error_at_its_end() {
 }
 
 #[test]
+fn a_byte_order_mark_starting_a_file_is_skipped() {
+    let bom = |text: &str| format!("\u{feff}{text}");
+    check_ok(Case::plan(bom("(put b1 t0)\n")).with_problem(bom(PROBLEM)));
+    check_ok(Case::domain(bom(DOMAIN)));
+    let mut d = bom(DOMAIN).into_bytes();
+    d.push(0xff);
+    let run = check(Case::domain(d), Bad::Domain, 2, "not valid UTF-8", 10, 1);
+    let offset = 3 + DOMAIN.len();
+    assert!(run.stderr.contains(&format!("offset {offset}")), "{run:?}");
+}
+
+#[test]
+fn a_byte_order_mark_inside_a_file_is_named() {
+    let d = with(DOMAIN, "  (:types", "\u{feff}(:types");
+    let run = check(Case::domain(d), Bad::Domain, 2, "syntax error", 3, 1);
+    assert!(
+        run.stderr.contains("found a byte order mark (U+FEFF)"),
+        "{run:?}"
+    );
+}
+
+#[test]
 fn a_negated_atom_in_init_says_what_init_holds() {
     let p = with(
         PROBLEM,
@@ -443,4 +465,13 @@ fn a_character_outside_pddl_names_says_which_ones_are_allowed() {
         2,
         10,
     );
+}
+
+#[test]
+fn an_unclosed_plan_step_is_reported_where_it_opens() {
+    let never_closed = "this plan step is never closed";
+    let plan = "(put b1 t0\n(put b2 t0)\n";
+    check(Case::plan(plan), Bad::Plan, 2, never_closed, 1, 1);
+    let plan = "(put b1 t0)\n (put b1 t0\n; cost = 2 (unit cost)\n";
+    check(Case::plan(plan), Bad::Plan, 2, never_closed, 2, 2);
 }

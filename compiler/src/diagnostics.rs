@@ -21,6 +21,9 @@ pub struct Source {
     text: String,
 }
 
+/// The UTF-8 byte order mark, skipped at the start of a file.
+const BOM: &[u8] = b"\xEF\xBB\xBF";
+
 impl Source {
     pub fn new(name: impl Into<String>, text: impl Into<String>) -> Arc<Source> {
         Arc::new(Source {
@@ -29,9 +32,12 @@ impl Source {
         })
     }
 
-    /// Decodes raw bytes; invalid UTF-8 is an error pointing at the first bad byte.
-    pub fn from_bytes(name: impl Into<String>, bytes: Vec<u8>) -> Result<Arc<Source>, Error> {
+    /// Decodes raw bytes, skipping a leading byte order mark; invalid UTF-8 is an error
+    /// pointing at the first bad byte (its offset counted in the file, with the mark).
+    pub fn from_bytes(name: impl Into<String>, mut bytes: Vec<u8>) -> Result<Arc<Source>, Error> {
         let name = name.into();
+        let bom = if bytes.starts_with(BOM) { BOM.len() } else { 0 };
+        bytes.drain(..bom);
         match String::from_utf8(bytes) {
             Ok(text) => Ok(Source::new(name, text)),
             Err(err) => {
@@ -39,7 +45,9 @@ impl Source {
                 let text = String::from_utf8_lossy(err.as_bytes()).into_owned();
                 let source = Source::new(name, text);
                 Err(Error::new(
-                    ErrorKind::NotUtf8 { offset },
+                    ErrorKind::NotUtf8 {
+                        offset: offset + bom,
+                    },
                     source,
                     Span::new(offset, offset + 1),
                     "this byte is not UTF-8",

@@ -174,6 +174,13 @@ fn nesting_and_encoding() {
         (err.kind.clone(), err.location().line, err.location().col),
         (ErrorKind::NotUtf8 { offset: 2 }, 1, 3)
     );
+    let err = Source::from_bytes("bom.pddl", b"\xef\xbb\xbf(d\xff".to_vec()).unwrap_err();
+    assert_eq!(
+        (err.kind.clone(), err.location().line, err.location().col),
+        (ErrorKind::NotUtf8 { offset: 5 }, 1, 3)
+    );
+    let bom = Source::from_bytes("bom.pddl", [b"\xef\xbb\xbf", DOMAIN.as_bytes()].concat());
+    assert_eq!(bom.unwrap().text(), DOMAIN);
 }
 
 #[test]

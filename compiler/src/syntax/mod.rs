@@ -45,15 +45,15 @@ fn parse_rule<'s>(
     rule: Rule,
 ) -> Result<pest::iterators::Pair<'s, Rule>, Error> {
     let unclosed = check_nesting(source)?;
-    let mut pairs =
-        PddlParser::parse(rule, source.text()).map_err(|e| syntax_error(source, e, unclosed))?;
+    let mut pairs = PddlParser::parse(rule, source.text())
+        .map_err(|e| syntax_error(source, e, rule, &unclosed))?;
     Ok(pairs
         .next()
         .expect("a successful parse yields its top rule"))
 }
 
-/// Checks the nesting limit; returns the offset of the innermost `(` left unclosed, if any.
-fn check_nesting(source: &Arc<Source>) -> Result<Option<usize>, Error> {
+/// Checks the nesting limit; returns the offsets of the `(` left unclosed, outermost first.
+fn check_nesting(source: &Arc<Source>) -> Result<Vec<usize>, Error> {
     let bytes = source.text().as_bytes();
     let mut open: Vec<usize> = Vec::new();
     let mut i = 0;
@@ -83,13 +83,14 @@ fn check_nesting(source: &Arc<Source>) -> Result<Option<usize>, Error> {
         }
         i += 1;
     }
-    Ok(open.last().copied())
+    Ok(open)
 }
 
 fn syntax_error(
     source: &Arc<Source>,
     err: pest::error::Error<Rule>,
-    unclosed: Option<usize>,
+    rule: Rule,
+    unclosed: &[usize],
 ) -> Error {
     let pos = match err.location {
         pest::error::InputLocation::Pos(p) => p,
@@ -106,10 +107,22 @@ fn syntax_error(
     };
     let text = source.text();
     let pos = skip_blank(text, pos);
+    if let (Rule::plan_file, Some(&open)) = (rule, unclosed.first()) {
+        if open < pos {
+            return Error::new(
+                ErrorKind::Syntax {
+                    expected: "`)`: this plan step is never closed".into(),
+                },
+                source.clone(),
+                Span::new(open, open + 1),
+                "the step opens here",
+            );
+        }
+    }
     if let Some(error) = invalid_name(source, pos) {
         return error;
     }
-    if let (true, Some(open)) = (pos == text.len(), unclosed) {
+    if let (true, Some(&open)) = (pos == text.len(), unclosed.last()) {
         return Error::new(
             ErrorKind::Syntax {
                 expected: format!(
@@ -133,7 +146,8 @@ fn syntax_error(
 }
 
 /// The error for a character at `pos` that no PDDL name may contain (`a.b`, `bä`), if it is
-/// one: a non-ASCII character, or ASCII punctuation next to letters or digits.
+/// one: a non-ASCII character (but a byte order mark, which `token_at` names), or ASCII
+/// punctuation next to letters or digits.
 fn invalid_name(source: &Arc<Source>, pos: usize) -> Option<Error> {
     let text = source.text();
     let c = text[pos..].chars().next()?;
@@ -146,7 +160,8 @@ fn invalid_name(source: &Arc<Source>, pos: usize) -> Option<Error> {
     let allowed = c.is_ascii_alphanumeric() || c == '-' || c == '_';
     let sigil = pos == start && (c == '?' || c == ':');
     let near_name = word.chars().any(|c| c.is_ascii_alphanumeric());
-    if allowed || sigil || delimiter(c) || (c.is_ascii() && !near_name) {
+    let bom = c == '\u{feff}';
+    if allowed || sigil || bom || delimiter(c) || (c.is_ascii() && !near_name) {
         return None;
     }
     Some(Error::new(
@@ -180,6 +195,7 @@ fn token_at(text: &str, pos: usize) -> (String, usize) {
     match rest.chars().next() {
         None => ("the end of the file".to_string(), pos),
         Some(c @ ('(' | ')')) => (format!("`{c}`"), pos + 1),
+        Some(c @ '\u{feff}') => ("a byte order mark (U+FEFF)".into(), pos + c.len_utf8()),
         Some(c) if c.is_whitespace() => ("white space".to_string(), pos + c.len_utf8()),
         Some(_) => {
             let len = rest
