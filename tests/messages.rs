@@ -29,9 +29,8 @@ impl std::fmt::Debug for Run {
     }
 }
 
-fn gasp(args: &[PathBuf], command: &str) -> Run {
+fn gasp<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Run {
     let out = Command::new(GASP)
-        .arg(command)
         .args(args)
         .env("NO_COLOR", "1")
         .env_remove("RUST_BACKTRACE")
@@ -141,7 +140,9 @@ impl Case {
         } else {
             "plan"
         };
-        let run = gasp(&paths, command);
+        let mut args = vec![PathBuf::from(command)];
+        args.extend(paths.iter().cloned());
+        let run = gasp(&args);
         (dir, paths, run)
     }
 }
@@ -326,6 +327,38 @@ fn a_goal_of_many_atoms_lists_the_first_unsatisfied_ones() {
     assert!(
         run.stdout.contains("(on b9 t0) and 4990 more unsatisfied"),
         "{run:?}"
+    );
+}
+
+#[test]
+fn a_huge_predicate_name_in_a_sidecar_is_quoted_as_an_excerpt() {
+    let dir = TempDir::new().unwrap();
+    let domain = dir.path().join("domain.pddl");
+    std::fs::write(&domain, DOMAIN).unwrap();
+    let name = huge("adjacent");
+    let sidecar = format!("[[step]]\npredicate = \"{name}\"\nfrom = 0\nto = 1\ndx = 0\ndy = 1\n");
+    std::fs::write(dir.path().join("domain.toml"), sidecar).unwrap();
+    let out = dir.path().join("policy");
+    let run = gasp(&[
+        "model".as_ref(),
+        "init".as_ref(),
+        domain.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert_eq!(run.code, 2, "{run:?}");
+    let message = format!(
+        "domain.toml:2:13: unknown predicate `{}` in the sidecar of domain `blocks`",
+        cut(&name)
+    );
+    assert!(
+        run.stderr.lines().next().unwrap().ends_with(&message),
+        "{run:?}"
+    );
+    assert!(
+        run.stderr.len() < 4096,
+        "{} bytes on stderr",
+        run.stderr.len()
     );
 }
 

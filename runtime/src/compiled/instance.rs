@@ -8,7 +8,7 @@
 //! strings.
 
 use gasp_compiler::analysis::fingerprint::fingerprint;
-use gasp_compiler::{Atom, Domain, Problem};
+use gasp_compiler::{excerpt, Atom, Domain, Problem};
 
 use super::{DomainSpec, Storage};
 use crate::state::bitset;
@@ -32,7 +32,7 @@ const MAX_STATE_BITS: u64 = 1 << 26;
 
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum InstantiateError {
-    #[error("domain `{domain}` does not match the compiled `{compiled}` (structural fingerprint {found:016x}, compiled {expected:016x})")]
+    #[error("domain `{}` does not match the compiled `{compiled}` (structural fingerprint {found:016x}, compiled {expected:016x})", excerpt(.domain))]
     Mismatch {
         domain: String,
         compiled: String,
@@ -248,7 +248,10 @@ impl Instance {
                     .collect();
                 return Err(InstantiateError::Invariant {
                     predicate: spec.predicates[p].name.to_string(),
-                    detail: format!("the group of ({}) has no atom in :init", names.join(" ")),
+                    detail: format!(
+                        "the group of ({}) has no atom in :init",
+                        excerpt(&names.join(" "))
+                    ),
                 });
             }
         }
@@ -354,7 +357,7 @@ impl Instance {
             detail: format!(
                 "({} {}) {what}",
                 self.spec.predicates[p].name,
-                names.join(" ")
+                excerpt(&names.join(" "))
             ),
         }
     }

@@ -8,7 +8,7 @@
 
 use std::collections::HashMap;
 
-use gasp_compiler::{Domain, GroundAtom, ObjectId, Problem};
+use gasp_compiler::{excerpt, Domain, GroundAtom, ObjectId, Problem};
 
 use super::layout::{FeatureLayout, GraphMode, TARGET_FEATURES};
 use super::spatial::{towards, Grid, GridError};
@@ -50,7 +50,7 @@ pub enum GraphError {
     Grid(#[from] GridError),
     #[error("a graph of {objects} objects in full mode has {edges} edges, more than {MAX_EDGES}")]
     TooLarge { objects: usize, edges: u128 },
-    #[error("the layout is for domain `{layout}`, not `{domain}`")]
+    #[error("the layout is for domain `{}`, not `{}`", excerpt(.layout), excerpt(.domain))]
     WrongDomain { layout: String, domain: String },
 }
 

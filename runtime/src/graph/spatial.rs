@@ -19,7 +19,9 @@
 use std::collections::VecDeque;
 use std::sync::Arc;
 
-use gasp_compiler::{Domain, Error, ErrorKind, ObjectId, PredicateId, Problem, Source, Span};
+use gasp_compiler::{
+    excerpt, Domain, Error, ErrorKind, ObjectId, PredicateId, Problem, Source, Span,
+};
 use serde::Deserialize;
 use toml::Spanned;
 
@@ -130,8 +132,8 @@ impl SpatialConfig {
                         name.span(),
                         format!(
                             "unknown predicate `{}` in the sidecar of domain `{}`",
-                            name.get_ref(),
-                            domain.name
+                            excerpt(name.get_ref()),
+                            excerpt(&domain.name)
                         ),
                         "not a predicate of the domain",
                     )
@@ -147,7 +149,7 @@ impl SpatialConfig {
                     format!(
                         "argument position {} is out of range: `{}` has {arity} argument{}",
                         pos.get_ref(),
-                        domain.predicates[p].name,
+                        excerpt(&domain.predicates[p].name),
                         if arity == 1 { "" } else { "s" }
                     ),
                     "expected a position from 0",
@@ -219,7 +221,7 @@ impl SpatialConfig {
 /// Why a problem cannot be laid out on a grid.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum GridError {
-    #[error("the direction facts place cell `{cell}` at two different coordinates")]
+    #[error("the direction facts place cell `{}` at two different coordinates", excerpt(.cell))]
     Inconsistent { cell: String },
     #[error("the goal names {count} goal cells; the goal-aware features need at most one")]
     ManyGoalCells { count: usize },
