@@ -1,15 +1,19 @@
 //! `gasp validate`: replay a plan, report the first failing step or unmet goal.
 //!
 //! An invalid plan prints one `invalid plan: ...` line on standard output and, on standard
-//! error, `error: PLAN:LINE:COL: ...` with the plan line rendered; exit code 1.
+//! error, `error: PLAN:LINE:COL: ...` with the plan line rendered; exit code 1. Names and
+//! literals are quoted as excerpts, and at most [`MAX_LISTED`] unsatisfied goal literals.
 
-use gasp_compiler::{ErrorKind, Span};
+use gasp_compiler::{excerpt, ErrorKind, Span};
 use gasp_runtime::plan::{read_plan, validate, Failure};
 
 use super::CommandOutcome;
 use crate::cli::ValidateArgs;
 use crate::error::{render, CliError};
 use crate::files;
+
+/// Most unsatisfied goal literals an invalid-plan message lists.
+const MAX_LISTED: usize = 10;
 
 pub fn run(args: ValidateArgs) -> Result<CommandOutcome, CliError> {
     let domain = files::load_domain(&args.domain)?;
@@ -24,17 +28,21 @@ pub fn run(args: ValidateArgs) -> Result<CommandOutcome, CliError> {
         );
         let diagnostic = miette::MietteDiagnostic::new(headline)
             .with_code("gasp::invalid_plan")
-            .with_label(miette::LabeledSpan::at(span.start..span.end, label));
-        let report = miette::Report::new(diagnostic).with_source_code(miette::NamedSource::new(
-            source.name(),
-            source.text().to_string(),
-        ));
+            .with_label(source.label(span, label));
+        let report = miette::Report::new(diagnostic).with_source_code(source.clone());
         eprint!("{}", render(report.as_ref()));
         Ok(CommandOutcome::Failure)
     };
     let steps = match read_plan(&domain, &problem, &source) {
         Ok(steps) => steps,
-        Err(e) if matches!(e.kind, ErrorKind::Syntax { .. } | ErrorKind::TooDeep { .. }) => {
+        Err(e)
+            if matches!(
+                e.kind,
+                ErrorKind::Syntax { .. }
+                    | ErrorKind::TooDeep { .. }
+                    | ErrorKind::InvalidName { .. }
+            ) =>
+        {
             return Err(e.into())
         }
         Err(e) => return invalid(e.kind.to_string(), e.span, e.label),
@@ -51,17 +59,29 @@ pub fn run(args: ValidateArgs) -> Result<CommandOutcome, CliError> {
             literal,
             span,
         }) => invalid(
-            format!("step {step} {action} is not applicable: {literal} does not hold"),
+            format!(
+                "step {step} {} is not applicable: {} does not hold",
+                excerpt(&action),
+                excerpt(&literal)
+            ),
             span,
-            format!("precondition {literal} does not hold"),
+            format!("precondition {} does not hold", excerpt(&literal)),
         ),
         Some(Failure::Goal { unsatisfied }) => {
             let span = steps.last().map_or(Span::new(0, 0), |s| s.span);
+            let mut listed: Vec<String> = unsatisfied
+                .iter()
+                .take(MAX_LISTED)
+                .map(|l| excerpt(l).to_string())
+                .collect();
+            if unsatisfied.len() > MAX_LISTED {
+                listed.push(format!("and {} more", unsatisfied.len() - MAX_LISTED));
+            }
             invalid(
                 format!(
                     "the goal does not hold after all {} step(s): {} unsatisfied",
                     result.steps,
-                    unsatisfied.join(" ")
+                    listed.join(" ")
                 ),
                 span,
                 "the plan ends here".to_string(),

@@ -15,7 +15,7 @@ use std::sync::Arc;
 
 use pest::Parser as _;
 
-use crate::diagnostics::{Error, ErrorKind, Source, Span};
+use crate::diagnostics::{excerpt, Error, ErrorKind, Source, Span};
 pub use ast::*;
 
 #[derive(pest_derive::Parser)]
@@ -45,15 +45,15 @@ fn parse_rule<'s>(
     rule: Rule,
 ) -> Result<pest::iterators::Pair<'s, Rule>, Error> {
     let unclosed = check_nesting(source)?;
-    let mut pairs =
-        PddlParser::parse(rule, source.text()).map_err(|e| syntax_error(source, e, unclosed))?;
+    let mut pairs = PddlParser::parse(rule, source.text())
+        .map_err(|e| syntax_error(source, e, rule, &unclosed))?;
     Ok(pairs
         .next()
         .expect("a successful parse yields its top rule"))
 }
 
-/// Checks the nesting limit; returns the offset of the innermost `(` left unclosed, if any.
-fn check_nesting(source: &Arc<Source>) -> Result<Option<usize>, Error> {
+/// Checks the nesting limit; returns the offsets of the `(` left unclosed, outermost first.
+fn check_nesting(source: &Arc<Source>) -> Result<Vec<usize>, Error> {
     let bytes = source.text().as_bytes();
     let mut open: Vec<usize> = Vec::new();
     let mut i = 0;
@@ -83,13 +83,14 @@ fn check_nesting(source: &Arc<Source>) -> Result<Option<usize>, Error> {
         }
         i += 1;
     }
-    Ok(open.last().copied())
+    Ok(open)
 }
 
 fn syntax_error(
     source: &Arc<Source>,
     err: pest::error::Error<Rule>,
-    unclosed: Option<usize>,
+    rule: Rule,
+    unclosed: &[usize],
 ) -> Error {
     let pos = match err.location {
         pest::error::InputLocation::Pos(p) => p,
@@ -106,7 +107,22 @@ fn syntax_error(
     };
     let text = source.text();
     let pos = skip_blank(text, pos);
-    if let (true, Some(open)) = (pos == text.len(), unclosed) {
+    if let (Rule::plan_file, Some(&open)) = (rule, unclosed.first()) {
+        if open < pos {
+            return Error::new(
+                ErrorKind::Syntax {
+                    expected: "`)`: this plan step is never closed".into(),
+                },
+                source.clone(),
+                Span::new(open, open + 1),
+                "the step opens here",
+            );
+        }
+    }
+    if let Some(error) = invalid_name(source, pos) {
+        return error;
+    }
+    if let (true, Some(&open)) = (pos == text.len(), unclosed.last()) {
         return Error::new(
             ErrorKind::Syntax {
                 expected: format!(
@@ -127,6 +143,33 @@ fn syntax_error(
         Span::new(pos, end),
         format!("found {found}"),
     )
+}
+
+/// The error for a character at `pos` that no PDDL name may contain (`a.b`, `bä`), if it is
+/// one: a non-ASCII character (but a byte order mark, which `token_at` names), or ASCII
+/// punctuation next to letters or digits.
+fn invalid_name(source: &Arc<Source>, pos: usize) -> Option<Error> {
+    let text = source.text();
+    let c = text[pos..].chars().next()?;
+    let delimiter = |c: char| c.is_whitespace() || c.is_control() || "();".contains(c);
+    let start = text[..pos].rfind(delimiter).map_or(0, |i| {
+        i + text[i..].chars().next().map_or(1, char::len_utf8)
+    });
+    let end = text[pos..].find(delimiter).map_or(text.len(), |i| pos + i);
+    let word = &text[start..end];
+    let allowed = c.is_ascii_alphanumeric() || c == '-' || c == '_';
+    let sigil = pos == start && (c == '?' || c == ':');
+    let near_name = word.chars().any(|c| c.is_ascii_alphanumeric());
+    let bom = c == '\u{feff}';
+    if allowed || sigil || bom || delimiter(c) || (c.is_ascii() && !near_name) {
+        return None;
+    }
+    Some(Error::new(
+        ErrorKind::InvalidName { name: word.into() },
+        source.clone(),
+        Span::new(pos, pos + c.len_utf8()),
+        format!("`{c}` is not allowed in a name"),
+    ))
 }
 
 /// The first offset from `pos` that is not white space or inside a comment.
@@ -152,13 +195,13 @@ fn token_at(text: &str, pos: usize) -> (String, usize) {
     match rest.chars().next() {
         None => ("the end of the file".to_string(), pos),
         Some(c @ ('(' | ')')) => (format!("`{c}`"), pos + 1),
+        Some(c @ '\u{feff}') => ("a byte order mark (U+FEFF)".into(), pos + c.len_utf8()),
         Some(c) if c.is_whitespace() => ("white space".to_string(), pos + c.len_utf8()),
         Some(_) => {
             let len = rest
                 .find(|c: char| c.is_whitespace() || c == '(' || c == ')' || c == ';')
                 .unwrap_or(rest.len());
-            let token: String = rest[..len].chars().take(40).collect();
-            (format!("`{}`", token.escape_debug()), pos + len)
+            (format!("`{}`", excerpt(&rest[..len])), pos + len)
         }
     }
 }
@@ -234,7 +277,7 @@ fn describe(rule: Rule) -> &'static str {
         Rule::term => "a variable or a name",
         Rule::condition => "a condition",
         Rule::effect => "an effect",
-        Rule::init_element => "an atom `(predicate arg ...)`",
+        Rule::init_element | Rule::init_not => "an atom `(predicate arg ...)`",
         Rule::domain_section | Rule::problem_section => "a section such as `(:action ...)`",
         Rule::sexpr | Rule::sexpr_atom => "an s-expression",
         Rule::WHITESPACE | Rule::COMMENT | Rule::name_char => "white space",
