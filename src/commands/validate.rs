@@ -20,7 +20,7 @@ pub fn run(args: ValidateArgs) -> Result<CommandOutcome, CliError> {
     let problem = files::load_problem(&domain, &args.problem)?;
     let source = files::read_source(&args.plan)?;
     let invalid = |headline: String, span: Span, label: String| {
-        println!("invalid plan: {headline}");
+        files::print(&format!("invalid plan: {headline}\n"))?;
         eprintln!(
             "error: {}:{}: {headline}",
             source.name(),
@@ -50,7 +50,10 @@ pub fn run(args: ValidateArgs) -> Result<CommandOutcome, CliError> {
     let result = validate(&domain, &problem, &steps);
     match result.failure {
         None => {
-            println!("valid plan: {} step(s) reach the goal", result.steps);
+            files::print(&format!(
+                "valid plan: {} step(s) reach the goal\n",
+                result.steps
+            ))?;
             Ok(CommandOutcome::Success)
         }
         Some(Failure::Precondition {
