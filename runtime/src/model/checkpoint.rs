@@ -12,10 +12,10 @@
 
 use std::collections::BTreeMap;
 
-use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use safetensors::tensor::{Dtype, SafeTensorError, SafeTensors, TensorView};
 use serde::{Deserialize, Serialize};
 
-use super::{ModelConfig, Policy};
+use super::{InputWidths, ModelConfig, ParamShape, Policy};
 use crate::graph::{ActionLayout, FeatureLayout, GraphConfig};
 use crate::nn::Matrix;
 
@@ -38,8 +38,8 @@ pub enum CheckpointError {
     Json(#[from] serde_json::Error),
     #[error("unknown checkpoint format `{found}` (this build reads `{FORMAT}`)")]
     Format { found: String },
-    #[error("invalid weights file: {0}")]
-    Weights(#[from] safetensors::SafeTensorError),
+    #[error("invalid weights file: {}", weights_problem(.0))]
+    Weights(#[from] SafeTensorError),
     #[error("the checkpoint was trained on domain `{found}`, not `{expected}`")]
     Domain { expected: String, found: String },
     #[error("the checkpoint was trained on {found:?} graphs, not {expected:?}")]
@@ -53,6 +53,136 @@ pub enum CheckpointError {
     Model(crate::nn::NnError),
     #[error("tensor `{name}`: {detail}")]
     Tensor { name: String, detail: String },
+}
+
+/// The two files of a checkpoint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CheckpointPart {
+    /// The safetensors file of the weights.
+    Weights,
+    /// The JSON description.
+    Description,
+}
+
+impl CheckpointError {
+    /// The file the error is about: a tensor's fault is the weights', the rest the
+    /// description's.
+    pub fn part(&self) -> CheckpointPart {
+        match self {
+            CheckpointError::Weights(_) | CheckpointError::Tensor { .. } => CheckpointPart::Weights,
+            CheckpointError::Json(_)
+            | CheckpointError::Format { .. }
+            | CheckpointError::Domain { .. }
+            | CheckpointError::Graph { .. }
+            | CheckpointError::Layout { .. }
+            | CheckpointError::Model(_) => CheckpointPart::Description,
+        }
+    }
+}
+
+/// What is wrong with a weights file, in words.
+fn weights_problem(e: &SafeTensorError) -> String {
+    use SafeTensorError as E;
+    match e {
+        E::HeaderTooSmall => "it is shorter than the 8 bytes that give its header's length".into(),
+        E::HeaderTooLarge => "its first 8 bytes give a header length beyond the 100 MB \
+                              safetensors allows (not a safetensors file?)"
+            .into(),
+        E::InvalidHeaderLength => "its header runs past the end of the file (truncated?)".into(),
+        E::InvalidHeader | E::InvalidHeaderStart | E::InvalidHeaderDeserialization => {
+            "its header is not the JSON table of tensors safetensors expects".into()
+        }
+        E::MetadataIncompleteBuffer => "its length does not match the tensors its header lists \
+                                        (truncated, or bytes added at the end)"
+            .into(),
+        E::TensorInvalidInfo | E::ValidationOverflow => {
+            "a tensor's byte range does not match its dtype and shape".into()
+        }
+        E::InvalidOffset(name) => {
+            format!("the data of tensor `{name}` does not start where the previous one ends")
+        }
+        E::TensorNotFound(name) => format!("it has no tensor `{name}`"),
+        E::InvalidTensorView(dtype, shape, len) => {
+            format!("{len} bytes do not make a {dtype:?} tensor of shape {shape:?}")
+        }
+        E::IoError(e) => e.to_string(),
+        E::JsonError(e) => e.to_string(),
+    }
+}
+
+/// The description in `json`, of a format this build reads.
+fn description(json: &str) -> Result<CheckpointMeta, CheckpointError> {
+    let meta: CheckpointMeta = serde_json::from_str(json)?;
+    if meta.format != FORMAT {
+        return Err(CheckpointError::Format { found: meta.format });
+    }
+    Ok(meta)
+}
+
+/// Every tensor of `shapes` is in `tensors` as `F32` of its shape, and no other tensor is.
+fn check_shapes(tensors: &SafeTensors, shapes: &[ParamShape]) -> Result<(), CheckpointError> {
+    for s in shapes {
+        let bad = |detail: String| CheckpointError::Tensor {
+            name: s.name.clone(),
+            detail,
+        };
+        let view = tensors
+            .tensor(&s.name)
+            .map_err(|_| bad("missing from the weights file".into()))?;
+        if view.dtype() != Dtype::F32 || view.shape() != [s.rows, s.cols] {
+            return Err(bad(format!(
+                "expected F32 {:?}, found {:?} {:?}",
+                [s.rows, s.cols],
+                view.dtype(),
+                view.shape()
+            )));
+        }
+    }
+    if let Some(extra) = tensors
+        .names()
+        .into_iter()
+        .find(|n| shapes.iter().all(|s| &s.name != *n))
+    {
+        return Err(CheckpointError::Tensor {
+            name: extra.clone(),
+            detail: "is not a parameter of this model".into(),
+        });
+    }
+    Ok(())
+}
+
+/// The values of the tensor of `shape` (checked by [`check_shapes`]), all finite.
+fn values(tensors: &SafeTensors, shape: &ParamShape) -> Result<Matrix, CheckpointError> {
+    let view = tensors.tensor(&shape.name)?;
+    let values: Vec<f32> = view
+        .data()
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .collect();
+    if values.iter().any(|v| !v.is_finite()) {
+        return Err(CheckpointError::Tensor {
+            name: shape.name.clone(),
+            detail: "holds a NaN or an infinity".into(),
+        });
+    }
+    Ok(Matrix::from_row_slice(shape.rows, shape.cols, &values))
+}
+
+/// A checkpoint read without a domain: its description, and its tensors' names and shapes.
+#[derive(Clone, Debug)]
+pub struct CheckpointSummary {
+    pub meta: CheckpointMeta,
+    pub tensors: Vec<ParamShape>,
+}
+
+impl CheckpointSummary {
+    /// Scalars over all tensors.
+    pub fn parameters(&self) -> u64 {
+        self.tensors
+            .iter()
+            .map(|s| s.rows as u64 * s.cols as u64)
+            .sum()
+    }
 }
 
 /// The layout's feature names per scope, as a checkpoint records them.
@@ -106,19 +236,47 @@ impl Checkpoint {
         Ok((weights, serde_json::to_string_pretty(&meta)?))
     }
 
+    /// A checkpoint checked without a domain: the description must be of this format and
+    /// describe a valid model, and the weights must hold exactly that model's tensors for the
+    /// feature widths the description lists, each `F32` of its shape and finite. The action
+    /// arity is not in the description: it is the number of `action.w_arg{k}` tensors.
+    pub fn inspect(weights: &[u8], json: &str) -> Result<CheckpointSummary, CheckpointError> {
+        let meta = description(json)?;
+        let tensors = SafeTensors::deserialize(weights)?;
+        let width = |scope: &str| meta.features.get(scope).map_or(0, Vec::len);
+        let widths = InputWidths {
+            node: width("node"),
+            edge: width("edge"),
+            global: width("global"),
+            action: width("action"),
+            arity: (0..)
+                .take_while(|k| tensors.tensor(&format!("action.w_arg{k}")).is_ok())
+                .count(),
+        };
+        let shapes = meta
+            .model
+            .parameter_shapes(widths)
+            .map_err(CheckpointError::Model)?;
+        check_shapes(&tensors, &shapes)?;
+        for s in &shapes {
+            values(&tensors, s)?;
+        }
+        Ok(CheckpointSummary {
+            meta,
+            tensors: shapes,
+        })
+    }
+
     /// The policy of a checkpoint, checked against the layout it is to read: the domain, the
     /// graph mode and every feature name must agree, and every parameter must be present
-    /// with its shape (and no other tensor).
+    /// with its shape (and no other tensor) before the policy is allocated.
     pub fn from_bytes(
         weights: &[u8],
         json: &str,
         layout: &FeatureLayout,
         actions: &ActionLayout,
     ) -> Result<Policy, CheckpointError> {
-        let meta: CheckpointMeta = serde_json::from_str(json)?;
-        if meta.format != FORMAT {
-            return Err(CheckpointError::Format { found: meta.format });
-        }
+        let meta = description(json)?;
         if meta.domain != layout.domain {
             return Err(CheckpointError::Domain {
                 expected: layout.domain.clone(),
@@ -153,50 +311,24 @@ impl Checkpoint {
                 });
             }
         }
+        let shapes = meta
+            .model
+            .parameter_shapes(InputWidths::of(layout, actions))
+            .map_err(CheckpointError::Model)?;
+        let tensors = SafeTensors::deserialize(weights)?;
+        check_shapes(&tensors, &shapes)?;
         let mut policy =
             Policy::new(meta.model, layout, actions).map_err(CheckpointError::Model)?;
-        let tensors = SafeTensors::deserialize(weights)?;
         let ids: Vec<_> = policy.params.ids().collect();
-        for id in ids {
-            let name = policy.params.name(id).to_string();
-            let bad = |detail: String| CheckpointError::Tensor {
-                name: name.clone(),
-                detail,
-            };
-            let view = tensors
-                .tensor(&name)
-                .map_err(|_| bad("missing from the weights file".into()))?;
-            let (rows, cols) = policy.params.value(id).shape();
-            if view.dtype() != Dtype::F32 || view.shape() != [rows, cols] {
-                return Err(bad(format!(
-                    "expected F32 {:?}, found {:?} {:?}",
-                    [rows, cols],
-                    view.dtype(),
-                    view.shape()
-                )));
-            }
-            let values: Vec<f32> = view
-                .data()
-                .chunks_exact(4)
-                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-                .collect();
-            if values.iter().any(|v| !v.is_finite()) {
-                return Err(bad("holds a NaN or an infinity".into()));
-            }
+        for (id, shape) in ids.into_iter().zip(&shapes) {
+            let value = values(&tensors, shape)?;
             policy
                 .params
-                .set(id, Matrix::from_row_slice(rows, cols, &values))
-                .map_err(|e| bad(e.to_string()))?;
-        }
-        if let Some(extra) = tensors
-            .names()
-            .into_iter()
-            .find(|n| policy.params.get(n).is_none())
-        {
-            return Err(CheckpointError::Tensor {
-                name: extra.clone(),
-                detail: "is not a parameter of this model".into(),
-            });
+                .set(id, value)
+                .map_err(|e| CheckpointError::Tensor {
+                    name: shape.name.clone(),
+                    detail: e.to_string(),
+                })?;
         }
         Ok(policy)
     }

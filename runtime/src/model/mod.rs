@@ -18,10 +18,13 @@ mod block;
 mod checkpoint;
 mod policy;
 
-pub use checkpoint::{Checkpoint, CheckpointError, CheckpointMeta};
+pub use checkpoint::{
+    Checkpoint, CheckpointError, CheckpointMeta, CheckpointPart, CheckpointSummary,
+};
 pub use policy::{Forward, Policy};
 
-use crate::nn::{NnError, ParamId, ParamStore, Tape, Var};
+use crate::graph::{ActionLayout, FeatureLayout};
+use crate::nn::{Init, NnError, ParamId, ParamStore, SplitMix64, Tape, Var};
 use std::sync::Arc;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -86,17 +89,49 @@ impl Default for ModelConfig {
     }
 }
 
-/// Largest latent width and stack depth a config may ask for.
-const MAX_HIDDEN: usize = 1 << 16;
-const MAX_DEPTH: usize = 64;
+/// What a policy reads: the node, edge, global and action feature widths, and the most
+/// arguments an action has.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct InputWidths {
+    pub node: usize,
+    pub edge: usize,
+    pub global: usize,
+    pub action: usize,
+    pub arity: usize,
+}
+
+impl InputWidths {
+    pub fn of(layout: &FeatureLayout, actions: &ActionLayout) -> InputWidths {
+        InputWidths {
+            node: layout.node_width,
+            edge: layout.edge_width,
+            global: layout.global_width,
+            action: actions.width,
+            arity: actions.max_arity,
+        }
+    }
+}
+
+/// A parameter's name and shape `(rows, cols)`, known before it is allocated.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ParamShape {
+    pub name: String,
+    pub rows: usize,
+    pub cols: usize,
+}
 
 impl ModelConfig {
+    /// Largest latent width a config may ask for.
+    pub const MAX_HIDDEN: usize = 1 << 16;
+    /// Most blocks, and most layers of an MLP, a config may ask for.
+    pub const MAX_DEPTH: usize = 64;
+
     /// Every size at least 1 and within bounds (a checkpoint's JSON is input too).
     pub fn validate(&self) -> Result<(), NnError> {
         for (name, value, max) in [
-            ("hidden", self.hidden, MAX_HIDDEN),
-            ("blocks", self.blocks, MAX_DEPTH),
-            ("mlp_layers", self.mlp_layers, MAX_DEPTH),
+            ("hidden", self.hidden, Self::MAX_HIDDEN),
+            ("blocks", self.blocks, Self::MAX_DEPTH),
+            ("mlp_layers", self.mlp_layers, Self::MAX_DEPTH),
         ] {
             if value == 0 || value > max {
                 return Err(NnError::Argument {
@@ -107,6 +142,45 @@ impl ModelConfig {
         }
         Ok(())
     }
+
+    /// The name and shape of every parameter of the policy this config makes for inputs of
+    /// `widths`, in the order of its [`ParamStore`], without allocating any of them.
+    pub fn parameter_shapes(&self, widths: InputWidths) -> Result<Vec<ParamShape>, NnError> {
+        self.validate()?;
+        let mut shapes = Vec::new();
+        policy::layers(
+            self,
+            widths,
+            &mut Builder {
+                sink: Sink::Shapes(&mut shapes),
+                seed: self.seed,
+                stream: 0,
+            },
+        );
+        Ok(shapes)
+    }
+
+    /// Bytes of the parameters of the policy this config makes for inputs of `widths`, as
+    /// [`ParamStore::bytes`] will count them once they are allocated.
+    pub fn parameter_bytes(&self, widths: InputWidths) -> Result<u64, NnError> {
+        let scalars: u64 = self
+            .parameter_shapes(widths)?
+            .iter()
+            .map(|s| s.rows as u64 * s.cols as u64)
+            .sum();
+        Ok(scalars * F32)
+    }
+}
+
+/// Bytes of one `f32`.
+const F32: u64 = std::mem::size_of::<f32>() as u64;
+
+/// Where a [`Builder`] puts the parameters it makes.
+enum Sink<'a> {
+    /// Initialized, into a policy's store.
+    Store(&'a mut ParamStore),
+    /// Only their names and shapes.
+    Shapes(&'a mut Vec<ParamShape>),
 }
 
 /// The first layer of an update over inputs that live on different items: one weight per
@@ -123,25 +197,38 @@ struct Dense {
 
 /// Adds parameters with consecutive initialization streams.
 struct Builder<'a> {
-    store: &'a mut ParamStore,
+    sink: Sink<'a>,
     seed: u64,
     stream: u64,
 }
 
 impl Builder<'_> {
+    fn param(
+        &mut self,
+        name: String,
+        rows: usize,
+        cols: usize,
+        init: impl FnOnce() -> crate::nn::Matrix,
+    ) -> ParamId {
+        match &mut self.sink {
+            Sink::Store(store) => store.add(name, init()).expect("parameter names are unique"),
+            Sink::Shapes(shapes) => {
+                shapes.push(ParamShape { name, rows, cols });
+                ParamId::nth(shapes.len() - 1)
+            }
+        }
+    }
+
     fn weight(&mut self, name: String, out: usize, inp: usize, fan_in: usize) -> ParamId {
-        use crate::nn::{Init, SplitMix64};
         self.stream += 1;
         let mut rng = SplitMix64::with_stream(self.seed, self.stream);
-        self.store
-            .add(name, Init::he_uniform(out, inp, fan_in, &mut rng))
-            .expect("parameter names are unique")
+        self.param(name, out, inp, || {
+            Init::he_uniform(out, inp, fan_in, &mut rng)
+        })
     }
 
     fn bias(&mut self, name: String, out: usize) -> ParamId {
-        self.store
-            .add(name, crate::nn::Init::bias(out))
-            .expect("parameter names are unique")
+        self.param(name, out, 1, || Init::bias(out))
     }
 
     fn split(&mut self, name: &str, parts: &[(&str, usize)], out: usize) -> Split {

@@ -1,7 +1,7 @@
 //! The whole network: embedding blocks, action scores and values.
 
 use super::block::{Block, Identities, Latents};
-use super::{Builder, Dense, ModelConfig, Split};
+use super::{Builder, Dense, InputWidths, ModelConfig, Sink, Split};
 use crate::graph::{ActionBatch, ActionLayout, Batch, FeatureLayout};
 use crate::nn::{NnError, ParamStore, Tape, Var};
 
@@ -11,8 +11,7 @@ pub struct Policy {
     blocks: Vec<Block>,
     action: (Split, Dense),
     value: Dense,
-    /// Widths the network reads: node, edge, global, action features; max action arity.
-    widths: (usize, usize, usize, usize, usize),
+    widths: InputWidths,
 }
 
 /// What one forward pass gives: per action (of the [`ActionBatch`]) its log-probability
@@ -22,6 +21,34 @@ pub struct Forward {
     pub values: Var,
 }
 
+/// The embedding blocks, the action head (first layer, further layers) and the value head of
+/// a policy for inputs of `widths`, their parameters made by `b`.
+pub(super) fn layers(
+    config: &ModelConfig,
+    widths: InputWidths,
+    b: &mut Builder,
+) -> (Vec<Block>, (Split, Dense), Dense) {
+    let h = config.hidden;
+    let mut latent = (widths.node, widths.edge, widths.global);
+    let mut blocks = Vec::new();
+    for i in 0..config.blocks {
+        blocks.push(Block::new(b, &format!("block{i}"), config, latent));
+        latent = (h, h, h);
+    }
+    let mut parts: Vec<(String, usize)> = vec![("features".into(), widths.action)];
+    parts.extend((0..widths.arity).map(|k| (format!("arg{k}"), latent.0)));
+    parts.push(("global".into(), latent.2));
+    let parts: Vec<(&str, usize)> = parts.iter().map(|(n, w)| (n.as_str(), *w)).collect();
+    let mut head = vec![h; config.mlp_layers];
+    head.push(1);
+    let action = (b.split("action", &parts, h), b.dense("action", &head));
+    let mut value_widths = vec![latent.2];
+    value_widths.extend(std::iter::repeat(h).take(config.mlp_layers));
+    value_widths.push(1);
+    let value = b.dense("value", &value_widths);
+    (blocks, action, value)
+}
+
 impl Policy {
     pub fn new(
         config: ModelConfig,
@@ -29,43 +56,24 @@ impl Policy {
         actions: &ActionLayout,
     ) -> Result<Policy, NnError> {
         config.validate()?;
+        let widths = InputWidths::of(layout, actions);
         let mut params = ParamStore::new();
-        let mut b = Builder {
-            store: &mut params,
-            seed: config.seed,
-            stream: 0,
-        };
-        let h = config.hidden;
-        let mut widths = layout.widths();
-        let mut blocks = Vec::new();
-        for i in 0..config.blocks {
-            blocks.push(Block::new(&mut b, &format!("block{i}"), &config, widths));
-            widths = (h, h, h);
-        }
-        let mut parts: Vec<(String, usize)> = vec![("features".into(), actions.width)];
-        parts.extend((0..actions.max_arity).map(|k| (format!("arg{k}"), widths.0)));
-        parts.push(("global".into(), widths.2));
-        let parts: Vec<(&str, usize)> = parts.iter().map(|(n, w)| (n.as_str(), *w)).collect();
-        let mut head = vec![h; config.mlp_layers];
-        head.push(1);
-        let action = (b.split("action", &parts, h), b.dense("action", &head));
-        let mut value_widths = vec![widths.2];
-        value_widths.extend(std::iter::repeat(h).take(config.mlp_layers));
-        value_widths.push(1);
-        let value = b.dense("value", &value_widths);
+        let (blocks, action, value) = layers(
+            &config,
+            widths,
+            &mut Builder {
+                sink: Sink::Store(&mut params),
+                seed: config.seed,
+                stream: 0,
+            },
+        );
         Ok(Policy {
             config,
             params,
             blocks,
             action,
             value,
-            widths: (
-                layout.node_width,
-                layout.edge_width,
-                layout.global_width,
-                actions.width,
-                actions.max_arity,
-            ),
+            widths,
         })
     }
 
@@ -77,7 +85,7 @@ impl Policy {
         batch: &Batch,
         actions: &ActionBatch,
     ) -> Result<Forward, NnError> {
-        let (wn, we, wg, wa, arity) = self.widths;
+        let w = self.widths;
         let found = (
             batch.node_x.nrows(),
             batch.edge_x.nrows(),
@@ -85,10 +93,11 @@ impl Policy {
             actions.x.nrows(),
             actions.args.len(),
         );
-        if found != self.widths {
+        let expected = (w.node, w.edge, w.global, w.action, w.arity);
+        if found != expected {
             return Err(NnError::Shape {
                 op: "policy input",
-                expected: format!("feature widths {:?}", (wn, we, wg, wa, arity)),
+                expected: format!("feature widths {expected:?}"),
                 found: format!("{found:?}"),
             });
         }

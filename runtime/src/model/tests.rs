@@ -395,3 +395,194 @@ fn checkpoints_with_bad_contents_are_refused() {
         "tensor `stray`: is not a parameter of this model"
     );
 }
+
+/// The layouts of the drone domains the shape tests run on: droneworld_simple with and
+/// without its sidecar and without goal features, and droneworld_scan (whose actions have
+/// other arities).
+fn layouts() -> Vec<(FeatureLayout, ActionLayout)> {
+    use crate::graph::fixtures::{SCAN, SCAN_SIDECAR};
+    let mut out = Vec::new();
+    for (pddl, sidecar) in [(SIMPLE, SIMPLE_SIDECAR), (SCAN, SCAN_SIDECAR)] {
+        let domain = load_domain(&Source::new("d.pddl", pddl)).unwrap();
+        let spatial = SpatialConfig::parse(&Source::new("d.toml", sidecar), &domain).unwrap();
+        let actions = ActionLayout::new(&domain);
+        for (spatial, goal_aware) in [(Some(spatial.clone()), true), (Some(spatial), false)] {
+            let config = GraphConfig {
+                mode: GraphMode::Sparse,
+                goal_aware,
+            };
+            out.push((
+                FeatureLayout::new(&domain, None, spatial, config),
+                actions.clone(),
+            ));
+        }
+        out.push((
+            FeatureLayout::new(&domain, None, None, GraphConfig::default()),
+            actions,
+        ));
+    }
+    out
+}
+
+#[test]
+fn parameter_shapes_and_bytes_are_the_policys() {
+    let configs = [
+        small(Activation::Relu),
+        small(Activation::Tanh),
+        ModelConfig {
+            node_messages: NodeMessages::Incoming,
+            global_aggregation: Aggregation::Sum,
+            ..small(Activation::Relu)
+        },
+        ModelConfig {
+            hidden: 3,
+            blocks: 1,
+            mlp_layers: 1,
+            ..small(Activation::Relu)
+        },
+        ModelConfig {
+            hidden: 5,
+            blocks: 3,
+            mlp_layers: 4,
+            ..small(Activation::Tanh)
+        },
+    ];
+    for (layout, actions) in layouts() {
+        let widths = InputWidths::of(&layout, &actions);
+        for config in configs {
+            let policy = Policy::new(config, &layout, &actions).unwrap();
+            let real: Vec<ParamShape> = policy
+                .params
+                .ids()
+                .map(|id| {
+                    let (rows, cols) = policy.params.value(id).shape();
+                    ParamShape {
+                        name: policy.params.name(id).to_string(),
+                        rows,
+                        cols,
+                    }
+                })
+                .collect();
+            assert_eq!(config.parameter_shapes(widths).unwrap(), real);
+            assert_eq!(
+                config.parameter_bytes(widths).unwrap(),
+                policy.params.bytes() as u64
+            );
+        }
+    }
+}
+
+#[test]
+fn the_largest_model_is_measured_without_being_built() {
+    let f = fixture(GraphConfig::default());
+    let widths = InputWidths::of(&f.layout, &f.actions);
+    let largest = ModelConfig {
+        hidden: ModelConfig::MAX_HIDDEN,
+        blocks: ModelConfig::MAX_DEPTH,
+        mlp_layers: ModelConfig::MAX_DEPTH,
+        ..ModelConfig::default()
+    };
+    let h = ModelConfig::MAX_HIDDEN as u64;
+    let square_layers = largest
+        .parameter_shapes(widths)
+        .unwrap()
+        .iter()
+        .filter(|s| (s.rows, s.cols) == (h as usize, h as usize))
+        .count() as u64;
+    assert!(square_layers > 64 * 63 * 3, "{square_layers}");
+    assert!(largest.parameter_bytes(widths).unwrap() > square_layers * h * h * 4);
+    let e = ModelConfig {
+        hidden: 0,
+        ..largest
+    }
+    .parameter_bytes(widths)
+    .unwrap_err();
+    assert!(e.to_string().contains("hidden must be between 1"), "{e}");
+}
+
+/// Without a domain a checkpoint's weights are still checked against its description, and
+/// each error says which of the two files it is about.
+#[test]
+fn a_checkpoint_is_checked_without_its_domain() {
+    let f = fixture(GraphConfig::default());
+    let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
+    let (weights, json) = Checkpoint::to_bytes(&policy, &f.layout, &f.actions).unwrap();
+    let summary = Checkpoint::inspect(&weights, &json).unwrap();
+    assert_eq!(summary.meta.model, policy.config);
+    assert_eq!(summary.tensors.len(), policy.params.len());
+    assert_eq!(summary.parameters(), policy.params.scalar_count() as u64);
+
+    let err = |weights: &[u8], json: &str| {
+        let e = Checkpoint::inspect(weights, json).unwrap_err();
+        (e.part(), e.to_string())
+    };
+    use CheckpointPart::{Description, Weights};
+    let truncated = err(&weights[..weights.len() / 2], &json);
+    assert_eq!(
+        truncated,
+        (
+            Weights,
+            "invalid weights file: its length does not match the tensors its header lists \
+             (truncated, or bytes added at the end)"
+                .to_string()
+        )
+    );
+    assert_eq!(
+        err(&[], &json).1,
+        "invalid weights file: it is shorter than the 8 bytes that give its header's length"
+    );
+    assert!(err(b"not a safetensors file", &json)
+        .1
+        .contains("header length beyond the 100 MB"));
+    assert!(err(&weights[..20], &json)
+        .1
+        .contains("its header runs past the end of the file"));
+
+    let wider = json.replace("\"hidden\": 6", "\"hidden\": 65536");
+    assert_eq!(
+        err(&weights, &wider),
+        (
+            Weights,
+            "tensor `block0.edge.w_edge`: expected F32 [65536, 6], found F32 [6, 6]".to_string()
+        )
+    );
+    let mut names: serde_json::Value = serde_json::from_str(&json).unwrap();
+    names["features"]["edge"].as_array_mut().unwrap().pop();
+    assert_eq!(
+        err(&weights, &names.to_string()),
+        (
+            Weights,
+            "tensor `block0.edge.w_edge`: expected F32 [6, 5], found F32 [6, 6]".to_string()
+        )
+    );
+    let (part, message) = err(&weights, &json[..json.len() / 2]);
+    assert_eq!(part, Description);
+    assert!(
+        message.starts_with("invalid checkpoint description: EOF"),
+        "{message}"
+    );
+    let zero = json.replace("\"blocks\": 2", "\"blocks\": 0");
+    assert_eq!(err(&weights, &zero).0, Description);
+
+    let mut extra = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
+    extra
+        .params
+        .add("action.w_arg4", crate::nn::Matrix::zeros(6, 6))
+        .unwrap();
+    let (more, _) = Checkpoint::to_bytes(&extra, &f.layout, &f.actions).unwrap();
+    assert_eq!(
+        err(&more, &json),
+        (
+            Weights,
+            "tensor `action.w_arg4`: is not a parameter of this model".to_string()
+        )
+    );
+    let mut poisoned = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
+    let id = poisoned.params.get("block1.node.b_0").unwrap();
+    poisoned.params.value_mut(id)[2] = f32::INFINITY;
+    let (bad, _) = Checkpoint::to_bytes(&poisoned, &f.layout, &f.actions).unwrap();
+    assert_eq!(
+        err(&bad, &json).1,
+        "tensor `block1.node.b_0`: holds a NaN or an infinity"
+    );
+}

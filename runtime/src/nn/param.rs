@@ -18,6 +18,11 @@ impl ParamId {
     pub fn index(self) -> usize {
         self.0 as usize
     }
+
+    /// The id [`ParamStore::add`] gives the parameter at `index`.
+    pub(crate) fn nth(index: usize) -> ParamId {
+        ParamId(index as u32)
+    }
 }
 
 /// Every trainable matrix, each under a unique name.
