@@ -19,8 +19,11 @@ pub enum CliError {
     Graph(#[from] gasp_runtime::graph::GraphError),
     #[error(transparent)]
     Nn(#[from] gasp_runtime::nn::NnError),
-    #[error(transparent)]
-    Checkpoint(#[from] gasp_runtime::model::CheckpointError),
+    #[error("{}: {source}", path.display())]
+    Checkpoint {
+        path: PathBuf,
+        source: gasp_runtime::model::CheckpointError,
+    },
     #[error("{0}")]
     Usage(String),
 }

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use gasp_compiler::Domain;
 use gasp_runtime::graph::{ActionLayout, FeatureLayout, GraphConfig};
-use gasp_runtime::model::{Checkpoint, CheckpointMeta, Policy};
+use gasp_runtime::model::{Checkpoint, CheckpointError, CheckpointMeta, CheckpointPart, Policy};
 use serde_json::json;
 
 use super::CommandOutcome;
@@ -34,6 +34,18 @@ pub fn checkpoint_paths(path: &Path) -> (PathBuf, PathBuf) {
     (with(".safetensors"), with(".json"))
 }
 
+/// `e`, about the file of the checkpoint named by `path` that it is about.
+fn checkpoint_error(path: &Path, e: CheckpointError) -> CliError {
+    let (weights, description) = checkpoint_paths(path);
+    CliError::Checkpoint {
+        path: match e.part() {
+            CheckpointPart::Weights => weights,
+            CheckpointPart::Description => description,
+        },
+        source: e,
+    }
+}
+
 pub fn graph_config(args: &GraphArgs) -> GraphConfig {
     GraphConfig {
         mode: args.mode.mode(),
@@ -59,7 +71,8 @@ pub fn save(
     layout: &FeatureLayout,
     actions: &ActionLayout,
 ) -> Result<(), CliError> {
-    let (weights, json) = Checkpoint::to_bytes(policy, layout, actions)?;
+    let (weights, json) =
+        Checkpoint::to_bytes(policy, layout, actions).map_err(|e| checkpoint_error(path, e))?;
     let (wpath, jpath) = checkpoint_paths(path);
     files::write_atomic(&wpath, &weights)?;
     files::write_atomic(&jpath, json.as_bytes())
@@ -76,14 +89,19 @@ fn read(path: &Path) -> Result<(Vec<u8>, String), CliError> {
     Ok((weights, json))
 }
 
-/// The policy of the checkpoint at `path`, checked against the domain file `domain`.
-pub fn load(path: &Path, domain: &Path) -> Result<(Policy, FeatureLayout, ActionLayout), CliError> {
-    let (weights, json) = read(path)?;
-    let meta: CheckpointMeta = serde_json::from_str(&json)
-        .map_err(|e| CliError::Checkpoint(gasp_runtime::model::CheckpointError::Json(e)))?;
+/// The policy of the checkpoint at `path`, read as `weights` and `json`, checked against the
+/// domain file `domain`.
+fn policy(
+    path: &Path,
+    weights: &[u8],
+    json: &str,
+    domain: &Path,
+) -> Result<(Policy, FeatureLayout, ActionLayout), CliError> {
+    let meta: CheckpointMeta =
+        serde_json::from_str(json).map_err(|e| checkpoint_error(path, e.into()))?;
     let (_, layout, actions) = layouts(domain, meta.graph)?;
-    let policy = Checkpoint::from_bytes(&weights, &json, &layout, &actions)
-        .map_err(|e| CliError::Usage(format!("{}: {e}", checkpoint_paths(path).1.display())))?;
+    let policy = Checkpoint::from_bytes(weights, json, &layout, &actions)
+        .map_err(|e| checkpoint_error(path, e))?;
     Ok((policy, layout, actions))
 }
 
@@ -103,22 +121,22 @@ fn init(args: ModelInitArgs) -> Result<CommandOutcome, CliError> {
 
 fn info(args: ModelInfoArgs) -> Result<CommandOutcome, CliError> {
     let (weights, json) = read(&args.checkpoint)?;
-    let meta: CheckpointMeta = serde_json::from_str(&json)
-        .map_err(|e| CliError::Checkpoint(gasp_runtime::model::CheckpointError::Json(e)))?;
+    let summary =
+        Checkpoint::inspect(&weights, &json).map_err(|e| checkpoint_error(&args.checkpoint, e))?;
+    let meta = &summary.meta;
     let mut out = json!({
         "format": meta.format,
         "domain": meta.domain,
         "model": meta.model,
         "graph": meta.graph,
         "widths": meta.features.iter().map(|(k, v)| (k.clone(), v.len())).collect::<std::collections::BTreeMap<_, _>>(),
+        "parameters": summary.parameters(),
+        "tensors": summary.tensors.len(),
+        "weights_bytes": weights.len(),
     });
     if let Some(domain) = &args.domain {
-        let (policy, _, _) = load(&args.checkpoint, domain)?;
+        policy(&args.checkpoint, &weights, &json, domain)?;
         out["fits_domain"] = json!(domain.display().to_string());
-        out["parameters"] = json!(policy.params.scalar_count());
-        out["tensors"] = json!(policy.params.len());
-    } else {
-        out["weights_bytes"] = json!(weights.len());
     }
     println!("{out}");
     Ok(CommandOutcome::Success)

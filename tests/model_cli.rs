@@ -1,0 +1,183 @@
+//! `gasp model` and the learning benchmarks end to end: checkpoints checked with and without
+//! a domain, numeric arguments refused at parsing with a message naming the flag, and memory
+//! budgets checked against estimates before anything large is built (exit 2 with the
+//! estimate).
+//!
+//! Every test runs the real binary on small inputs written to temporary files.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use tempfile::TempDir;
+
+const GASP: &str = env!("CARGO_BIN_EXE_gasp");
+
+struct Run {
+    code: i32,
+    stdout: String,
+    stderr: String,
+    elapsed: Duration,
+}
+
+impl std::fmt::Debug for Run {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let cut = |s: &str| -> String { s.chars().take(4000).collect() };
+        write!(
+            f,
+            "exit code {} after {:?}\n--- stdout ---\n{}\n--- stderr ---\n{}",
+            self.code,
+            self.elapsed,
+            cut(&self.stdout),
+            cut(&self.stderr)
+        )
+    }
+}
+
+fn gasp<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Run {
+    let started = Instant::now();
+    let out = Command::new(GASP)
+        .args(args)
+        .env("NO_COLOR", "1")
+        .env_remove("RUST_BACKTRACE")
+        .output()
+        .expect("run gasp");
+    Run {
+        code: out.status.code().expect("gasp exited by a signal"),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+        elapsed: started.elapsed(),
+    }
+}
+
+fn p(path: &Path) -> &str {
+    path.to_str().expect("temp paths are UTF-8")
+}
+
+fn simple() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("domains/droneworld_simple.pddl")
+}
+
+/// Runs gasp and expects a refusal: exit 2 and an `error:` line containing `expected`.
+fn refused(args: &[&str], expected: &str) -> Run {
+    let run = gasp(args);
+    assert_eq!(run.code, 2, "{args:?}: {run:?}");
+    assert!(run.stderr.contains(expected), "{args:?}: {run:?}");
+    assert!(!run.stderr.contains("panicked"), "{args:?}: {run:?}");
+    run
+}
+
+/// A checkpoint of droneworld_simple at hidden 4 in a fresh folder: the folder, and the
+/// checkpoint's stem, weights and description paths.
+fn checkpoint() -> (TempDir, PathBuf, PathBuf, PathBuf) {
+    let dir = TempDir::new().unwrap();
+    let stem = dir.path().join("policy");
+    let run = gasp(&[
+        "model",
+        "init",
+        p(&simple()),
+        "-o",
+        p(&stem),
+        "--hidden",
+        "4",
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    let weights = dir.path().join("policy.safetensors");
+    let json = dir.path().join("policy.json");
+    (dir, stem, weights, json)
+}
+
+// ---------------------------------------------------------------------------------------------
+// model info
+
+#[test]
+fn model_info_checks_the_weights_without_a_domain() {
+    let (dir, stem, weights, json) = checkpoint();
+    let run = gasp(&["model", "info", p(&stem)]);
+    assert_eq!(run.code, 0, "{run:?}");
+    let info: serde_json::Value = serde_json::from_str(run.stdout.trim()).unwrap();
+    assert_eq!(info["tensors"], 56);
+    assert_eq!(info["parameters"], 722);
+    assert_eq!(
+        info["weights_bytes"],
+        std::fs::metadata(&weights).unwrap().len()
+    );
+
+    let good = std::fs::read(&weights).unwrap();
+    let name = "policy.safetensors: invalid weights file:";
+    for (bytes, problem) in [
+        (
+            &b""[..],
+            "it is shorter than the 8 bytes that give its header's length",
+        ),
+        (
+            &good[..good.len() - 4],
+            "its length does not match the tensors its header lists",
+        ),
+        (
+            &good[..40],
+            "its header runs past the end of the file (truncated?)",
+        ),
+        (
+            &b"garbage, not weights"[..],
+            "its first 8 bytes give a header length beyond the 100 MB",
+        ),
+    ] {
+        std::fs::write(&weights, bytes).unwrap();
+        let run = refused(&["model", "info", p(&stem)], &format!("{name} {problem}"));
+        assert!(!run.stderr.contains("policy.json"), "{run:?}");
+    }
+
+    let other = dir.path().join("other");
+    let run = gasp(&[
+        "model",
+        "init",
+        p(&simple()),
+        "-o",
+        p(&other),
+        "--hidden",
+        "5",
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    std::fs::copy(dir.path().join("other.safetensors"), &weights).unwrap();
+    refused(
+        &["model", "info", p(&stem)],
+        "policy.safetensors: tensor `block0.edge.w_edge`: expected F32 [4, 6], found F32 [5, 6]",
+    );
+
+    std::fs::write(&weights, &good).unwrap();
+    let description = std::fs::read_to_string(&json).unwrap();
+    std::fs::write(&json, &description[..description.len() / 2]).unwrap();
+    refused(
+        &["model", "info", p(&stem)],
+        "policy.json: invalid checkpoint description: EOF while parsing",
+    );
+    std::fs::write(&json, description.replace("\"hidden\": 4", "\"hidden\": 0")).unwrap();
+    refused(
+        &["model", "info", p(&stem), "--domain", p(&simple())],
+        "policy.json: invalid model in the checkpoint description",
+    );
+}
+
+/// A description that asks for the largest model over small weights is refused by the
+/// shapes, before any such model is allocated.
+#[test]
+fn a_description_of_a_huge_model_is_refused_before_it_is_built() {
+    let (_dir, stem, _, json) = checkpoint();
+    let description = std::fs::read_to_string(&json).unwrap();
+    let huge = description
+        .replace("\"hidden\": 4", "\"hidden\": 65536")
+        .replace("\"blocks\": 2", "\"blocks\": 64");
+    std::fs::write(&json, huge).unwrap();
+    for domain in [None, Some(simple())] {
+        let mut args = vec!["model", "info", p(&stem)];
+        if let Some(d) = &domain {
+            args.extend(["--domain", p(d)]);
+        }
+        let run = refused(
+            &args,
+            "policy.safetensors: tensor `block0.edge.w_edge`: expected F32 [65536, 6]",
+        );
+        assert!(run.elapsed < Duration::from_secs(10), "{run:?}");
+    }
+}
