@@ -54,6 +54,16 @@ pub enum GraphError {
     WrongDomain { layout: String, domain: String },
 }
 
+/// The edge count of a full-mode graph of `objects` objects (every ordered pair, self-pairs
+/// included), refused beyond 32-bit edge ids.
+pub(super) fn full_edges(objects: usize) -> Result<usize, GraphError> {
+    let edges = (objects as u128) * (objects as u128);
+    if edges > MAX_EDGES as u128 {
+        return Err(GraphError::TooLarge { objects, edges });
+    }
+    Ok(edges as usize)
+}
+
 impl ProblemGraph {
     pub fn new(
         layout: &FeatureLayout,
@@ -81,10 +91,9 @@ impl ProblemGraph {
             global_x: vec![0.0; layout.global_width],
         };
         if layout.config.mode == GraphMode::Full {
-            let edges = (n as u128) * (n as u128);
-            if edges > MAX_EDGES as u128 {
-                return Err(GraphError::TooLarge { objects: n, edges });
-            }
+            let edges = full_edges(n)?;
+            base.src.reserve_exact(edges);
+            base.dst.reserve_exact(edges);
             for a in 0..n as u32 {
                 for b in 0..n as u32 {
                     base.src.push(a);
@@ -162,15 +171,30 @@ impl ProblemGraph {
         layout: &FeatureLayout,
         atoms: impl IntoIterator<Item = &'a GroundAtom>,
     ) -> Graph {
-        let mut g = self.base.clone();
+        let atoms: Vec<&GroundAtom> = atoms
+            .into_iter()
+            .filter(|a| !self.static_predicates[a.predicate])
+            .collect();
+        let added = match layout.config.mode {
+            GraphMode::Full => 0,
+            GraphMode::Sparse => atoms
+                .iter()
+                .map(|a| layout.edge_columns[a.predicate][0].len())
+                .sum(),
+        };
+        let mut g = Graph {
+            nodes: self.base.nodes,
+            node_x: self.base.node_x.clone(),
+            src: with_room(&self.base.src, added),
+            dst: with_room(&self.base.dst, added),
+            edge_x: with_room(&self.base.edge_x, added * layout.edge_width),
+            global_x: self.base.global_x.clone(),
+        };
         let mut dynamic_pairs: HashMap<(u32, u32), u32> = HashMap::new();
         let mut targets_done: Vec<ObjectId> = Vec::new();
         let mut target_cells: Vec<(ObjectId, ObjectId)> = Vec::new();
         let targets = layout.spatial.as_ref().and_then(|s| s.targets.as_ref());
         for atom in atoms {
-            if self.static_predicates[atom.predicate] {
-                continue;
-            }
             set(layout, &mut g, &self.pairs, &mut dynamic_pairs, atom, 0);
             if let Some(t) = targets {
                 if atom.predicate == t.predicate {
@@ -217,6 +241,14 @@ impl ProblemGraph {
         }
         g
     }
+}
+
+/// A copy of `v` with room for `extra` more items, so that adding them does not double its
+/// allocation.
+fn with_room<T: Copy>(v: &[T], extra: usize) -> Vec<T> {
+    let mut out = Vec::with_capacity(v.len() + extra);
+    out.extend_from_slice(v);
+    out
 }
 
 /// Sets the feature of `atom` in `channel` of `graph`. In sparse mode an edge is looked up in

@@ -7,11 +7,13 @@
 pub mod batch;
 pub mod encode;
 pub mod layout;
+pub mod size;
 pub mod spatial;
 
 pub use batch::{ActionBatch, ActionLayout, ActionRef, Batch};
 pub use encode::{Graph, GraphError, ProblemGraph};
 pub use layout::{FeatureLayout, GraphConfig, GraphMode};
+pub use size::BatchSize;
 pub use spatial::{Grid, GridError, SpatialConfig};
 
 #[cfg(test)]

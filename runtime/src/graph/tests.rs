@@ -447,3 +447,47 @@ fn a_full_graph_beyond_32_bit_edge_ids_is_refused() {
         }
     );
 }
+
+/// Bytes a graph's vectors hold, by their capacities.
+fn allocated(g: &Graph) -> u64 {
+    4 * (g.node_x.capacity()
+        + g.src.capacity()
+        + g.dst.capacity()
+        + g.edge_x.capacity()
+        + g.global_x.capacity()) as u64
+}
+
+/// The size of a full graph is known from its objects alone, and the bytes of a graph from
+/// its size: in full mode and in sparse mode (where the 3x2 grid relates each ordered pair by
+/// one atom at most, so its edges are its binary atoms: 10 adjacency facts, the drone's
+/// position and its goal), with and without goal features.
+#[test]
+fn graph_sizes_and_bytes_are_known_before_building() {
+    let (d, p) = load(SIMPLE, SIMPLE_3X2);
+    for goal_aware in [true, false] {
+        for mode in [GraphMode::Full, GraphMode::Sparse] {
+            let l = layout(&d, Some(SIMPLE_SIDECAR), GraphConfig { mode, goal_aware });
+            let g = initial(&l, &d, &p);
+            let size = match mode {
+                GraphMode::Full => BatchSize::full(p.objects.len(), 0).unwrap(),
+                GraphMode::Sparse => BatchSize {
+                    graphs: 1,
+                    nodes: p.objects.len(),
+                    edges: 11 + usize::from(goal_aware),
+                    actions: 0,
+                },
+            };
+            assert_eq!((size.nodes, size.edges), (g.nodes, g.edges()), "{mode:?}");
+            assert_eq!(size.graph_bytes(&l), allocated(&g), "{mode:?}");
+            assert_eq!(size.times(3).graph_bytes(&l), 3 * allocated(&g), "{mode:?}");
+        }
+    }
+    assert_eq!(
+        BatchSize::full(65_537, 0).unwrap_err(),
+        GraphError::TooLarge {
+            objects: 65_537,
+            edges: 65_537u128 * 65_537
+        }
+    );
+    assert_eq!(BatchSize::full(65_535, 0).unwrap().edges, 65_535 * 65_535);
+}

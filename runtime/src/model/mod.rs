@@ -23,7 +23,7 @@ pub use checkpoint::{
 };
 pub use policy::{Forward, Policy};
 
-use crate::graph::{ActionLayout, FeatureLayout};
+use crate::graph::{ActionLayout, BatchSize, FeatureLayout};
 use crate::nn::{Init, NnError, ParamId, ParamStore, SplitMix64, Tape, Var};
 use std::sync::Arc;
 
@@ -169,6 +169,36 @@ impl ModelConfig {
             .map(|s| s.rows as u64 * s.cols as u64)
             .sum();
         Ok(scalars * F32)
+    }
+
+    /// Bytes of the values a forward pass of the policy for inputs of `widths` records on its
+    /// tape over a batch of `size`, as [`Tape::bytes`] counts them, every action taken to
+    /// have `widths.arity` arguments. A backward pass adds a gradient per recorded value (at
+    /// most as many bytes again) and the parameters' gradients.
+    pub fn forward_bytes(&self, widths: InputWidths, size: BatchSize) -> u64 {
+        let u = |x: usize| x as u128;
+        let (h, l) = (u(self.hidden), u(self.mlp_layers));
+        let t = match self.activation {
+            Activation::Relu => 1,
+            Activation::Tanh => 2,
+        };
+        let m = match self.node_messages {
+            NodeMessages::Incoming => 1,
+            NodeMessages::Both => 2,
+        };
+        let (n, e, g, a) = (
+            u(size.nodes),
+            u(size.edges),
+            u(size.graphs),
+            u(size.actions),
+        );
+        let inputs = u(widths.node) * n + u(widths.edge) * e + u(widths.global) * g;
+        let block = h * (e * (1 + l * t) + n * (3 + 2 * m + l * t) + g * (7 + l * t));
+        let action =
+            u(widths.action) * a + h * a * (3 * u(widths.arity) + 1 + l * t) + h * g + 2 * a;
+        let value = l * t * h * g + g;
+        let words = inputs + u(self.blocks) * block + action + value;
+        u64::try_from(words * u128::from(F32)).unwrap_or(u64::MAX)
     }
 }
 

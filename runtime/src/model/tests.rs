@@ -2,7 +2,7 @@ use gasp_compiler::{load_domain, load_problem, Domain, Problem, Source};
 
 use super::*;
 use crate::graph::{
-    ActionBatch, ActionLayout, ActionRef, Batch, FeatureLayout, GraphConfig, GraphMode,
+    ActionBatch, ActionLayout, ActionRef, Batch, BatchSize, FeatureLayout, GraphConfig, GraphMode,
     ProblemGraph, SpatialConfig,
 };
 use crate::nn::Tape;
@@ -585,4 +585,81 @@ fn a_checkpoint_is_checked_without_its_domain() {
         err(&bad, &json).1,
         "tensor `block1.node.b_0`: holds a NaN or an infinity"
     );
+}
+
+/// The size of a chunk's batch, as the estimates read it.
+fn size_of(chunk: &Chunk) -> BatchSize {
+    BatchSize {
+        graphs: chunk.batch.graphs,
+        nodes: chunk.batch.nodes,
+        edges: chunk.batch.edges,
+        actions: chunk.actions.actions,
+    }
+}
+
+/// The estimates are exact on droneworld_simple, whose actions all have the largest arity:
+/// the bytes of a batch and its actions, and of a forward pass's tape, sparse and full, for
+/// every activation, kind of node message and aggregation, and several depths.
+#[test]
+fn batch_and_forward_bytes_are_the_allocated_ones() {
+    let configs = [
+        small(Activation::Relu),
+        small(Activation::Tanh),
+        ModelConfig {
+            node_messages: NodeMessages::Incoming,
+            global_aggregation: Aggregation::Sum,
+            ..small(Activation::Tanh)
+        },
+        ModelConfig {
+            hidden: 3,
+            blocks: 1,
+            mlp_layers: 1,
+            ..small(Activation::Relu)
+        },
+        ModelConfig {
+            hidden: 5,
+            blocks: 3,
+            mlp_layers: 4,
+            node_messages: NodeMessages::Incoming,
+            ..small(Activation::Relu)
+        },
+    ];
+    for mode in [GraphMode::Sparse, GraphMode::Full] {
+        let f = fixture(GraphConfig {
+            mode,
+            goal_aware: true,
+        });
+        let widths = InputWidths::of(&f.layout, &f.actions);
+        let s = states(&f, 3);
+        let chunk = chunks(&f, &s, 3).remove(0);
+        let (b, a) = (&chunk.batch, &chunk.actions);
+        let words = b.node_x.len()
+            + b.edge_x.len()
+            + b.global_x.len()
+            + b.src.len()
+            + b.dst.len()
+            + b.node_graph.len()
+            + b.edge_graph.len()
+            + b.node_offsets.capacity()
+            + a.state.len()
+            + a.x.len()
+            + a.args.iter().map(|(k, n)| k.len() + n.len()).sum::<usize>();
+        let size = size_of(&chunk);
+        assert_eq!(size.graphs, 3);
+        assert_eq!(
+            size.batch_bytes(&f.layout, &f.actions),
+            4 * words as u64,
+            "{mode:?}"
+        );
+        for config in configs {
+            let policy = Policy::new(config, &f.layout, &f.actions).unwrap();
+            let mut tape = Tape::new(&policy.params);
+            policy.forward(&mut tape, b, a).unwrap();
+            assert_eq!(
+                config.forward_bytes(widths, size),
+                tape.bytes() as u64,
+                "{mode:?} {config:?}"
+            );
+        }
+    }
 }
