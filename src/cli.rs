@@ -3,6 +3,32 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use gasp_runtime::model::ModelConfig;
+
+/// Bytes in a GiB.
+pub const GIB: u64 = 1 << 30;
+
+/// A memory budget in GiB, as bytes: a positive number, or `inf` for no limit.
+fn gib(s: &str) -> Result<u64, String> {
+    match s.parse::<f64>() {
+        Ok(gb) if gb == f64::INFINITY => Ok(u64::MAX),
+        Ok(gb) if gb.is_finite() && gb > 0.0 => Ok((gb * GIB as f64) as u64),
+        _ => Err("must be a positive number of GiB, or inf for no limit".into()),
+    }
+}
+
+/// A whole number from `MIN` to `MAX`.
+fn whole<const MIN: usize, const MAX: usize>(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if (MIN..=MAX).contains(&n) => Ok(n),
+        _ if MAX == usize::MAX => Err(format!("must be a whole number of at least {MIN}")),
+        _ => Err(format!("must be a whole number from {MIN} to {MAX}")),
+    }
+}
+
+const HIDDEN: usize = ModelConfig::MAX_HIDDEN;
+const DEPTH: usize = ModelConfig::MAX_DEPTH;
+const ANY: usize = usize::MAX;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -259,13 +285,28 @@ impl GraphModeArg {
 #[derive(Args, Debug, Clone)]
 pub struct ModelArgs {
     /// Width of every latent (the paper: 512).
-    #[arg(long, default_value_t = 512)]
+    #[arg(
+        long,
+        default_value_t = 512,
+        value_parser = whole::<1, HIDDEN>,
+        allow_negative_numbers = true
+    )]
     pub hidden: usize,
     /// GN blocks (the paper: 2).
-    #[arg(long, default_value_t = 2)]
+    #[arg(
+        long,
+        default_value_t = 2,
+        value_parser = whole::<1, DEPTH>,
+        allow_negative_numbers = true
+    )]
     pub blocks: usize,
     /// Layers of every MLP.
-    #[arg(long, default_value_t = 2)]
+    #[arg(
+        long,
+        default_value_t = 2,
+        value_parser = whole::<1, DEPTH>,
+        allow_negative_numbers = true
+    )]
     pub mlp_layers: usize,
     /// Seed of the initial weights.
     #[arg(long, default_value_t = 0)]
@@ -289,47 +330,101 @@ pub struct BenchMemoryArgs {
     #[arg(long, value_enum, default_value = "sparse")]
     pub mode: GraphModeArg,
     /// Grid width (and height) of the generated problems.
-    #[arg(long, default_value_t = 10)]
+    #[arg(
+        long,
+        default_value_t = 10,
+        value_parser = whole::<2, ANY>,
+        allow_negative_numbers = true
+    )]
     pub width: usize,
     /// States in the batch (one generated problem each, seeds seed.., initial states).
-    #[arg(long, default_value_t = 200)]
+    #[arg(
+        long,
+        default_value_t = 200,
+        value_parser = whole::<1, ANY>,
+        allow_negative_numbers = true
+    )]
     pub batch: usize,
     #[command(flatten)]
     pub model: ModelArgs,
     /// Edge budget of a chunk: the batch is cut into chunks of consecutive states with at
     /// most this many edges in all (a larger state is a chunk of its own).
-    #[arg(long, default_value_t = 16384)]
+    #[arg(
+        long,
+        default_value_t = 16384,
+        value_parser = whole::<1, ANY>,
+        allow_negative_numbers = true
+    )]
     pub chunk_edges: usize,
     /// Worker threads (0: one per core). The result does not depend on it.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Refuse to run a configuration whose estimated peak exceeds this many GiB.
-    #[arg(long, default_value_t = 20.0)]
-    pub max_gb: f64,
+    /// Refuse to run a configuration whose estimated peak exceeds this many GiB (inf: no
+    /// limit).
+    #[arg(
+        long = "max-gb",
+        value_name = "GIB",
+        default_value = "20",
+        value_parser = gib,
+        allow_hyphen_values = true
+    )]
+    pub max_bytes: u64,
 }
 
 #[derive(Args, Debug)]
 pub struct BenchForwardArgs {
     #[arg(long, value_enum, default_value = "sparse")]
     pub mode: GraphModeArg,
-    #[arg(long, default_value_t = 100)]
+    #[arg(
+        long,
+        default_value_t = 100,
+        value_parser = whole::<2, ANY>,
+        allow_negative_numbers = true
+    )]
     pub width: usize,
-    #[arg(long, default_value_t = 64)]
+    #[arg(
+        long,
+        default_value_t = 64,
+        value_parser = whole::<1, HIDDEN>,
+        allow_negative_numbers = true
+    )]
     pub hidden: usize,
-    #[arg(long, default_value_t = 2)]
+    #[arg(
+        long,
+        default_value_t = 2,
+        value_parser = whole::<1, DEPTH>,
+        allow_negative_numbers = true
+    )]
     pub blocks: usize,
-    #[arg(long, default_value_t = 2)]
+    #[arg(
+        long,
+        default_value_t = 2,
+        value_parser = whole::<1, DEPTH>,
+        allow_negative_numbers = true
+    )]
     pub mlp_layers: usize,
     /// Timed repetitions (the median is printed).
-    #[arg(long, default_value_t = 20)]
+    #[arg(
+        long,
+        default_value_t = 20,
+        value_parser = whole::<1, ANY>,
+        allow_negative_numbers = true
+    )]
     pub repeats: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Refuse to run a configuration whose estimated peak exceeds this many GiB.
-    #[arg(long, default_value_t = 20.0)]
-    pub max_gb: f64,
+    /// Refuse to run a configuration whose estimated peak exceeds this many GiB (inf: no
+    /// limit).
+    #[arg(
+        long = "max-gb",
+        value_name = "GIB",
+        default_value = "20",
+        value_parser = gib,
+        allow_hyphen_values = true
+    )]
+    pub max_bytes: u64,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]

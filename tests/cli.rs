@@ -2191,7 +2191,12 @@ fn bench_memory_refuses_what_would_not_fit_and_bad_sizes() {
     assert!(json["estimated_gb"].as_f64().unwrap() > 0.000001);
     let run = gasp(&["bench", "memory", "--batch", "0"]);
     assert_eq!(run.code, 2, "{run:?}");
-    assert!(run.stderr.contains("--batch must be at least 1"), "{run:?}");
+    assert!(
+        run.stderr.contains(
+            "invalid value '0' for '--batch <BATCH>': must be a whole number of at least 1"
+        ),
+        "{run:?}"
+    );
 }
 
 #[test]

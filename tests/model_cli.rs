@@ -181,3 +181,96 @@ fn a_description_of_a_huge_model_is_refused_before_it_is_built() {
         assert!(run.elapsed < Duration::from_secs(10), "{run:?}");
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Numeric arguments
+
+/// NaN, negative, zero where it means nothing, and out-of-range sizes are refused at parsing,
+/// naming the flag, before anything runs.
+#[test]
+fn numeric_arguments_are_refused_naming_the_flag() {
+    let dir = TempDir::new().unwrap();
+    let out = dir.path().join("x");
+    let init = |flag: &'static str, value: &'static str| {
+        vec!["model", "init", p(&simple()), "-o", p(&out), flag, value]
+            .into_iter()
+            .map(String::from)
+            .collect::<Vec<_>>()
+    };
+    let bench = |which: &'static str, flag: &'static str, value: &'static str| {
+        ["bench", which, flag, value].map(String::from).to_vec()
+    };
+    let budget = "must be a positive number of GiB, or inf for no limit";
+    let mut cases = vec![
+        (
+            init("--hidden", "0"),
+            "'--hidden <HIDDEN>': must be a whole number from 1 to 65536",
+        ),
+        (
+            init("--hidden", "65537"),
+            "'--hidden <HIDDEN>': must be a whole number from 1 to 65536",
+        ),
+        (
+            init("--blocks", "0"),
+            "'--blocks <BLOCKS>': must be a whole number from 1 to 64",
+        ),
+        (
+            init("--mlp-layers", "-2"),
+            "'--mlp-layers <MLP_LAYERS>': must be a whole number from 1 to 64",
+        ),
+        (
+            bench("forward", "--repeats", "0"),
+            "'--repeats <REPEATS>': must be a whole number of at least 1",
+        ),
+        (
+            bench("forward", "--width", "1"),
+            "'--width <WIDTH>': must be a whole number of at least 2",
+        ),
+        (
+            bench("memory", "--width", "0"),
+            "'--width <WIDTH>': must be a whole number of at least 2",
+        ),
+        (
+            bench("memory", "--batch", "0"),
+            "'--batch <BATCH>': must be a whole number of at least 1",
+        ),
+        (
+            bench("memory", "--chunk-edges", "0"),
+            "'--chunk-edges <CHUNK_EDGES>': must be a whole number of at least 1",
+        ),
+        (
+            bench("memory", "--hidden", "1.5"),
+            "'--hidden <HIDDEN>': must be a whole number from 1 to 65536",
+        ),
+    ];
+    for which in ["memory", "forward"] {
+        for value in ["NaN", "-1", "0", "-inf", "lots"] {
+            cases.push((bench(which, "--max-gb", value), budget));
+        }
+    }
+    for (args, expected) in cases {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let run = refused(&args, expected);
+        assert!(run.stderr.contains("--"), "{run:?}");
+        assert!(run.stdout.is_empty(), "{args:?} printed a result: {run:?}");
+    }
+    assert!(!out.with_extension("json").exists());
+}
+
+/// `inf` is no limit.
+#[test]
+fn an_infinite_budget_is_no_limit() {
+    let run = gasp(&[
+        "bench",
+        "forward",
+        "--width",
+        "3",
+        "--hidden",
+        "2",
+        "--repeats",
+        "1",
+        "--max-gb",
+        "inf",
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+}

@@ -16,7 +16,7 @@ use gasp_runtime::Task;
 use serde_json::json;
 
 use super::CommandOutcome;
-use crate::cli::{BenchForwardArgs, BenchMemoryArgs};
+use crate::cli::{BenchForwardArgs, BenchMemoryArgs, GIB};
 use crate::error::CliError;
 use crate::files;
 use crate::generators::droneworld::{generate, DroneDomain, DroneworldConfig};
@@ -66,11 +66,6 @@ fn layout(domain: &Domain, graph: GraphMode) -> Result<FeatureLayout, CliError> 
 }
 
 pub fn memory(args: BenchMemoryArgs) -> Result<CommandOutcome, CliError> {
-    if args.batch == 0 || args.width < 2 {
-        return Err(CliError::Usage(
-            "--batch must be at least 1 and --width at least 2".into(),
-        ));
-    }
     let setup = Instant::now();
     let domain = crate::builtin::domain(DroneDomain::Simple)?;
     let layout = layout(&domain, args.mode.mode())?;
@@ -104,7 +99,8 @@ pub fn memory(args: BenchMemoryArgs) -> Result<CommandOutcome, CliError> {
         })
         .max()
         .unwrap_or(0);
-    let estimated_gb = (largest * threads.min(ranges.len())) as f64 / f64::from(1u32 << 30);
+    let estimated = (largest * threads.min(ranges.len())) as u64;
+    let estimated_gb = estimated as f64 / GIB as f64;
     let mut line = json!({
         "mode": layout.config.mode.name(),
         "width": args.width,
@@ -117,7 +113,7 @@ pub fn memory(args: BenchMemoryArgs) -> Result<CommandOutcome, CliError> {
         "threads": threads,
         "estimated_gb": estimated_gb,
     });
-    if estimated_gb > args.max_gb {
+    if estimated > args.max_bytes {
         line["fits"] = json!(false);
         line["peak_rss_mb"] = json!(files::peak_rss_mb());
         println!("{line}");
@@ -223,14 +219,13 @@ pub fn forward(args: BenchForwardArgs) -> Result<CommandOutcome, CliError> {
         ..ModelConfig::default()
     };
     let (nodes, edges) = graph_size(&layout, &domain, &s)?;
-    let estimated_gb =
-        estimate_bytes(&config, &layout, nodes, edges) as f64 / f64::from(1u32 << 30);
-    if estimated_gb > args.max_gb {
+    let estimated = estimate_bytes(&config, &layout, nodes, edges) as u64;
+    if estimated > args.max_bytes {
         return Err(CliError::Usage(format!(
-            "a {} graph of {nodes} nodes and {edges} edges needs about {estimated_gb:.1} GiB, \
-             more than --max-gb {}",
+            "a {} graph of {nodes} nodes and {edges} edges needs about {:.1} GiB, more than --max-gb {}",
             layout.config.mode.name(),
-            args.max_gb
+            estimated as f64 / GIB as f64,
+            args.max_bytes as f64 / GIB as f64
         )));
     }
     let policy = Policy::new(config, &layout, &action_layout)?;
@@ -241,7 +236,7 @@ pub fn forward(args: BenchForwardArgs) -> Result<CommandOutcome, CliError> {
     let mut encode_ms = Vec::new();
     let mut forward_ms = Vec::new();
     let mut nodes_edges = (0, 0);
-    for _ in 0..args.repeats.max(1) {
+    for _ in 0..args.repeats {
         let t = Instant::now();
         let g = pg.encode(&layout, &s.atoms);
         let batch = Batch::new(&[&g], widths);
@@ -265,7 +260,7 @@ pub fn forward(args: BenchForwardArgs) -> Result<CommandOutcome, CliError> {
         "nodes": nodes_edges.0,
         "edges": nodes_edges.1,
         "actions": s.actions.len(),
-        "repeats": args.repeats.max(1),
+        "repeats": args.repeats,
         "problem_graph_ms": problem_ms,
         "encode_ms": median(&mut encode_ms),
         "forward_ms": median(&mut forward_ms),
