@@ -93,6 +93,16 @@ pub struct ModelInitArgs {
     pub model: ModelArgs,
     #[command(flatten)]
     pub graph: GraphArgs,
+    /// Refuse a model whose estimated peak while it is written exceeds this many GiB (inf:
+    /// no limit).
+    #[arg(
+        long = "max-gb",
+        value_name = "GIB",
+        default_value = "20",
+        value_parser = gib,
+        allow_hyphen_values = true
+    )]
+    pub max_bytes: u64,
 }
 
 #[derive(Args, Debug)]

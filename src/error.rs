@@ -24,8 +24,25 @@ pub enum CliError {
         path: PathBuf,
         source: gasp_runtime::model::CheckpointError,
     },
+    #[error(
+        "{what} needs about {} GiB, more than the memory budget of {} GiB (--max-gb)",
+        gib(*needed),
+        gib(*budget)
+    )]
+    Budget {
+        what: String,
+        needed: u64,
+        budget: u64,
+    },
     #[error("{0}")]
     Usage(String),
+}
+
+/// `bytes` in GiB, to three significant digits (or whole GiB when that is more).
+fn gib(bytes: u64) -> String {
+    let gib = bytes as f64 / crate::cli::GIB as f64;
+    let digits = (2 - gib.log10().floor() as i32).clamp(0, 12) as usize;
+    format!("{gib:.digits$}")
 }
 
 impl From<gasp_compiler::Error> for CliError {

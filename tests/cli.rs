@@ -2155,7 +2155,6 @@ fn bench_memory_reports_the_batch_and_is_thread_count_independent() {
     assert_eq!(run.code, 0, "{run:?}");
     assert_eq!(one["nodes"], 6 * 17, "16 cells and the drone per state");
     assert_eq!(one["mode"], "sparse");
-    assert_eq!(one["fits"], true);
     assert!(one["chunks"].as_u64().unwrap() > 1, "{one}");
     for key in [
         "edges",
@@ -2183,12 +2182,17 @@ fn bench_memory_reports_the_batch_and_is_thread_count_independent() {
 
 #[test]
 fn bench_memory_refuses_what_would_not_fit_and_bad_sizes() {
-    let (run, json) = bench_json(&[
+    let run = gasp(&[
         "bench", "memory", "--width", "4", "--batch", "2", "--hidden", "8", "--max-gb", "0.000001",
     ]);
-    assert_eq!(run.code, 1, "{run:?}");
-    assert_eq!(json["fits"], false);
-    assert!(json["estimated_gb"].as_f64().unwrap() > 0.000001);
+    assert_eq!(run.code, 2, "{run:?}");
+    assert!(
+        run.stderr.contains(
+            "a batch of 2 states, each a sparse graph of 17 nodes and up to 50 edges, in chunks \
+             of 2 run 1 at a time needs about"
+        ),
+        "{run:?}"
+    );
     let run = gasp(&["bench", "memory", "--batch", "0"]);
     assert_eq!(run.code, 2, "{run:?}");
     assert!(

@@ -218,6 +218,8 @@ fn numeric_arguments_are_refused_naming_the_flag() {
             init("--mlp-layers", "-2"),
             "'--mlp-layers <MLP_LAYERS>': must be a whole number from 1 to 64",
         ),
+        (init("--max-gb", "0"), budget),
+        (init("--max-gb", "NaN"), budget),
         (
             bench("forward", "--repeats", "0"),
             "'--repeats <REPEATS>': must be a whole number of at least 1",
@@ -257,20 +259,141 @@ fn numeric_arguments_are_refused_naming_the_flag() {
     assert!(!out.with_extension("json").exists());
 }
 
-/// `inf` is no limit.
+// ---------------------------------------------------------------------------------------------
+// Memory budgets
+
+/// The number after `before` in `text`, up to the next space.
+fn number_after(text: &str, before: &str) -> f64 {
+    let at = text
+        .find(before)
+        .unwrap_or_else(|| panic!("no `{before}` in {text}"))
+        + before.len();
+    text[at..].split(' ').next().unwrap().parse().unwrap()
+}
+
+/// `model init --hidden 65536` (the largest model width) would need over a TiB: refused at
+/// once, the message giving the parameters and the estimate (three copies of 4 bytes each),
+/// and nothing written.
 #[test]
-fn an_infinite_budget_is_no_limit() {
+fn model_init_refuses_a_model_beyond_its_budget_before_building_it() {
+    let dir = TempDir::new().unwrap();
+    let out = dir.path().join("huge");
+    let run = refused(
+        &[
+            "model",
+            "init",
+            p(&simple()),
+            "-o",
+            p(&out),
+            "--hidden",
+            "65536",
+        ],
+        "GiB, more than the memory budget of 20.0 GiB (--max-gb)",
+    );
+    assert!(run.elapsed < Duration::from_secs(10), "{run:?}");
+    let parameters = number_after(&run.stderr, "writing a policy of ");
+    let needed = number_after(&run.stderr, "needs about ");
+    let expected = 3.0 * 4.0 * parameters / (1u64 << 30) as f64;
+    assert!(
+        (needed - expected).abs() < 0.5,
+        "{needed} GiB for {parameters} parameters"
+    );
+    assert!(needed > 1024.0, "{run:?}");
+    assert!(std::fs::read_dir(dir.path()).unwrap().next().is_none());
+
+    let domain = simple();
+    let small = ["model", "init", p(&domain), "-o", p(&out), "--hidden", "4"];
+    let run = refused(
+        &[&small[..], &["--max-gb", "0.000001"]].concat(),
+        "writing a policy of 722 parameters",
+    );
+    assert!(run.stderr.contains("needs about 0.00000807 GiB"), "{run:?}");
+    for budget in ["0.001", "inf"] {
+        let run = gasp(&[&small[..], &["--max-gb", budget]].concat());
+        assert_eq!(run.code, 0, "{run:?}");
+    }
+}
+
+/// The benches estimate their peak from the grid width before generating anything: the
+/// issue's configurations are refused at once with the estimate (a 3000x3000 grid takes
+/// about a minute and tens of GiB to generate and parse).
+#[test]
+fn benches_refuse_what_exceeds_the_budget_before_generating() {
+    for (args, expected) in [
+        (
+            &["bench", "memory", "--width", "3000", "--threads", "2"][..],
+            "a batch of 200 states, each a sparse graph of 9000001 nodes and up to 35988002 \
+             edges, in chunks of 1 run 2 at a time needs about",
+        ),
+        (
+            &["bench", "memory", "--width", "3000", "--threads", "1"][..],
+            "in chunks of 1 run 1 at a time needs about",
+        ),
+        (
+            &["bench", "forward", "--width", "3000"][..],
+            "a sparse graph of 9000001 nodes and up to 35988002 edges needs about",
+        ),
+        (
+            &[
+                "bench", "memory", "--mode", "full", "--width", "200", "--batch", "1",
+            ][..],
+            "a batch of 1 states, each a full graph of 40001 nodes and 1600080001 edges, in \
+             chunks of 1 run 1 at a time needs about",
+        ),
+        (
+            &[
+                "bench", "memory", "--mode", "full", "--width", "1000", "--batch", "1",
+            ][..],
+            "a graph of 1000001 objects in full mode has 1000002000001 edges, more than 4294967295",
+        ),
+        (
+            &["bench", "forward", "--width", "4000"][..],
+            "grid 4000x4000 exceeds the limit of 10000000 cells",
+        ),
+    ] {
+        let run = refused(args, expected);
+        assert!(run.elapsed < Duration::from_secs(10), "{run:?}");
+        assert!(run.stdout.is_empty(), "{run:?}");
+    }
+    let run = refused(
+        &["bench", "forward", "--width", "3000"],
+        "more than the memory budget of 20.0 GiB (--max-gb)",
+    );
+    assert!(number_after(&run.stderr, "needs about ") > 20.0, "{run:?}");
+}
+
+/// A bench within its budget reports the estimate it was checked against, which bounds the
+/// tape the run measured.
+#[test]
+fn a_bench_within_its_budget_reports_its_estimate() {
+    let run = gasp(&[
+        "bench",
+        "memory",
+        "--width",
+        "5",
+        "--batch",
+        "4",
+        "--hidden",
+        "16",
+        "--threads",
+        "1",
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    let line: serde_json::Value = serde_json::from_str(run.stdout.trim()).unwrap();
+    let estimated_mb = line["estimated_gb"].as_f64().unwrap() * 1024.0;
+    let tape_mb = line["forward_tape_mb"].as_f64().unwrap();
+    assert!(estimated_mb > 2.0 * tape_mb, "{line}");
     let run = gasp(&[
         "bench",
         "forward",
         "--width",
-        "3",
+        "5",
         "--hidden",
-        "2",
+        "8",
         "--repeats",
         "1",
-        "--max-gb",
-        "inf",
     ]);
     assert_eq!(run.code, 0, "{run:?}");
+    let line: serde_json::Value = serde_json::from_str(run.stdout.trim()).unwrap();
+    assert!(line["estimated_gb"].as_f64().unwrap() > 0.0, "{line}");
 }

@@ -14,8 +14,14 @@ use crate::files;
 pub fn run(cmd: BenchCommand) -> Result<CommandOutcome, CliError> {
     match cmd {
         BenchCommand::Search(args) => search(args),
-        BenchCommand::Memory(args) => super::learn_bench::memory(args),
-        BenchCommand::Forward(args) => super::learn_bench::forward(args),
+        BenchCommand::Memory(args) => {
+            let max_bytes = args.max_bytes;
+            super::learn_bench::memory(args, max_bytes)
+        }
+        BenchCommand::Forward(args) => {
+            let max_bytes = args.max_bytes;
+            super::learn_bench::forward(args, max_bytes)
+        }
     }
 }
 

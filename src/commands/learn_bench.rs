@@ -6,10 +6,10 @@ use std::time::Instant;
 
 use gasp_compiler::{Domain, GroundAtom, Problem, Source};
 use gasp_runtime::graph::{
-    ActionBatch, ActionLayout, ActionRef, Batch, FeatureLayout, GraphConfig, GraphMode,
+    ActionBatch, ActionLayout, ActionRef, Batch, BatchSize, FeatureLayout, GraphConfig, GraphMode,
     ProblemGraph,
 };
-use gasp_runtime::model::{ModelConfig, Policy};
+use gasp_runtime::model::{InputWidths, ModelConfig, Policy};
 use gasp_runtime::nn::{NnError, Tape};
 use gasp_runtime::rl::{chunk_ranges, gradient_with, Chunk, PpoConfig, PpoTargets};
 use gasp_runtime::Task;
@@ -19,7 +19,7 @@ use super::CommandOutcome;
 use crate::cli::{BenchForwardArgs, BenchMemoryArgs, GIB};
 use crate::error::CliError;
 use crate::files;
-use crate::generators::droneworld::{generate, DroneDomain, DroneworldConfig};
+use crate::generators::droneworld::{self, generate, DroneDomain, DroneworldConfig};
 
 /// One generated state: its problem, its true fluent atoms and its applicable actions.
 struct Sample {
@@ -28,16 +28,21 @@ struct Sample {
     actions: Vec<ActionRef>,
 }
 
-/// The initial state of a generated droneworld_simple problem of `width x width`.
-fn sample(domain: &Domain, width: usize, seed: u64) -> Result<Sample, CliError> {
-    let generated = generate(&DroneworldConfig {
+/// The generated droneworld_simple problem of `width x width` and `seed`.
+fn problem(width: usize, seed: u64) -> DroneworldConfig {
+    DroneworldConfig {
         domain: DroneDomain::Simple,
         width,
         height: width,
         obstacles: 0.1,
         targets: 0,
         seed,
-    })?;
+    }
+}
+
+/// The initial state of the generated problem of `config`.
+fn sample(domain: &Domain, config: &DroneworldConfig) -> Result<Sample, CliError> {
+    let generated = generate(config)?;
     let source = Source::new(format!("{}.pddl", generated.name), generated.pddl);
     let problem = gasp_compiler::load_problem(domain, &source)?;
     let task = Task::ground(domain, &problem);
@@ -53,6 +58,41 @@ fn sample(domain: &Domain, width: usize, seed: u64) -> Result<Sample, CliError> 
     })
 }
 
+/// Most moves applicable in a droneworld_simple state: one per direction.
+const MOVES: usize = 4;
+
+/// The size of a generated state of `config`, from the grid alone: its nodes are the drone
+/// and every cell; a full graph has an edge per ordered pair, a sparse one at most an edge
+/// per adjacency fact of the grid without obstacles plus the drone's position and its goal;
+/// and at most [`MOVES`] actions apply. Grids [`generate`] would refuse are refused here.
+fn state_size(mode: GraphMode, config: &DroneworldConfig) -> Result<BatchSize, CliError> {
+    let cells = droneworld::validate(config)?;
+    let (w, h) = (config.width, config.height);
+    Ok(match mode {
+        GraphMode::Full => BatchSize::full(cells + 1, MOVES)?,
+        GraphMode::Sparse => BatchSize {
+            graphs: 1,
+            nodes: cells + 1,
+            edges: 2 * (w * (h - 1) + h * (w - 1)) + 2,
+            actions: MOVES,
+        },
+    })
+}
+
+/// A state size as the refusal describes it.
+fn describe(mode: GraphMode, size: &BatchSize) -> String {
+    let up_to = match mode {
+        GraphMode::Full => "",
+        GraphMode::Sparse => "up to ",
+    };
+    format!(
+        "a {} graph of {} nodes and {up_to}{} edges",
+        mode.name(),
+        size.nodes,
+        size.edges
+    )
+}
+
 fn layout(domain: &Domain, graph: GraphMode) -> Result<FeatureLayout, CliError> {
     let spatial = crate::builtin::sidecar(DroneDomain::Simple, domain)?;
     Ok(super::feature_layout(
@@ -65,13 +105,43 @@ fn layout(domain: &Domain, graph: GraphMode) -> Result<FeatureLayout, CliError> 
     ))
 }
 
-pub fn memory(args: BenchMemoryArgs) -> Result<CommandOutcome, CliError> {
+/// One PPO forward + backward pass on a generated batch, refused before anything is
+/// generated when its estimated peak exceeds `max_bytes`: the policy, the summed gradient
+/// and one gradient per worker, and per worker a chunk's graphs, batch and tape (forward
+/// values and their gradients), every state taken at the size [`state_size`] bounds.
+pub fn memory(args: BenchMemoryArgs, max_bytes: u64) -> Result<CommandOutcome, CliError> {
     let setup = Instant::now();
     let domain = crate::builtin::domain(DroneDomain::Simple)?;
     let layout = layout(&domain, args.mode.mode())?;
     let action_layout = ActionLayout::new(&domain);
+    let config = args.model.config();
+    let inputs = InputWidths::of(&layout, &action_layout);
+    let state = state_size(layout.config.mode, &problem(args.width, args.seed))?;
+    let per_chunk = (args.chunk_edges / state.edges).clamp(1, args.batch);
+    let threads = if args.threads == 0 {
+        rayon::current_num_threads()
+    } else {
+        args.threads
+    };
+    let workers = threads.min(args.batch.div_ceil(per_chunk)) as u64;
+    let chunk = state.times(per_chunk);
+    let per_worker = chunk
+        .graph_bytes(&layout)
+        .saturating_add(chunk.batch_bytes(&layout, &action_layout))
+        .saturating_add(config.forward_bytes(inputs, chunk).saturating_mul(2));
+    let estimated = config
+        .parameter_bytes(inputs)?
+        .saturating_mul(workers + 2)
+        .saturating_add(per_worker.saturating_mul(workers));
+    super::within_budget(estimated, max_bytes, || {
+        format!(
+            "a batch of {} states, each {}, in chunks of {per_chunk} run {workers} at a time",
+            args.batch,
+            describe(layout.config.mode, &state)
+        )
+    })?;
     let samples = (0..args.batch as u64)
-        .map(|i| sample(&domain, args.width, args.seed + i))
+        .map(|i| sample(&domain, &problem(args.width, args.seed.wrapping_add(i))))
         .collect::<Result<Vec<_>, _>>()?;
     let sizes = samples
         .iter()
@@ -83,24 +153,7 @@ pub fn memory(args: BenchMemoryArgs) -> Result<CommandOutcome, CliError> {
         &sizes.iter().map(|s| s.1).collect::<Vec<_>>(),
         args.chunk_edges,
     );
-    let config = args.model.config();
-    let threads = if args.threads == 0 {
-        rayon::current_num_threads()
-    } else {
-        args.threads
-    };
-    let largest = ranges
-        .iter()
-        .map(|r| {
-            let (n, e) = sizes[r.clone()]
-                .iter()
-                .fold((0, 0), |acc, s| (acc.0 + s.0, acc.1 + s.1));
-            estimate_bytes(&config, &layout, n, e)
-        })
-        .max()
-        .unwrap_or(0);
-    let estimated = (largest * threads.min(ranges.len())) as u64;
-    let estimated_gb = estimated as f64 / GIB as f64;
+    let threads = threads.min(ranges.len());
     let mut line = json!({
         "mode": layout.config.mode.name(),
         "width": args.width,
@@ -111,14 +164,8 @@ pub fn memory(args: BenchMemoryArgs) -> Result<CommandOutcome, CliError> {
         "edges": edges,
         "chunks": ranges.len(),
         "threads": threads,
-        "estimated_gb": estimated_gb,
+        "estimated_gb": estimated as f64 / GIB as f64,
     });
-    if estimated > args.max_bytes {
-        line["fits"] = json!(false);
-        line["peak_rss_mb"] = json!(files::peak_rss_mb());
-        println!("{line}");
-        return Ok(CommandOutcome::Failure);
-    }
     let policy = Policy::new(config, &layout, &action_layout)?;
     let setup_s = setup.elapsed().as_secs_f64();
     let widths = layout.widths();
@@ -167,7 +214,6 @@ pub fn memory(args: BenchMemoryArgs) -> Result<CommandOutcome, CliError> {
     let (grads, report) =
         pool.install(|| gradient_with(&policy, &ranges, encode, &PpoConfig::default()))?;
     let wall_s = t.elapsed().as_secs_f64();
-    line["fits"] = json!(true);
     line["wall_s"] = json!(wall_s);
     line["setup_s"] = json!(setup_s);
     line["loss"] = json!(report.loss / args.batch as f64);
@@ -193,41 +239,32 @@ fn graph_size(
     Ok((n, pg.encode(layout, &s.atoms).edges()))
 }
 
-/// A rough estimate of one chunk's peak: the input features, and per block and MLP layer an
-/// edge-sized and a node-sized latent plus the first layers' projections, in `f32`, doubled
-/// for the backward pass's gradients.
-fn estimate_bytes(
-    config: &ModelConfig,
-    layout: &FeatureLayout,
-    nodes: usize,
-    edges: usize,
-) -> usize {
-    let inputs = edges * (layout.edge_width + 3) + nodes * (layout.node_width + 1);
-    let per_block = (config.mlp_layers + 1) * (edges + 2 * nodes);
-    4 * inputs + 2 * (config.blocks * per_block + 2 * nodes) * config.hidden * 4
-}
-
-pub fn forward(args: BenchForwardArgs) -> Result<CommandOutcome, CliError> {
+/// One state's encoding and forward pass, timed; refused before anything is generated when
+/// its estimated peak exceeds `max_bytes`: the policy, the problem's graph and the state's,
+/// their batch and the forward pass's tape, the state taken at the size [`state_size`]
+/// bounds.
+pub fn forward(args: BenchForwardArgs, max_bytes: u64) -> Result<CommandOutcome, CliError> {
     let domain = crate::builtin::domain(DroneDomain::Simple)?;
     let layout = layout(&domain, args.mode.mode())?;
     let action_layout = ActionLayout::new(&domain);
-    let s = sample(&domain, args.width, args.seed)?;
     let config = ModelConfig {
         hidden: args.hidden,
         blocks: args.blocks,
         mlp_layers: args.mlp_layers,
         ..ModelConfig::default()
     };
-    let (nodes, edges) = graph_size(&layout, &domain, &s)?;
-    let estimated = estimate_bytes(&config, &layout, nodes, edges) as u64;
-    if estimated > args.max_bytes {
-        return Err(CliError::Usage(format!(
-            "a {} graph of {nodes} nodes and {edges} edges needs about {:.1} GiB, more than --max-gb {}",
-            layout.config.mode.name(),
-            estimated as f64 / GIB as f64,
-            args.max_bytes as f64 / GIB as f64
-        )));
-    }
+    let inputs = InputWidths::of(&layout, &action_layout);
+    let generated = problem(args.width, args.seed);
+    let state = state_size(layout.config.mode, &generated)?;
+    let estimated = config
+        .parameter_bytes(inputs)?
+        .saturating_add(state.graph_bytes(&layout).saturating_mul(2))
+        .saturating_add(state.batch_bytes(&layout, &action_layout))
+        .saturating_add(config.forward_bytes(inputs, state));
+    super::within_budget(estimated, max_bytes, || {
+        describe(layout.config.mode, &state)
+    })?;
+    let s = sample(&domain, &generated)?;
     let policy = Policy::new(config, &layout, &action_layout)?;
     let t = Instant::now();
     let pg = ProblemGraph::new(&layout, &domain, &s.problem)?;
@@ -261,6 +298,7 @@ pub fn forward(args: BenchForwardArgs) -> Result<CommandOutcome, CliError> {
         "edges": nodes_edges.1,
         "actions": s.actions.len(),
         "repeats": args.repeats,
+        "estimated_gb": estimated as f64 / GIB as f64,
         "problem_graph_ms": problem_ms,
         "encode_ms": median(&mut encode_ms),
         "forward_ms": median(&mut forward_ms),
@@ -268,4 +306,40 @@ pub fn forward(args: BenchForwardArgs) -> Result<CommandOutcome, CliError> {
     });
     println!("{line}");
     Ok(CommandOutcome::Success)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A generated state without obstacles has exactly the size [`state_size`] gives, one
+    /// with obstacles at most that (and the same nodes); grids `generate` refuses are refused.
+    #[test]
+    fn state_sizes_bound_the_generated_states() {
+        let domain = crate::builtin::domain(DroneDomain::Simple).unwrap();
+        for mode in [GraphMode::Sparse, GraphMode::Full] {
+            let layout = layout(&domain, mode).unwrap();
+            for (width, obstacles) in [(2, 0.0), (3, 0.0), (6, 0.0), (6, 0.1), (9, 0.3)] {
+                let config = DroneworldConfig {
+                    obstacles,
+                    ..problem(width, 7)
+                };
+                let bound = state_size(mode, &config).unwrap();
+                let s = sample(&domain, &config).unwrap();
+                let g = ProblemGraph::new(&layout, &domain, &s.problem)
+                    .unwrap()
+                    .encode(&layout, &s.atoms);
+                let case = format!("{mode:?} {width} {obstacles}");
+                assert_eq!(g.nodes, bound.nodes, "{case}");
+                if obstacles == 0.0 || mode == GraphMode::Full {
+                    assert_eq!(g.edges(), bound.edges, "{case}");
+                } else {
+                    assert!(g.edges() < bound.edges, "{case}");
+                }
+                assert!(s.actions.len() <= bound.actions, "{case}");
+            }
+        }
+        let e = state_size(GraphMode::Sparse, &problem(4000, 1)).unwrap_err();
+        assert!(e.to_string().contains("exceeds the limit"), "{e}");
+    }
 }

@@ -32,6 +32,23 @@ pub fn feature_layout(
     gasp_runtime::graph::FeatureLayout::new(domain, compiled, spatial, config)
 }
 
+/// Refuses what `what` describes when its estimated peak of `needed` bytes exceeds the
+/// memory budget of `max_bytes`.
+pub fn within_budget(
+    needed: u64,
+    max_bytes: u64,
+    what: impl FnOnce() -> String,
+) -> Result<(), CliError> {
+    if needed > max_bytes {
+        return Err(CliError::Budget {
+            what: what(),
+            needed,
+            budget: max_bytes,
+        });
+    }
+    Ok(())
+}
+
 /// How a command ended, as the process exit code.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CommandOutcome {

@@ -5,7 +5,9 @@ use std::path::{Path, PathBuf};
 
 use gasp_compiler::Domain;
 use gasp_runtime::graph::{ActionLayout, FeatureLayout, GraphConfig};
-use gasp_runtime::model::{Checkpoint, CheckpointError, CheckpointMeta, CheckpointPart, Policy};
+use gasp_runtime::model::{
+    Checkpoint, CheckpointError, CheckpointMeta, CheckpointPart, InputWidths, Policy,
+};
 use serde_json::json;
 
 use super::CommandOutcome;
@@ -15,7 +17,10 @@ use crate::files;
 
 pub fn run(cmd: ModelCommand) -> Result<CommandOutcome, CliError> {
     match cmd {
-        ModelCommand::Init(args) => init(args),
+        ModelCommand::Init(args) => {
+            let max_bytes = args.max_bytes;
+            init(args, max_bytes)
+        }
         ModelCommand::Info(args) => info(args),
     }
 }
@@ -105,9 +110,20 @@ fn policy(
     Ok((policy, layout, actions))
 }
 
-fn init(args: ModelInitArgs) -> Result<CommandOutcome, CliError> {
+/// Writes an untrained policy, refused before anything is allocated when the policy, the
+/// row-major copy of its weights and the weights file would exceed `max_bytes`.
+fn init(args: ModelInitArgs, max_bytes: u64) -> Result<CommandOutcome, CliError> {
     let (_, layout, actions) = layouts(&args.domain, graph_config(&args.graph))?;
-    let policy = Policy::new(args.model.config(), &layout, &actions)?;
+    let config = args.model.config();
+    let parameters = config.parameter_bytes(InputWidths::of(&layout, &actions))?;
+    super::within_budget(parameters.saturating_mul(3), max_bytes, || {
+        format!(
+            "writing a policy of {} parameters (the weights, their row-major copy and the \
+             weights file)",
+            parameters / 4
+        )
+    })?;
+    let policy = Policy::new(config, &layout, &actions)?;
     save(&args.output, &policy, &layout, &actions)?;
     let (w, j) = checkpoint_paths(&args.output);
     eprintln!(

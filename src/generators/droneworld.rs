@@ -201,7 +201,8 @@ pub fn generate(cfg: &DroneworldConfig) -> Result<DroneworldProblem, GenerateErr
     })
 }
 
-fn validate(cfg: &DroneworldConfig) -> Result<usize, GenerateError> {
+/// The number of cells of `cfg`'s grid, if [`generate`] accepts `cfg`.
+pub fn validate(cfg: &DroneworldConfig) -> Result<usize, GenerateError> {
     let (width, height) = (cfg.width, cfg.height);
     if width == 0 || height == 0 {
         return Err(GenerateError::EmptyGrid { width, height });
