@@ -19,8 +19,21 @@ pub enum CliError {
     Graph(#[from] gasp_runtime::graph::GraphError),
     #[error(transparent)]
     Nn(#[from] gasp_runtime::nn::NnError),
-    #[error(transparent)]
-    Checkpoint(#[from] gasp_runtime::model::CheckpointError),
+    #[error("{}: {source}", path.display())]
+    Checkpoint {
+        path: PathBuf,
+        source: gasp_runtime::model::CheckpointError,
+    },
+    #[error(
+        "{what} needs about {} GiB, more than the memory limit of {} GiB allows (--max-memory)",
+        gib(*needed),
+        gib(*budget)
+    )]
+    Budget {
+        what: String,
+        needed: u64,
+        budget: u64,
+    },
     #[error(transparent)]
     Ground(#[from] gasp_runtime::task::GroundError),
     /// A limit of the command was reached outside the search.
@@ -28,6 +41,13 @@ pub enum CliError {
     Limit(String),
     #[error("{0}")]
     Usage(String),
+}
+
+/// `bytes` in GiB, to three significant digits (or whole GiB when that is more).
+fn gib(bytes: u64) -> String {
+    let gib = bytes as f64 / crate::cli::GIB as f64;
+    let digits = (2 - gib.log10().floor() as i32).clamp(0, 12) as usize;
+    format!("{gib:.digits$}")
 }
 
 impl From<gasp_compiler::Error> for CliError {

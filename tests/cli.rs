@@ -2162,7 +2162,6 @@ fn bench_memory_reports_the_batch_and_is_thread_count_independent() {
     assert_eq!(run.code, 0, "{run:?}");
     assert_eq!(one["nodes"], 6 * 17, "16 cells and the drone per state");
     assert_eq!(one["mode"], "sparse");
-    assert_eq!(one["fits"], true);
     assert!(one["chunks"].as_u64().unwrap() > 1, "{one}");
     for key in [
         "edges",
@@ -2190,15 +2189,37 @@ fn bench_memory_reports_the_batch_and_is_thread_count_independent() {
 
 #[test]
 fn bench_memory_refuses_what_would_not_fit_and_bad_sizes() {
-    let (run, json) = bench_json(&[
-        "bench", "memory", "--width", "4", "--batch", "2", "--hidden", "8", "--max-gb", "0.000001",
+    let run = gasp(&[
+        "bench",
+        "memory",
+        "--width",
+        "20",
+        "--batch",
+        "20",
+        "--hidden",
+        "512",
+        "--max-memory",
+        "64M",
     ]);
     assert_eq!(run.code, 1, "{run:?}");
-    assert_eq!(json["fits"], false);
-    assert!(json["estimated_gb"].as_f64().unwrap() > 0.000001);
+    let line: serde_json::Value = serde_json::from_str(run.stdout.trim()).unwrap();
+    assert_eq!(line["fits"], false, "{run:?}");
+    assert!(line["estimated_gb"].as_f64().unwrap() > 0.0625, "{run:?}");
+    assert!(
+        run.stderr.contains(
+            "a batch of 20 states, each a sparse graph of 401 nodes and up to 1522 edges, in \
+             chunks of 10 run"
+        ),
+        "{run:?}"
+    );
     let run = gasp(&["bench", "memory", "--batch", "0"]);
     assert_eq!(run.code, 2, "{run:?}");
-    assert!(run.stderr.contains("--batch must be at least 1"), "{run:?}");
+    assert!(
+        run.stderr.contains(
+            "invalid value '0' for '--batch <BATCH>': must be a whole number of at least 1"
+        ),
+        "{run:?}"
+    );
 }
 
 #[test]
@@ -2311,7 +2332,16 @@ fn a_bad_sidecar_is_reported_at_its_line() {
 #[test]
 fn bench_forward_refuses_a_graph_beyond_its_memory_budget() {
     let run = gasp(&[
-        "bench", "forward", "--mode", "full", "--width", "30", "--hidden", "8", "--max-gb", "0.001",
+        "bench",
+        "forward",
+        "--mode",
+        "full",
+        "--width",
+        "30",
+        "--hidden",
+        "8",
+        "--max-memory",
+        "64M",
     ]);
     assert_eq!(run.code, 2, "{run:?}");
     assert!(

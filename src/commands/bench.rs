@@ -14,8 +14,8 @@ use crate::files;
 pub fn run(cmd: BenchCommand, budget: Budget) -> Result<CommandOutcome, CliError> {
     match cmd {
         BenchCommand::Search(args) => search(args, budget),
-        BenchCommand::Memory(args) => super::learn_bench::memory(args),
-        BenchCommand::Forward(args) => super::learn_bench::forward(args),
+        BenchCommand::Memory(args) => super::learn_bench::memory(args, budget),
+        BenchCommand::Forward(args) => super::learn_bench::forward(args, budget),
     }
 }
 

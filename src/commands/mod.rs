@@ -32,6 +32,23 @@ pub fn feature_layout(
     gasp_runtime::graph::FeatureLayout::new(domain, compiled, spatial, config)
 }
 
+/// Refuses what `what` describes when its estimated peak of `needed` bytes, on top of the
+/// memory in use, would exceed the budget's limit.
+pub fn within_budget(
+    needed: u64,
+    budget: &Budget,
+    what: impl FnOnce() -> String,
+) -> Result<(), CliError> {
+    match (budget.check_memory(needed), budget.max_bytes) {
+        (Err(_), Some(limit)) => Err(CliError::Budget {
+            what: what(),
+            needed,
+            budget: limit,
+        }),
+        _ => Ok(()),
+    }
+}
+
 /// How a command ended, as the process exit code.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CommandOutcome {
@@ -59,7 +76,7 @@ pub fn run(cli: Cli) -> Result<CommandOutcome, CliError> {
         Command::Inspect(args) => inspect::run(args, budget),
         Command::Bench(args) => bench::run(args, budget),
         Command::Compile(args) => compile::run(args),
-        Command::Model(cmd) => model::run(cmd),
+        Command::Model(cmd) => model::run(cmd, budget),
     }
 }
 

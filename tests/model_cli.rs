@@ -1,0 +1,417 @@
+//! `gasp model` and the learning benchmarks end to end: checkpoints checked with and without
+//! a domain, numeric arguments refused at parsing with a message naming the flag, and memory
+//! budgets checked against estimates before anything large is built (exit 2 with the
+//! estimate).
+//!
+//! Every test runs the real binary on small inputs written to temporary files.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use tempfile::TempDir;
+
+const GASP: &str = env!("CARGO_BIN_EXE_gasp");
+
+struct Run {
+    code: i32,
+    stdout: String,
+    stderr: String,
+    elapsed: Duration,
+}
+
+impl std::fmt::Debug for Run {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let cut = |s: &str| -> String { s.chars().take(4000).collect() };
+        write!(
+            f,
+            "exit code {} after {:?}\n--- stdout ---\n{}\n--- stderr ---\n{}",
+            self.code,
+            self.elapsed,
+            cut(&self.stdout),
+            cut(&self.stderr)
+        )
+    }
+}
+
+fn gasp<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Run {
+    let started = Instant::now();
+    let out = Command::new(GASP)
+        .args(args)
+        .env("NO_COLOR", "1")
+        .env_remove("RUST_BACKTRACE")
+        .output()
+        .expect("run gasp");
+    Run {
+        code: out.status.code().expect("gasp exited by a signal"),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+        elapsed: started.elapsed(),
+    }
+}
+
+fn p(path: &Path) -> &str {
+    path.to_str().expect("temp paths are UTF-8")
+}
+
+fn simple() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("domains/droneworld_simple.pddl")
+}
+
+/// Runs gasp and expects a refusal: exit 2 and an `error:` line containing `expected`.
+fn refused(args: &[&str], expected: &str) -> Run {
+    let run = gasp(args);
+    assert_eq!(run.code, 2, "{args:?}: {run:?}");
+    assert!(run.stderr.contains(expected), "{args:?}: {run:?}");
+    assert!(!run.stderr.contains("panicked"), "{args:?}: {run:?}");
+    run
+}
+
+/// A checkpoint of droneworld_simple at hidden 4 in a fresh folder: the folder, and the
+/// checkpoint's stem, weights and description paths.
+fn checkpoint() -> (TempDir, PathBuf, PathBuf, PathBuf) {
+    let dir = TempDir::new().unwrap();
+    let stem = dir.path().join("policy");
+    let run = gasp(&[
+        "model",
+        "init",
+        p(&simple()),
+        "-o",
+        p(&stem),
+        "--hidden",
+        "4",
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    let weights = dir.path().join("policy.safetensors");
+    let json = dir.path().join("policy.json");
+    (dir, stem, weights, json)
+}
+
+// ---------------------------------------------------------------------------------------------
+// model info
+
+#[test]
+fn model_info_checks_the_weights_without_a_domain() {
+    let (dir, stem, weights, json) = checkpoint();
+    let run = gasp(&["model", "info", p(&stem)]);
+    assert_eq!(run.code, 0, "{run:?}");
+    let info: serde_json::Value = serde_json::from_str(run.stdout.trim()).unwrap();
+    assert_eq!(info["tensors"], 56);
+    assert_eq!(info["parameters"], 722);
+    assert_eq!(
+        info["weights_bytes"],
+        std::fs::metadata(&weights).unwrap().len()
+    );
+
+    let good = std::fs::read(&weights).unwrap();
+    let name = "policy.safetensors: invalid weights file:";
+    for (bytes, problem) in [
+        (
+            &b""[..],
+            "it is shorter than the 8 bytes that give its header's length",
+        ),
+        (
+            &good[..good.len() - 4],
+            "its length does not match the tensors its header lists",
+        ),
+        (
+            &good[..40],
+            "its header runs past the end of the file (truncated?)",
+        ),
+        (
+            &b"garbage, not weights"[..],
+            "its first 8 bytes give a header length beyond the 100 MB",
+        ),
+    ] {
+        std::fs::write(&weights, bytes).unwrap();
+        let run = refused(&["model", "info", p(&stem)], &format!("{name} {problem}"));
+        assert!(!run.stderr.contains("policy.json"), "{run:?}");
+    }
+
+    let other = dir.path().join("other");
+    let run = gasp(&[
+        "model",
+        "init",
+        p(&simple()),
+        "-o",
+        p(&other),
+        "--hidden",
+        "5",
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    std::fs::copy(dir.path().join("other.safetensors"), &weights).unwrap();
+    refused(
+        &["model", "info", p(&stem)],
+        "policy.safetensors: tensor `block0.edge.w_edge`: expected F32 [4, 6], found F32 [5, 6]",
+    );
+
+    std::fs::write(&weights, &good).unwrap();
+    let description = std::fs::read_to_string(&json).unwrap();
+    std::fs::write(&json, &description[..description.len() / 2]).unwrap();
+    refused(
+        &["model", "info", p(&stem)],
+        "policy.json: invalid checkpoint description: EOF while parsing",
+    );
+    std::fs::write(&json, description.replace("\"hidden\": 4", "\"hidden\": 0")).unwrap();
+    refused(
+        &["model", "info", p(&stem), "--domain", p(&simple())],
+        "policy.json: invalid model in the checkpoint description",
+    );
+}
+
+/// A description that asks for the largest model over small weights is refused by the
+/// shapes, before any such model is allocated.
+#[test]
+fn a_description_of_a_huge_model_is_refused_before_it_is_built() {
+    let (_dir, stem, _, json) = checkpoint();
+    let description = std::fs::read_to_string(&json).unwrap();
+    let huge = description
+        .replace("\"hidden\": 4", "\"hidden\": 65536")
+        .replace("\"blocks\": 2", "\"blocks\": 64");
+    std::fs::write(&json, huge).unwrap();
+    for domain in [None, Some(simple())] {
+        let mut args = vec!["model", "info", p(&stem)];
+        if let Some(d) = &domain {
+            args.extend(["--domain", p(d)]);
+        }
+        let run = refused(
+            &args,
+            "policy.safetensors: tensor `block0.edge.w_edge`: expected F32 [65536, 6]",
+        );
+        assert!(run.elapsed < Duration::from_secs(10), "{run:?}");
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Numeric arguments
+
+/// NaN, negative, zero where it means nothing, and out-of-range sizes are refused at parsing,
+/// naming the flag, before anything runs.
+#[test]
+fn numeric_arguments_are_refused_naming_the_flag() {
+    let dir = TempDir::new().unwrap();
+    let out = dir.path().join("x");
+    let init = |flag: &'static str, value: &'static str| {
+        vec!["model", "init", p(&simple()), "-o", p(&out), flag, value]
+            .into_iter()
+            .map(String::from)
+            .collect::<Vec<_>>()
+    };
+    let bench = |which: &'static str, flag: &'static str, value: &'static str| {
+        ["bench", which, flag, value].map(String::from).to_vec()
+    };
+    let budget = "for '--max-memory <SIZE>'";
+    let mut cases = vec![
+        (
+            init("--hidden", "0"),
+            "'--hidden <HIDDEN>': must be a whole number from 1 to 65536",
+        ),
+        (
+            init("--hidden", "65537"),
+            "'--hidden <HIDDEN>': must be a whole number from 1 to 65536",
+        ),
+        (
+            init("--blocks", "0"),
+            "'--blocks <BLOCKS>': must be a whole number from 1 to 64",
+        ),
+        (
+            init("--mlp-layers", "-2"),
+            "'--mlp-layers <MLP_LAYERS>': must be a whole number from 1 to 64",
+        ),
+        (init("--max-memory", "0"), budget),
+        (init("--max-memory", "NaN"), budget),
+        (
+            bench("forward", "--repeats", "0"),
+            "'--repeats <REPEATS>': must be a whole number of at least 1",
+        ),
+        (
+            bench("forward", "--width", "1"),
+            "'--width <WIDTH>': must be a whole number of at least 2",
+        ),
+        (
+            bench("memory", "--width", "0"),
+            "'--width <WIDTH>': must be a whole number of at least 2",
+        ),
+        (
+            bench("memory", "--batch", "0"),
+            "'--batch <BATCH>': must be a whole number of at least 1",
+        ),
+        (
+            bench("memory", "--chunk-edges", "0"),
+            "'--chunk-edges <CHUNK_EDGES>': must be a whole number of at least 1",
+        ),
+        (
+            bench("memory", "--hidden", "1.5"),
+            "'--hidden <HIDDEN>': must be a whole number from 1 to 65536",
+        ),
+    ];
+    for which in ["memory", "forward"] {
+        for value in ["NaN", "-1", "0", "-inf", "lots"] {
+            cases.push((bench(which, "--max-memory", value), budget));
+        }
+    }
+    for (args, expected) in cases {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let run = refused(&args, expected);
+        assert!(run.stderr.contains("--"), "{run:?}");
+        assert!(run.stdout.is_empty(), "{args:?} printed a result: {run:?}");
+    }
+    assert!(!out.with_extension("json").exists());
+}
+
+// ---------------------------------------------------------------------------------------------
+// Memory budgets
+
+/// The number after `before` in `text`, up to the next space.
+fn number_after(text: &str, before: &str) -> f64 {
+    let at = text
+        .find(before)
+        .unwrap_or_else(|| panic!("no `{before}` in {text}"))
+        + before.len();
+    text[at..].split(' ').next().unwrap().parse().unwrap()
+}
+
+/// `model init --hidden 65536` (the largest model width) would need over a TiB: refused at
+/// once, the message giving the parameters and the estimate (three copies of 4 bytes each),
+/// and nothing written.
+#[test]
+fn model_init_refuses_a_model_beyond_its_budget_before_building_it() {
+    let dir = TempDir::new().unwrap();
+    let out = dir.path().join("huge");
+    let run = refused(
+        &[
+            "model",
+            "init",
+            p(&simple()),
+            "-o",
+            p(&out),
+            "--hidden",
+            "65536",
+            "--max-memory",
+            "20G",
+        ],
+        "GiB, more than the memory limit of 20.0 GiB allows (--max-memory)",
+    );
+    assert!(run.elapsed < Duration::from_secs(10), "{run:?}");
+    let parameters = number_after(&run.stderr, "writing a policy of ");
+    let needed = number_after(&run.stderr, "needs about ");
+    let expected = 3.0 * 4.0 * parameters / (1u64 << 30) as f64;
+    assert!(
+        (needed - expected).abs() < 0.5,
+        "{needed} GiB for {parameters} parameters"
+    );
+    assert!(needed > 1024.0, "{run:?}");
+    assert!(std::fs::read_dir(dir.path()).unwrap().next().is_none());
+
+    let domain = simple();
+    let small = [
+        "model",
+        "init",
+        p(&domain),
+        "-o",
+        p(&out),
+        "--hidden",
+        "512",
+    ];
+    let run = refused(
+        &[&small[..], &["--max-memory", "64M"]].concat(),
+        "writing a policy of 7374850 parameters",
+    );
+    assert!(run.stderr.contains("needs about 0.0824 GiB"), "{run:?}");
+    for budget in ["256M", "inf"] {
+        let run = gasp(&[&small[..], &["--max-memory", budget]].concat());
+        assert_eq!(run.code, 0, "{run:?}");
+    }
+}
+
+/// The benches estimate their peak from the grid width before generating anything: the
+/// issue's configurations are refused at once with the estimate (a 3000x3000 grid takes
+/// about a minute and tens of GiB to generate and parse); `bench memory` answers
+/// `"fits": false` with exit 1.
+#[test]
+fn benches_refuse_what_exceeds_the_budget_before_generating() {
+    for (args, expected) in [
+        (
+            &["bench", "memory", "--width", "3000", "--threads", "2"][..],
+            "a batch of 200 states, each a sparse graph of 9000001 nodes and up to 35988002 \
+             edges, in chunks of 1 run 2 at a time needs about",
+        ),
+        (
+            &["bench", "memory", "--width", "3000", "--threads", "1"][..],
+            "in chunks of 1 run 1 at a time needs about",
+        ),
+        (
+            &["bench", "forward", "--width", "3000"][..],
+            "a sparse graph of 9000001 nodes and up to 35988002 edges needs about",
+        ),
+        (
+            &[
+                "bench", "memory", "--mode", "full", "--width", "200", "--batch", "1",
+            ][..],
+            "a batch of 1 states, each a full graph of 40001 nodes and 1600080001 edges, in \
+             chunks of 1 run 1 at a time needs about",
+        ),
+        (
+            &[
+                "bench", "memory", "--mode", "full", "--width", "1000", "--batch", "1",
+            ][..],
+            "a graph of 1000001 objects in full mode has 1000002000001 edges, more than 4294967295",
+        ),
+        (
+            &["bench", "forward", "--width", "4000"][..],
+            "grid 4000x4000 exceeds the limit of 10000000 cells",
+        ),
+    ] {
+        let run = gasp(args);
+        assert!(run.stderr.contains(expected), "{args:?}: {run:?}");
+        assert!(run.elapsed < Duration::from_secs(10), "{run:?}");
+        if run.code == 1 {
+            assert_eq!(args[1], "memory", "{run:?}");
+            assert!(run.stdout.contains("\"fits\":false"), "{run:?}");
+        } else {
+            assert_eq!(run.code, 2, "{run:?}");
+            assert!(run.stdout.is_empty(), "{run:?}");
+        }
+    }
+    let run = refused(
+        &["bench", "forward", "--width", "3000", "--max-memory", "20G"],
+        "more than the memory limit of 20.0 GiB allows (--max-memory)",
+    );
+    assert!(number_after(&run.stderr, "needs about ") > 20.0, "{run:?}");
+}
+
+/// A bench within its budget reports the estimate it was checked against, which bounds the
+/// tape the run measured.
+#[test]
+fn a_bench_within_its_budget_reports_its_estimate() {
+    let run = gasp(&[
+        "bench",
+        "memory",
+        "--width",
+        "5",
+        "--batch",
+        "4",
+        "--hidden",
+        "16",
+        "--threads",
+        "1",
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    let line: serde_json::Value = serde_json::from_str(run.stdout.trim()).unwrap();
+    let estimated_mb = line["estimated_gb"].as_f64().unwrap() * 1024.0;
+    let tape_mb = line["forward_tape_mb"].as_f64().unwrap();
+    assert!(estimated_mb > 2.0 * tape_mb, "{line}");
+    let run = gasp(&[
+        "bench",
+        "forward",
+        "--width",
+        "5",
+        "--hidden",
+        "8",
+        "--repeats",
+        "1",
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    let line: serde_json::Value = serde_json::from_str(run.stdout.trim()).unwrap();
+    assert!(line["estimated_gb"].as_f64().unwrap() > 0.0, "{line}");
+}
