@@ -318,11 +318,6 @@ fn writable(path: &Path) -> bool {
     std::fs::metadata(path).is_ok_and(|m| !m.permissions().readonly())
 }
 
-/// Checks `path` as an output and writes `bytes` to it.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
-    OutputFile::prepare(path)?.write(bytes)
-}
-
 /// Writes `bytes` to a temporary file beside `path`, then renames it over `path`, keeping the
 /// permissions of the file it replaces.
 fn replace_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {

@@ -3,6 +3,23 @@
 //! Exit codes: 0 solved / valid, 1 no plan found / plan invalid, 2 bad input or usage (see
 //! [`limits`] for the codes of a limit reached).
 
+/// `eprintln!` and `eprint!` for the whole binary, ignoring a failed write instead of
+/// panicking: standard error is where failures are reported, so its own failure (`2>/dev/full`)
+/// has nowhere to go and must not turn the exit code into a panic's.
+macro_rules! eprintln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
+macro_rules! eprint {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = write!(std::io::stderr(), $($arg)*);
+    }};
+}
+
 mod builtin;
 mod cli;
 mod commands;
@@ -13,7 +30,7 @@ mod limits;
 
 use std::process::ExitCode;
 
-use clap::Parser;
+use clap::Parser as _;
 
 /// Counts the heap for `--max-memory` (see [`gasp_runtime::budget`]).
 #[global_allocator]
@@ -21,11 +38,35 @@ static ALLOCATOR: gasp_runtime::budget::CountingAllocator = gasp_runtime::budget
 
 fn main() -> ExitCode {
     restore_sigpipe();
-    let args = cli::Cli::parse();
+    let args = match cli::Cli::try_parse() {
+        Ok(args) => args,
+        Err(e) => return usage(e),
+    };
     match commands::run(args) {
         Ok(outcome) => ExitCode::from(outcome as u8),
         Err(err) => {
             error::report(err);
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// Help and version text go to standard output through the checked writer (a failed write is
+/// an error, exit 2); usage errors to standard error, exit 2.
+fn usage(e: clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    match e.kind() {
+        ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => {
+            match files::print(&e.render().to_string()) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(err) => {
+                    error::report(err);
+                    ExitCode::from(2)
+                }
+            }
+        }
+        _ => {
+            let _ = e.print();
             ExitCode::from(2)
         }
     }

@@ -388,6 +388,26 @@ fn a_full_device_is_a_write_error() {
     );
     let run = gasp_to(&["inspect", p(&d), p(&pr), "--json"], Some(full()));
     assert_eq!(run.code, 2, "{run:?}");
+    let run = gasp_to(&["plan", "--help"], Some(full()));
+    assert_eq!(run.code, 2, "{run:?}");
+    assert!(run.stderr.contains("No space left on device"), "{run:?}");
+
+    let code = |args: &[&str]| {
+        Command::new(GASP)
+            .args(args)
+            .stdout(Stdio::null())
+            .stderr(full())
+            .status()
+            .unwrap()
+            .code()
+    };
+    assert_eq!(
+        code(&["plan", p(&d), p(&pr)]),
+        Some(0),
+        "a full stderr is no panic"
+    );
+    assert_eq!(code(&["plan", p(&d), "missing.pddl"]), Some(2));
+    assert_eq!(code(&["plan", "--no-such-flag"]), Some(2));
 }
 
 // ---------------------------------------------------------------------------------------------

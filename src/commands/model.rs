@@ -15,7 +15,7 @@ use gasp_runtime::budget::Budget;
 use super::CommandOutcome;
 use crate::cli::{GraphArgs, ModelCommand, ModelInfoArgs, ModelInitArgs};
 use crate::error::CliError;
-use crate::files;
+use crate::files::{self, OutputFile};
 
 pub fn run(cmd: ModelCommand, budget: Budget) -> Result<CommandOutcome, CliError> {
     match cmd {
@@ -69,17 +69,34 @@ fn layouts(
     Ok((domain, layout, actions))
 }
 
-pub fn save(
-    path: &Path,
-    policy: &Policy,
-    layout: &FeatureLayout,
-    actions: &ActionLayout,
-) -> Result<(), CliError> {
-    let (weights, json) =
-        Checkpoint::to_bytes(policy, layout, actions).map_err(|e| checkpoint_error(path, e))?;
-    let (wpath, jpath) = checkpoint_paths(path);
-    files::write_atomic(&wpath, &weights)?;
-    files::write_atomic(&jpath, json.as_bytes())
+/// The two files of a checkpoint, checked as outputs before the work.
+pub struct CheckpointOutput {
+    path: PathBuf,
+    weights: OutputFile,
+    description: OutputFile,
+}
+
+impl CheckpointOutput {
+    pub fn prepare(path: &Path) -> Result<CheckpointOutput, CliError> {
+        let (wpath, jpath) = checkpoint_paths(path);
+        Ok(CheckpointOutput {
+            path: path.to_path_buf(),
+            weights: OutputFile::prepare(&wpath)?,
+            description: OutputFile::prepare(&jpath)?,
+        })
+    }
+
+    pub fn save(
+        &self,
+        policy: &Policy,
+        layout: &FeatureLayout,
+        actions: &ActionLayout,
+    ) -> Result<(), CliError> {
+        let (weights, json) = Checkpoint::to_bytes(policy, layout, actions)
+            .map_err(|e| checkpoint_error(&self.path, e))?;
+        self.weights.write(&weights)?;
+        self.description.write(json.as_bytes())
+    }
 }
 
 fn read(path: &Path) -> Result<(Vec<u8>, String), CliError> {
@@ -112,6 +129,7 @@ fn policy(
 /// Writes an untrained policy, refused before anything is allocated when the policy, the
 /// row-major copy of its weights and the weights file would not fit `budget`.
 fn init(args: ModelInitArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
+    let output = CheckpointOutput::prepare(&args.output)?;
     let (_, layout, actions) = layouts(&args.domain, graph_config(&args.graph))?;
     let config = args.model.config();
     let parameters = config.parameter_bytes(InputWidths::of(&layout, &actions))?;
@@ -123,7 +141,7 @@ fn init(args: ModelInitArgs, budget: Budget) -> Result<CommandOutcome, CliError>
         )
     })?;
     let policy = Policy::new(config, &layout, &actions)?;
-    save(&args.output, &policy, &layout, &actions)?;
+    output.save(&policy, &layout, &actions)?;
     let (w, j) = checkpoint_paths(&args.output);
     eprintln!(
         "wrote {} and {} ({} parameters)",
