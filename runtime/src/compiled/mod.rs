@@ -5,7 +5,7 @@
 //! layout) and one specialized successor function per schema; the module implements
 //! [`CompiledDomain`]. [`Instance`] is what a problem becomes for compiled code: objects,
 //! per-type object lists, index tables over the static predicates and the packed state layout.
-//! [`CompiledTask`] runs a compiled domain on an instance as a [`SearchTask`].
+//! [`CompiledTask`] runs a compiled domain on an instance as a [`SearchTask`](crate::search::SearchTask).
 //!
 //! Invariant: generated code indexes predicates, schemas and type sets exactly as the checked
 //! [`Domain`](gasp_compiler::Domain) does; [`Instance::new`] refuses a domain whose structural

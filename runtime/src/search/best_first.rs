@@ -1,9 +1,11 @@
-//! Best-first search with eager evaluation: A* (f = g + h, reopening on cheaper paths) and
-//! greedy best-first search (h only, optionally with a second open list for states reached by
-//! preferred operators, as in Fast Downward's `eager_greedy` with `boost=1000`).
+//! Best-first search: A* with eager evaluation (f = g + h, reopening on cheaper paths; ties
+//! on f broken by the lower h, then first-in-first-out) and greedy best-first search (h
+//! only, optionally with a second open list for states reached by preferred operators, as in
+//! Fast Downward's `eager_greedy`/`lazy_greedy` with `boost=1000`).
 //!
-//! Ties break first-in-first-out so the order of expansion, and therefore the plan, depends
-//! only on the task.
+//! Greedy search evaluates lazily by default (a state when it is selected, see
+//! [`Evaluation`]) and breaks ties among equal values newest first ([`TieBreak::Lifo`]); both
+//! are configurable. Every order is a deterministic function of the task, so the plan is too.
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;

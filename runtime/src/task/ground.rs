@@ -12,7 +12,7 @@
 //! [`gasp_compiler::analysis::invariants`]) are never applicable and are not grounded.
 //!
 //! Invariant: grounding holds to its [`Budget`]. The bindings tried are counted as the joins
-//! proceed, and every [`CHECK_EVERY`] of them the deadline and the memory in use are checked
+//! proceed, and every `CHECK_EVERY` (4,096) of them the deadline and the memory in use are checked
 //! ([`Budget::check_with_growth`]: the tables grow by doubling);
 //! grounding then stops with a [`GroundError`] that says how far it got and how large the
 //! schema it was in could become, instead of allocating until the process dies.
