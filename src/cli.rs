@@ -35,7 +35,7 @@ pub struct Cli {
 }
 
 /// Limits of the whole command, every phase of it (accepted before or after the subcommand).
-#[derive(Args, Debug, Clone, Copy)]
+#[derive(Args, Debug, Clone)]
 pub struct LimitArgs {
     /// Stop after this many seconds in all: parsing, grounding, search, shortening and
     /// writing (`inf`: no limit).
@@ -59,6 +59,27 @@ pub struct LimitArgs {
     pub max_memory: Option<Memory>,
 }
 
+impl LimitArgs {
+    /// Refuses a limit given both before and after the subcommand (clap would keep the
+    /// second silently): `args` are the raw command-line arguments.
+    pub fn check_given_once(args: &[std::ffi::OsString]) -> Result<(), String> {
+        for flag in ["--time-limit", "--max-memory"] {
+            let given = args
+                .iter()
+                .filter_map(|a| a.to_str())
+                .take_while(|&a| a != "--")
+                .filter(|a| *a == flag || a.strip_prefix(flag).is_some_and(|r| r.starts_with('=')))
+                .count();
+            if given > 1 {
+                return Err(format!(
+                    "{flag} is given {given} times (before and after the subcommand?): give it once"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// A validated `--time-limit` (`None`: no limit).
 #[derive(Clone, Copy, Debug)]
 pub struct Seconds(pub Option<std::time::Duration>);
@@ -79,19 +100,25 @@ fn memory(text: &str) -> Result<Memory, String> {
 pub enum Command {
     /// The main job on a built-in default: generate a droneworld_scan problem, plan it,
     /// validate the plan and draw the flight. No files needed.
+    #[command(allow_negative_numbers = true)]
     Demo(DemoArgs),
     /// Solve a PDDL problem and print the plan in IPC format.
+    #[command(allow_negative_numbers = true)]
     Plan(PlanArgs),
     /// Check a plan against a domain and problem; report the first failing step.
+    #[command(allow_negative_numbers = true)]
     Validate(ValidateArgs),
     /// Write a droneworld problem following the project's problem conventions.
+    #[command(allow_negative_numbers = true)]
     Generate(GenerateArgs),
     /// Summarize a domain (and a problem, grounded).
+    #[command(allow_negative_numbers = true)]
     Inspect(InspectArgs),
     /// Benchmarks that print their figures as JSON lines.
     #[command(subcommand)]
     Bench(BenchCommand),
     /// Print the Rust module the domain compiler generates for a domain file.
+    #[command(allow_negative_numbers = true)]
     Compile(CompileArgs),
     /// Policy checkpoints: create an untrained one, or describe one and check it fits a domain.
     #[command(subcommand)]
@@ -103,8 +130,10 @@ pub enum ModelCommand {
     /// Write an untrained policy for a domain: PATH.safetensors (weights) and PATH.json
     /// (model config and feature layout). A grid domain's sidecar is DOMAIN with extension
     /// `.toml`, read when it exists.
+    #[command(allow_negative_numbers = true)]
     Init(ModelInitArgs),
     /// Describe a checkpoint as JSON; with --domain, check that it can read that domain.
+    #[command(allow_negative_numbers = true)]
     Info(ModelInfoArgs),
 }
 
@@ -287,11 +316,14 @@ pub struct InspectArgs {
 #[derive(Subcommand, Debug)]
 pub enum BenchCommand {
     /// Time parsing, grounding and one search; print one JSON line.
+    #[command(allow_negative_numbers = true)]
     Search(BenchSearchArgs),
     /// One forward + backward pass of the PPO loss on a batch of generated droneworld_simple
     /// states; print one JSON line with the graph sizes, peak memory and time.
+    #[command(allow_negative_numbers = true)]
     Memory(BenchMemoryArgs),
     /// Latency of encoding one droneworld_simple state and one forward pass of the network.
+    #[command(allow_negative_numbers = true)]
     Forward(BenchForwardArgs),
 }
 

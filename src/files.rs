@@ -73,12 +73,28 @@ pub fn load_sidecar(
 /// end the process during a write.
 static TEMPORARIES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
+/// Regular files a command would replace with its result: removed when it ends without one
+/// (an error, a limit), so that an old result is never read as the new one.
+static STALE: Mutex<Vec<(PathBuf, PathBuf)>> = Mutex::new(Vec::new());
+
 pub fn remove_temporaries() {
     if let Ok(list) = TEMPORARIES.try_lock() {
         for path in list.iter() {
             let _ = std::fs::remove_file(path);
         }
     }
+}
+
+/// Removes the results registered by [`OutputFile::replaced_on_success`] and not written;
+/// returns the paths removed, as the user gave them.
+pub fn remove_stale_results() -> Vec<PathBuf> {
+    let Ok(mut list) = STALE.try_lock() else {
+        return Vec::new();
+    };
+    list.drain(..)
+        .filter(|(target, _)| std::fs::remove_file(target).is_ok())
+        .map(|(_, shown)| shown)
+        .collect()
 }
 
 /// An output path checked before the work starts.
@@ -166,10 +182,6 @@ impl OutputFile {
         })
     }
 
-    pub fn shown(&self) -> &Path {
-        &self.shown
-    }
-
     /// Whether `other` names the same file: through links, or as the same inode.
     pub fn same_file(&self, other: &Path) -> bool {
         let Ok(other) = follow_links(other) else {
@@ -192,24 +204,76 @@ impl OutputFile {
                 .map_err(io)?;
             return f.write_all(bytes).and_then(|()| f.flush()).map_err(io);
         }
-        replace_atomically(&self.target, bytes).map_err(io)
+        replace_atomically(&self.target, bytes).map_err(io)?;
+        self.written();
+        Ok(())
     }
 
-    /// Removes an existing regular file (a stale result the work could not replace);
-    /// `true` if there was one.
-    pub fn remove_stale(&self) -> Result<bool, CliError> {
-        if self.kind != OutputKind::Replace {
-            return Ok(false);
-        }
-        match std::fs::remove_file(&self.target) {
-            Ok(()) => Ok(true),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(false),
-            Err(source) => Err(CliError::Io {
-                path: self.shown.clone(),
-                source,
-            }),
+    /// Marks the file this output replaces as the command's result: if the command ends
+    /// without writing it, [`remove_stale_results`] removes the old one.
+    pub fn replaced_on_success(&self) {
+        if self.kind == OutputKind::Replace {
+            if let Ok(mut list) = STALE.lock() {
+                list.push((self.target.clone(), self.shown.clone()));
+            }
         }
     }
+
+    fn written(&self) {
+        if let Ok(mut list) = STALE.lock() {
+            list.retain(|(target, _)| target != &self.target);
+        }
+    }
+}
+
+/// Writes several outputs so that a failure leaves every one as it was: the atomic ones go to
+/// temporary files first, then the in-place ones (a device may fail, `/dev/full`), and only
+/// then are the temporary files renamed over their targets.
+pub fn write_all(outputs: &[(&OutputFile, &[u8])]) -> Result<(), CliError> {
+    let mut staged: Vec<(PathBuf, &OutputFile)> = Vec::new();
+    let discard = |staged: &[(PathBuf, &OutputFile)]| {
+        for (tmp, _) in staged {
+            let _ = std::fs::remove_file(tmp);
+            forget_temporary(tmp);
+        }
+    };
+    for (out, bytes) in outputs
+        .iter()
+        .filter(|(o, _)| o.kind != OutputKind::InPlace)
+    {
+        match stage(&out.target, bytes) {
+            Ok(tmp) => staged.push((tmp, out)),
+            Err(source) => {
+                discard(&staged);
+                return Err(CliError::Io {
+                    path: out.shown.clone(),
+                    source,
+                });
+            }
+        }
+    }
+    for (out, bytes) in outputs
+        .iter()
+        .filter(|(o, _)| o.kind == OutputKind::InPlace)
+    {
+        if let Err(e) = out.write(bytes) {
+            discard(&staged);
+            return Err(e);
+        }
+    }
+    for (tmp, out) in &staged {
+        let renamed = std::fs::rename(tmp, &out.target);
+        forget_temporary(tmp);
+        if let Err(source) = renamed {
+            let _ = std::fs::remove_file(tmp);
+            return Err(CliError::Io {
+                path: out.shown.clone(),
+                source,
+            });
+        }
+        out.written();
+    }
+    Ok(())
 }
 
 /// Refuses two outputs that are one file, and an output that is one of the inputs.
@@ -219,7 +283,8 @@ pub fn check_distinct(
 ) -> Result<(), CliError> {
     for (i, (flag, out)) in outputs.iter().enumerate() {
         for (other_flag, other) in &outputs[..i] {
-            if same_path(&other.target, &out.target) {
+            let in_place = out.kind == OutputKind::InPlace || other.kind == OutputKind::InPlace;
+            if !in_place && same_path(&other.target, &out.target) {
                 return Err(CliError::Usage(format!(
                     "{other_flag} and {flag} are the same file ({}): one would overwrite the other",
                     out.shown.display()
@@ -280,7 +345,16 @@ fn is_descriptor_path(path: &Path) -> bool {
     path.starts_with("/proc") || path.starts_with("/dev/fd")
 }
 
+/// One file: the same device and inode where both exist (hard links too), else the same
+/// canonical path.
 fn same_path(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(x), Ok(y)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+            return (x.dev(), x.ino()) == (y.dev(), y.ino());
+        }
+    }
     let canonical = |p: &Path| -> Option<PathBuf> {
         let name = p.file_name()?;
         Some(std::fs::canonicalize(parent(p)).ok()?.join(name))
@@ -321,6 +395,18 @@ fn writable(path: &Path) -> bool {
 /// Writes `bytes` to a temporary file beside `path`, then renames it over `path`, keeping the
 /// permissions of the file it replaces.
 fn replace_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let tmp = stage(path, bytes)?;
+    let renamed = std::fs::rename(&tmp, path);
+    if renamed.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    forget_temporary(&tmp);
+    renamed
+}
+
+/// Writes `bytes` to a temporary file beside `path` (synced, with the permissions of the file
+/// at `path` if there is one) and returns its path, registered for removal by the backstops.
+fn stage(path: &Path, bytes: &[u8]) -> std::io::Result<PathBuf> {
     let name = path
         .file_name()
         .ok_or_else(|| std::io::Error::other("not a file name"))?;
@@ -339,15 +425,22 @@ fn replace_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         if let Ok(meta) = std::fs::metadata(path) {
             std::fs::set_permissions(&tmp, meta.permissions())?;
         }
-        std::fs::rename(&tmp, path)
+        Ok(())
     })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+    match result {
+        Ok(()) => Ok(tmp),
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            forget_temporary(&tmp);
+            Err(e)
+        }
     }
+}
+
+fn forget_temporary(tmp: &Path) {
     if let Ok(mut list) = TEMPORARIES.lock() {
-        list.retain(|p| p != &tmp);
+        list.retain(|p| p != tmp);
     }
-    result
 }
 
 /// Peak resident set size of this process in MiB (Linux `VmHWM`), if the platform tells.

@@ -144,6 +144,19 @@ pub fn default_memory() -> u64 {
     physical_memory().map_or(16 << 30, |m| m / 4 * 3)
 }
 
+/// A `--max-memory` beyond the machine's memory, in words (for a warning).
+pub fn beyond_machine(max_memory: u64) -> Option<String> {
+    let machine = physical_memory()?;
+    (max_memory > machine).then(|| {
+        format!(
+            "--max-memory {} is more than this machine's {}: the limit cannot prevent running \
+             out of memory",
+            bytes_text(max_memory),
+            bytes_text(machine)
+        )
+    })
+}
+
 /// `--max-memory inf`: the machine's physical memory (no limit where it cannot be read).
 pub fn machine_memory() -> u64 {
     physical_memory().unwrap_or(u64::MAX)
@@ -204,6 +217,13 @@ fn exit_with(code: i32, message: &str) -> ! {
     use std::io::Write;
     let mut err = std::io::stderr().lock();
     let _ = err.write_all(message.as_bytes());
+    for path in crate::files::remove_stale_results() {
+        let _ = writeln!(
+            err,
+            "note: removed the old {}: this command wrote no result",
+            path.display()
+        );
+    }
     let _ = err.flush();
     // SAFETY: `_exit` ends the process at once, without running destructors or atexit
     // handlers that other threads' state could make unsafe.

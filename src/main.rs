@@ -46,6 +46,12 @@ fn main() -> ExitCode {
         Ok(outcome) => ExitCode::from(outcome as u8),
         Err(err) => {
             error::report(err);
+            for path in files::remove_stale_results() {
+                eprintln!(
+                    "note: removed the old {}: this command wrote no result",
+                    path.display()
+                );
+            }
             ExitCode::from(2)
         }
     }

@@ -47,9 +47,12 @@ fn search(args: BenchSearchArgs, budget: Budget) -> Result<CommandOutcome, CliEr
         "peak_rss_mb": files::peak_rss_mb(),
     });
     files::print(&format!("{line}\n"))?;
-    Ok(if report.status == Status::Solved || args.exhaust {
-        CommandOutcome::Success
-    } else {
-        CommandOutcome::Failure
-    })
+    let complete = matches!(report.status, Status::Solved | Status::Unsolvable);
+    Ok(
+        if report.status == Status::Solved || (args.exhaust && complete) {
+            CommandOutcome::Success
+        } else {
+            CommandOutcome::Failure
+        },
+    )
 }

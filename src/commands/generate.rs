@@ -29,6 +29,9 @@ pub fn run(args: GenerateArgs) -> Result<CommandOutcome, CliError> {
         .as_deref()
         .map(OutputFile::prepare)
         .transpose()?;
+    if let Some(out) = &output {
+        out.replaced_on_success();
+    }
     let problem = in_phase(Phase::Generating, || generate(&config))?;
     match &output {
         Some(out) => out.write(problem.pddl.as_bytes())?,

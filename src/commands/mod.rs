@@ -57,6 +57,8 @@ pub enum CommandOutcome {
 }
 
 pub fn run(cli: Cli) -> Result<CommandOutcome, CliError> {
+    let raw: Vec<std::ffi::OsString> = std::env::args_os().collect();
+    crate::cli::LimitArgs::check_given_once(&raw).map_err(CliError::Usage)?;
     let limits = CommandLimits::start(
         cli.limits.time_limit.and_then(|s| s.0),
         cli.limits
@@ -65,6 +67,9 @@ pub fn run(cli: Cli) -> Result<CommandOutcome, CliError> {
                 m.0.unwrap_or_else(crate::limits::machine_memory)
             }),
     );
+    if let Some(warning) = crate::limits::beyond_machine(limits.max_memory) {
+        eprintln!("warning: {warning}");
+    }
     limits.install();
     crate::limits::set_phase(Phase::Working);
     let budget = limits.budget;

@@ -77,13 +77,21 @@ pub struct CheckpointOutput {
 }
 
 impl CheckpointOutput {
-    pub fn prepare(path: &Path) -> Result<CheckpointOutput, CliError> {
+    /// Checks both paths, and that neither is one of `inputs` (what the command reads).
+    pub fn prepare(path: &Path, inputs: &[(&str, &Path)]) -> Result<CheckpointOutput, CliError> {
         let (wpath, jpath) = checkpoint_paths(path);
-        Ok(CheckpointOutput {
+        let output = CheckpointOutput {
             path: path.to_path_buf(),
             weights: OutputFile::prepare(&wpath)?,
             description: OutputFile::prepare(&jpath)?,
-        })
+        };
+        files::check_distinct(
+            &[("-o", &output.weights), ("-o", &output.description)],
+            inputs,
+        )?;
+        output.weights.replaced_on_success();
+        output.description.replaced_on_success();
+        Ok(output)
     }
 
     pub fn save(
@@ -94,8 +102,10 @@ impl CheckpointOutput {
     ) -> Result<(), CliError> {
         let (weights, json) = Checkpoint::to_bytes(policy, layout, actions)
             .map_err(|e| checkpoint_error(&self.path, e))?;
-        self.weights.write(&weights)?;
-        self.description.write(json.as_bytes())
+        files::write_all(&[
+            (&self.weights, &weights[..]),
+            (&self.description, json.as_bytes()),
+        ])
     }
 }
 
@@ -129,7 +139,14 @@ fn policy(
 /// Writes an untrained policy, refused before anything is allocated when the policy, the
 /// row-major copy of its weights and the weights file would not fit `budget`.
 fn init(args: ModelInitArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
-    let output = CheckpointOutput::prepare(&args.output)?;
+    let sidecar = args.domain.with_extension("toml");
+    let output = CheckpointOutput::prepare(
+        &args.output,
+        &[
+            ("domain file", &args.domain),
+            ("domain's sidecar", &sidecar),
+        ],
+    )?;
     let (_, layout, actions) = layouts(&args.domain, graph_config(&args.graph))?;
     let config = args.model.config();
     let parameters = config.parameter_bytes(InputWidths::of(&layout, &actions))?;

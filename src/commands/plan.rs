@@ -40,23 +40,14 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
             ("problem file", &args.problem),
         ],
     )?;
+    for (_, out) in &outputs {
+        out.replaced_on_success();
+    }
     let domain = files::load_domain(&args.domain)?;
     let problem = files::load_problem(&domain, &args.problem)?;
     let parse_s = start.elapsed().as_secs_f64();
     let report = engine::solve(&domain, &problem, &config)?;
     let solved = report.status == Status::Solved;
-    let mut removed_stale = false;
-    in_phase(Phase::Writing, || -> Result<(), CliError> {
-        match (&report.plan, &output) {
-            (Some(plan), Some(out)) => out.write(format_plan(plan).as_bytes()),
-            (Some(plan), None) => files::print(&format_plan(plan)),
-            (None, Some(out)) => {
-                removed_stale = out.remove_stale()?;
-                Ok(())
-            }
-            (None, None) => Ok(()),
-        }
-    })?;
     let s = &report.stats;
     let stats = json!({
         "solved": solved,
@@ -80,11 +71,23 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
         "wall_s": start.elapsed().as_secs_f64(),
         "peak_rss_mb": files::peak_rss_mb(),
     });
-    if let Some(out) = &stats_json {
-        in_phase(Phase::Writing, || {
-            out.write(format!("{stats:#}\n").as_bytes())
-        })?;
-    }
+    let plan_text = report.plan.as_deref().map(format_plan);
+    let stats_text = format!("{stats:#}\n");
+    in_phase(Phase::Writing, || -> Result<(), CliError> {
+        let mut writes: Vec<(&OutputFile, &[u8])> = Vec::new();
+        if let (Some(out), Some(text)) = (&output, &plan_text) {
+            writes.push((out, text.as_bytes()));
+        }
+        if let Some(out) = &stats_json {
+            writes.push((out, stats_text.as_bytes()));
+        }
+        files::write_all(&writes)?;
+        match (&output, &plan_text) {
+            (None, Some(text)) => files::print(text),
+            _ => Ok(()),
+        }
+    })?;
+    let removed = files::remove_stale_results();
     if args.verbose {
         let why = report
             .fallback
@@ -114,9 +117,9 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
         Status::NodeLimit => "no plan found: expansion limit reached".to_string(),
         Status::MemoryLimit => "no plan found: memory limit reached".to_string(),
     };
-    let status = match (&output, removed_stale) {
-        (Some(out), true) => format!("{status} (removed the old {})", out.shown().display()),
-        _ => status,
+    let status = match removed.first() {
+        Some(path) => format!("{status} (removed the old {})", path.display()),
+        None => status,
     };
     eprintln!(
         "{}: {status}; {} expanded, {} generated, {} evaluated in {:.3} s",

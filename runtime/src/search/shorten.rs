@@ -8,9 +8,10 @@
 //! is as valid as the input.
 //!
 //! Invariant: the work is bounded. A local search explores `b^depth` states for branching
-//! factor `b`, so it stops after [`ShortenConfig::max_states_per_step`] states (keeping the
-//! best shortcut found so far), and when the budget runs out the rest of the plan is kept as
-//! it is: the result is always a valid plan no longer than the input.
+//! factor `b`, so it stops after [`ShortenConfig::max_states_per_step`] states, at the depth
+//! of the rest of the plan, or at the deadline (keeping the best shortcut found so far), and
+//! once the budget runs out the rest of the plan is kept as it is: the result is always a
+//! valid plan no longer than the input.
 
 use rustc_hash::FxHashMap;
 
@@ -85,7 +86,11 @@ fn shorten_once<T: SearchTask>(
         let mut seen: FxHashMap<Vec<u64>, ()> = FxHashMap::default();
         seen.insert(states[i].clone(), ());
         let mut best: Option<(usize, Vec<T::Action>)> = None;
-        'local: for d in 1..=config.depth {
+        let depth = config.depth.min(plan.len() - i);
+        'local: for d in 1..=depth {
+            if layer.is_empty() || config.budget.time_is_up() {
+                break;
+            }
             let mut next_layer = Vec::new();
             for (state, path) in &layer {
                 applicable.clear();
@@ -245,7 +250,11 @@ mod tests {
             assert_eq!(shorten(&tree, &plan, &config), plan.to_vec());
             tree.0.get()
         };
-        assert!(applies(usize::MAX) > 4 * 27_000);
+        assert!(applies(usize::MAX) > 2 * 27_000);
         assert!(applies(100) <= 4 + 4 * 101, "{}", applies(100));
+
+        let line = Line(6);
+        let huge = depth(usize::MAX);
+        assert_eq!(shorten(&line, &detour, &huge), vec![1, 1, 1, 1, 1]);
     }
 }

@@ -11,7 +11,7 @@
 //! Actions whose positive preconditions hold two distinct atoms of one mutex group (see
 //! [`gasp_compiler::analysis::invariants`]) are never applicable and are not grounded.
 //!
-//! Invariant: grounding holds to its [`Budget`]. The bindings tried are counted as the joins
+//! Invariant: grounding holds to its [`Budget`]. The join steps are counted as the joins
 //! proceed, and every `CHECK_EVERY` (4,096) of them the deadline and the memory in use are checked
 //! ([`Budget::check_with_growth`]: the tables grow by doubling);
 //! grounding then stops with a [`GroundError`] that says how far it got and how large the
@@ -38,7 +38,7 @@ const CHECK_EVERY: u64 = 4096;
 /// Grounding ran out of its budget.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error(
-    "grounding stopped: {exhausted} after {bindings} bindings tried and {actions} ground \
+    "grounding stopped: {exhausted} after {bindings} join steps and {actions} ground \
      actions; action `{schema}` has {params} parameter(s) over up to {objects} object(s) \
      each, up to {} bindings{}",
     format_count(*.candidates),
@@ -136,6 +136,7 @@ fn prepare<'d>(
     index: usize,
     schema: &'d Schema,
 ) -> Prepared<'d> {
+    let mut distinct = FxHashSet::default();
     let positive: Vec<_> = schema
         .precondition
         .iter()
@@ -143,7 +144,7 @@ fn prepare<'d>(
             Literal::Atom {
                 atom,
                 positive: true,
-            } => Some(atom),
+            } if distinct.insert(atom) => Some(atom),
             _ => None,
         })
         .collect();
@@ -757,6 +758,22 @@ mod tests {
             let text = e.to_string();
             assert!(text.contains("3.9e13 bindings"), "{text}");
         }
+    }
+
+    #[test]
+    fn repeated_precondition_atoms_are_joined_once() {
+        let atoms = "(p ?a) (p ?b) ".repeat(1500);
+        let domain = format!(
+            "(define (domain rep) (:predicates (p ?x) (q ?x))
+               (:action go :parameters (?a ?b) :precondition (and {atoms}) :effect (q ?a)))"
+        );
+        let domain = load_domain(&Source::new("d.pddl", domain)).unwrap();
+        let problem = "(define (problem r) (:domain rep) (:objects o1 o2 o3) \
+                       (:init (p o1) (p o2) (p o3)) (:goal (q o1)))";
+        let problem = load_problem(&domain, &Source::new("p.pddl", problem)).unwrap();
+        let prep = prepare(&domain, &problem, &[], 0, &domain.schemas[0]);
+        assert_eq!(prep.positive.len(), 2);
+        assert_eq!(Task::ground(&domain, &problem).actions.len(), 9);
     }
 
     #[test]
