@@ -75,9 +75,25 @@ pub fn report(err: CliError) {
     match err {
         CliError::Front(e) => {
             let loc = e.location();
-            eprintln!("error: {}:{}: {}", e.source.name(), loc, e.kind);
+            let header = format!("error: {}:{}: {}", e.source.name(), loc, e.kind);
+            eprintln!("{}", bounded(&header));
             eprint!("{}", render(&*e));
         }
-        other => eprintln!("error: {other}"),
+        other => eprintln!("{}", bounded(&format!("error: {other}"))),
     }
+}
+
+/// Longest line of a message printed whole; longer ones (a huge path or argument quoted in
+/// full) keep their start and say how long they were.
+const MAX_LINE: usize = 400;
+
+/// `text` with every line cut to [`MAX_LINE`] characters.
+pub fn bounded(text: &str) -> String {
+    text.split('\n')
+        .map(|line| match line.char_indices().nth(MAX_LINE) {
+            Some((cut, _)) => format!("{}… ({} bytes)", &line[..cut], line.len()),
+            None => line.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
 }

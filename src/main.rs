@@ -36,13 +36,29 @@ use clap::Parser as _;
 #[global_allocator]
 static ALLOCATOR: gasp_runtime::budget::CountingAllocator = gasp_runtime::budget::CountingAllocator;
 
+/// Stack of the thread that runs the command: code generation recurses over a schema's
+/// parameters and literals (syn and prettyplease), so a schema of thousands of them needs
+/// more than the main thread's 8 MiB. Only the pages used become resident.
+const COMMAND_STACK: usize = 256 << 20;
+
 fn main() -> ExitCode {
     restore_sigpipe();
     let args = match cli::Cli::try_parse() {
         Ok(args) => args,
         Err(e) => return usage(e),
     };
-    match commands::run(args) {
+    let command = std::thread::Builder::new()
+        .name("gasp".into())
+        .stack_size(COMMAND_STACK)
+        .spawn(move || commands::run(args));
+    let result = match command.map(std::thread::JoinHandle::join) {
+        Ok(Ok(result)) => result,
+        Ok(Err(panic)) => std::panic::resume_unwind(panic),
+        Err(e) => Err(error::CliError::Usage(format!(
+            "cannot start the command's thread: {e}"
+        ))),
+    };
+    match result {
         Ok(outcome) => ExitCode::from(outcome as u8),
         Err(err) => {
             error::report(err);
@@ -72,7 +88,7 @@ fn usage(e: clap::Error) -> ExitCode {
             }
         }
         _ => {
-            let _ = e.print();
+            eprint!("{}", error::bounded(&e.render().to_string()));
             ExitCode::from(2)
         }
     }

@@ -3,7 +3,8 @@
 //!
 //! Exit codes: 0 solved, 1 no plan found (a search limit included), 2 an error or a limit
 //! reached outside the search; never 101 (panic) or 134 (abort). Memory limits are checked
-//! against the child's peak resident set as the kernel reports it (`wait4`).
+//! against the child's peak resident set (`VmHWM`), sampled every millisecond while it runs
+//! (`wait4`'s figure would include the test process's own memory, folded in at `exec`).
 
 use std::io::Read;
 use std::os::unix::fs::FileTypeExt;
@@ -60,10 +61,21 @@ fn gasp_to<S: AsRef<std::ffi::OsStr>>(args: &[S], stdout: Option<std::fs::File>)
     };
     let out = piped.then(|| read(Box::new(child.stdout.take().unwrap())));
     let err = read(Box::new(child.stderr.take().unwrap()));
+    let status_file = format!("/proc/{}/status", child.id());
+    let sampler = std::thread::spawn(move || {
+        let mut peak = 0;
+        while let Some(kb) = std::fs::read_to_string(&status_file).ok().and_then(|s| {
+            let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+            line.split_whitespace().nth(1)?.parse::<u64>().ok()
+        }) {
+            peak = peak.max(kb * 1024);
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        peak
+    });
     let mut status = 0;
-    // SAFETY: an all-zero rusage is valid; wait4 fills it for our own child.
-    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
-    let pid = unsafe { libc::wait4(child.id() as i32, &mut status, 0, &mut usage) };
+    // SAFETY: waitpid on our own child.
+    let pid = unsafe { libc::waitpid(child.id() as i32, &mut status, 0) };
     assert_eq!(pid, child.id() as i32);
     assert!(libc::WIFEXITED(status), "gasp ended by signal {status}");
     Run {
@@ -71,7 +83,7 @@ fn gasp_to<S: AsRef<std::ffi::OsStr>>(args: &[S], stdout: Option<std::fs::File>)
         stdout: out.map(|t| t.join().unwrap()).unwrap_or_default(),
         stderr: err.join().unwrap(),
         elapsed: started.elapsed(),
-        peak_rss: usage.ru_maxrss as u64 * 1024,
+        peak_rss: sampler.join().unwrap(),
     }
 }
 
@@ -623,4 +635,213 @@ fn threads_beyond_the_cores_are_capped_with_a_warning() {
     );
     let line: serde_json::Value = serde_json::from_str(run.stdout.trim()).unwrap();
     assert_eq!(line["threads"], cores);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Found by review
+
+#[test]
+fn an_old_result_is_removed_on_every_path_that_writes_none() {
+    let dir = TempDir::new().unwrap();
+    let (wide, wide_problem) = cross_product(&dir, 8, 50);
+    let (d, pr) = small(&dir);
+    let missing_goal = dir.path().join("nogoal.pddl");
+    std::fs::write(
+        &missing_goal,
+        std::fs::read_to_string(&pr)
+            .unwrap()
+            .replace("(:goal", "(:foo"),
+    )
+    .unwrap();
+    let out = dir.path().join("out.plan");
+    let cases: [&[&str]; 3] = [
+        &["plan", p(&wide), p(&wide_problem), "--time-limit", "0.5"],
+        &["plan", p(&d), p(&missing_goal)],
+        &["plan", p(&d), p(&pr), "--stats-json", "/dev/full"],
+    ];
+    for args in cases {
+        std::fs::write(&out, "(stale plan)\n").unwrap();
+        let run = gasp(&[args, &["-o", p(&out)]].concat());
+        assert_eq!(run.code, 2, "{args:?}: {run:?}");
+        assert!(!out.exists(), "{args:?}: {run:?}");
+        assert!(
+            run.stderr.ends_with(&format!(
+                "note: removed the old {}: this command wrote no result\n",
+                p(&out)
+            )),
+            "{args:?}: {run:?}"
+        );
+    }
+}
+
+#[test]
+fn hard_links_are_one_file_and_devices_may_take_both_outputs() {
+    let dir = TempDir::new().unwrap();
+    let (d, pr) = small(&dir);
+    let f = dir.path().join("f");
+    let hard = dir.path().join("hard");
+    std::fs::write(&f, "keep").unwrap();
+    std::fs::hard_link(&f, &hard).unwrap();
+    let run = gasp(&["plan", p(&d), p(&pr), "-o", p(&f), "--stats-json", p(&hard)]);
+    assert_eq!(run.code, 2, "{run:?}");
+    assert!(run.stderr.contains("are the same file"), "{run:?}");
+    assert_eq!(std::fs::read_to_string(&f).unwrap(), "keep");
+    for device in ["/dev/null", "/dev/stdout"] {
+        let run = gasp(&["plan", p(&d), p(&pr), "-o", device, "--stats-json", device]);
+        assert_eq!(run.code, 0, "{device}: {run:?}");
+    }
+}
+
+#[test]
+fn model_init_never_writes_over_its_domain_or_sidecar() {
+    let dir = TempDir::new().unwrap();
+    let domain = dir.path().join("d.json");
+    let text = std::fs::read_to_string(domain_file_path("droneworld_scan.pddl")).unwrap();
+    std::fs::write(&domain, &text).unwrap();
+    let out = dir.path().join("d");
+    let run = gasp(&["model", "init", p(&domain), "-o", p(&out), "--hidden", "8"]);
+    assert_eq!(run.code, 2, "{run:?}");
+    assert!(
+        run.stderr
+            .contains("is the domain file: writing it would destroy the input"),
+        "{run:?}"
+    );
+    assert_eq!(std::fs::read_to_string(&domain).unwrap(), text);
+    assert!(!dir.path().join("d.safetensors").exists());
+
+    let taken = dir.path().join("x.json");
+    std::fs::create_dir(&taken).unwrap();
+    let domain = domain_file_path("droneworld_simple.pddl");
+    let out = dir.path().join("x");
+    let run = gasp(&["model", "init", p(&domain), "-o", p(&out), "--hidden", "8"]);
+    assert_eq!(run.code, 2, "{run:?}");
+    assert!(!dir.path().join("x.safetensors").exists(), "{run:?}");
+}
+
+fn domain_file_path(name: &str) -> PathBuf {
+    domain(name)
+}
+
+#[test]
+fn an_unbounded_shortening_depth_still_returns_the_plan_at_once() {
+    let dir = TempDir::new().unwrap();
+    let (d, pr) = small(&dir);
+    let run = gasp(&[
+        "plan",
+        p(&d),
+        p(&pr),
+        "--shorten",
+        "2147483647",
+        "--time-limit",
+        "2",
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    assert_plan(&run.stdout);
+    assert!(run.elapsed < Duration::from_secs(1), "{run:?}");
+}
+
+#[test]
+fn an_exhaustive_bench_that_did_not_finish_fails() {
+    let dir = TempDir::new().unwrap();
+    let pr = generated(
+        &dir,
+        "scan.pddl",
+        &[
+            "--domain",
+            "droneworld_scan",
+            "--width",
+            "100",
+            "--targets",
+            "8",
+        ],
+    );
+    let d = domain("droneworld_scan.pddl");
+    let run = gasp(&[
+        "bench",
+        "search",
+        p(&d),
+        p(&pr),
+        "--search",
+        "bfs",
+        "--exhaust",
+        "--time-limit",
+        "0.3",
+    ]);
+    assert_eq!(run.code, 1, "{run:?}");
+    assert!(run.stdout.contains("\"status\":\"time-limit\""), "{run:?}");
+}
+
+#[test]
+fn a_limit_given_before_and_after_the_subcommand_is_refused() {
+    let dir = TempDir::new().unwrap();
+    let (d, pr) = small(&dir);
+    for flag in ["--time-limit", "--max-memory"] {
+        let run = gasp(&[flag, "100", "plan", p(&d), p(&pr), flag, "200"]);
+        assert_eq!(run.code, 2, "{run:?}");
+        assert_eq!(
+            run.stderr.lines().next(),
+            Some(
+                format!(
+                    "error: {flag} is given 2 times (before and after the subcommand?): give it once"
+                )
+                .as_str()
+            ),
+            "{run:?}"
+        );
+    }
+}
+
+#[test]
+fn huge_paths_and_arguments_give_bounded_messages() {
+    let dir = TempDir::new().unwrap();
+    let (d, pr) = small(&dir);
+    let long = "a".repeat(100_000);
+    let missing = format!("/nonexistent/{long}");
+    let cases: [Vec<&str>; 5] = [
+        vec!["plan", p(&d), p(&pr), "-o", &missing],
+        vec!["plan", &missing, p(&pr)],
+        vec!["plan", p(&d), p(&pr), "--time-limit", &long],
+        vec!["plan", p(&d), p(&pr), "--max-memory", &long],
+        vec![&long],
+    ];
+    for args in cases {
+        let run = gasp(&args);
+        assert_eq!(run.code, 2, "{run:?}");
+        assert!(run.stderr.len() < 2000, "{} bytes", run.stderr.len());
+        assert!(
+            run.stderr.contains(" bytes)"),
+            "the length is given: {run:?}"
+        );
+    }
+}
+
+#[test]
+fn code_generation_takes_large_schemas_and_refuses_huge_ones() {
+    let dir = TempDir::new().unwrap();
+    let schema = |params: usize| {
+        let vars: String = (0..params).map(|i| format!(" ?x{i}")).collect();
+        let path = dir.path().join(format!("p{params}.pddl"));
+        std::fs::write(
+            &path,
+            format!(
+                "(define (domain big) (:predicates (p ?x) (q))
+                   (:action go :parameters ({vars}) :precondition (and (p ?x0) (q)) :effect (not (q))))"
+            ),
+        )
+        .unwrap();
+        path
+    };
+    let run = gasp(&["compile", p(&schema(3000))]);
+    assert_eq!(run.code, 0, "{run:?}");
+    assert!(run.stdout.contains("@generated"), "{:?}", &run.stderr);
+    let run = gasp(&["compile", p(&schema(20_000))]);
+    assert_eq!(run.code, 2, "{run:?}");
+    assert_eq!(
+        run.stderr.lines().next(),
+        Some(
+            "error: action `go` has 20003 parameters, literals and effects; the code generator \
+             takes at most 10000 (`gasp plan` runs the domain on the interpreted engine)"
+        ),
+        "{run:?}"
+    );
 }

@@ -19,6 +19,8 @@ use std::sync::Arc;
 pub struct Source {
     name: String,
     text: String,
+    /// The text as snippets show it ([`printable`]), made on the first error.
+    shown: std::sync::OnceLock<String>,
 }
 
 /// The UTF-8 byte order mark, skipped at the start of a file.
@@ -29,6 +31,7 @@ impl Source {
         Arc::new(Source {
             name: name.into(),
             text: lone_cr_to_lf(text.into()),
+            shown: std::sync::OnceLock::new(),
         })
     }
 
@@ -373,6 +376,20 @@ impl Source {
 /// [`MAX_EXCERPT`], with their own lines, or, when those are too, with an excerpt of the
 /// first line around the span's start. Line and column come from [`Source::location`], so
 /// the snippet's header names the place the `error:` line does.
+/// `text` with every control character but tab and line ends replaced by one of the same
+/// length in UTF-8 (`?` for C0 and DEL, `¿` for C1), so that a snippet cannot drive the
+/// terminal (escape sequences) while every byte offset still points where it did.
+fn printable(text: &str) -> String {
+    text.chars()
+        .map(|c| match c {
+            '\t' | '\n' | '\r' => c,
+            '\u{0}'..='\u{1f}' | '\u{7f}' => '?',
+            '\u{80}'..='\u{9f}' => '¿',
+            _ => c,
+        })
+        .collect()
+}
+
 impl miette::SourceCode for Source {
     fn read_span<'a>(
         &'a self,
@@ -416,7 +433,8 @@ impl miette::SourceCode for Source {
             window = (from, to);
         }
         let (from, to) = window;
-        let data = &self.text.as_bytes()[from..to];
+        let shown = self.shown.get_or_init(|| printable(&self.text));
+        let data = &shown.as_bytes()[from..to];
         let location = self.location(from);
         Ok(Box::new(miette::MietteSpanContents::new_named(
             self.name.clone(),
@@ -455,6 +473,17 @@ mod tests {
     use miette::SourceCode;
 
     use super::*;
+
+    #[test]
+    fn snippets_show_control_characters_as_printable_ones_of_the_same_length() {
+        let text = "(a\u{1b}[2J\u{1b}[31m b)\t\u{9b}x\u{0}\n(c)";
+        let shown = printable(text);
+        assert_eq!(shown, "(a?[2J?[31m b)\t¿x?\n(c)");
+        assert_eq!(shown.len(), text.len());
+        let source = Source::new("f.pddl", text);
+        let span = source.read_span(&(0..4).into(), 0, 0).unwrap();
+        assert_eq!(span.data(), b"(a?[");
+    }
 
     /// `Source::location` of `offset` in `text` and the place miette's snippet header takes
     /// from `read_span` (the span's own contents) are both `expected`.

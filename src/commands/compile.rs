@@ -8,6 +8,14 @@ use crate::files;
 
 pub fn run(args: CompileArgs) -> Result<CommandOutcome, CliError> {
     let domain = files::load_domain(&args.domain)?;
+    if let Some((schema, items)) = gasp_compiler::codegen::too_large(&domain) {
+        return Err(CliError::Usage(format!(
+            "action `{}` has {items} parameters, literals and effects; the code generator \
+             takes at most {} (`gasp plan` runs the domain on the interpreted engine)",
+            gasp_compiler::diagnostics::excerpt(schema),
+            gasp_compiler::codegen::MAX_SCHEMA_ITEMS
+        )));
+    }
     let origin = args.domain.display().to_string();
     files::print(&gasp_compiler::codegen::compile_domain(&domain, &origin))?;
     Ok(CommandOutcome::Success)

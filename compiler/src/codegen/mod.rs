@@ -233,8 +233,26 @@ pub fn type_name(domain: &Domain) -> String {
     out
 }
 
+/// Most parameters, literals and effect atoms one schema may have for [`compile_domain`]:
+/// the generated expressions nest that deep, and syn and prettyplease recurse over them
+/// (10,000 need about 100 MiB of stack).
+pub const MAX_SCHEMA_ITEMS: usize = 10_000;
+
+/// The first schema of `domain` too large for [`compile_domain`], with its item count.
+pub fn too_large(domain: &Domain) -> Option<(&str, usize)> {
+    domain
+        .schemas
+        .iter()
+        .map(|s| {
+            let items = s.params.len() + s.precondition.len() + s.add.len() + s.delete.len();
+            (s.name.as_str(), items)
+        })
+        .find(|&(_, items)| items > MAX_SCHEMA_ITEMS)
+}
+
 /// The module of `domain` as formatted Rust source. `origin` names the input file in the
-/// `@generated` header (e.g. `domains/droneworld_scan.pddl`).
+/// `@generated` header (e.g. `domains/droneworld_scan.pddl`). Its schemas must be within
+/// [`MAX_SCHEMA_ITEMS`] (see [`too_large`]).
 pub fn compile_domain(domain: &Domain, origin: &str) -> String {
     let plan = Plan::new(domain);
     let tokens = module(&plan);
