@@ -182,6 +182,16 @@ fn check_bad_bytes(domain: &[u8], problem: Option<&[u8]>, expected: (&str, usize
     assert!(run.stderr.contains(&format!("[{at}]")), "{run:?}");
     let source = String::from_utf8_lossy(bad_bytes);
     let source_line = source.split('\n').nth(line - 1).unwrap_or("");
+    // Snippets show control characters as `?` (C0, DEL) and `¿` (C1).
+    let source_line: String = source_line
+        .chars()
+        .map(|c| match c {
+            '\t' | '\r' => c,
+            '\u{0}'..='\u{1f}' | '\u{7f}' => '?',
+            '\u{80}'..='\u{9f}' => '¿',
+            _ => c,
+        })
+        .collect();
     assert!(
         run.stderr.len() < 4096,
         "{} bytes of diagnostics",
