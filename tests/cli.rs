@@ -2256,12 +2256,12 @@ fn model_init_writes_a_safetensors_checkpoint_that_fits_its_domain() {
     assert_eq!(w["dtype"], "F32");
     assert_eq!(
         w["shape"],
-        serde_json::json!([8, 36]),
-        "(out, in): 36 node features"
+        serde_json::json!([8, 41]),
+        "(out, in): 41 node features"
     );
     let offsets = w["data_offsets"].as_array().unwrap();
     let size = offsets[1].as_u64().unwrap() - offsets[0].as_u64().unwrap();
-    assert_eq!(size, 8 * 36 * 4);
+    assert_eq!(size, 8 * 41 * 4);
     let tensors = header
         .as_object()
         .unwrap()
@@ -2273,13 +2273,14 @@ fn model_init_writes_a_safetensors_checkpoint_that_fits_its_domain() {
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("policy.json")).unwrap())
             .unwrap();
     assert_eq!(meta["domain"], "droneworld_scan");
-    assert_eq!(meta["features"]["node"][4], "drone-to");
+    assert_eq!(meta["features"]["node"][4], "const:drone");
+    assert_eq!(meta["features"]["node"][9], "drone-to");
     assert_eq!(meta["model"]["hidden"], 8);
 
     let (run, info) = bench_json(&["model", "info", p(&stem), "--domain", p(&scan())]);
     assert_eq!(run.code, 0, "{run:?}");
     assert_eq!(info["tensors"], 56);
-    assert_eq!(info["widths"]["node"], 36);
+    assert_eq!(info["widths"]["node"], 41);
 }
 
 #[test]
@@ -2300,8 +2301,8 @@ fn a_checkpoint_is_refused_by_another_domain_or_layout() {
     let bare = write(&dir, "scan.pddl", std::fs::read(scan()).unwrap());
     check(
         &bare,
-        "node features differ from this domain's: 9 here, 36 in the checkpoint; the first \
-         difference is at column 9: `(none)` here, `x` there",
+        "node features differ from this domain's: 14 here, 41 in the checkpoint; the first \
+         difference is at column 14: `(none)` here, `x` there",
     );
     let weights = dir.path().join("policy.safetensors");
     let bytes = std::fs::read(&weights).unwrap();

@@ -1,5 +1,6 @@
-//! From a problem and a state to a graph: objects are nodes, facts fill the feature columns
-//! of a [`FeatureLayout`], and goal atoms fill the goal channels.
+//! From a problem and a state to a graph: objects are nodes (the domain's constants first,
+//! each with its identity column), facts fill the feature columns of a [`FeatureLayout`],
+//! and goal atoms fill the goal channels.
 //!
 //! Rationale: everything that does not change from state to state (object types, static
 //! facts, goal channels, coordinates and goal offsets, and in sparse mode the edges of static
@@ -103,10 +104,14 @@ impl ProblemGraph {
             base.edge_x = vec![0.0; n * n * layout.edge_width];
         }
         for (i, o) in problem.objects.iter().enumerate() {
-            for t in 0..layout.types {
+            let x = &mut base.node_x[i * layout.node_width..][..layout.node_width];
+            for (t, is_of) in x[..layout.types].iter_mut().enumerate() {
                 if domain.is_of(&o.types, &[t]) {
-                    base.node_x[i * layout.node_width + t] = 1.0;
+                    *is_of = 1.0;
                 }
+            }
+            if i < layout.constants {
+                x[layout.constant_base() + i] = 1.0;
             }
         }
         let static_predicates = domain.static_predicates();
@@ -267,7 +272,7 @@ fn set(
         graph.global_x[c] = 1.0;
     }
     if let Some(c) = layout.node_column[p][channel] {
-        graph.node_x[atom.args[0] * layout.node_width + layout.types + c] = 1.0;
+        graph.node_x[atom.args[0] * layout.node_width + layout.predicate_base() + c] = 1.0;
     }
     let n = graph.nodes as u32;
     for &(c, s, t) in &layout.edge_columns[p][channel] {

@@ -5,14 +5,22 @@
 //! layout it was trained on.
 //!
 //! Node features, in order (the paper's `x_i = [s_i; rel_i; dist_i; tgt_i]`):
-//! - `s_i`: one column per domain type (the object is of that type), the unary predicate
-//!   columns (state, then goal), and, for a spatial domain, `x`, `y` and `no-coordinates`;
+//! - `s_i`: one column per domain type (the object is of that type), one per domain constant
+//!   (the object is that constant), the unary predicate columns (state, then goal), and, for
+//!   a spatial domain, `x`, `y` and `no-coordinates`;
 //! - `rel_i`, `dist_i`: the offset `(dx, dy)` to the goal cell, the distance and the angle;
 //! - `tgt_i`: per target slot, `done` (the target's goal atom holds) and the same four
 //!   descriptors towards the target's cell.
 //!
 //! Edge features are the binary (and star) predicate columns; global features the nullary
 //! ones.
+//!
+//! Rationale: a domain's constants get an identity column each because nothing else need
+//! tell them apart: droneworld_scan's headings `north` ... `west` are objects of one type in
+//! no binary fact, so without it two states that differ only in which of them holds
+//! `drone-to` would be the same graph up to renaming nodes, and no network could tell them
+//! apart. A problem's own objects need no such column: the domain cannot name them, so a
+//! policy that generalizes across problems must not depend on which is which.
 
 use gasp_compiler::analysis::layout::{columns, Column, Scope};
 use gasp_compiler::Domain;
@@ -68,6 +76,8 @@ pub struct FeatureLayout {
     /// Per predicate and channel: (edge column, source position, target position).
     pub(super) edge_columns: Vec<[Vec<(usize, usize, usize)>; 2]>,
     pub(super) types: usize,
+    /// The domain's constants, the first objects of every problem.
+    pub(super) constants: usize,
     pub node_width: usize,
     pub edge_width: usize,
     pub global_width: usize,
@@ -104,6 +114,7 @@ impl FeatureLayout {
         let types = domain.types.len();
         let mut names: [Vec<String>; 3] = [Vec::new(), Vec::new(), Vec::new()];
         names[0].extend(domain.types.iter().map(|t| format!("type:{}", t.name)));
+        names[0].extend(domain.constants.iter().map(|c| format!("const:{}", c.name)));
         let mut counts = [0usize; 3];
         for c in &columns {
             let channel = usize::from(c.goal);
@@ -148,6 +159,7 @@ impl FeatureLayout {
             global_column,
             edge_columns,
             types,
+            constants: domain.constants.len(),
             node_width: names[0].len(),
             edge_width: names[1].len(),
             global_width: names[2].len(),
@@ -166,10 +178,25 @@ impl FeatureLayout {
         &self.feature_names
     }
 
+    /// The domain's constants: nodes `0..constants()` of every graph.
+    pub fn constants(&self) -> usize {
+        self.constants
+    }
+
+    /// First node column of the constants' identities.
+    pub(super) fn constant_base(&self) -> usize {
+        self.types
+    }
+
+    /// First node column of the unary predicates.
+    pub(super) fn predicate_base(&self) -> usize {
+        self.types + self.constants
+    }
+
     /// First node column of the spatial features (`x`), if the domain has a sidecar.
     pub(super) fn spatial_base(&self) -> Option<usize> {
         self.spatial
             .as_ref()
-            .map(|_| self.types + self.node_column.iter().flatten().flatten().count())
+            .map(|_| self.predicate_base() + self.node_column.iter().flatten().flatten().count())
     }
 }

@@ -205,7 +205,18 @@ const SCAN_3X1: &str = "(define (problem s) (:domain droneworld_scan)
 fn targets_are_ordered_by_cell_and_carry_their_scanned_flag() {
     let (d, p) = load(SCAN, SCAN_3X1);
     let l = layout(&d, Some(SCAN_SIDECAR), GraphConfig::default());
-    assert_eq!(l.node_width, 4 + 5 + 3 + 4 + 4 * 5);
+    assert_eq!(l.node_width, 4 + 5 + 5 + 3 + 4 + 4 * 5);
+    assert_eq!(
+        &l.feature_names()[0][4..10],
+        [
+            "const:drone",
+            "const:north",
+            "const:south",
+            "const:east",
+            "const:west",
+            "drone-to"
+        ]
+    );
     let g = initial(&l, &d, &p);
     let third = 1.0 / 3.0;
     check_nodes(
@@ -225,12 +236,70 @@ fn targets_are_ordered_by_cell_and_carry_their_scanned_flag() {
             ("p_1_0", "target2:done", 1.0),
             ("p_1_0", "drone-to", 0.0),
             ("east", "drone-to", 1.0),
+            ("east", "const:east", 1.0),
+            ("east", "const:west", 0.0),
+            ("drone", "const:drone", 1.0),
+            ("p_0_0", "const:drone", 0.0),
+            ("t1", "const:drone", 0.0),
             ("t1", "goal:scanned", 1.0),
             ("t1", "scanned", 1.0),
             ("t2", "scanned", 0.0),
             ("p_0_0", "safe-at", 1.0),
             ("p_1_0", "safe-at", 0.0),
         ],
+    );
+}
+
+/// The node feature rows of a graph, sorted: a graph isomorphism (a renaming of nodes) keeps
+/// them.
+fn node_rows(l: &FeatureLayout, g: &Graph) -> Vec<Vec<u32>> {
+    let mut rows: Vec<Vec<u32>> = g
+        .node_x
+        .chunks(l.node_width)
+        .map(|r| r.iter().map(|x| x.to_bits()).collect())
+        .collect();
+    rows.sort();
+    rows
+}
+
+/// Two states that differ only in the drone's heading: the constants' identity columns keep
+/// them from being the same graph with the headings renamed.
+#[test]
+fn states_that_differ_only_in_a_constant_are_different_graphs() {
+    let (d, p) = load(SCAN, SCAN_3X1);
+    let l = layout(&d, Some(SCAN_SIDECAR), GraphConfig::default());
+    let pg = ProblemGraph::new(&l, &d, &p).unwrap();
+    let heading = |name: &str| {
+        let dir = p.objects.iter().position(|o| o.name == name).unwrap();
+        let mut state = p.init.clone();
+        let at = state
+            .iter()
+            .position(|a| d.predicates[a.predicate].name == "drone-to")
+            .unwrap();
+        state[at].args[0] = dir;
+        pg.encode(&l, &state)
+    };
+    let (north, south) = (heading("north"), heading("south"));
+    assert_eq!(
+        (north.src.clone(), north.edge_x.clone()),
+        (south.src.clone(), south.edge_x.clone())
+    );
+    assert_ne!(node_rows(&l, &north), node_rows(&l, &south));
+    let plain = |g: &Graph| -> Vec<Vec<u32>> {
+        let mut rows: Vec<Vec<u32>> = node_rows(&l, g)
+            .into_iter()
+            .map(|mut r| {
+                r.drain(l.constant_base()..l.predicate_base());
+                r
+            })
+            .collect();
+        rows.sort();
+        rows
+    };
+    assert_eq!(
+        plain(&north),
+        plain(&south),
+        "without the identities they are isomorphic"
     );
 }
 
