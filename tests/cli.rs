@@ -2268,7 +2268,7 @@ fn model_init_writes_a_safetensors_checkpoint_that_fits_its_domain() {
         .keys()
         .filter(|k| *k != "__metadata__")
         .count();
-    assert_eq!(tensors, 56);
+    assert_eq!(tensors, 54);
     let meta: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("policy.json")).unwrap())
             .unwrap();
@@ -2279,7 +2279,7 @@ fn model_init_writes_a_safetensors_checkpoint_that_fits_its_domain() {
 
     let (run, info) = bench_json(&["model", "info", p(&stem), "--domain", p(&scan())]);
     assert_eq!(run.code, 0, "{run:?}");
-    assert_eq!(info["tensors"], 56);
+    assert_eq!(info["tensors"], 54);
     assert_eq!(info["widths"]["node"], 41);
 }
 

@@ -1,4 +1,5 @@
 //! One GN block: edge, node and global updates in that order (Battaglia et al. 2018, Alg. 1).
+//! Only the first block's edge and node updates read the global (see the model's module doc).
 
 use std::sync::Arc;
 
@@ -10,6 +11,8 @@ pub(super) struct Block {
     edge: (Split, Dense),
     node: (Split, Dense),
     global: (Split, Dense),
+    /// The edge and node updates read the block's input global.
+    reads_global: bool,
 }
 
 /// The identity index lists of a batch's edges, nodes and graphs (a per-item term of a
@@ -39,12 +42,14 @@ pub(super) struct Latents {
 }
 
 impl Block {
-    /// A block reading node, edge and global inputs of the given widths.
+    /// A block reading node, edge and global inputs of the given widths; its edge and node
+    /// updates read the global when `reads_global`.
     pub fn new(
         b: &mut Builder,
         name: &str,
         config: &ModelConfig,
         (wv, we, wu): (usize, usize, usize),
+        reads_global: bool,
     ) -> Block {
         let h = config.hidden;
         let rest = vec![h; config.mlp_layers];
@@ -52,28 +57,19 @@ impl Block {
             let name = format!("{name}.{part}");
             (b.split(&name, parts, h), b.dense(&name, &rest))
         };
+        let global = reads_global.then_some(("global", wu));
+        let mut edge = vec![("edge", we), ("src", wv), ("dst", wv)];
+        edge.extend(global);
+        let mut node = vec![("node", wv), ("incoming", h)];
+        if config.node_messages == NodeMessages::Both {
+            node.push(("outgoing", h));
+        }
+        node.extend(global);
         Block {
-            edge: mlp(
-                b,
-                "edge",
-                &[("edge", we), ("src", wv), ("dst", wv), ("global", wu)],
-            ),
-            node: match config.node_messages {
-                NodeMessages::Incoming => {
-                    mlp(b, "node", &[("node", wv), ("incoming", h), ("global", wu)])
-                }
-                NodeMessages::Both => mlp(
-                    b,
-                    "node",
-                    &[
-                        ("node", wv),
-                        ("incoming", h),
-                        ("outgoing", h),
-                        ("global", wu),
-                    ],
-                ),
-            },
+            edge: mlp(b, "edge", &edge),
+            node: mlp(b, "node", &node),
             global: mlp(b, "global", &[("global", wu), ("edges", h), ("nodes", h)]),
+            reads_global,
         }
     }
 
@@ -86,16 +82,15 @@ impl Block {
         config: &ModelConfig,
     ) -> Result<Latents, NnError> {
         let act = config.activation;
-        let e = self.edge.0.forward(
-            tape,
-            &[
-                (x.e, ids.edges.clone()),
-                (x.v, batch.src.clone()),
-                (x.v, batch.dst.clone()),
-                (x.u, batch.edge_graph.clone()),
-            ],
-            act,
-        )?;
+        let mut parts = vec![
+            (x.e, ids.edges.clone()),
+            (x.v, batch.src.clone()),
+            (x.v, batch.dst.clone()),
+        ];
+        if self.reads_global {
+            parts.push((x.u, batch.edge_graph.clone()));
+        }
+        let e = self.edge.0.forward(tape, &parts, act)?;
         let e = self.edge.1.forward(tape, e, act, false)?;
         let incoming = tape.segment_sum(e, batch.dst.clone(), batch.nodes)?;
         let mut parts = vec![(x.v, ids.nodes.clone()), (incoming, ids.nodes.clone())];
@@ -103,7 +98,9 @@ impl Block {
             let outgoing = tape.segment_sum(e, batch.src.clone(), batch.nodes)?;
             parts.push((outgoing, ids.nodes.clone()));
         }
-        parts.push((x.u, batch.node_graph.clone()));
+        if self.reads_global {
+            parts.push((x.u, batch.node_graph.clone()));
+        }
         let v = self.node.0.forward(tape, &parts, act)?;
         let v = self.node.1.forward(tape, v, act, false)?;
         let aggregate =

@@ -19,7 +19,7 @@ use super::{InputWidths, ModelConfig, ParamShape, Policy};
 use crate::graph::{ActionLayout, FeatureLayout, GraphConfig};
 use crate::nn::Matrix;
 
-pub const FORMAT: &str = "gasp-policy/1";
+pub const FORMAT: &str = "gasp-policy/2";
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -4,11 +4,21 @@
 //!
 //! Per block: edge update from `[e, v_src, v_dst, u]`, node update from `[v, sum of incoming
 //! edge messages, (sum of outgoing ones,) u]`, global update from `[u, aggregate of edges,
-//! aggregate of nodes]`. An
-//! action's embedding is its schema and effect features ([`crate::graph::ActionLayout`])
+//! aggregate of nodes]`; blocks after the first leave `u` out of their edge and node updates.
+//! An action's embedding is its schema and effect features ([`crate::graph::ActionLayout`])
 //! with the embeddings of its argument objects and of its state's global;
 //! `score(a, s) = MLP([e_a; x_s])`, `pi(a|s)` the softmax over the state's applicable
 //! actions, and `V(s) = MLP(u)`.
+//!
+//! Rationale: only the first block's edge and node updates read the global. A later block's
+//! output for an item then depends only on the items within reach of it, so a successor can
+//! be evaluated by recomputing only the items within reach of what its action changed (what
+//! a fast GBFS-GNN needs); a global read by every item of block 2 would make every block-2
+//! output change with every move, the global being an aggregate of all of block 1's. The
+//! first block reads the input global (the nullary facts), which changes only when a nullary
+//! fact does. What is given up is a graph-wide summary at every item of block 2, which on a
+//! large grid is a mean diluted to almost nothing; the heads still read the last block's
+//! global.
 //!
 //! Rationale: the first layer of every update is split by input part: each part is projected
 //! once where it lives (nodes, globals) and gathered and added per item ([`Tape::gather_add`]),
@@ -193,11 +203,14 @@ impl ModelConfig {
             u(size.actions),
         );
         let inputs = u(widths.node) * n + u(widths.edge) * e + u(widths.global) * g;
-        let block = h * (e * (1 + l * t) + n * (3 + 2 * m + l * t) + g * (7 + l * t));
+        let block = |global_reads: u128| {
+            h * (e * (1 + l * t) + n * (3 + 2 * m + l * t) + g * (5 + global_reads + l * t))
+        };
+        let blocks = block(2) + u(self.blocks - 1) * block(0);
         let action =
             u(widths.action) * a + h * a * (3 * u(widths.arity) + 1 + l * t) + h * g + 2 * a;
         let value = l * t * h * g + g;
-        let words = inputs + u(self.blocks) * block + action + value;
+        let words = inputs + blocks + action + value;
         u64::try_from(words * u128::from(F32)).unwrap_or(u64::MAX)
     }
 }

@@ -32,7 +32,7 @@ pub(super) fn layers(
     let mut latent = (widths.node, widths.edge, widths.global);
     let mut blocks = Vec::new();
     for i in 0..config.blocks {
-        blocks.push(Block::new(b, &format!("block{i}"), config, latent));
+        blocks.push(Block::new(b, &format!("block{i}"), config, latent, i == 0));
         latent = (h, h, h);
     }
     let mut parts: Vec<(String, usize)> = vec![("features".into(), widths.action)];

@@ -367,7 +367,7 @@ fn checkpoints_with_bad_contents_are_refused() {
             .to_string()
     };
     assert!(
-        err(&weights, &json.replace("gasp-policy/1", "gasp-policy/9"))
+        err(&weights, &json.replace("gasp-policy/2", "gasp-policy/9"))
             .contains("unknown checkpoint format `gasp-policy/9`")
     );
     assert!(
@@ -662,4 +662,30 @@ fn batch_and_forward_bytes_are_the_allocated_ones() {
             );
         }
     }
+}
+
+/// Only the first block's edge and node updates read the global.
+#[test]
+fn only_the_first_block_reads_the_global_in_its_edges_and_nodes() {
+    let f = fixture(GraphConfig::default());
+    let policy = Policy::new(
+        ModelConfig {
+            blocks: 3,
+            ..small(Activation::Relu)
+        },
+        &f.layout,
+        &f.actions,
+    )
+    .unwrap();
+    let has = |name: &str| policy.params.get(name).is_some();
+    for part in ["edge", "node"] {
+        assert!(has(&format!("block0.{part}.w_global")));
+        for block in [1, 2] {
+            assert!(
+                !has(&format!("block{block}.{part}.w_global")),
+                "{block} {part}"
+            );
+        }
+    }
+    assert!((0..3).all(|b| has(&format!("block{b}.global.w_global"))));
 }
