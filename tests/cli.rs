@@ -2268,7 +2268,8 @@ fn model_init_writes_a_safetensors_checkpoint_that_fits_its_domain() {
         .keys()
         .filter(|k| *k != "__metadata__")
         .count();
-    assert_eq!(tensors, 54);
+    assert_eq!(tensors, 57);
+    assert!(header["action.w_constants"].is_object());
     let meta: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("policy.json")).unwrap())
             .unwrap();
@@ -2279,8 +2280,14 @@ fn model_init_writes_a_safetensors_checkpoint_that_fits_its_domain() {
 
     let (run, info) = bench_json(&["model", "info", p(&stem), "--domain", p(&scan())]);
     assert_eq!(run.code, 0, "{run:?}");
-    assert_eq!(info["tensors"], 54);
+    assert_eq!(info["tensors"], 57);
     assert_eq!(info["widths"]["node"], 41);
+    let (run, bare) = bench_json(&["model", "info", p(&stem)]);
+    assert_eq!(run.code, 0, "{run:?}");
+    assert_eq!(
+        bare["tensors"], 57,
+        "the constants counted from the feature names"
+    );
 }
 
 #[test]

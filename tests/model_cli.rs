@@ -96,8 +96,8 @@ fn model_info_checks_the_weights_without_a_domain() {
     let run = gasp(&["model", "info", p(&stem)]);
     assert_eq!(run.code, 0, "{run:?}");
     let info: serde_json::Value = serde_json::from_str(run.stdout.trim()).unwrap();
-    assert_eq!(info["tensors"], 54);
-    assert_eq!(info["parameters"], 690);
+    assert_eq!(info["tensors"], 55);
+    assert_eq!(info["parameters"], 706);
     assert_eq!(
         info["weights_bytes"],
         std::fs::metadata(&weights).unwrap().len()
@@ -315,9 +315,9 @@ fn model_init_refuses_a_model_beyond_its_budget_before_building_it() {
     ];
     let run = refused(
         &[&small[..], &["--max-memory", "64M"]].concat(),
-        "writing a policy of 6850562 parameters",
+        "writing a policy of 7112706 parameters",
     );
-    assert!(run.stderr.contains("needs about 0.0766 GiB"), "{run:?}");
+    assert!(run.stderr.contains("needs about 0.0795 GiB"), "{run:?}");
     for budget in ["256M", "inf"] {
         let run = gasp(&[&small[..], &["--max-memory", budget]].concat());
         assert_eq!(run.code, 0, "{run:?}");

@@ -14,3 +14,43 @@ pub const SIMPLE_3X2: &str = "(define (problem g) (:domain droneworld_simple_dir
     (east-of p_1_0 p_0_0) (west-of p_0_0 p_1_0) (east-of p_2_0 p_1_0) (west-of p_1_0 p_2_0)
     (east-of p_1_1 p_0_1) (west-of p_0_1 p_1_1))
   (:goal (at drone p_2_0)))";
+
+/// A `width x width` droneworld_scan grid without obstacles: the drone in the middle heading
+/// north, one target in the corner cell `p_0_0` (which is not safe), the goal to scan it and
+/// reach the opposite corner.
+pub fn scan_grid(width: usize) -> String {
+    let cell = |x: usize, y: usize| format!("p_{x}_{y}");
+    let mut objects = String::new();
+    let mut init = format!(
+        "(at drone {}) (drone-to north) (at t1 p_0_0)\n",
+        cell(width / 2, width / 2)
+    );
+    for y in 0..width {
+        for x in 0..width {
+            objects.push_str(&cell(x, y));
+            objects.push(' ');
+            if (x, y) != (0, 0) {
+                init.push_str(&format!("(safe-at {})\n", cell(x, y)));
+            }
+            if y + 1 < width {
+                let (a, b) = (cell(x, y), cell(x, y + 1));
+                init.push_str(&format!(
+                    "(adjacent-north {a} {b}) (adjacent-south {b} {a})\n"
+                ));
+            }
+            if x + 1 < width {
+                let (a, b) = (cell(x, y), cell(x + 1, y));
+                init.push_str(&format!(
+                    "(adjacent-east {a} {b}) (adjacent-west {b} {a})\n"
+                ));
+            }
+        }
+    }
+    let last = cell(width - 1, width - 1);
+    format!(
+        "(define (problem grid) (:domain droneworld_scan)
+  (:objects t1 - unit {objects}- position)
+  (:init {init})
+  (:goal (and (scanned t1) (at drone {last}))))"
+    )
+}

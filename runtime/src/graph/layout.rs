@@ -62,6 +62,9 @@ impl Default for GraphConfig {
     }
 }
 
+/// How the node feature of a domain constant's identity is named: `const:NAME`.
+pub const CONSTANT_PREFIX: &str = "const:";
+
 /// Spatial node features per target slot: done, dx, dy, distance, angle.
 pub const TARGET_FEATURES: usize = 5;
 
@@ -114,7 +117,12 @@ impl FeatureLayout {
         let types = domain.types.len();
         let mut names: [Vec<String>; 3] = [Vec::new(), Vec::new(), Vec::new()];
         names[0].extend(domain.types.iter().map(|t| format!("type:{}", t.name)));
-        names[0].extend(domain.constants.iter().map(|c| format!("const:{}", c.name)));
+        names[0].extend(
+            domain
+                .constants
+                .iter()
+                .map(|c| format!("{CONSTANT_PREFIX}{}", c.name)),
+        );
         let mut counts = [0usize; 3];
         for c in &columns {
             let channel = usize::from(c.goal);

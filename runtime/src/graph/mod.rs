@@ -12,7 +12,7 @@ pub mod spatial;
 
 pub use batch::{ActionBatch, ActionLayout, ActionRef, Batch};
 pub use encode::{Graph, GraphError, ProblemGraph};
-pub use layout::{FeatureLayout, GraphConfig, GraphMode};
+pub use layout::{FeatureLayout, GraphConfig, GraphMode, CONSTANT_PREFIX};
 pub use size::BatchSize;
 pub use spatial::{Grid, GridError, SpatialConfig};
 

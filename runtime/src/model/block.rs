@@ -20,7 +20,7 @@ pub(super) struct Block {
 pub(super) struct Identities {
     edges: Arc<[u32]>,
     nodes: Arc<[u32]>,
-    graphs: Arc<[u32]>,
+    pub graphs: Arc<[u32]>,
 }
 
 impl Identities {

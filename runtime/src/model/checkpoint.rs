@@ -3,9 +3,12 @@
 //!
 //! Tensor names are the parameter names: `block{i}.{edge,node,global}.w_{part}` (one
 //! first-layer weight per input part, e.g. `block0.edge.w_src`), `.b_0` its bias, `.w_{k}` and
-//! `.b_{k}` the later layers; `action.w_features`, `action.w_arg{k}`, `action.w_global`, ...;
-//! `value.w_{k}`. Weights are `float32` of shape `(out, in)`, biases `(out, 1)`, row-major as
-//! safetensors (and numpy) expect.
+//! `.b_{k}` the later layers; the heads likewise: `action.w_features`, `action.w_arg{k}`,
+//! `action.w_global`, `action.w_constants` (for a domain with constants), `action.b_0`,
+//! `action.w_1`, ...; `value.w_global`, `value.w_actions`, `value.w_constants`, `value.b_0`,
+//! `value.w_1`, .... Only `block0` has `edge.w_global` and `node.w_global`. Weights are
+//! `float32` of shape `(out, in)`, biases `(out, 1)`, row-major as safetensors (and numpy)
+//! expect.
 //!
 //! Rationale: this module turns a policy into bytes and back; writing them (atomically) is
 //! the caller's job, so the library touches no files.
@@ -16,7 +19,7 @@ use safetensors::tensor::{Dtype, SafeTensorError, SafeTensors, TensorView};
 use serde::{Deserialize, Serialize};
 
 use super::{InputWidths, ModelConfig, ParamShape, Policy};
-use crate::graph::{ActionLayout, FeatureLayout, GraphConfig};
+use crate::graph::{ActionLayout, FeatureLayout, GraphConfig, CONSTANT_PREFIX};
 use crate::nn::Matrix;
 
 pub const FORMAT: &str = "gasp-policy/2";
@@ -239,11 +242,18 @@ impl Checkpoint {
     /// A checkpoint checked without a domain: the description must be of this format and
     /// describe a valid model, and the weights must hold exactly that model's tensors for the
     /// feature widths the description lists, each `F32` of its shape and finite. The action
-    /// arity is not in the description: it is the number of `action.w_arg{k}` tensors.
+    /// arity is not in the description: it is the number of `action.w_arg{k}` tensors; the
+    /// constants are the node features named [`CONSTANT_PREFIX`]`NAME`.
     pub fn inspect(weights: &[u8], json: &str) -> Result<CheckpointSummary, CheckpointError> {
         let meta = description(json)?;
         let tensors = SafeTensors::deserialize(weights)?;
         let width = |scope: &str| meta.features.get(scope).map_or(0, Vec::len);
+        let constants = meta.features.get("node").map_or(0, |names| {
+            names
+                .iter()
+                .filter(|n| n.starts_with(CONSTANT_PREFIX))
+                .count()
+        });
         let widths = InputWidths {
             node: width("node"),
             edge: width("edge"),
@@ -252,6 +262,7 @@ impl Checkpoint {
             arity: (0..)
                 .take_while(|k| tensors.tensor(&format!("action.w_arg{k}")).is_ok())
                 .count(),
+            constants,
         };
         let shapes = meta
             .model

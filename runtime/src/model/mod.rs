@@ -1,14 +1,23 @@
 //! The policy/value network of the paper (Training and Optimization): stacked GN blocks
 //! (Battaglia et al. 2018) over the state graph, a score for every applicable action, and a
-//! value head on the global embedding.
+//! value for every state.
 //!
 //! Per block: edge update from `[e, v_src, v_dst, u]`, node update from `[v, sum of incoming
 //! edge messages, (sum of outgoing ones,) u]`, global update from `[u, aggregate of edges,
 //! aggregate of nodes]`; blocks after the first leave `u` out of their edge and node updates.
-//! An action's embedding is its schema and effect features ([`crate::graph::ActionLayout`])
-//! with the embeddings of its argument objects and of its state's global;
-//! `score(a, s) = MLP([e_a; x_s])`, `pi(a|s)` the softmax over the state's applicable
-//! actions, and `V(s) = MLP(u)`.
+//! After the blocks, `k_s` is the mean embedding of the domain's constants (the first nodes
+//! of every graph; absent for a domain without constants). An action's first hidden layer
+//! `h_a` reads its schema and effect features ([`crate::graph::ActionLayout`]), the
+//! embeddings of its argument objects, its state's global and `k_s`;
+//! `score(a, s) = MLP(h_a)`, `pi(a|s)` the softmax over the state's applicable actions, and
+//! `V(s) = MLP([u; mean of h_a over the applicable actions; k_s])`.
+//!
+//! Rationale: the heads read objects, not only the global. The global is a mean over every
+//! node and edge, so what one move changes reaches it divided by the graph's size: on a
+//! 100x100 grid a one-cell move of the drone changed a value read from the global alone by
+//! float32 noise. The arguments of the applicable actions and the constants are few whatever
+//! the grid (in droneworld_scan the drone's cell and its neighbours, the drone and the
+//! headings), so a move or a turn reaches the heads undiluted.
 //!
 //! Rationale: only the first block's edge and node updates read the global. A later block's
 //! output for an item then depends only on the items within reach of it, so a successor can
@@ -99,8 +108,8 @@ impl Default for ModelConfig {
     }
 }
 
-/// What a policy reads: the node, edge, global and action feature widths, and the most
-/// arguments an action has.
+/// What a policy reads: the node, edge, global and action feature widths, the most
+/// arguments an action has, and the domain's constants (the first nodes of every graph).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct InputWidths {
     pub node: usize,
@@ -108,6 +117,7 @@ pub struct InputWidths {
     pub global: usize,
     pub action: usize,
     pub arity: usize,
+    pub constants: usize,
 }
 
 impl InputWidths {
@@ -118,6 +128,7 @@ impl InputWidths {
             global: layout.global_width,
             action: actions.width,
             arity: actions.max_arity,
+            constants: layout.constants(),
         }
     }
 }
@@ -207,10 +218,16 @@ impl ModelConfig {
             h * (e * (1 + l * t) + n * (3 + 2 * m + l * t) + g * (5 + global_reads + l * t))
         };
         let blocks = block(2) + u(self.blocks - 1) * block(0);
-        let action =
-            u(widths.action) * a + h * a * (3 * u(widths.arity) + 1 + l * t) + h * g + 2 * a;
-        let value = l * t * h * g + g;
-        let words = inputs + blocks + action + value;
+        let (k, readout) = match widths.constants {
+            0 => (0, 0),
+            c => (1, h * g * (u(c) + 1)),
+        };
+        let action = u(widths.action) * a
+            + h * a * (3 * u(widths.arity) + 1 + l * t)
+            + h * g * (1 + k)
+            + 2 * a;
+        let value = h * g * (3 + k + l * t) + g;
+        let words = inputs + blocks + readout + action + value;
         u64::try_from(words * u128::from(F32)).unwrap_or(u64::MAX)
     }
 }

@@ -1,4 +1,6 @@
-//! The whole network: embedding blocks, action scores and values.
+//! The whole network: embedding blocks, the constants' readout, action scores and values.
+
+use std::sync::Arc;
 
 use super::block::{Block, Identities, Latents};
 use super::{Builder, Dense, InputWidths, ModelConfig, Sink, Split};
@@ -10,7 +12,7 @@ pub struct Policy {
     pub params: ParamStore,
     blocks: Vec<Block>,
     action: (Split, Dense),
-    value: Dense,
+    value: (Split, Dense),
     widths: InputWidths,
 }
 
@@ -21,13 +23,14 @@ pub struct Forward {
     pub values: Var,
 }
 
-/// The embedding blocks, the action head (first layer, further layers) and the value head of
-/// a policy for inputs of `widths`, their parameters made by `b`.
+/// The embedding blocks, the action head and the value head (each a first layer over its
+/// input parts and further layers) of a policy for inputs of `widths`, their parameters made
+/// by `b`.
 pub(super) fn layers(
     config: &ModelConfig,
     widths: InputWidths,
     b: &mut Builder,
-) -> (Vec<Block>, (Split, Dense), Dense) {
+) -> (Vec<Block>, (Split, Dense), (Split, Dense)) {
     let h = config.hidden;
     let mut latent = (widths.node, widths.edge, widths.global);
     let mut blocks = Vec::new();
@@ -35,18 +38,29 @@ pub(super) fn layers(
         blocks.push(Block::new(b, &format!("block{i}"), config, latent, i == 0));
         latent = (h, h, h);
     }
+    let constants = (widths.constants > 0).then_some(("constants".to_string(), latent.0));
     let mut parts: Vec<(String, usize)> = vec![("features".into(), widths.action)];
     parts.extend((0..widths.arity).map(|k| (format!("arg{k}"), latent.0)));
     parts.push(("global".into(), latent.2));
-    let parts: Vec<(&str, usize)> = parts.iter().map(|(n, w)| (n.as_str(), *w)).collect();
+    parts.extend(constants.clone());
+    let mut value_parts: Vec<(String, usize)> =
+        vec![("global".into(), latent.2), ("actions".into(), h)];
+    value_parts.extend(constants);
     let mut head = vec![h; config.mlp_layers];
     head.push(1);
-    let action = (b.split("action", &parts, h), b.dense("action", &head));
-    let mut value_widths = vec![latent.2];
-    value_widths.extend(std::iter::repeat(h).take(config.mlp_layers));
-    value_widths.push(1);
-    let value = b.dense("value", &value_widths);
+    let action = (
+        b.split("action", &named(&parts), h),
+        b.dense("action", &head),
+    );
+    let value = (
+        b.split("value", &named(&value_parts), h),
+        b.dense("value", &head),
+    );
     (blocks, action, value)
+}
+
+fn named(parts: &[(String, usize)]) -> Vec<(&str, usize)> {
+    parts.iter().map(|(n, w)| (n.as_str(), *w)).collect()
 }
 
 impl Policy {
@@ -110,6 +124,7 @@ impl Policy {
         for block in &self.blocks {
             x = block.forward(tape, batch, &ids, x, &self.config)?;
         }
+        let constants = self.constants(tape, batch, x.v)?;
         let act = self.config.activation;
         let features = tape.constant(actions.x.clone());
         let per_action = super::identity(actions.actions);
@@ -120,10 +135,42 @@ impl Policy {
             parts.push((placed, per_action.clone()));
         }
         parts.push((x.u, actions.state.clone()));
+        parts.extend(constants.map(|k| (k, actions.state.clone())));
         let hidden = self.action.0.forward(tape, &parts, act)?;
         let scores = self.action.1.forward(tape, hidden, act, true)?;
         let log_probs = tape.segment_log_softmax(scores, actions.state.clone(), batch.graphs)?;
-        let values = self.value.forward(tape, x.u, act, true)?;
+        let per_state = tape.segment_mean(hidden, actions.state.clone(), batch.graphs)?;
+        let mut parts = vec![(x.u, ids.graphs.clone()), (per_state, ids.graphs.clone())];
+        parts.extend(constants.map(|k| (k, ids.graphs.clone())));
+        let hidden = self.value.0.forward(tape, &parts, act)?;
+        let values = self.value.1.forward(tape, hidden, act, true)?;
         Ok(Forward { log_probs, values })
+    }
+
+    /// The mean embedding of each graph's constants (its first nodes), `(hidden, graphs)`;
+    /// `None` when the domain has no constants.
+    fn constants(&self, tape: &mut Tape, batch: &Batch, v: Var) -> Result<Option<Var>, NnError> {
+        let k = self.widths.constants;
+        if k == 0 {
+            return Ok(None);
+        }
+        let mut nodes = Vec::with_capacity(k * batch.graphs);
+        for (g, range) in batch.node_offsets.windows(2).enumerate() {
+            let n = range[1].saturating_sub(range[0]) as usize;
+            if n < k {
+                return Err(NnError::Argument {
+                    op: "policy input",
+                    detail: format!(
+                        "graph {g} has {n} nodes, fewer than the domain's {k} constants"
+                    ),
+                });
+            }
+            nodes.extend(range[0]..range[0] + k as u32);
+        }
+        let segment: Arc<[u32]> = (0..batch.graphs as u32)
+            .flat_map(|g| std::iter::repeat(g).take(k))
+            .collect();
+        let gathered = tape.gather_cols(v, nodes.into())?;
+        Ok(Some(tape.segment_mean(gathered, segment, batch.graphs)?))
     }
 }

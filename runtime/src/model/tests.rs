@@ -7,7 +7,7 @@ use crate::graph::{
 };
 use crate::nn::Tape;
 use crate::rl::{chunk_ranges, gradient, Chunk, PpoConfig, PpoTargets};
-use crate::Task;
+use crate::{ActionId, Task};
 
 use crate::graph::fixtures::{SIMPLE, SIMPLE_3X2, SIMPLE_SIDECAR};
 
@@ -19,9 +19,19 @@ struct Fixture {
 }
 
 fn fixture(config: GraphConfig) -> Fixture {
-    let domain = load_domain(&Source::new("d.pddl", SIMPLE)).unwrap();
-    let problem = load_problem(&domain, &Source::new("p.pddl", SIMPLE_3X2)).unwrap();
-    let spatial = SpatialConfig::parse(&Source::new("d.toml", SIMPLE_SIDECAR), &domain).unwrap();
+    fixture_of(SIMPLE, SIMPLE_3X2, SIMPLE_SIDECAR, config)
+}
+
+/// droneworld_scan (a domain with constants) on a 3x3 grid.
+fn scan_fixture() -> Fixture {
+    use crate::graph::fixtures::{scan_grid, SCAN, SCAN_SIDECAR};
+    fixture_of(SCAN, &scan_grid(3), SCAN_SIDECAR, GraphConfig::default())
+}
+
+fn fixture_of(pddl: &str, problem: &str, sidecar: &str, config: GraphConfig) -> Fixture {
+    let domain = load_domain(&Source::new("d.pddl", pddl)).unwrap();
+    let problem = load_problem(&domain, &Source::new("p.pddl", problem)).unwrap();
+    let spatial = SpatialConfig::parse(&Source::new("d.toml", sidecar), &domain).unwrap();
     let layout = FeatureLayout::new(&domain, None, Some(spatial), config);
     let actions = ActionLayout::new(&domain);
     Fixture {
@@ -134,12 +144,18 @@ fn log_probabilities_are_a_distribution_per_state() {
 }
 
 /// The whole network and PPO loss against central finite differences, for a few entries of
-/// every parameter (tanh, so the loss is smooth; float64 accumulation of float32 sums).
+/// every parameter (tanh, so the loss is smooth; float64 accumulation of float32 sums), on a
+/// domain without constants and on one with.
 #[test]
 fn the_policy_gradient_matches_finite_differences() {
-    let f = fixture(GraphConfig::default());
-    let s = states(&f, 4);
-    let c = chunks(&f, &s, 2);
+    for f in [fixture(GraphConfig::default()), scan_fixture()] {
+        finite_differences(&f);
+    }
+}
+
+fn finite_differences(f: &Fixture) {
+    let s = states(f, 4);
+    let c = chunks(f, &s, 2);
     let mut policy = Policy::new(small(Activation::Tanh), &f.layout, &f.actions).unwrap();
     let (grads, _) = gradient(&policy, &c, &PpoConfig::default()).unwrap();
     let ids: Vec<_> = policy.params.ids().collect();
@@ -664,6 +680,134 @@ fn batch_and_forward_bytes_are_the_allocated_ones() {
     }
 }
 
+/// droneworld_scan on a grid of [`scan_grid`]: its layout, task and problem graph.
+struct Scan {
+    layout: FeatureLayout,
+    actions: ActionLayout,
+    task: Task,
+    graph: ProblemGraph,
+}
+
+fn scan(width: usize) -> Scan {
+    use crate::graph::fixtures::{scan_grid, SCAN, SCAN_SIDECAR};
+    let domain = load_domain(&Source::new("d.pddl", SCAN)).unwrap();
+    let problem = load_problem(&domain, &Source::new("p.pddl", scan_grid(width))).unwrap();
+    let spatial = SpatialConfig::parse(&Source::new("d.toml", SCAN_SIDECAR), &domain).unwrap();
+    let layout = FeatureLayout::new(&domain, None, Some(spatial), GraphConfig::default());
+    let graph = ProblemGraph::new(&layout, &domain, &problem).unwrap();
+    Scan {
+        actions: ActionLayout::new(&domain),
+        task: Task::ground(&domain, &problem),
+        layout,
+        graph,
+    }
+}
+
+impl Scan {
+    fn applicable(&self, state: &[u64]) -> Vec<ActionId> {
+        let mut out = Vec::new();
+        self.task.applicable(state, &mut out);
+        out
+    }
+
+    /// The successor by the applicable action whose schema's name ends with `suffix`.
+    fn successor(&self, state: &[u64], suffix: &str) -> Vec<u64> {
+        let names = &self.task.names.schemas;
+        let schemas = &self.task.actions.schema;
+        let a = *self
+            .applicable(state)
+            .iter()
+            .find(|&&a| names[schemas[a as usize] as usize].ends_with(suffix))
+            .unwrap();
+        let mut next = state.to_vec();
+        self.task.apply(state, a, &mut next);
+        next
+    }
+
+    /// The state's value and its policy over its applicable actions (in their order).
+    fn evaluate(&self, policy: &Policy, state: &[u64]) -> (f32, Vec<f32>) {
+        let g = self.graph.encode(&self.layout, self.task.true_atoms(state));
+        let refs: Vec<ActionRef> = self
+            .applicable(state)
+            .iter()
+            .map(|&a| ActionRef::of_task(&self.task, a))
+            .collect();
+        let batch = Batch::new(&[&g], self.layout.widths());
+        let actions = ActionBatch::new(&self.actions, &batch, &[&refs]);
+        let mut tape = Tape::new(&policy.params);
+        let out = policy.forward(&mut tape, &batch, &actions).unwrap();
+        let pi = tape.value(out.log_probs).iter().map(|x| x.exp()).collect();
+        (tape.value(out.values)[(0, 0)], pi)
+    }
+}
+
+/// On a 100x100 grid an untrained policy's value and probabilities change with a one-cell
+/// move of the drone and with its heading, by a thousand float32 roundings of their size or
+/// more (reading only the mean global they changed by a few roundings for a move and not at
+/// all for a turn).
+#[test]
+fn value_and_policy_respond_to_a_move_and_a_turn_at_100x100() {
+    let s = scan(100);
+    let start = s.task.init.clone();
+    let moved = s.successor(&start, "forward");
+    let left = s.successor(&start, "turn-left");
+    let right = s.successor(&start, "turn-right");
+    let floor = |a: f32, b: f32| 1e3 * f32::EPSILON * a.abs().max(b.abs());
+    let pairs = [
+        ("a move", &start, &moved),
+        ("a turn", &start, &right),
+        ("the other turn", &left, &right),
+    ];
+    for seed in 0..3 {
+        let policy = Policy::new(
+            ModelConfig {
+                hidden: 16,
+                seed,
+                ..small(Activation::Relu)
+            },
+            &s.layout,
+            &s.actions,
+        )
+        .unwrap();
+        for (what, a, b) in pairs {
+            let ((va, pa), (vb, pb)) = (s.evaluate(&policy, a), s.evaluate(&policy, b));
+            assert!(
+                (va - vb).abs() > floor(va, vb),
+                "{seed} {what}: V {va} and {vb}"
+            );
+            assert_eq!(pa.len(), pb.len(), "{what}");
+            let (dpi, pmax) = pa.iter().zip(&pb).fold((0f32, 0f32), |(d, m), (x, y)| {
+                ((x - y).abs().max(d), x.max(*y).max(m))
+            });
+            assert!(
+                dpi > floor(pmax, pmax),
+                "{seed} {what}: pi {pa:?} and {pb:?}"
+            );
+        }
+    }
+}
+
+/// A batch whose graph has fewer nodes than the domain has constants is refused.
+#[test]
+fn a_graph_without_the_constants_is_refused() {
+    let s = scan(3);
+    let policy = Policy::new(small(Activation::Relu), &s.layout, &s.actions).unwrap();
+    let mut g = s.graph.encode(&s.layout, s.task.true_atoms(&s.task.init));
+    g.nodes = 4;
+    g.node_x.truncate(4 * s.layout.node_width);
+    g.src.clear();
+    g.dst.clear();
+    g.edge_x.clear();
+    let batch = Batch::new(&[&g], s.layout.widths());
+    let actions = ActionBatch::new(&s.actions, &batch, &[&[]]);
+    let mut tape = Tape::new(&policy.params);
+    let e = policy.forward(&mut tape, &batch, &actions).err().unwrap();
+    assert_eq!(
+        e.to_string(),
+        "policy input: graph 0 has 4 nodes, fewer than the domain's 5 constants"
+    );
+}
+
 /// Only the first block's edge and node updates read the global.
 #[test]
 fn only_the_first_block_reads_the_global_in_its_edges_and_nodes() {
@@ -688,4 +832,39 @@ fn only_the_first_block_reads_the_global_in_its_edges_and_nodes() {
         }
     }
     assert!((0..3).all(|b| has(&format!("block{b}.global.w_global"))));
+}
+
+/// The estimate is exact for a domain with constants too, when every action has the largest
+/// arity.
+#[test]
+fn forward_bytes_count_the_constants_readout() {
+    let s = scan(3);
+    let widths = InputWidths::of(&s.layout, &s.actions);
+    assert_eq!(widths.constants, 5);
+    let g = s.graph.encode(&s.layout, s.task.true_atoms(&s.task.init));
+    let batch = Batch::new(&[&g, &g], s.layout.widths());
+    let scan_schema = s
+        .task
+        .names
+        .schemas
+        .iter()
+        .position(|n| n.starts_with("scan"))
+        .unwrap();
+    let a = [ActionRef {
+        schema: scan_schema,
+        args: vec![5, 6, 7],
+    }];
+    let actions = ActionBatch::new(&s.actions, &batch, &[&a, &a[..0]]);
+    let size = BatchSize {
+        graphs: 2,
+        nodes: batch.nodes,
+        edges: batch.edges,
+        actions: 1,
+    };
+    for config in [small(Activation::Relu), small(Activation::Tanh)] {
+        let policy = Policy::new(config, &s.layout, &s.actions).unwrap();
+        let mut tape = Tape::new(&policy.params);
+        policy.forward(&mut tape, &batch, &actions).unwrap();
+        assert_eq!(config.forward_bytes(widths, size), tape.bytes() as u64);
+    }
 }
