@@ -55,7 +55,7 @@ impl Block {
         let rest = vec![h; config.mlp_layers];
         let mlp = |b: &mut Builder, part: &str, parts: &[(&str, usize)]| {
             let name = format!("{name}.{part}");
-            (b.split(&name, parts, h), b.dense(&name, &rest))
+            (b.split(&name, parts, h), b.dense(&name, &rest, 1.0))
         };
         let global = reads_global.then_some(("global", wu));
         let mut edge = vec![("edge", we), ("src", wv), ("dst", wv)];

@@ -10,7 +10,9 @@
 //! `h_a` reads its schema and effect features ([`crate::graph::ActionLayout`]), the
 //! embeddings of its argument objects, its state's global and `k_s`;
 //! `score(a, s) = MLP(h_a)`, `pi(a|s)` the softmax over the state's applicable actions, and
-//! `V(s) = MLP([u; mean of h_a over the applicable actions; k_s])`.
+//! `V(s) = MLP([u; mean of h_a over the applicable actions; k_s])`. Weights start He
+//! uniform, the heads' output layers scaled down (by 0.01 for the scores, 0.1 for the value),
+//! so the untrained policy is near uniform and its PPO gradient moderate.
 //!
 //! Rationale: the heads read objects, not only the global. The global is a mean over every
 //! node and edge, so what one move changes reaches it divided by the graph's size: on a
@@ -232,6 +234,18 @@ impl ModelConfig {
     }
 }
 
+/// The gain of the action head's output layer (on He uniform): the untrained scores lie
+/// within a few hundredths of each other, so the untrained policy is near uniform.
+const POLICY_GAIN: f32 = 0.01;
+
+/// The gain of the value head's output layer.
+///
+/// Rationale: the latents are not normalized and grow through the summed messages of every
+/// block, so at gain 1 the untrained values reach several units and the value loss's
+/// gradient dominates (a global norm of 60 to 100 at hidden 64); at 0.1 the values start within
+/// about one unit and the gradient is an order of magnitude smaller.
+const VALUE_GAIN: f32 = 0.1;
+
 /// Bytes of one `f32`.
 const F32: u64 = std::mem::size_of::<f32>() as u64;
 
@@ -279,11 +293,18 @@ impl Builder<'_> {
         }
     }
 
-    fn weight(&mut self, name: String, out: usize, inp: usize, fan_in: usize) -> ParamId {
+    /// He uniform over `fan_in` inputs, times `gain`.
+    fn weight(
+        &mut self,
+        name: String,
+        (out, inp): (usize, usize),
+        fan_in: usize,
+        gain: f32,
+    ) -> ParamId {
         self.stream += 1;
         let mut rng = SplitMix64::with_stream(self.seed, self.stream);
         self.param(name, out, inp, || {
-            Init::he_uniform(out, inp, fan_in, &mut rng)
+            Init::he_uniform(out, inp, fan_in, &mut rng) * gain
         })
     }
 
@@ -296,20 +317,25 @@ impl Builder<'_> {
         Split {
             weights: parts
                 .iter()
-                .map(|&(part, width)| self.weight(format!("{name}.w_{part}"), out, width, fan_in))
+                .map(|&(part, width)| {
+                    self.weight(format!("{name}.w_{part}"), (out, width), fan_in, 1.0)
+                })
                 .collect(),
             bias: self.bias(format!("{name}.b_0"), out),
         }
     }
 
-    fn dense(&mut self, name: &str, widths: &[usize]) -> Dense {
+    /// Layers from `widths[i]` to `widths[i + 1]`, the last one's weight times `last_gain`.
+    fn dense(&mut self, name: &str, widths: &[usize], last_gain: f32) -> Dense {
+        let layers = widths.len().saturating_sub(1);
         Dense {
             layers: widths
                 .windows(2)
                 .enumerate()
                 .map(|(i, w)| {
+                    let gain = if i + 1 == layers { last_gain } else { 1.0 };
                     (
-                        self.weight(format!("{name}.w_{}", i + 1), w[1], w[0], w[0]),
+                        self.weight(format!("{name}.w_{}", i + 1), (w[1], w[0]), w[0], gain),
                         self.bias(format!("{name}.b_{}", i + 1), w[1]),
                     )
                 })

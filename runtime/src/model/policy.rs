@@ -3,7 +3,7 @@
 use std::sync::Arc;
 
 use super::block::{Block, Identities, Latents};
-use super::{Builder, Dense, InputWidths, ModelConfig, Sink, Split};
+use super::{Builder, Dense, InputWidths, ModelConfig, Sink, Split, POLICY_GAIN, VALUE_GAIN};
 use crate::graph::{ActionBatch, ActionLayout, Batch, FeatureLayout};
 use crate::nn::{NnError, ParamStore, Tape, Var};
 
@@ -50,11 +50,11 @@ pub(super) fn layers(
     head.push(1);
     let action = (
         b.split("action", &named(&parts), h),
-        b.dense("action", &head),
+        b.dense("action", &head, POLICY_GAIN),
     );
     let value = (
         b.split("value", &named(&value_parts), h),
-        b.dense("value", &head),
+        b.dense("value", &head, VALUE_GAIN),
     );
     (blocks, action, value)
 }

@@ -808,6 +808,34 @@ fn a_graph_without_the_constants_is_refused() {
     );
 }
 
+/// The untrained policy is near uniform over the actions of every state, and the PPO
+/// gradient at initialization is moderate.
+#[test]
+fn the_untrained_policy_is_near_uniform() {
+    let s = scan(5);
+    let start = s.task.init.clone();
+    let moved = s.successor(&start, "forward");
+    let turned = s.successor(&start, "turn-left");
+    let f = fixture(GraphConfig::default());
+    let walk = states(&f, 6);
+    for seed in 0..3 {
+        let config = ModelConfig {
+            hidden: 64,
+            seed,
+            ..ModelConfig::default()
+        };
+        let policy = Policy::new(config, &s.layout, &s.actions).unwrap();
+        for state in [&start, &moved, &turned] {
+            let (_, pi) = s.evaluate(&policy, state);
+            let uniform = 1.0 / pi.len() as f32;
+            assert!(pi.iter().all(|p| (p - uniform).abs() < 0.01), "{pi:?}");
+        }
+        let policy = Policy::new(config, &f.layout, &f.actions).unwrap();
+        let (grads, _) = gradient(&policy, &chunks(&f, &walk, 3), &PpoConfig::default()).unwrap();
+        assert!(grads.global_norm() < 20.0, "{}", grads.global_norm());
+    }
+}
+
 /// Only the first block's edge and node updates read the global.
 #[test]
 fn only_the_first_block_reads_the_global_in_its_edges_and_nodes() {
