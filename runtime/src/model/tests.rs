@@ -6,7 +6,8 @@ use crate::graph::{
     ProblemGraph, SpatialConfig,
 };
 use crate::nn::Tape;
-use crate::rl::{chunk_ranges, gradient, Chunk, PpoConfig, PpoTargets};
+use crate::nn::{Adam, AdamConfig};
+use crate::rl::{chunk_ranges, gradient, step, Chunk, PpoConfig, PpoTargets};
 use crate::{ActionId, Task};
 
 use crate::graph::fixtures::{SIMPLE, SIMPLE_3X2, SIMPLE_SIDECAR};
@@ -834,6 +835,84 @@ fn the_untrained_policy_is_near_uniform() {
         let (grads, _) = gradient(&policy, &chunks(&f, &walk, 3), &PpoConfig::default()).unwrap();
         assert!(grads.global_norm() < 20.0, "{}", grads.global_norm());
     }
+}
+
+/// A PPO step clips the gradient to its global norm before Adam applies it, and refuses a
+/// norm bound that is not a positive number before changing anything.
+#[test]
+fn a_ppo_step_clips_the_gradient_to_its_global_norm() {
+    let f = fixture(GraphConfig::default());
+    let s = states(&f, 4);
+    let c = chunks(&f, &s, 2);
+    let config = PpoConfig {
+        max_grad_norm: Some(0.05),
+        ..PpoConfig::default()
+    };
+    let new = || Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
+    let run = |config: &PpoConfig, manual: bool| {
+        let mut policy = new();
+        let mut adam = Adam::new(AdamConfig::default(), &policy.params);
+        let mut norms = Vec::new();
+        for _ in 0..3 {
+            let (mut grads, _) = gradient(&policy, &c, config).unwrap();
+            if manual {
+                norms.push(grads.clip_global_norm(0.05));
+                adam.step(&mut policy.params, &grads).unwrap();
+            } else {
+                norms.push(step(&mut policy, &mut adam, grads, config).unwrap());
+            }
+        }
+        (policy, norms)
+    };
+    let (stepped, norms) = run(&config, false);
+    let (manual, manual_norms) = run(&config, true);
+    assert_eq!(norms, manual_norms);
+    assert!(norms.iter().all(|&n| n > 0.5), "{norms:?}");
+    let (unclipped, _) = run(
+        &PpoConfig {
+            max_grad_norm: None,
+            ..config
+        },
+        false,
+    );
+    let bits = |p: &Policy| -> Vec<u32> {
+        p.params
+            .ids()
+            .flat_map(|id| {
+                p.params
+                    .value(id)
+                    .iter()
+                    .map(|x| x.to_bits())
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    };
+    assert_eq!(bits(&stepped), bits(&manual));
+    assert_ne!(bits(&stepped), bits(&unclipped));
+
+    let mut policy = new();
+    let before = bits(&policy);
+    let mut adam = Adam::new(AdamConfig::default(), &policy.params);
+    for bad in [0.0, -1.0, f32::NAN, f32::INFINITY] {
+        let (grads, _) = gradient(&policy, &c, &config).unwrap();
+        let e = step(
+            &mut policy,
+            &mut adam,
+            grads,
+            &PpoConfig {
+                max_grad_norm: Some(bad),
+                ..config
+            },
+        )
+        .unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("max_grad_norm must be a positive number"),
+            "{e}"
+        );
+    }
+    assert_eq!(bits(&policy), before);
+    assert_eq!(adam.state().0, 0);
 }
 
 /// Only the first block's edge and node updates read the global.

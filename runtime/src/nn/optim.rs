@@ -1,5 +1,6 @@
 //! Adam (Kingma & Ba 2015) with optional decoupled weight decay (AdamW, Loshchilov & Hutter
-//! 2019). Global-norm clipping lives on [`Gradients::clip_global_norm`](super::Gradients).
+//! 2019). Global-norm clipping lives on [`Gradients::clip_global_norm`](super::Gradients);
+//! a PPO update applies it before the step ([`crate::rl::step`]).
 //!
 //! Invariant: `m[i]` and `v[i]` have the shape of parameter `i`; a step checks the store and
 //! the gradients against them, and checks the gradients are finite, before changing anything,

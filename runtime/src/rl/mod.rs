@@ -1,5 +1,8 @@
-//! Reinforcement learning: the PPO objective and its batched, deterministic gradient.
+//! Reinforcement learning: the PPO objective, its batched, deterministic gradient, and the
+//! clipped update step.
 
 pub mod ppo;
 
-pub use ppo::{chunk_ranges, gradient, gradient_with, Chunk, PpoConfig, PpoTargets, StepReport};
+pub use ppo::{
+    chunk_ranges, gradient, gradient_with, step, Chunk, PpoConfig, PpoTargets, StepReport,
+};

@@ -6,6 +6,9 @@
 //! bonus `H(pi(.|s))`; the loss is their mean over the batch, weighted
 //! `policy + value_coef * value - entropy_coef * entropy`.
 //!
+//! An update [`step`] clips the gradient to a global norm (`max_grad_norm`) and applies it
+//! with Adam.
+//!
 //! Invariant: the batch is cut into chunks by a rule that reads only the data (consecutive
 //! states up to an edge budget), each chunk is encoded and its forward and backward pass run
 //! on one thread, and the chunk gradients are added to the total one by one in chunk order,
@@ -19,7 +22,7 @@ use rayon::prelude::*;
 
 use crate::graph::{ActionBatch, Batch};
 use crate::model::Policy;
-use crate::nn::{Gradients, Matrix, NnError, Tape};
+use crate::nn::{Adam, Gradients, Matrix, NnError, Tape};
 
 /// Bound on `|log r|` before the exponential: a ratio beyond `e^20` is clipped by the objective
 /// anyway, and unbounded it overflows to infinity (and to NaN with a zero advantage).
@@ -32,6 +35,10 @@ pub struct PpoConfig {
     pub value_coef: f32,
     /// Entropy regularization (paper: 0.01).
     pub entropy_coef: f32,
+    /// The largest global norm a gradient keeps in a [`step`], a larger one being scaled down
+    /// to it (0.5 by default, as in common PPO implementations); `None` leaves gradients as
+    /// they are.
+    pub max_grad_norm: Option<f32>,
 }
 
 impl Default for PpoConfig {
@@ -40,6 +47,7 @@ impl Default for PpoConfig {
             clip: 0.2,
             value_coef: 0.5,
             entropy_coef: 0.01,
+            max_grad_norm: Some(0.5),
         }
     }
 }
@@ -131,6 +139,30 @@ where
     }
     total.scale(1.0 / states.max(1) as f32);
     Ok((total, report))
+}
+
+/// One update of `policy` by `adam` from `grads` (a [`gradient`]), first scaled down to the
+/// global norm `config.max_grad_norm` if beyond it; returns the norm before clipping. A
+/// `max_grad_norm` that is not a positive number, or gradients that are not finite, are
+/// refused before anything changes.
+pub fn step(
+    policy: &mut Policy,
+    adam: &mut Adam,
+    mut grads: Gradients,
+    config: &PpoConfig,
+) -> Result<f32, NnError> {
+    let norm = match config.max_grad_norm {
+        None => grads.global_norm(),
+        Some(max) if max > 0.0 && max.is_finite() => grads.clip_global_norm(max),
+        Some(max) => {
+            return Err(NnError::Argument {
+                op: "ppo step",
+                detail: format!("max_grad_norm must be a positive number, found {max}"),
+            })
+        }
+    };
+    adam.step(&mut policy.params, &grads)?;
+    Ok(norm)
 }
 
 fn row(values: &[f32]) -> Matrix {
