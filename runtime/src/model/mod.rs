@@ -1,14 +1,35 @@
 //! The policy/value network of the paper (Training and Optimization): stacked GN blocks
 //! (Battaglia et al. 2018) over the state graph, a score for every applicable action, and a
-//! value head on the global embedding.
+//! value for every state.
 //!
 //! Per block: edge update from `[e, v_src, v_dst, u]`, node update from `[v, sum of incoming
 //! edge messages, (sum of outgoing ones,) u]`, global update from `[u, aggregate of edges,
-//! aggregate of nodes]`. An
-//! action's embedding is its schema and effect features ([`crate::graph::ActionLayout`])
-//! with the embeddings of its argument objects and of its state's global;
-//! `score(a, s) = MLP([e_a; x_s])`, `pi(a|s)` the softmax over the state's applicable
-//! actions, and `V(s) = MLP(u)`.
+//! aggregate of nodes]`; blocks after the first leave `u` out of their edge and node updates.
+//! After the blocks, `k_s` is the mean embedding of the domain's constants (the first nodes
+//! of every graph; absent for a domain without constants). An action's first hidden layer
+//! `h_a` reads its schema and effect features ([`crate::graph::ActionLayout`]), the
+//! embeddings of its argument objects, its state's global and `k_s`;
+//! `score(a, s) = MLP(h_a)`, `pi(a|s)` the softmax over the state's applicable actions, and
+//! `V(s) = MLP([u; mean of h_a over the applicable actions; k_s])`. Weights start He
+//! uniform, the heads' output layers scaled down (by 0.01 for the scores, 0.1 for the value),
+//! so the untrained policy is near uniform and its PPO gradient moderate.
+//!
+//! Rationale: the heads read objects, not only the global. The global is a mean over every
+//! node and edge, so what one move changes reaches it divided by the graph's size: on a
+//! 100x100 grid a one-cell move of the drone changed a value read from the global alone by
+//! float32 noise. The arguments of the applicable actions and the constants are few whatever
+//! the grid (in droneworld_scan the drone's cell and its neighbours, the drone and the
+//! headings), so a move or a turn reaches the heads undiluted.
+//!
+//! Rationale: only the first block's edge and node updates read the global. A later block's
+//! output for an item then depends only on the items within reach of it, so a successor can
+//! be evaluated by recomputing only the items within reach of what its action changed (what
+//! a fast GBFS-GNN needs); a global read by every item of block 2 would make every block-2
+//! output change with every move, the global being an aggregate of all of block 1's. The
+//! first block reads the input global (the nullary facts), which changes only when a nullary
+//! fact does. What is given up is a graph-wide summary at every item of block 2, which on a
+//! large grid is a mean diluted to almost nothing; the heads still read the last block's
+//! global.
 //!
 //! Rationale: the first layer of every update is split by input part: each part is projected
 //! once where it lives (nodes, globals) and gathered and added per item ([`Tape::gather_add`]),
@@ -89,8 +110,8 @@ impl Default for ModelConfig {
     }
 }
 
-/// What a policy reads: the node, edge, global and action feature widths, and the most
-/// arguments an action has.
+/// What a policy reads: the node, edge, global and action feature widths, the most
+/// arguments an action has, and the domain's constants (the first nodes of every graph).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct InputWidths {
     pub node: usize,
@@ -98,6 +119,7 @@ pub struct InputWidths {
     pub global: usize,
     pub action: usize,
     pub arity: usize,
+    pub constants: usize,
 }
 
 impl InputWidths {
@@ -108,6 +130,7 @@ impl InputWidths {
             global: layout.global_width,
             action: actions.width,
             arity: actions.max_arity,
+            constants: layout.constants(),
         }
     }
 }
@@ -193,14 +216,35 @@ impl ModelConfig {
             u(size.actions),
         );
         let inputs = u(widths.node) * n + u(widths.edge) * e + u(widths.global) * g;
-        let block = h * (e * (1 + l * t) + n * (3 + 2 * m + l * t) + g * (7 + l * t));
-        let action =
-            u(widths.action) * a + h * a * (3 * u(widths.arity) + 1 + l * t) + h * g + 2 * a;
-        let value = l * t * h * g + g;
-        let words = inputs + u(self.blocks) * block + action + value;
+        let block = |global_reads: u128| {
+            h * (e * (1 + l * t) + n * (3 + 2 * m + l * t) + g * (5 + global_reads + l * t))
+        };
+        let blocks = block(2) + u(self.blocks - 1) * block(0);
+        let (k, readout) = match widths.constants {
+            0 => (0, 0),
+            c => (1, h * g * (u(c) + 1)),
+        };
+        let action = u(widths.action) * a
+            + h * a * (3 * u(widths.arity) + 1 + l * t)
+            + h * g * (1 + k)
+            + 2 * a;
+        let value = h * g * (3 + k + l * t) + g;
+        let words = inputs + blocks + readout + action + value;
         u64::try_from(words * u128::from(F32)).unwrap_or(u64::MAX)
     }
 }
+
+/// The gain of the action head's output layer (on He uniform): the untrained scores lie
+/// within a few hundredths of each other, so the untrained policy is near uniform.
+const POLICY_GAIN: f32 = 0.01;
+
+/// The gain of the value head's output layer.
+///
+/// Rationale: the latents are not normalized and grow through the summed messages of every
+/// block, so at gain 1 the untrained values reach several units and the value loss's
+/// gradient dominates (a global norm of 60 to 100 at hidden 64); at 0.1 the values start within
+/// about one unit and the gradient is an order of magnitude smaller.
+const VALUE_GAIN: f32 = 0.1;
 
 /// Bytes of one `f32`.
 const F32: u64 = std::mem::size_of::<f32>() as u64;
@@ -249,11 +293,18 @@ impl Builder<'_> {
         }
     }
 
-    fn weight(&mut self, name: String, out: usize, inp: usize, fan_in: usize) -> ParamId {
+    /// He uniform over `fan_in` inputs, times `gain`.
+    fn weight(
+        &mut self,
+        name: String,
+        (out, inp): (usize, usize),
+        fan_in: usize,
+        gain: f32,
+    ) -> ParamId {
         self.stream += 1;
         let mut rng = SplitMix64::with_stream(self.seed, self.stream);
         self.param(name, out, inp, || {
-            Init::he_uniform(out, inp, fan_in, &mut rng)
+            Init::he_uniform(out, inp, fan_in, &mut rng) * gain
         })
     }
 
@@ -266,20 +317,25 @@ impl Builder<'_> {
         Split {
             weights: parts
                 .iter()
-                .map(|&(part, width)| self.weight(format!("{name}.w_{part}"), out, width, fan_in))
+                .map(|&(part, width)| {
+                    self.weight(format!("{name}.w_{part}"), (out, width), fan_in, 1.0)
+                })
                 .collect(),
             bias: self.bias(format!("{name}.b_0"), out),
         }
     }
 
-    fn dense(&mut self, name: &str, widths: &[usize]) -> Dense {
+    /// Layers from `widths[i]` to `widths[i + 1]`, the last one's weight times `last_gain`.
+    fn dense(&mut self, name: &str, widths: &[usize], last_gain: f32) -> Dense {
+        let layers = widths.len().saturating_sub(1);
         Dense {
             layers: widths
                 .windows(2)
                 .enumerate()
                 .map(|(i, w)| {
+                    let gain = if i + 1 == layers { last_gain } else { 1.0 };
                     (
-                        self.weight(format!("{name}.w_{}", i + 1), w[1], w[0], w[0]),
+                        self.weight(format!("{name}.w_{}", i + 1), (w[1], w[0]), w[0], gain),
                         self.bias(format!("{name}.b_{}", i + 1), w[1]),
                     )
                 })

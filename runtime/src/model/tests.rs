@@ -6,8 +6,9 @@ use crate::graph::{
     ProblemGraph, SpatialConfig,
 };
 use crate::nn::Tape;
-use crate::rl::{chunk_ranges, gradient, Chunk, PpoConfig, PpoTargets};
-use crate::Task;
+use crate::nn::{Adam, AdamConfig};
+use crate::rl::{chunk_ranges, gradient, step, Chunk, PpoConfig, PpoTargets};
+use crate::{ActionId, Task};
 
 use crate::graph::fixtures::{SIMPLE, SIMPLE_3X2, SIMPLE_SIDECAR};
 
@@ -19,9 +20,19 @@ struct Fixture {
 }
 
 fn fixture(config: GraphConfig) -> Fixture {
-    let domain = load_domain(&Source::new("d.pddl", SIMPLE)).unwrap();
-    let problem = load_problem(&domain, &Source::new("p.pddl", SIMPLE_3X2)).unwrap();
-    let spatial = SpatialConfig::parse(&Source::new("d.toml", SIMPLE_SIDECAR), &domain).unwrap();
+    fixture_of(SIMPLE, SIMPLE_3X2, SIMPLE_SIDECAR, config)
+}
+
+/// droneworld_scan (a domain with constants) on a 3x3 grid.
+fn scan_fixture() -> Fixture {
+    use crate::graph::fixtures::{scan_grid, SCAN, SCAN_SIDECAR};
+    fixture_of(SCAN, &scan_grid(3), SCAN_SIDECAR, GraphConfig::default())
+}
+
+fn fixture_of(pddl: &str, problem: &str, sidecar: &str, config: GraphConfig) -> Fixture {
+    let domain = load_domain(&Source::new("d.pddl", pddl)).unwrap();
+    let problem = load_problem(&domain, &Source::new("p.pddl", problem)).unwrap();
+    let spatial = SpatialConfig::parse(&Source::new("d.toml", sidecar), &domain).unwrap();
     let layout = FeatureLayout::new(&domain, None, Some(spatial), config);
     let actions = ActionLayout::new(&domain);
     Fixture {
@@ -134,12 +145,18 @@ fn log_probabilities_are_a_distribution_per_state() {
 }
 
 /// The whole network and PPO loss against central finite differences, for a few entries of
-/// every parameter (tanh, so the loss is smooth; float64 accumulation of float32 sums).
+/// every parameter (tanh, so the loss is smooth; float64 accumulation of float32 sums), on a
+/// domain without constants and on one with.
 #[test]
 fn the_policy_gradient_matches_finite_differences() {
-    let f = fixture(GraphConfig::default());
-    let s = states(&f, 4);
-    let c = chunks(&f, &s, 2);
+    for f in [fixture(GraphConfig::default()), scan_fixture()] {
+        finite_differences(&f);
+    }
+}
+
+fn finite_differences(f: &Fixture) {
+    let s = states(f, 4);
+    let c = chunks(f, &s, 2);
     let mut policy = Policy::new(small(Activation::Tanh), &f.layout, &f.actions).unwrap();
     let (grads, _) = gradient(&policy, &c, &PpoConfig::default()).unwrap();
     let ids: Vec<_> = policy.params.ids().collect();
@@ -367,7 +384,7 @@ fn checkpoints_with_bad_contents_are_refused() {
             .to_string()
     };
     assert!(
-        err(&weights, &json.replace("gasp-policy/1", "gasp-policy/9"))
+        err(&weights, &json.replace("gasp-policy/2", "gasp-policy/9"))
             .contains("unknown checkpoint format `gasp-policy/9`")
     );
     assert!(
@@ -661,5 +678,300 @@ fn batch_and_forward_bytes_are_the_allocated_ones() {
                 "{mode:?} {config:?}"
             );
         }
+    }
+}
+
+/// droneworld_scan on a grid of [`scan_grid`]: its layout, task and problem graph.
+struct Scan {
+    layout: FeatureLayout,
+    actions: ActionLayout,
+    task: Task,
+    graph: ProblemGraph,
+}
+
+fn scan(width: usize) -> Scan {
+    use crate::graph::fixtures::{scan_grid, SCAN, SCAN_SIDECAR};
+    let domain = load_domain(&Source::new("d.pddl", SCAN)).unwrap();
+    let problem = load_problem(&domain, &Source::new("p.pddl", scan_grid(width))).unwrap();
+    let spatial = SpatialConfig::parse(&Source::new("d.toml", SCAN_SIDECAR), &domain).unwrap();
+    let layout = FeatureLayout::new(&domain, None, Some(spatial), GraphConfig::default());
+    let graph = ProblemGraph::new(&layout, &domain, &problem).unwrap();
+    Scan {
+        actions: ActionLayout::new(&domain),
+        task: Task::ground(&domain, &problem),
+        layout,
+        graph,
+    }
+}
+
+impl Scan {
+    fn applicable(&self, state: &[u64]) -> Vec<ActionId> {
+        let mut out = Vec::new();
+        self.task.applicable(state, &mut out);
+        out
+    }
+
+    /// The successor by the applicable action whose schema's name ends with `suffix`.
+    fn successor(&self, state: &[u64], suffix: &str) -> Vec<u64> {
+        let names = &self.task.names.schemas;
+        let schemas = &self.task.actions.schema;
+        let a = *self
+            .applicable(state)
+            .iter()
+            .find(|&&a| names[schemas[a as usize] as usize].ends_with(suffix))
+            .unwrap();
+        let mut next = state.to_vec();
+        self.task.apply(state, a, &mut next);
+        next
+    }
+
+    /// The state's value and its policy over its applicable actions (in their order).
+    fn evaluate(&self, policy: &Policy, state: &[u64]) -> (f32, Vec<f32>) {
+        let g = self.graph.encode(&self.layout, self.task.true_atoms(state));
+        let refs: Vec<ActionRef> = self
+            .applicable(state)
+            .iter()
+            .map(|&a| ActionRef::of_task(&self.task, a))
+            .collect();
+        let batch = Batch::new(&[&g], self.layout.widths());
+        let actions = ActionBatch::new(&self.actions, &batch, &[&refs]);
+        let mut tape = Tape::new(&policy.params);
+        let out = policy.forward(&mut tape, &batch, &actions).unwrap();
+        let pi = tape.value(out.log_probs).iter().map(|x| x.exp()).collect();
+        (tape.value(out.values)[(0, 0)], pi)
+    }
+}
+
+/// On a 100x100 grid an untrained policy's value and probabilities change with a one-cell
+/// move of the drone and with its heading, by a thousand float32 roundings of their size or
+/// more (reading only the mean global they changed by a few roundings for a move and not at
+/// all for a turn).
+#[test]
+fn value_and_policy_respond_to_a_move_and_a_turn_at_100x100() {
+    let s = scan(100);
+    let start = s.task.init.clone();
+    let moved = s.successor(&start, "forward");
+    let left = s.successor(&start, "turn-left");
+    let right = s.successor(&start, "turn-right");
+    let floor = |a: f32, b: f32| 1e3 * f32::EPSILON * a.abs().max(b.abs());
+    let pairs = [
+        ("a move", &start, &moved),
+        ("a turn", &start, &right),
+        ("the other turn", &left, &right),
+    ];
+    for seed in 0..3 {
+        let policy = Policy::new(
+            ModelConfig {
+                hidden: 16,
+                seed,
+                ..small(Activation::Relu)
+            },
+            &s.layout,
+            &s.actions,
+        )
+        .unwrap();
+        for (what, a, b) in pairs {
+            let ((va, pa), (vb, pb)) = (s.evaluate(&policy, a), s.evaluate(&policy, b));
+            assert!(
+                (va - vb).abs() > floor(va, vb),
+                "{seed} {what}: V {va} and {vb}"
+            );
+            assert_eq!(pa.len(), pb.len(), "{what}");
+            let (dpi, pmax) = pa.iter().zip(&pb).fold((0f32, 0f32), |(d, m), (x, y)| {
+                ((x - y).abs().max(d), x.max(*y).max(m))
+            });
+            assert!(
+                dpi > floor(pmax, pmax),
+                "{seed} {what}: pi {pa:?} and {pb:?}"
+            );
+        }
+    }
+}
+
+/// A batch whose graph has fewer nodes than the domain has constants is refused.
+#[test]
+fn a_graph_without_the_constants_is_refused() {
+    let s = scan(3);
+    let policy = Policy::new(small(Activation::Relu), &s.layout, &s.actions).unwrap();
+    let mut g = s.graph.encode(&s.layout, s.task.true_atoms(&s.task.init));
+    g.nodes = 4;
+    g.node_x.truncate(4 * s.layout.node_width);
+    g.src.clear();
+    g.dst.clear();
+    g.edge_x.clear();
+    let batch = Batch::new(&[&g], s.layout.widths());
+    let actions = ActionBatch::new(&s.actions, &batch, &[&[]]);
+    let mut tape = Tape::new(&policy.params);
+    let e = policy.forward(&mut tape, &batch, &actions).err().unwrap();
+    assert_eq!(
+        e.to_string(),
+        "policy input: graph 0 has 4 nodes, fewer than the domain's 5 constants"
+    );
+}
+
+/// The untrained policy is near uniform over the actions of every state, and the PPO
+/// gradient at initialization is moderate.
+#[test]
+fn the_untrained_policy_is_near_uniform() {
+    let s = scan(5);
+    let start = s.task.init.clone();
+    let moved = s.successor(&start, "forward");
+    let turned = s.successor(&start, "turn-left");
+    let f = fixture(GraphConfig::default());
+    let walk = states(&f, 6);
+    for seed in 0..3 {
+        let config = ModelConfig {
+            hidden: 64,
+            seed,
+            ..ModelConfig::default()
+        };
+        let policy = Policy::new(config, &s.layout, &s.actions).unwrap();
+        for state in [&start, &moved, &turned] {
+            let (_, pi) = s.evaluate(&policy, state);
+            let uniform = 1.0 / pi.len() as f32;
+            assert!(pi.iter().all(|p| (p - uniform).abs() < 0.01), "{pi:?}");
+        }
+        let policy = Policy::new(config, &f.layout, &f.actions).unwrap();
+        let (grads, _) = gradient(&policy, &chunks(&f, &walk, 3), &PpoConfig::default()).unwrap();
+        assert!(grads.global_norm() < 20.0, "{}", grads.global_norm());
+    }
+}
+
+/// A PPO step clips the gradient to its global norm before Adam applies it, and refuses a
+/// norm bound that is not a positive number before changing anything.
+#[test]
+fn a_ppo_step_clips_the_gradient_to_its_global_norm() {
+    let f = fixture(GraphConfig::default());
+    let s = states(&f, 4);
+    let c = chunks(&f, &s, 2);
+    let config = PpoConfig {
+        max_grad_norm: Some(0.05),
+        ..PpoConfig::default()
+    };
+    let new = || Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
+    let run = |config: &PpoConfig, manual: bool| {
+        let mut policy = new();
+        let mut adam = Adam::new(AdamConfig::default(), &policy.params);
+        let mut norms = Vec::new();
+        for _ in 0..3 {
+            let (mut grads, _) = gradient(&policy, &c, config).unwrap();
+            if manual {
+                norms.push(grads.clip_global_norm(0.05));
+                adam.step(&mut policy.params, &grads).unwrap();
+            } else {
+                norms.push(step(&mut policy, &mut adam, grads, config).unwrap());
+            }
+        }
+        (policy, norms)
+    };
+    let (stepped, norms) = run(&config, false);
+    let (manual, manual_norms) = run(&config, true);
+    assert_eq!(norms, manual_norms);
+    assert!(norms.iter().all(|&n| n > 0.5), "{norms:?}");
+    let (unclipped, _) = run(
+        &PpoConfig {
+            max_grad_norm: None,
+            ..config
+        },
+        false,
+    );
+    let bits = |p: &Policy| -> Vec<u32> {
+        p.params
+            .ids()
+            .flat_map(|id| {
+                p.params
+                    .value(id)
+                    .iter()
+                    .map(|x| x.to_bits())
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    };
+    assert_eq!(bits(&stepped), bits(&manual));
+    assert_ne!(bits(&stepped), bits(&unclipped));
+
+    let mut policy = new();
+    let before = bits(&policy);
+    let mut adam = Adam::new(AdamConfig::default(), &policy.params);
+    for bad in [0.0, -1.0, f32::NAN, f32::INFINITY] {
+        let (grads, _) = gradient(&policy, &c, &config).unwrap();
+        let e = step(
+            &mut policy,
+            &mut adam,
+            grads,
+            &PpoConfig {
+                max_grad_norm: Some(bad),
+                ..config
+            },
+        )
+        .unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("max_grad_norm must be a positive number"),
+            "{e}"
+        );
+    }
+    assert_eq!(bits(&policy), before);
+    assert_eq!(adam.state().0, 0);
+}
+
+/// Only the first block's edge and node updates read the global.
+#[test]
+fn only_the_first_block_reads_the_global_in_its_edges_and_nodes() {
+    let f = fixture(GraphConfig::default());
+    let policy = Policy::new(
+        ModelConfig {
+            blocks: 3,
+            ..small(Activation::Relu)
+        },
+        &f.layout,
+        &f.actions,
+    )
+    .unwrap();
+    let has = |name: &str| policy.params.get(name).is_some();
+    for part in ["edge", "node"] {
+        assert!(has(&format!("block0.{part}.w_global")));
+        for block in [1, 2] {
+            assert!(
+                !has(&format!("block{block}.{part}.w_global")),
+                "{block} {part}"
+            );
+        }
+    }
+    assert!((0..3).all(|b| has(&format!("block{b}.global.w_global"))));
+}
+
+/// The estimate is exact for a domain with constants too, when every action has the largest
+/// arity.
+#[test]
+fn forward_bytes_count_the_constants_readout() {
+    let s = scan(3);
+    let widths = InputWidths::of(&s.layout, &s.actions);
+    assert_eq!(widths.constants, 5);
+    let g = s.graph.encode(&s.layout, s.task.true_atoms(&s.task.init));
+    let batch = Batch::new(&[&g, &g], s.layout.widths());
+    let scan_schema = s
+        .task
+        .names
+        .schemas
+        .iter()
+        .position(|n| n.starts_with("scan"))
+        .unwrap();
+    let a = [ActionRef {
+        schema: scan_schema,
+        args: vec![5, 6, 7],
+    }];
+    let actions = ActionBatch::new(&s.actions, &batch, &[&a, &a[..0]]);
+    let size = BatchSize {
+        graphs: 2,
+        nodes: batch.nodes,
+        edges: batch.edges,
+        actions: 1,
+    };
+    for config in [small(Activation::Relu), small(Activation::Tanh)] {
+        let policy = Policy::new(config, &s.layout, &s.actions).unwrap();
+        let mut tape = Tape::new(&policy.params);
+        policy.forward(&mut tape, &batch, &actions).unwrap();
+        assert_eq!(config.forward_bytes(widths, size), tape.bytes() as u64);
     }
 }
