@@ -4,7 +4,7 @@
 use gasp_compiler::{Domain, Source};
 use gasp_runtime::graph::SpatialConfig;
 
-use crate::error::CliError;
+use crate::error::Error;
 use crate::generators::droneworld::DroneDomain;
 
 /// `(path, PDDL text, sidecar text)` of a built-in domain.
@@ -23,13 +23,13 @@ fn texts(domain: DroneDomain) -> (&'static str, &'static str, &'static str) {
     }
 }
 
-pub fn domain(domain: DroneDomain) -> Result<Domain, CliError> {
+pub fn domain(domain: DroneDomain) -> Result<Domain, Error> {
     let (path, pddl, _) = texts(domain);
     Ok(gasp_compiler::load_domain(&Source::new(path, pddl))?)
 }
 
 /// The domain's spatial sidecar, checked against `parsed`.
-pub fn sidecar(domain: DroneDomain, parsed: &Domain) -> Result<SpatialConfig, CliError> {
+pub fn sidecar(domain: DroneDomain, parsed: &Domain) -> Result<SpatialConfig, Error> {
     let (path, _, toml) = texts(domain);
     let path = path.replace(".pddl", ".toml");
     Ok(SpatialConfig::parse(&Source::new(path, toml), parsed)?)

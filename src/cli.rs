@@ -179,17 +179,6 @@ pub enum SearchKind {
     GbfsFf,
 }
 
-impl SearchKind {
-    pub fn name(self) -> &'static str {
-        match self {
-            SearchKind::Bfs => "bfs",
-            SearchKind::AstarHmax => "astar-hmax",
-            SearchKind::GbfsHadd => "gbfs-hadd",
-            SearchKind::GbfsFf => "gbfs-ff",
-        }
-    }
-}
-
 #[derive(Args, Debug, Clone)]
 pub struct SearchArgs {
     /// The search algorithm.

@@ -1,11 +1,11 @@
-//! The binary's errors and how they are shown: front-end diagnostics rendered by miette
-//! (file:line:col, the source line, a caret, what was expected), the rest as one line.
+//! The errors of what the command line, the trainer and the evaluation share, as values: the
+//! front end's diagnostics (with their spans), grounding and limits, files, models. The
+//! binary renders them.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 #[derive(Debug, thiserror::Error)]
-pub enum CliError {
+pub enum Error {
     #[error(transparent)]
     Front(#[from] Box<gasp_compiler::Error>),
     #[error("{}: {source}", path.display())]
@@ -45,55 +45,19 @@ pub enum CliError {
 
 /// `bytes` in GiB, to three significant digits (or whole GiB when that is more).
 fn gib(bytes: u64) -> String {
-    let gib = bytes as f64 / crate::cli::GIB as f64;
+    let gib = bytes as f64 / (1u64 << 30) as f64;
     let digits = (2 - gib.log10().floor() as i32).clamp(0, 12) as usize;
     format!("{gib:.digits$}")
 }
 
-impl From<gasp_compiler::Error> for CliError {
-    fn from(e: gasp_compiler::Error) -> CliError {
-        CliError::Front(Box::new(e))
+impl From<gasp_compiler::Error> for Error {
+    fn from(e: gasp_compiler::Error) -> Error {
+        Error::Front(Box::new(e))
     }
 }
 
-/// Renders a diagnostic for standard error; colours only on a terminal.
-pub fn render(diagnostic: &dyn miette::Diagnostic) -> String {
-    let theme = if std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none() {
-        miette::GraphicalTheme::unicode()
-    } else {
-        miette::GraphicalTheme::unicode_nocolor()
-    };
-    let mut out = String::new();
-    let handler = miette::GraphicalReportHandler::new_themed(theme).with_context_lines(1);
-    match handler.render_report(&mut out, diagnostic) {
-        Ok(()) => out,
-        Err(_) => format!("error: {diagnostic}\n"),
+impl From<gasp_runtime::budget::Exhausted> for Error {
+    fn from(e: gasp_runtime::budget::Exhausted) -> Error {
+        Error::Limit(format!("{e} while {}", crate::phase::current().doing()))
     }
-}
-
-pub fn report(err: CliError) {
-    match err {
-        CliError::Front(e) => {
-            let loc = e.location();
-            let header = format!("error: {}:{}: {}", e.source.name(), loc, e.kind);
-            eprintln!("{}", bounded(&header));
-            eprint!("{}", render(&*e));
-        }
-        other => eprintln!("{}", bounded(&format!("error: {other}"))),
-    }
-}
-
-/// Longest line of a message printed whole; longer ones (a huge path or argument quoted in
-/// full) keep their start and say how long they were.
-const MAX_LINE: usize = 400;
-
-/// `text` with every line cut to [`MAX_LINE`] characters.
-pub fn bounded(text: &str) -> String {
-    text.split('\n')
-        .map(|line| match line.char_indices().nth(MAX_LINE) {
-            Some((cut, _)) => format!("{}… ({} bytes)", &line[..cut], line.len()),
-            None => line.to_string(),
-        })
-        .collect::<Vec<_>>()
-        .join("\n")
 }

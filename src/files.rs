@@ -7,26 +7,25 @@ use std::sync::{Arc, Mutex};
 
 use gasp_compiler::{Domain, Problem, Source};
 
-use gasp_runtime::budget::bytes_text;
+use gasp_runtime::budget::{bytes_text, Budget};
 
-use crate::error::CliError;
-use crate::limits::{in_phase, Phase};
+use crate::error::Error;
+use crate::phase::{in_phase, Phase};
 
 /// Peak bytes of memory per byte of PDDL while parsing it (the text, the parse tree, the
 /// AST), measured on generated droneworld_simple problems of 10 MB and 120 MB (22x).
 const PARSE_BYTES_PER_BYTE: u64 = 24;
 
-/// Reads a file whole, refusing one whose parsing would not fit the memory budget.
-pub fn read_source(path: &Path) -> Result<Arc<Source>, CliError> {
-    let io = |source| CliError::Io {
+/// Reads a file whole, refusing one whose parsing would not fit `budget`.
+pub fn read_source(path: &Path, budget: &Budget) -> Result<Arc<Source>, Error> {
+    let io = |source| Error::Io {
         path: path.into(),
         source,
     };
     let size = std::fs::metadata(path).map_err(io)?.len();
-    let budget = crate::limits::budget();
     let needed = size.saturating_mul(PARSE_BYTES_PER_BYTE);
     if let (Err(_), Some(limit)) = (budget.check_memory(needed), budget.max_bytes) {
-        return Err(CliError::Limit(format!(
+        return Err(Error::Limit(format!(
             "{}: parsing {} of PDDL needs about {} ({PARSE_BYTES_PER_BYTE} bytes a byte), \
              more than the memory limit of {} leaves (--max-memory)",
             path.display(),
@@ -39,15 +38,15 @@ pub fn read_source(path: &Path) -> Result<Arc<Source>, CliError> {
     Ok(Source::from_bytes(path.display().to_string(), bytes)?)
 }
 
-pub fn load_domain(path: &Path) -> Result<Domain, CliError> {
-    let source = read_source(path)?;
+pub fn load_domain(path: &Path, budget: &Budget) -> Result<Domain, Error> {
+    let source = read_source(path, budget)?;
     Ok(in_phase(Phase::Parsing, || {
         gasp_compiler::load_domain(&source)
     })?)
 }
 
-pub fn load_problem(domain: &Domain, path: &Path) -> Result<Problem, CliError> {
-    let source = read_source(path)?;
+pub fn load_problem(domain: &Domain, path: &Path, budget: &Budget) -> Result<Problem, Error> {
+    let source = read_source(path, budget)?;
     Ok(in_phase(Phase::Parsing, || {
         gasp_compiler::load_problem(domain, &source)
     })?)
@@ -58,12 +57,13 @@ pub fn load_problem(domain: &Domain, path: &Path) -> Result<Problem, CliError> {
 pub fn load_sidecar(
     path: &Path,
     domain: &Domain,
-) -> Result<Option<gasp_runtime::graph::SpatialConfig>, CliError> {
+    budget: &Budget,
+) -> Result<Option<gasp_runtime::graph::SpatialConfig>, Error> {
     let sidecar = path.with_extension("toml");
     if !sidecar.exists() {
         return Ok(None);
     }
-    let source = read_source(&sidecar)?;
+    let source = read_source(&sidecar, budget)?;
     Ok(Some(gasp_runtime::graph::SpatialConfig::parse(
         &source, domain,
     )?))
@@ -124,9 +124,9 @@ enum OutputKind {
 
 impl OutputFile {
     /// Checks that `path` can be written, without writing it.
-    pub fn prepare(path: &Path) -> Result<OutputFile, CliError> {
-        let fail = |why: &str| CliError::Usage(format!("cannot write {}: {why}", path.display()));
-        let io = |source| CliError::Io {
+    pub fn prepare(path: &Path) -> Result<OutputFile, Error> {
+        let fail = |why: &str| Error::Usage(format!("cannot write {}: {why}", path.display()));
+        let io = |source| Error::Io {
             path: path.into(),
             source,
         };
@@ -191,8 +191,8 @@ impl OutputFile {
     }
 
     /// Writes `bytes`: atomically where the target is (or will be) a regular file.
-    pub fn write(&self, bytes: &[u8]) -> Result<(), CliError> {
-        let io = |source| CliError::Io {
+    pub fn write(&self, bytes: &[u8]) -> Result<(), Error> {
+        let io = |source| Error::Io {
             path: self.shown.clone(),
             source,
         };
@@ -229,7 +229,7 @@ impl OutputFile {
 /// Writes several outputs so that a failure leaves every one as it was: the atomic ones go to
 /// temporary files first, then the in-place ones (a device may fail, `/dev/full`), and only
 /// then are the temporary files renamed over their targets.
-pub fn write_all(outputs: &[(&OutputFile, &[u8])]) -> Result<(), CliError> {
+pub fn write_all(outputs: &[(&OutputFile, &[u8])]) -> Result<(), Error> {
     let mut staged: Vec<(PathBuf, &OutputFile)> = Vec::new();
     let discard = |staged: &[(PathBuf, &OutputFile)]| {
         for (tmp, _) in staged {
@@ -245,7 +245,7 @@ pub fn write_all(outputs: &[(&OutputFile, &[u8])]) -> Result<(), CliError> {
             Ok(tmp) => staged.push((tmp, out)),
             Err(source) => {
                 discard(&staged);
-                return Err(CliError::Io {
+                return Err(Error::Io {
                     path: out.shown.clone(),
                     source,
                 });
@@ -266,7 +266,7 @@ pub fn write_all(outputs: &[(&OutputFile, &[u8])]) -> Result<(), CliError> {
         forget_temporary(tmp);
         if let Err(source) = renamed {
             let _ = std::fs::remove_file(tmp);
-            return Err(CliError::Io {
+            return Err(Error::Io {
                 path: out.shown.clone(),
                 source,
             });
@@ -280,12 +280,12 @@ pub fn write_all(outputs: &[(&OutputFile, &[u8])]) -> Result<(), CliError> {
 pub fn check_distinct(
     outputs: &[(&str, &OutputFile)],
     inputs: &[(&str, &Path)],
-) -> Result<(), CliError> {
+) -> Result<(), Error> {
     for (i, (flag, out)) in outputs.iter().enumerate() {
         for (other_flag, other) in &outputs[..i] {
             let in_place = out.kind == OutputKind::InPlace || other.kind == OutputKind::InPlace;
             if !in_place && same_path(&other.target, &out.target) {
-                return Err(CliError::Usage(format!(
+                return Err(Error::Usage(format!(
                     "{other_flag} and {flag} are the same file ({}): one would overwrite the other",
                     out.shown.display()
                 )));
@@ -293,7 +293,7 @@ pub fn check_distinct(
         }
         for (what, input) in inputs {
             if out.kind != OutputKind::InPlace && out.same_file(input) {
-                return Err(CliError::Usage(format!(
+                return Err(Error::Usage(format!(
                     "{flag} {} is the {what}: writing it would destroy the input",
                     out.shown.display()
                 )));
@@ -301,18 +301,6 @@ pub fn check_distinct(
         }
     }
     Ok(())
-}
-
-/// Writes `bytes` to standard output, reporting a failed write (a full disk, a closed
-/// descriptor) as an error.
-pub fn print(text: &str) -> Result<(), CliError> {
-    let mut out = std::io::stdout().lock();
-    out.write_all(text.as_bytes())
-        .and_then(|()| out.flush())
-        .map_err(|source| CliError::Io {
-            path: "standard output".into(),
-            source,
-        })
 }
 
 fn parent(path: &Path) -> &Path {

@@ -9,83 +9,15 @@
 //!
 //! Rationale: the backstops print and exit from a thread or from inside the allocator, so
 //! they must not need the main thread: they remove the temporary files of atomic writes
-//! (registered in [`crate::files`]) themselves. The allocator lifts its ceiling before it
+//! (registered in [`gasp::files`]) themselves. The allocator lifts its ceiling before it
 //! calls the hook, so the hook may allocate its message (the limit is below the machine's
 //! memory).
 
-use std::sync::atomic::{AtomicU8, Ordering};
 use std::time::{Duration, Instant};
 
 use gasp_runtime::budget::{bytes_text, Budget, CountingAllocator};
 
-use crate::error::CliError;
-
-/// The part of a command running now, for the backstops' messages and exit codes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[repr(u8)]
-pub enum Phase {
-    Starting = 0,
-    Reading,
-    Parsing,
-    Grounding,
-    Searching,
-    Shortening,
-    Writing,
-    Working,
-    Generating,
-}
-
-static PHASE: AtomicU8 = AtomicU8::new(Phase::Starting as u8);
-
-pub fn set_phase(phase: Phase) {
-    PHASE.store(phase as u8, Ordering::SeqCst);
-}
-
-/// Runs `work` as `phase`, then returns to [`Phase::Working`].
-pub fn in_phase<R>(phase: Phase, work: impl FnOnce() -> R) -> R {
-    set_phase(phase);
-    let result = work();
-    set_phase(Phase::Working);
-    result
-}
-
-fn phase() -> Phase {
-    const ALL: [Phase; 9] = [
-        Phase::Starting,
-        Phase::Reading,
-        Phase::Parsing,
-        Phase::Grounding,
-        Phase::Searching,
-        Phase::Shortening,
-        Phase::Writing,
-        Phase::Working,
-        Phase::Generating,
-    ];
-    ALL[usize::from(PHASE.load(Ordering::SeqCst)).min(ALL.len() - 1)]
-}
-
-impl Phase {
-    fn doing(self) -> &'static str {
-        match self {
-            Phase::Starting => "starting",
-            Phase::Reading => "reading the input",
-            Phase::Parsing => "parsing",
-            Phase::Grounding => "grounding",
-            Phase::Searching => "searching",
-            Phase::Shortening => "shortening the plan",
-            Phase::Writing => "writing the output",
-            Phase::Working => "working",
-            Phase::Generating => "generating the problem",
-        }
-    }
-
-    fn exit_code(self) -> i32 {
-        match self {
-            Phase::Searching => 1,
-            _ => 2,
-        }
-    }
-}
+use gasp::phase::current;
 
 /// Seconds past the deadline the watchdog grants a phase to stop by itself.
 const GRACE: Duration = Duration::from_millis(500);
@@ -117,9 +49,8 @@ impl CommandLimits {
     }
 
     /// Arms the allocator's ceiling (the heap may hold `max_memory` less [`RESERVE`]) and,
-    /// with a deadline, the watchdog; makes the budget [`budget`]'s.
+    /// with a deadline, the watchdog.
     pub fn install(&self) {
-        let _ = BUDGET.set(self.budget);
         CountingAllocator::set_ceiling(Some(self.max_memory), RESERVE, out_of_memory);
         let _ = MEMORY_TEXT.set(bytes_text(self.max_memory));
         if let (Some(deadline), Some(time)) = (self.budget.deadline, self.time) {
@@ -127,13 +58,6 @@ impl CommandLimits {
             std::thread::spawn(move || watchdog(deadline + GRACE, text));
         }
     }
-}
-
-static BUDGET: std::sync::OnceLock<Budget> = std::sync::OnceLock::new();
-
-/// The command's budget, for what reads inputs (unlimited before [`CommandLimits::install`]).
-pub fn budget() -> Budget {
-    BUDGET.get().copied().unwrap_or(Budget::UNLIMITED)
 }
 
 /// `--max-memory` in words, for the allocator's hook.
@@ -187,7 +111,7 @@ fn watchdog(deadline: Instant, limit: String) {
         }
         std::thread::sleep(deadline - now);
     }
-    let phase = phase();
+    let phase = current();
     exit_with(
         phase.exit_code(),
         &format!(
@@ -198,7 +122,7 @@ fn watchdog(deadline: Instant, limit: String) {
 }
 
 fn out_of_memory(requested: usize, used: usize, _limit: usize) -> ! {
-    let phase = phase();
+    let phase = current();
     let limit = MEMORY_TEXT.get().map_or("the limit", String::as_str);
     exit_with(
         phase.exit_code(),
@@ -213,11 +137,11 @@ fn out_of_memory(requested: usize, used: usize, _limit: usize) -> ! {
 }
 
 fn exit_with(code: i32, message: &str) -> ! {
-    crate::files::remove_temporaries();
+    gasp::files::remove_temporaries();
     use std::io::Write;
     let mut err = std::io::stderr().lock();
     let _ = err.write_all(message.as_bytes());
-    for path in crate::files::remove_stale_results() {
+    for path in gasp::files::remove_stale_results() {
         let _ = writeln!(
             err,
             "note: removed the old {}: this command wrote no result",
@@ -301,12 +225,6 @@ pub fn worker_threads(requested: usize) -> usize {
             cores
         }
         n => n,
-    }
-}
-
-impl From<gasp_runtime::budget::Exhausted> for CliError {
-    fn from(e: gasp_runtime::budget::Exhausted) -> CliError {
-        CliError::Limit(format!("{e} while {}", phase().doing()))
     }
 }
 

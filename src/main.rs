@@ -20,13 +20,10 @@ macro_rules! eprint {
     }};
 }
 
-mod builtin;
 mod cli;
 mod commands;
-mod error;
-mod files;
-mod generators;
 mod limits;
+mod report;
 
 use std::process::ExitCode;
 
@@ -54,15 +51,15 @@ fn main() -> ExitCode {
     let result = match command.map(std::thread::JoinHandle::join) {
         Ok(Ok(result)) => result,
         Ok(Err(panic)) => std::panic::resume_unwind(panic),
-        Err(e) => Err(error::CliError::Usage(format!(
+        Err(e) => Err(gasp::Error::Usage(format!(
             "cannot start the command's thread: {e}"
         ))),
     };
     match result {
         Ok(outcome) => ExitCode::from(outcome as u8),
         Err(err) => {
-            error::report(err);
-            for path in files::remove_stale_results() {
+            report::report(err);
+            for path in gasp::files::remove_stale_results() {
                 eprintln!(
                     "note: removed the old {}: this command wrote no result",
                     path.display()
@@ -79,16 +76,16 @@ fn usage(e: clap::Error) -> ExitCode {
     use clap::error::ErrorKind;
     match e.kind() {
         ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => {
-            match files::print(&e.render().to_string()) {
+            match report::print(&e.render().to_string()) {
                 Ok(()) => ExitCode::SUCCESS,
                 Err(err) => {
-                    error::report(err);
+                    report::report(err);
                     ExitCode::from(2)
                 }
             }
         }
         _ => {
-            eprint!("{}", error::bounded(&e.render().to_string()));
+            eprint!("{}", report::bounded(&e.render().to_string()));
             ExitCode::from(2)
         }
     }

@@ -6,12 +6,14 @@ use gasp_runtime::budget::Budget;
 use gasp_runtime::search::Status;
 use serde_json::json;
 
-use super::{engine, CommandOutcome, SearchConfig};
-use crate::cli::{BenchCommand, BenchSearchArgs};
-use crate::error::CliError;
-use crate::files;
+use gasp::engine;
 
-pub fn run(cmd: BenchCommand, budget: Budget) -> Result<CommandOutcome, CliError> {
+use super::CommandOutcome;
+use crate::cli::{BenchCommand, BenchSearchArgs};
+use gasp::files;
+use gasp::Error;
+
+pub fn run(cmd: BenchCommand, budget: Budget) -> Result<CommandOutcome, Error> {
     match cmd {
         BenchCommand::Search(args) => search(args, budget),
         BenchCommand::Memory(args) => super::learn_bench::memory(args, budget),
@@ -19,18 +21,18 @@ pub fn run(cmd: BenchCommand, budget: Budget) -> Result<CommandOutcome, CliError
     }
 }
 
-fn search(args: BenchSearchArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
+fn search(args: BenchSearchArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     let t = Instant::now();
-    let config = SearchConfig::new(&args.search, budget, args.exhaust)?;
-    let domain = files::load_domain(&args.domain)?;
-    let problem = files::load_problem(&domain, &args.problem)?;
+    let config = super::search_config(&args.search, budget, args.exhaust)?;
+    let domain = files::load_domain(&args.domain, &budget)?;
+    let problem = files::load_problem(&domain, &args.problem, &budget)?;
     let parse_s = t.elapsed().as_secs_f64();
     let report = engine::solve(&domain, &problem, &config)?;
     let s = &report.stats;
     let line = json!({
         "engine": report.engine,
         "engine_fallback": report.fallback,
-        "search": config.kind.name(),
+        "search": config.algorithm.name(),
         "exhaust": args.exhaust,
         "problem": problem.name,
         "status": report.status,
@@ -46,7 +48,7 @@ fn search(args: BenchSearchArgs, budget: Budget) -> Result<CommandOutcome, CliEr
         "search_mb": s.search_bytes as f64 / (1024.0 * 1024.0),
         "peak_rss_mb": files::peak_rss_mb(),
     });
-    files::print(&format!("{line}\n"))?;
+    crate::report::print(&format!("{line}\n"))?;
     let complete = matches!(report.status, Status::Solved | Status::Unsolvable);
     Ok(
         if report.status == Status::Solved || (args.exhaust && complete) {

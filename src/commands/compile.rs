@@ -3,13 +3,14 @@
 
 use super::CommandOutcome;
 use crate::cli::CompileArgs;
-use crate::error::CliError;
-use crate::files;
+use gasp::files;
+use gasp::Error;
+use gasp_runtime::budget::Budget;
 
-pub fn run(args: CompileArgs) -> Result<CommandOutcome, CliError> {
-    let domain = files::load_domain(&args.domain)?;
+pub fn run(args: CompileArgs, budget: Budget) -> Result<CommandOutcome, Error> {
+    let domain = files::load_domain(&args.domain, &budget)?;
     if let Some((schema, items)) = gasp_compiler::codegen::too_large(&domain) {
-        return Err(CliError::Usage(format!(
+        return Err(Error::Usage(format!(
             "action `{}` has {items} parameters, literals and effects; the code generator \
              takes at most {} (`gasp plan` runs the domain on the interpreted engine)",
             gasp_compiler::diagnostics::excerpt(schema),
@@ -17,6 +18,6 @@ pub fn run(args: CompileArgs) -> Result<CommandOutcome, CliError> {
         )));
     }
     let origin = args.domain.display().to_string();
-    files::print(&gasp_compiler::codegen::compile_domain(&domain, &origin))?;
+    crate::report::print(&gasp_compiler::codegen::compile_domain(&domain, &origin))?;
     Ok(CommandOutcome::Success)
 }

@@ -13,12 +13,12 @@ use gasp_runtime::Task;
 
 use super::CommandOutcome;
 use crate::cli::DemoArgs;
-use crate::error::CliError;
-use crate::files::print;
-use crate::generators::droneworld::{generate, DroneDomain, DroneworldConfig};
-use crate::limits::{in_phase, Phase};
+use crate::report::print;
+use gasp::generators::droneworld::{generate, DroneDomain, DroneworldConfig};
+use gasp::phase::{in_phase, Phase};
+use gasp::Error;
 
-pub fn run(args: DemoArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
+pub fn run(args: DemoArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     let start = Instant::now();
     let config = DroneworldConfig {
         domain: DroneDomain::Scan,
@@ -29,7 +29,7 @@ pub fn run(args: DemoArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
         seed: args.seed,
     };
     let generated = in_phase(Phase::Generating, || generate(&config))?;
-    let domain = crate::builtin::domain(DroneDomain::Scan)?;
+    let domain = gasp::builtin::domain(DroneDomain::Scan)?;
     let problem_source: Arc<Source> =
         Source::new(format!("{}.pddl", generated.name), generated.pddl.clone());
     let problem = gasp_compiler::load_problem(&domain, &problem_source)?;
@@ -112,7 +112,7 @@ fn cell(name: &str) -> Option<(usize, usize)> {
 /// The grid, north up: `#` obstacle, `T` target, `S` start, `G` goal, `*` the flight path.
 fn draw(
     width: usize,
-    p: &crate::generators::droneworld::DroneworldProblem,
+    p: &gasp::generators::droneworld::DroneworldProblem,
     path: &[(usize, usize)],
 ) -> String {
     let mut grid = vec![vec!['.'; width]; width];

@@ -2,12 +2,12 @@
 
 use super::CommandOutcome;
 use crate::cli::{DroneDomainArg, GenerateArgs};
-use crate::error::CliError;
-use crate::files::{self, OutputFile};
-use crate::generators::droneworld::{generate, DroneDomain, DroneworldConfig};
-use crate::limits::{in_phase, Phase};
+use gasp::files::OutputFile;
+use gasp::generators::droneworld::{generate, DroneDomain, DroneworldConfig};
+use gasp::phase::{in_phase, Phase};
+use gasp::Error;
 
-pub fn run(args: GenerateArgs) -> Result<CommandOutcome, CliError> {
+pub fn run(args: GenerateArgs) -> Result<CommandOutcome, Error> {
     let domain = match args.domain {
         DroneDomainArg::DroneworldSimple => DroneDomain::Simple,
         DroneDomainArg::DroneworldScan => DroneDomain::Scan,
@@ -35,7 +35,7 @@ pub fn run(args: GenerateArgs) -> Result<CommandOutcome, CliError> {
     let problem = in_phase(Phase::Generating, || generate(&config))?;
     match &output {
         Some(out) => out.write(problem.pddl.as_bytes())?,
-        None => files::print(&problem.pddl)?,
+        None => crate::report::print(&problem.pddl)?,
     }
     Ok(CommandOutcome::Success)
 }

@@ -9,12 +9,12 @@ use serde_json::{json, Value};
 
 use super::CommandOutcome;
 use crate::cli::InspectArgs;
-use crate::error::CliError;
-use crate::files;
-use crate::limits::{in_phase, Phase};
+use gasp::files;
+use gasp::phase::{in_phase, Phase};
+use gasp::Error;
 
-pub fn run(args: InspectArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
-    let domain = files::load_domain(&args.domain)?;
+pub fn run(args: InspectArgs, budget: Budget) -> Result<CommandOutcome, Error> {
+    let domain = files::load_domain(&args.domain, &budget)?;
     let static_preds = domain.static_predicates();
     let name_list = |pick: bool| -> Vec<String> {
         domain
@@ -25,7 +25,7 @@ pub fn run(args: InspectArgs, budget: Budget) -> Result<CommandOutcome, CliError
             .map(|(p, _)| format!("{}/{}", p.name, p.arity()))
             .collect()
     };
-    let compiled = super::engine::compiled_match(&domain);
+    let compiled = gasp::engine::compiled_match(&domain);
     let storage: Vec<String> = match &compiled {
         Ok(spec) => spec
             .predicates
@@ -52,7 +52,7 @@ pub fn run(args: InspectArgs, budget: Budget) -> Result<CommandOutcome, CliError
         "schemas": domain.schemas.iter().map(|s| format!("{}/{}", s.name, s.params.len())).collect::<Vec<_>>(),
     });
     if let Some(path) = &args.problem {
-        let problem = files::load_problem(&domain, path)?;
+        let problem = files::load_problem(&domain, path, &budget)?;
         let t = Instant::now();
         let task = in_phase(Phase::Grounding, || {
             Task::ground_within(&domain, &problem, &budget)
@@ -91,7 +91,7 @@ pub fn run(args: InspectArgs, budget: Budget) -> Result<CommandOutcome, CliError
         }
     }
     if args.json {
-        files::print(&format!("{summary}\n"))?;
+        crate::report::print(&format!("{summary}\n"))?;
     } else if let Value::Object(fields) = &summary {
         for (k, v) in fields
             .iter()
@@ -106,7 +106,7 @@ pub fn run(args: InspectArgs, budget: Budget) -> Result<CommandOutcome, CliError
                 Value::String(s) => s.clone(),
                 other => other.to_string(),
             };
-            files::print(&format!(
+            crate::report::print(&format!(
                 "{:<30} {}\n",
                 format!("{}:", k.replace('_', " ")),
                 shown

@@ -19,9 +19,9 @@ use super::CommandOutcome;
 use gasp_runtime::budget::Budget;
 
 use crate::cli::{BenchForwardArgs, BenchMemoryArgs, GIB};
-use crate::error::CliError;
-use crate::files;
-use crate::generators::droneworld::{self, generate, DroneDomain, DroneworldConfig};
+use gasp::files;
+use gasp::generators::droneworld::{self, generate, DroneDomain, DroneworldConfig};
+use gasp::Error;
 
 /// One generated state: its problem, its true fluent atoms and its applicable actions.
 struct Sample {
@@ -43,7 +43,7 @@ fn problem(width: usize, seed: u64) -> DroneworldConfig {
 }
 
 /// The initial state of the generated problem of `config`.
-fn sample(domain: &Domain, config: &DroneworldConfig) -> Result<Sample, CliError> {
+fn sample(domain: &Domain, config: &DroneworldConfig) -> Result<Sample, Error> {
     let generated = generate(config)?;
     let source = Source::new(format!("{}.pddl", generated.name), generated.pddl);
     let problem = gasp_compiler::load_problem(domain, &source)?;
@@ -67,7 +67,7 @@ const MOVES: usize = 4;
 /// and every cell; a full graph has an edge per ordered pair, a sparse one at most an edge
 /// per adjacency fact of the grid without obstacles plus the drone's position and its goal;
 /// and at most [`MOVES`] actions apply. Grids [`generate`] would refuse are refused here.
-fn state_size(mode: GraphMode, config: &DroneworldConfig) -> Result<BatchSize, CliError> {
+fn state_size(mode: GraphMode, config: &DroneworldConfig) -> Result<BatchSize, Error> {
     let cells = droneworld::validate(config)?;
     let (w, h) = (config.width, config.height);
     Ok(match mode {
@@ -95,9 +95,9 @@ fn describe(mode: GraphMode, size: &BatchSize) -> String {
     )
 }
 
-fn layout(domain: &Domain, graph: GraphMode) -> Result<FeatureLayout, CliError> {
-    let spatial = crate::builtin::sidecar(DroneDomain::Simple, domain)?;
-    Ok(super::feature_layout(
+fn layout(domain: &Domain, graph: GraphMode) -> Result<FeatureLayout, Error> {
+    let spatial = gasp::builtin::sidecar(DroneDomain::Simple, domain)?;
+    Ok(gasp::engine::feature_layout(
         domain,
         Some(spatial),
         GraphConfig {
@@ -112,9 +112,9 @@ fn layout(domain: &Domain, graph: GraphMode) -> Result<FeatureLayout, CliError> 
 /// estimate: the policy, the summed gradient
 /// and one gradient per worker, and per worker a chunk's graphs, batch and tape (forward
 /// values and their gradients), every state taken at the size [`state_size`] bounds.
-pub fn memory(args: BenchMemoryArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
+pub fn memory(args: BenchMemoryArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     let setup = Instant::now();
-    let domain = crate::builtin::domain(DroneDomain::Simple)?;
+    let domain = gasp::builtin::domain(DroneDomain::Simple)?;
     let layout = layout(&domain, args.mode.mode())?;
     let action_layout = ActionLayout::new(&domain);
     let config = args.model.config();
@@ -149,7 +149,7 @@ pub fn memory(args: BenchMemoryArgs, budget: Budget) -> Result<CommandOutcome, C
             "fits": false,
             "estimated_gb": estimated as f64 / GIB as f64,
         });
-        crate::files::print(&format!("{line}\n"))?;
+        crate::report::print(&format!("{line}\n"))?;
         eprintln!("bench memory: {refusal}");
         return Ok(CommandOutcome::Failure);
     }
@@ -159,7 +159,7 @@ pub fn memory(args: BenchMemoryArgs, budget: Budget) -> Result<CommandOutcome, C
     let sizes = samples
         .iter()
         .map(|s| graph_size(&layout, &domain, s))
-        .collect::<Result<Vec<(usize, usize)>, CliError>>()?;
+        .collect::<Result<Vec<(usize, usize)>, Error>>()?;
     let nodes: usize = sizes.iter().map(|s| s.0).sum();
     let edges: usize = sizes.iter().map(|s| s.1).sum();
     let ranges = chunk_ranges(
@@ -223,7 +223,7 @@ pub fn memory(args: BenchMemoryArgs, budget: Budget) -> Result<CommandOutcome, C
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
-        .map_err(|e| CliError::Usage(format!("--threads: {e}")))?;
+        .map_err(|e| Error::Usage(format!("--threads: {e}")))?;
     let t = Instant::now();
     let (grads, report) =
         pool.install(|| gradient_with(&policy, &ranges, encode, &PpoConfig::default()))?;
@@ -235,7 +235,7 @@ pub fn memory(args: BenchMemoryArgs, budget: Budget) -> Result<CommandOutcome, C
     line["params"] = json!(policy.params.scalar_count());
     line["forward_tape_mb"] = json!(report.peak_tape_bytes as f64 / f64::from(1u32 << 20));
     line["peak_rss_mb"] = json!(files::peak_rss_mb());
-    crate::files::print(&format!("{line}\n"))?;
+    crate::report::print(&format!("{line}\n"))?;
     Ok(CommandOutcome::Success)
 }
 
@@ -244,7 +244,7 @@ fn graph_size(
     layout: &FeatureLayout,
     domain: &Domain,
     s: &Sample,
-) -> Result<(usize, usize), CliError> {
+) -> Result<(usize, usize), Error> {
     let n = s.problem.objects.len();
     if layout.config.mode == GraphMode::Full {
         return Ok((n, n * n));
@@ -257,8 +257,8 @@ fn graph_size(
 /// its estimated peak does not fit `budget`: the policy, the problem's graph and the state's,
 /// their batch and the forward pass's tape, the state taken at the size [`state_size`]
 /// bounds.
-pub fn forward(args: BenchForwardArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
-    let domain = crate::builtin::domain(DroneDomain::Simple)?;
+pub fn forward(args: BenchForwardArgs, budget: Budget) -> Result<CommandOutcome, Error> {
+    let domain = gasp::builtin::domain(DroneDomain::Simple)?;
     let layout = layout(&domain, args.mode.mode())?;
     let action_layout = ActionLayout::new(&domain);
     let config = ModelConfig {
@@ -316,7 +316,7 @@ pub fn forward(args: BenchForwardArgs, budget: Budget) -> Result<CommandOutcome,
         "forward_ms": median(&mut forward_ms),
         "peak_rss_mb": files::peak_rss_mb(),
     });
-    crate::files::print(&format!("{line}\n"))?;
+    crate::report::print(&format!("{line}\n"))?;
     Ok(CommandOutcome::Success)
 }
 
@@ -328,7 +328,7 @@ mod tests {
     /// with obstacles at most that (and the same nodes); grids `generate` refuses are refused.
     #[test]
     fn state_sizes_bound_the_generated_states() {
-        let domain = crate::builtin::domain(DroneDomain::Simple).unwrap();
+        let domain = gasp::builtin::domain(DroneDomain::Simple).unwrap();
         for mode in [GraphMode::Sparse, GraphMode::Full] {
             let layout = layout(&domain, mode).unwrap();
             for (width, obstacles) in [(2, 0.0), (3, 0.0), (6, 0.0), (6, 0.1), (9, 0.3)] {

@@ -14,13 +14,13 @@ use gasp_runtime::budget::Budget;
 
 use super::CommandOutcome;
 use crate::cli::{GraphArgs, ModelCommand, ModelInfoArgs, ModelInitArgs};
-use crate::error::CliError;
-use crate::files::{self, OutputFile};
+use gasp::files::{self, OutputFile};
+use gasp::Error;
 
-pub fn run(cmd: ModelCommand, budget: Budget) -> Result<CommandOutcome, CliError> {
+pub fn run(cmd: ModelCommand, budget: Budget) -> Result<CommandOutcome, Error> {
     match cmd {
         ModelCommand::Init(args) => init(args, budget),
-        ModelCommand::Info(args) => info(args),
+        ModelCommand::Info(args) => info(args, budget),
     }
 }
 
@@ -39,9 +39,9 @@ pub fn checkpoint_paths(path: &Path) -> (PathBuf, PathBuf) {
 }
 
 /// `e`, about the file of the checkpoint named by `path` that it is about.
-fn checkpoint_error(path: &Path, e: CheckpointError) -> CliError {
+fn checkpoint_error(path: &Path, e: CheckpointError) -> Error {
     let (weights, description) = checkpoint_paths(path);
-    CliError::Checkpoint {
+    Error::Checkpoint {
         path: match e.part() {
             CheckpointPart::Weights => weights,
             CheckpointPart::Description => description,
@@ -61,10 +61,11 @@ pub fn graph_config(args: &GraphArgs) -> GraphConfig {
 fn layouts(
     path: &Path,
     graph: GraphConfig,
-) -> Result<(Domain, FeatureLayout, ActionLayout), CliError> {
-    let domain = files::load_domain(path)?;
-    let spatial = files::load_sidecar(path, &domain)?;
-    let layout = super::feature_layout(&domain, spatial, graph);
+    budget: Budget,
+) -> Result<(Domain, FeatureLayout, ActionLayout), Error> {
+    let domain = files::load_domain(path, &budget)?;
+    let spatial = files::load_sidecar(path, &domain, &budget)?;
+    let layout = gasp::engine::feature_layout(&domain, spatial, graph);
     let actions = ActionLayout::new(&domain);
     Ok((domain, layout, actions))
 }
@@ -78,7 +79,7 @@ pub struct CheckpointOutput {
 
 impl CheckpointOutput {
     /// Checks both paths, and that neither is one of `inputs` (what the command reads).
-    pub fn prepare(path: &Path, inputs: &[(&str, &Path)]) -> Result<CheckpointOutput, CliError> {
+    pub fn prepare(path: &Path, inputs: &[(&str, &Path)]) -> Result<CheckpointOutput, Error> {
         let (wpath, jpath) = checkpoint_paths(path);
         let output = CheckpointOutput {
             path: path.to_path_buf(),
@@ -99,7 +100,7 @@ impl CheckpointOutput {
         policy: &Policy,
         layout: &FeatureLayout,
         actions: &ActionLayout,
-    ) -> Result<(), CliError> {
+    ) -> Result<(), Error> {
         let (weights, json) = Checkpoint::to_bytes(policy, layout, actions)
             .map_err(|e| checkpoint_error(&self.path, e))?;
         files::write_all(&[
@@ -109,11 +110,11 @@ impl CheckpointOutput {
     }
 }
 
-fn read(path: &Path) -> Result<(Vec<u8>, String), CliError> {
+fn read(path: &Path) -> Result<(Vec<u8>, String), Error> {
     let (wpath, jpath) = checkpoint_paths(path);
     let io = |path: &Path| {
         let path = path.to_path_buf();
-        move |source| CliError::Io { path, source }
+        move |source| Error::Io { path, source }
     };
     let weights = std::fs::read(&wpath).map_err(io(&wpath))?;
     let json = std::fs::read_to_string(&jpath).map_err(io(&jpath))?;
@@ -127,10 +128,11 @@ fn policy(
     weights: &[u8],
     json: &str,
     domain: &Path,
-) -> Result<(Policy, FeatureLayout, ActionLayout), CliError> {
+    budget: Budget,
+) -> Result<(Policy, FeatureLayout, ActionLayout), Error> {
     let meta: CheckpointMeta =
         serde_json::from_str(json).map_err(|e| checkpoint_error(path, e.into()))?;
-    let (_, layout, actions) = layouts(domain, meta.graph)?;
+    let (_, layout, actions) = layouts(domain, meta.graph, budget)?;
     let policy = Checkpoint::from_bytes(weights, json, &layout, &actions)
         .map_err(|e| checkpoint_error(path, e))?;
     Ok((policy, layout, actions))
@@ -138,7 +140,7 @@ fn policy(
 
 /// Writes an untrained policy, refused before anything is allocated when the policy, the
 /// row-major copy of its weights and the weights file would not fit `budget`.
-fn init(args: ModelInitArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
+fn init(args: ModelInitArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     let sidecar = args.domain.with_extension("toml");
     let output = CheckpointOutput::prepare(
         &args.output,
@@ -147,7 +149,7 @@ fn init(args: ModelInitArgs, budget: Budget) -> Result<CommandOutcome, CliError>
             ("domain's sidecar", &sidecar),
         ],
     )?;
-    let (_, layout, actions) = layouts(&args.domain, graph_config(&args.graph))?;
+    let (_, layout, actions) = layouts(&args.domain, graph_config(&args.graph), budget)?;
     let config = args.model.config();
     let parameters = config.parameter_bytes(InputWidths::of(&layout, &actions))?;
     super::within_budget(parameters.saturating_mul(3), &budget, || {
@@ -169,7 +171,7 @@ fn init(args: ModelInitArgs, budget: Budget) -> Result<CommandOutcome, CliError>
     Ok(CommandOutcome::Success)
 }
 
-fn info(args: ModelInfoArgs) -> Result<CommandOutcome, CliError> {
+fn info(args: ModelInfoArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     let (weights, json) = read(&args.checkpoint)?;
     let summary =
         Checkpoint::inspect(&weights, &json).map_err(|e| checkpoint_error(&args.checkpoint, e))?;
@@ -185,9 +187,9 @@ fn info(args: ModelInfoArgs) -> Result<CommandOutcome, CliError> {
         "weights_bytes": weights.len(),
     });
     if let Some(domain) = &args.domain {
-        policy(&args.checkpoint, &weights, &json, domain)?;
+        policy(&args.checkpoint, &weights, &json, domain, budget)?;
         out["fits_domain"] = json!(domain.display().to_string());
     }
-    files::print(&format!("{out}\n"))?;
+    crate::report::print(&format!("{out}\n"))?;
     Ok(CommandOutcome::Success)
 }

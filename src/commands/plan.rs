@@ -7,15 +7,17 @@ use gasp_runtime::plan::format_plan;
 use gasp_runtime::search::Status;
 use serde_json::json;
 
-use super::{engine, CommandOutcome, SearchConfig};
-use crate::cli::PlanArgs;
-use crate::error::CliError;
-use crate::files::{self, OutputFile};
-use crate::limits::{in_phase, Phase};
+use gasp::engine;
 
-pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
+use super::CommandOutcome;
+use crate::cli::PlanArgs;
+use gasp::files::{self, OutputFile};
+use gasp::phase::{in_phase, Phase};
+use gasp::Error;
+
+pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     let start = Instant::now();
-    let config = SearchConfig::new(&args.search, budget, false)?;
+    let config = super::search_config(&args.search, budget, false)?;
     let output = args
         .output
         .as_deref()
@@ -43,8 +45,8 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
     for (_, out) in &outputs {
         out.replaced_on_success();
     }
-    let domain = files::load_domain(&args.domain)?;
-    let problem = files::load_problem(&domain, &args.problem)?;
+    let domain = files::load_domain(&args.domain, &budget)?;
+    let problem = files::load_problem(&domain, &args.problem, &budget)?;
     let parse_s = start.elapsed().as_secs_f64();
     let report = engine::solve(&domain, &problem, &config)?;
     let solved = report.status == Status::Solved;
@@ -52,7 +54,7 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
     let stats = json!({
         "solved": solved,
         "status": report.status,
-        "search": config.kind.name(),
+        "search": config.algorithm.name(),
         "engine": report.engine,
         "engine_fallback": report.fallback,
         "domain": domain.name,
@@ -73,7 +75,7 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
     });
     let plan_text = report.plan.as_deref().map(format_plan);
     let stats_text = format!("{stats:#}\n");
-    in_phase(Phase::Writing, || -> Result<(), CliError> {
+    in_phase(Phase::Writing, || -> Result<(), Error> {
         let mut writes: Vec<(&OutputFile, &[u8])> = Vec::new();
         if let (Some(out), Some(text)) = (&output, &plan_text) {
             writes.push((out, text.as_bytes()));
@@ -83,7 +85,7 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
         }
         files::write_all(&writes)?;
         match (&output, &plan_text) {
-            (None, Some(text)) => files::print(text),
+            (None, Some(text)) => crate::report::print(text),
             _ => Ok(()),
         }
     })?;
@@ -123,7 +125,7 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, CliError> {
     };
     eprintln!(
         "{}: {status}; {} expanded, {} generated, {} evaluated in {:.3} s",
-        config.kind.name(),
+        config.algorithm.name(),
         s.expanded,
         s.generated,
         s.evaluated,

@@ -9,18 +9,21 @@ use gasp_runtime::plan::{read_plan, validate, Failure};
 
 use super::CommandOutcome;
 use crate::cli::ValidateArgs;
-use crate::error::{render, CliError};
-use crate::files;
+use gasp::Error;
+use gasp_runtime::budget::Budget;
+
+use crate::report::render;
+use gasp::files;
 
 /// Most unsatisfied goal literals an invalid-plan message lists.
 const MAX_LISTED: usize = 10;
 
-pub fn run(args: ValidateArgs) -> Result<CommandOutcome, CliError> {
-    let domain = files::load_domain(&args.domain)?;
-    let problem = files::load_problem(&domain, &args.problem)?;
-    let source = files::read_source(&args.plan)?;
+pub fn run(args: ValidateArgs, budget: Budget) -> Result<CommandOutcome, Error> {
+    let domain = files::load_domain(&args.domain, &budget)?;
+    let problem = files::load_problem(&domain, &args.problem, &budget)?;
+    let source = files::read_source(&args.plan, &budget)?;
     let invalid = |headline: String, span: Span, label: String| {
-        files::print(&format!("invalid plan: {headline}\n"))?;
+        crate::report::print(&format!("invalid plan: {headline}\n"))?;
         eprintln!(
             "error: {}:{}: {headline}",
             source.name(),
@@ -50,7 +53,7 @@ pub fn run(args: ValidateArgs) -> Result<CommandOutcome, CliError> {
     let result = validate(&domain, &problem, &steps);
     match result.failure {
         None => {
-            files::print(&format!(
+            crate::report::print(&format!(
                 "valid plan: {} step(s) reach the goal\n",
                 result.steps
             ))?;

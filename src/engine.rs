@@ -1,19 +1,131 @@
 //! Choosing and running an engine: the compiled code of a domain in `domains/` when the input
-//! domain has its structure (name and fingerprint), the interpreted grounder otherwise.
+//! domain has its structure (name and fingerprint), the interpreted grounder otherwise; the
+//! validated [`SearchConfig`] every phase of a search receives; and the feature layout of a
+//! domain, compiled or computed.
 
 use std::time::Instant;
 
 use gasp_compiler::analysis::fingerprint::fingerprint;
 use gasp_compiler::{Domain, Problem};
 use gasp_runtime::compiled::{CompiledDomain, CompiledTask, FluentView, Instance, Visitor};
-use gasp_runtime::heuristics::RelaxedHeuristic;
-use gasp_runtime::search::{self, SearchTask, Stats, Status};
+use gasp_runtime::heuristics::{Heuristic, Relaxation, RelaxedHeuristic};
+use gasp_runtime::search::{
+    self, BfsConfig, Evaluation, GbfsConfig, Limits, Outcome, SearchTask, ShortenConfig, Stats,
+    Status, TieBreak,
+};
 use gasp_runtime::Task;
 
-use super::SearchConfig;
-use crate::cli::{EngineArg, SearchKind};
-use crate::error::CliError;
-use crate::limits::{in_phase, set_phase, Phase};
+use crate::error::Error;
+use crate::phase::{in_phase, set_phase, Phase};
+
+/// The search algorithms.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Algorithm {
+    /// Breadth-first search (optimal for unit costs).
+    Bfs,
+    /// A* with h_max (optimal).
+    AstarHmax,
+    /// Greedy best-first search with h_add.
+    GbfsHadd,
+    /// Greedy best-first search with h_FF and preferred operators.
+    GbfsFf,
+}
+
+impl Algorithm {
+    pub fn name(self) -> &'static str {
+        match self {
+            Algorithm::Bfs => "bfs",
+            Algorithm::AstarHmax => "astar-hmax",
+            Algorithm::GbfsHadd => "gbfs-hadd",
+            Algorithm::GbfsFf => "gbfs-ff",
+        }
+    }
+
+    /// Its plans are shortest ones.
+    pub fn is_optimal(self) -> bool {
+        matches!(self, Algorithm::Bfs | Algorithm::AstarHmax)
+    }
+}
+
+/// Which successor generator runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EngineChoice {
+    /// Compiled when the domain matches a compiled one, else interpreted.
+    Auto,
+    /// The domain's compiled code; an error if there is none or the problem breaks its
+    /// state packing.
+    Compiled,
+    /// The grounded task, interpreted.
+    Interpreted,
+}
+
+/// A validated search configuration: the algorithm, its limits and what follows it.
+#[derive(Clone, Copy, Debug)]
+pub struct SearchConfig {
+    pub algorithm: Algorithm,
+    pub engine: EngineChoice,
+    pub limits: Limits,
+    /// Plan shortening (depth 0 after an optimal search: its plan cannot get shorter).
+    pub shorten: ShortenConfig,
+    pub evaluation: Evaluation,
+    pub ties: TieBreak,
+    /// Breadth-first search only: expand the whole reachable space.
+    pub exhaust: bool,
+}
+
+/// Runs the chosen search on `task`; `heuristic` makes the relaxation heuristics.
+pub fn search<T: SearchTask, H: Heuristic<T::Action>>(
+    task: &T,
+    heuristic: impl Fn(Relaxation) -> H,
+    config: &SearchConfig,
+) -> Outcome<T::Action> {
+    in_phase(Phase::Searching, || match config.algorithm {
+        Algorithm::Bfs => blind_search(task, config),
+        _ => heuristic_search(task, heuristic, config),
+    })
+}
+
+/// Breadth-first search (the only search that needs no heuristic).
+pub fn blind_search<T: SearchTask>(task: &T, config: &SearchConfig) -> Outcome<T::Action> {
+    search::bfs(
+        task,
+        &BfsConfig {
+            limits: config.limits,
+            exhaust: config.exhaust,
+        },
+    )
+}
+
+pub fn heuristic_search<T: SearchTask, H: Heuristic<T::Action>>(
+    task: &T,
+    heuristic: impl Fn(Relaxation) -> H,
+    config: &SearchConfig,
+) -> Outcome<T::Action> {
+    let limits = config.limits;
+    let greedy = |preferred_operators| GbfsConfig {
+        limits,
+        preferred_operators,
+        evaluation: config.evaluation,
+        ties: config.ties,
+    };
+    match config.algorithm {
+        Algorithm::Bfs => blind_search(task, config),
+        Algorithm::AstarHmax => search::astar(task, &mut heuristic(Relaxation::Max), limits),
+        Algorithm::GbfsHadd => search::gbfs(task, &mut heuristic(Relaxation::Add), &greedy(false)),
+        Algorithm::GbfsFf => search::gbfs(task, &mut heuristic(Relaxation::FF), &greedy(true)),
+    }
+}
+
+/// The feature layout of `domain`: the compiled domain's column table when `domain` has the
+/// structure of a compiled one, else the same table computed at run time.
+pub fn feature_layout(
+    domain: &gasp_compiler::Domain,
+    spatial: Option<gasp_runtime::graph::SpatialConfig>,
+    config: gasp_runtime::graph::GraphConfig,
+) -> gasp_runtime::graph::FeatureLayout {
+    let compiled = compiled_match(domain).ok().map(|spec| spec.layout);
+    gasp_runtime::graph::FeatureLayout::new(domain, compiled, spatial, config)
+}
 
 /// What a search on either engine produced, in engine-independent terms.
 pub struct Report {
@@ -68,7 +180,7 @@ impl Run<'_> {
     }
 }
 
-fn ground(domain: &Domain, problem: &Problem, config: &SearchConfig) -> Result<Task, CliError> {
+fn ground(domain: &Domain, problem: &Problem, config: &SearchConfig) -> Result<Task, Error> {
     Ok(in_phase(Phase::Grounding, || {
         Task::ground_within(domain, problem, &config.limits.budget)
     })?)
@@ -79,11 +191,11 @@ fn interpreted(
     problem: &Problem,
     config: &SearchConfig,
     fallback: Option<String>,
-) -> Result<Report, CliError> {
+) -> Result<Report, Error> {
     let t = Instant::now();
     let task = ground(domain, problem, config)?;
     let ground_s = t.elapsed().as_secs_f64();
-    let outcome = super::search(&task, |kind| RelaxedHeuristic::new(&task, kind), config);
+    let outcome = search(&task, |kind| RelaxedHeuristic::new(&task, kind), config);
     let run = Run {
         engine: "interpreted",
         fallback,
@@ -100,7 +212,7 @@ struct Compiled<'a> {
 }
 
 impl Visitor for Compiled<'_> {
-    type Output = Result<Result<Report, String>, CliError>;
+    type Output = Result<Result<Report, String>, Error>;
 
     fn visit<D: CompiledDomain>(self) -> Self::Output {
         let t = Instant::now();
@@ -112,9 +224,9 @@ impl Visitor for Compiled<'_> {
         let task = CompiledTask::<D>::new(instance);
         set_phase(Phase::Working);
         self.config.limits.budget.check()?;
-        let (outcome, ground_s) = if self.config.kind == SearchKind::Bfs {
+        let (outcome, ground_s) = if self.config.algorithm == Algorithm::Bfs {
             let ground_s = t.elapsed().as_secs_f64();
-            let outcome = in_phase(Phase::Searching, || super::blind_search(&task, self.config));
+            let outcome = in_phase(Phase::Searching, || blind_search(&task, self.config));
             (outcome, ground_s)
         } else {
             let grounded = ground(self.domain, self.problem, self.config)?;
@@ -126,7 +238,7 @@ impl Visitor for Compiled<'_> {
                     &task.instance,
                 )
             };
-            (super::search(&task, h, self.config), ground_s)
+            (search(&task, h, self.config), ground_s)
         };
         let run = Run {
             engine: "compiled",
@@ -160,12 +272,8 @@ pub fn compiled_match(
     )
 }
 
-pub fn solve(
-    domain: &Domain,
-    problem: &Problem,
-    config: &SearchConfig,
-) -> Result<Report, CliError> {
-    if config.engine == EngineArg::Interpreted {
+pub fn solve(domain: &Domain, problem: &Problem, config: &SearchConfig) -> Result<Report, Error> {
+    if config.engine == EngineChoice::Interpreted {
         return interpreted(domain, problem, config, None);
     }
     let reason = match compiled_match(domain) {
@@ -184,8 +292,8 @@ pub fn solve(
         }
         Err(why) => why,
     };
-    if config.engine == EngineArg::Compiled {
-        return Err(CliError::Usage(format!("--engine compiled: {reason}")));
+    if config.engine == EngineChoice::Compiled {
+        return Err(Error::Usage(format!("--engine compiled: {reason}")));
     }
     interpreted(domain, problem, config, Some(reason))
 }
