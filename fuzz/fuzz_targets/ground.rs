@@ -3,10 +3,12 @@
 #![no_main]
 
 use std::sync::{Arc, OnceLock};
+use std::time::Duration;
 
 use libfuzzer_sys::fuzz_target;
 
 use gasp_compiler::{Domain, Error, Source};
+use gasp_runtime::budget::Budget;
 use gasp_runtime::search::{bfs, BfsConfig, Limits};
 use gasp_runtime::Task;
 
@@ -49,11 +51,14 @@ fuzz_target!(|data: &[u8]| {
     if problem.objects.len() > MAX_OBJECTS {
         return;
     }
-    let task = Task::ground(domain, &problem);
+    let budget = Budget::starting_now(Some(Duration::from_secs(1)), None);
+    let Ok(task) = Task::ground_within(domain, &problem, &budget) else {
+        return;
+    };
     let config = BfsConfig {
         limits: Limits {
-            time: None,
             max_expansions: Some(1000),
+            ..Limits::default()
         },
         exhaust: false,
     };
