@@ -9,71 +9,18 @@ mod common;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
+use common::run::{domain_file, gasp, p, Run, GASP};
 use tempfile::TempDir;
 
-const GASP: &str = env!("CARGO_BIN_EXE_gasp");
-
 // ---------------------------------------------------------------------------------------------
-// Running the binary
-
-struct Run {
-    code: i32,
-    stdout: String,
-    stderr: String,
-    elapsed: Duration,
-}
-
-impl Run {
-    fn first_stderr_line(&self) -> &str {
-        self.stderr.lines().next().unwrap_or("")
-    }
-}
-
-impl std::fmt::Debug for Run {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let cut = |s: &str| -> String { s.chars().take(4000).collect() };
-        write!(
-            f,
-            "exit code {}\n--- stdout ---\n{}\n--- stderr ---\n{}",
-            self.code,
-            cut(&self.stdout),
-            cut(&self.stderr)
-        )
-    }
-}
-
-fn gasp<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Run {
-    let started = Instant::now();
-    let out = Command::new(GASP)
-        .args(args)
-        .env("NO_COLOR", "1")
-        .env_remove("RUST_BACKTRACE")
-        .output()
-        .expect("run gasp");
-    Run {
-        code: out.status.code().expect("gasp exited by a signal"),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-        elapsed: started.elapsed(),
-    }
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().expect("temp paths are UTF-8")
-}
+// Inputs
 
 fn write(dir: &TempDir, name: &str, bytes: impl AsRef<[u8]>) -> PathBuf {
     let path = dir.path().join(name);
     std::fs::write(&path, bytes).unwrap();
     path
-}
-
-fn domain_file(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("domains")
-        .join(name)
 }
 
 fn simple() -> PathBuf {

@@ -3,103 +3,17 @@
 //!
 //! Exit codes: 0 solved, 1 no plan found (a search limit included), 2 an error or a limit
 //! reached outside the search; never 101 (panic) or 134 (abort). Memory limits are checked
-//! against the child's peak resident set (`VmHWM`), sampled every millisecond while it runs
-//! (`wait4`'s figure would include the test process's own memory, folded in at `exec`).
+//! against the child's own peak resident set (see `common::run`).
 
-use std::io::Read;
+mod common;
+
 use std::os::unix::fs::FileTypeExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
+use common::run::{domain_file as domain, gasp, gasp_to, p, GASP};
 use tempfile::TempDir;
-
-const GASP: &str = env!("CARGO_BIN_EXE_gasp");
-
-struct Run {
-    code: i32,
-    stdout: String,
-    stderr: String,
-    elapsed: Duration,
-    /// Peak resident set of the process, in bytes.
-    peak_rss: u64,
-}
-
-impl std::fmt::Debug for Run {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let cut = |s: &str| -> String { s.chars().take(4000).collect() };
-        write!(
-            f,
-            "exit code {} after {:?}, peak {} MiB\n--- stdout ---\n{}\n--- stderr ---\n{}",
-            self.code,
-            self.elapsed,
-            self.peak_rss >> 20,
-            cut(&self.stdout),
-            cut(&self.stderr)
-        )
-    }
-}
-
-/// Runs gasp with `stdout` as its standard output (a pipe when `None`).
-fn gasp_to<S: AsRef<std::ffi::OsStr>>(args: &[S], stdout: Option<std::fs::File>) -> Run {
-    let started = Instant::now();
-    let piped = stdout.is_none();
-    let mut child = Command::new(GASP)
-        .args(args)
-        .env("NO_COLOR", "1")
-        .env_remove("RUST_BACKTRACE")
-        .stdout(stdout.map_or(Stdio::piped(), Stdio::from))
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("run gasp");
-    let read = |mut r: Box<dyn Read + Send>| {
-        std::thread::spawn(move || {
-            let mut s = Vec::new();
-            r.read_to_end(&mut s).unwrap();
-            String::from_utf8_lossy(&s).into_owned()
-        })
-    };
-    let out = piped.then(|| read(Box::new(child.stdout.take().unwrap())));
-    let err = read(Box::new(child.stderr.take().unwrap()));
-    let status_file = format!("/proc/{}/status", child.id());
-    let sampler = std::thread::spawn(move || {
-        let mut peak = 0;
-        while let Some(kb) = std::fs::read_to_string(&status_file).ok().and_then(|s| {
-            let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
-            line.split_whitespace().nth(1)?.parse::<u64>().ok()
-        }) {
-            peak = peak.max(kb * 1024);
-            std::thread::sleep(Duration::from_millis(1));
-        }
-        peak
-    });
-    let mut status = 0;
-    // SAFETY: waitpid on our own child.
-    let pid = unsafe { libc::waitpid(child.id() as i32, &mut status, 0) };
-    assert_eq!(pid, child.id() as i32);
-    assert!(libc::WIFEXITED(status), "gasp ended by signal {status}");
-    Run {
-        code: libc::WEXITSTATUS(status),
-        stdout: out.map(|t| t.join().unwrap()).unwrap_or_default(),
-        stderr: err.join().unwrap(),
-        elapsed: started.elapsed(),
-        peak_rss: sampler.join().unwrap(),
-    }
-}
-
-fn gasp<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Run {
-    gasp_to(args, None)
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().expect("temp paths are UTF-8")
-}
-
-fn domain(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("domains")
-        .join(name)
-}
 
 fn generated(dir: &TempDir, name: &str, args: &[&str]) -> PathBuf {
     let path = dir.path().join(name);
@@ -287,37 +201,6 @@ fn unwritable_outputs_are_refused_before_any_work() {
         assert!(!run.stderr.contains("solved"), "searched first\n{run:?}");
         assert!(!plan.exists(), "the plan was written\n{run:?}");
     }
-}
-
-#[test]
-fn no_plan_removes_the_stale_plan_file_and_says_so() {
-    let dir = TempDir::new().unwrap();
-    let pr = generated(
-        &dir,
-        "p.pddl",
-        &["--domain", "droneworld_simple", "--width", "20"],
-    );
-    let d = domain("droneworld_simple.pddl");
-    let out = dir.path().join("out.plan");
-    std::fs::write(&out, "(stale plan)\n").unwrap();
-    let run = gasp(&[
-        "plan",
-        p(&d),
-        p(&pr),
-        "-o",
-        p(&out),
-        "--max-expansions",
-        "1",
-    ]);
-    assert_eq!(run.code, 1, "{run:?}");
-    assert!(!out.exists(), "{run:?}");
-    assert!(
-        run.stderr.contains(&format!(
-            "no plan found: expansion limit reached (removed the old {})",
-            p(&out)
-        )),
-        "{run:?}"
-    );
 }
 
 #[test]
@@ -640,11 +523,19 @@ fn threads_beyond_the_cores_are_capped_with_a_warning() {
 // ---------------------------------------------------------------------------------------------
 // Found by review
 
+/// An old `-o` file is removed on every path that writes no plan, and the run says so: a
+/// search that found none (exit 1, in its summary), and an error or a limit outside the
+/// search (exit 2, in a note after the error).
 #[test]
 fn an_old_result_is_removed_on_every_path_that_writes_none() {
     let dir = TempDir::new().unwrap();
     let (wide, wide_problem) = cross_product(&dir, 8, 50);
     let (d, pr) = small(&dir);
+    let bigger = generated(
+        &dir,
+        "p20.pddl",
+        &["--domain", "droneworld_simple", "--width", "20"],
+    );
     let missing_goal = dir.path().join("nogoal.pddl");
     std::fs::write(
         &missing_goal,
@@ -654,23 +545,38 @@ fn an_old_result_is_removed_on_every_path_that_writes_none() {
     )
     .unwrap();
     let out = dir.path().join("out.plan");
-    let cases: [&[&str]; 3] = [
-        &["plan", p(&wide), p(&wide_problem), "--time-limit", "0.5"],
-        &["plan", p(&d), p(&missing_goal)],
-        &["plan", p(&d), p(&pr), "--stats-json", "/dev/full"],
+    let note = format!(
+        "note: removed the old {}: this command wrote no result\n",
+        p(&out)
+    );
+    let summary = format!(
+        "no plan found: expansion limit reached (removed the old {})",
+        p(&out)
+    );
+    let cases: [(&[&str], i32, &str); 4] = [
+        (
+            &["plan", p(&d), p(&bigger), "--max-expansions", "1"],
+            1,
+            &summary,
+        ),
+        (
+            &["plan", p(&wide), p(&wide_problem), "--time-limit", "0.5"],
+            2,
+            &note,
+        ),
+        (&["plan", p(&d), p(&missing_goal)], 2, &note),
+        (
+            &["plan", p(&d), p(&pr), "--stats-json", "/dev/full"],
+            2,
+            &note,
+        ),
     ];
-    for args in cases {
+    for (args, code, says) in cases {
         std::fs::write(&out, "(stale plan)\n").unwrap();
         let run = gasp(&[args, &["-o", p(&out)]].concat());
-        assert_eq!(run.code, 2, "{args:?}: {run:?}");
+        assert_eq!(run.code, code, "{args:?}: {run:?}");
         assert!(!out.exists(), "{args:?}: {run:?}");
-        assert!(
-            run.stderr.ends_with(&format!(
-                "note: removed the old {}: this command wrote no result\n",
-                p(&out)
-            )),
-            "{args:?}: {run:?}"
-        );
+        assert!(run.stderr.contains(says), "{args:?}: {run:?}");
     }
 }
 

@@ -3,45 +3,12 @@
 //! names and texts are cut to excerpts so that the output stays small, and each message says
 //! what is allowed.
 
+mod common;
+
 use std::path::PathBuf;
-use std::process::Command;
 
+use common::run::{gasp, Run};
 use tempfile::TempDir;
-
-const GASP: &str = env!("CARGO_BIN_EXE_gasp");
-
-struct Run {
-    code: i32,
-    stdout: String,
-    stderr: String,
-}
-
-impl std::fmt::Debug for Run {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let cut = |s: &str| -> String { s.chars().take(4000).collect() };
-        write!(
-            f,
-            "exit code {}\n--- stdout ---\n{}\n--- stderr ---\n{}",
-            self.code,
-            cut(&self.stdout),
-            cut(&self.stderr)
-        )
-    }
-}
-
-fn gasp<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Run {
-    let out = Command::new(GASP)
-        .args(args)
-        .env("NO_COLOR", "1")
-        .env_remove("RUST_BACKTRACE")
-        .output()
-        .expect("run gasp");
-    Run {
-        code: out.status.code().expect("gasp exited by a signal"),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    }
-}
 
 /// A small typed STRIPS domain, solved for [`PROBLEM`] by `(put b1 t0)`.
 const DOMAIN: &str = "(define (domain blocks)

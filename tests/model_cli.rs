@@ -5,54 +5,13 @@
 //!
 //! Every test runs the real binary on small inputs written to temporary files.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
+use common::run::{gasp, p, Run};
 use tempfile::TempDir;
-
-const GASP: &str = env!("CARGO_BIN_EXE_gasp");
-
-struct Run {
-    code: i32,
-    stdout: String,
-    stderr: String,
-    elapsed: Duration,
-}
-
-impl std::fmt::Debug for Run {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let cut = |s: &str| -> String { s.chars().take(4000).collect() };
-        write!(
-            f,
-            "exit code {} after {:?}\n--- stdout ---\n{}\n--- stderr ---\n{}",
-            self.code,
-            self.elapsed,
-            cut(&self.stdout),
-            cut(&self.stderr)
-        )
-    }
-}
-
-fn gasp<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Run {
-    let started = Instant::now();
-    let out = Command::new(GASP)
-        .args(args)
-        .env("NO_COLOR", "1")
-        .env_remove("RUST_BACKTRACE")
-        .output()
-        .expect("run gasp");
-    Run {
-        code: out.status.code().expect("gasp exited by a signal"),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-        elapsed: started.elapsed(),
-    }
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().expect("temp paths are UTF-8")
-}
 
 fn simple() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("domains/droneworld_simple.pddl")

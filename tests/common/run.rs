@@ -1,0 +1,103 @@
+//! Running the `gasp` binary from a test: exit code, standard output and error, wall time and
+//! the process's own peak memory.
+//!
+//! The peak is `VmHWM`, sampled every millisecond while the process runs: `wait4`'s figure
+//! would include the test process's own memory, folded in at `exec`.
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+pub const GASP: &str = env!("CARGO_BIN_EXE_gasp");
+
+pub struct Run {
+    pub code: i32,
+    pub stdout: String,
+    pub stderr: String,
+    pub elapsed: Duration,
+    /// Peak resident set of the process, in bytes.
+    pub peak_rss: u64,
+}
+
+impl Run {
+    pub fn first_stderr_line(&self) -> &str {
+        self.stderr.lines().next().unwrap_or("")
+    }
+}
+
+impl std::fmt::Debug for Run {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let cut = |s: &str| -> String { s.chars().take(4000).collect() };
+        write!(
+            f,
+            "exit code {} after {:?}, peak {} MiB\n--- stdout ---\n{}\n--- stderr ---\n{}",
+            self.code,
+            self.elapsed,
+            self.peak_rss >> 20,
+            cut(&self.stdout),
+            cut(&self.stderr)
+        )
+    }
+}
+
+/// Runs gasp with `stdout` as its standard output (a pipe when `None`).
+pub fn gasp_to<S: AsRef<std::ffi::OsStr>>(args: &[S], stdout: Option<std::fs::File>) -> Run {
+    let started = Instant::now();
+    let piped = stdout.is_none();
+    let mut child = Command::new(GASP)
+        .args(args)
+        .env("NO_COLOR", "1")
+        .env_remove("RUST_BACKTRACE")
+        .stdout(stdout.map_or(Stdio::piped(), Stdio::from))
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run gasp");
+    let read = |mut r: Box<dyn Read + Send>| {
+        std::thread::spawn(move || {
+            let mut s = Vec::new();
+            r.read_to_end(&mut s).unwrap();
+            String::from_utf8_lossy(&s).into_owned()
+        })
+    };
+    let out = piped.then(|| read(Box::new(child.stdout.take().unwrap())));
+    let err = read(Box::new(child.stderr.take().unwrap()));
+    let status_file = format!("/proc/{}/status", child.id());
+    let sampler = std::thread::spawn(move || {
+        let mut peak = 0;
+        while let Some(kb) = std::fs::read_to_string(&status_file).ok().and_then(|s| {
+            let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+            line.split_whitespace().nth(1)?.parse::<u64>().ok()
+        }) {
+            peak = peak.max(kb * 1024);
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        peak
+    });
+    let mut status = 0;
+    // SAFETY: waitpid on our own child.
+    let pid = unsafe { libc::waitpid(child.id() as i32, &mut status, 0) };
+    assert_eq!(pid, child.id() as i32);
+    assert!(libc::WIFEXITED(status), "gasp ended by signal {status}");
+    Run {
+        code: libc::WEXITSTATUS(status),
+        stdout: out.map(|t| t.join().unwrap()).unwrap_or_default(),
+        stderr: err.join().unwrap(),
+        elapsed: started.elapsed(),
+        peak_rss: sampler.join().unwrap(),
+    }
+}
+
+pub fn gasp<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Run {
+    gasp_to(args, None)
+}
+
+pub fn p(path: &Path) -> &str {
+    path.to_str().expect("temp paths are UTF-8")
+}
+
+pub fn domain_file(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("domains")
+        .join(name)
+}
