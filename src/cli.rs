@@ -258,28 +258,33 @@ pub struct ValidateArgs {
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 #[value(rename_all = "snake_case")]
-pub enum DroneDomainArg {
+pub enum GenerateDomain {
     DroneworldSimple,
     DroneworldScan,
+    /// Random towers for domains/blocksworld.pddl.
+    Blocksworld,
 }
 
 #[derive(Args, Debug)]
 pub struct GenerateArgs {
-    /// Which droneworld domain the problem is for.
+    /// Which domain the problem is for.
     #[arg(long, value_enum)]
-    pub domain: DroneDomainArg,
-    /// Grid columns.
+    pub domain: GenerateDomain,
+    /// Grid columns (the droneworld domains).
     #[arg(long)]
-    pub width: usize,
+    pub width: Option<usize>,
     /// Grid rows (default: the width).
     #[arg(long)]
     pub height: Option<usize>,
-    /// Fraction of the remaining cells that are obstacles.
-    #[arg(long, default_value_t = 0.1)]
-    pub obstacles: f64,
+    /// Fraction of the remaining cells that are obstacles (default 0.1).
+    #[arg(long)]
+    pub obstacles: Option<f64>,
     /// Targets to scan (droneworld_scan only; default 1 there, 0 for droneworld_simple).
     #[arg(long)]
     pub targets: Option<usize>,
+    /// Blocks (blocksworld).
+    #[arg(long)]
+    pub blocks: Option<usize>,
     /// Random seed; the same arguments always give the same file.
     #[arg(long)]
     pub seed: u64,

@@ -16,6 +16,8 @@ pub enum Error {
     #[error(transparent)]
     Generate(#[from] crate::generators::droneworld::GenerateError),
     #[error(transparent)]
+    Blocksworld(#[from] crate::generators::blocksworld::BlocksworldError),
+    #[error(transparent)]
     Graph(#[from] gasp_runtime::graph::GraphError),
     #[error(transparent)]
     Nn(#[from] gasp_runtime::nn::NnError),

@@ -2315,3 +2315,66 @@ fn bench_forward_refuses_a_graph_beyond_its_memory_budget() {
         "{run:?}"
     );
 }
+
+#[test]
+fn generated_blocksworld_problems_plan_and_validate_and_wrong_flags_are_refused() {
+    let dir = TempDir::new().unwrap();
+    let domain = domain_file("blocksworld.pddl");
+    for (blocks, seed) in [("2", "1"), ("8", "2"), ("20", "3")] {
+        let problem = generated(
+            &dir,
+            &format!("b{blocks}.pddl"),
+            &[
+                "--domain",
+                "blocksworld",
+                "--blocks",
+                blocks,
+                "--seed",
+                seed,
+            ],
+        );
+        let again = gasp(&[
+            "generate",
+            "--domain",
+            "blocksworld",
+            "--blocks",
+            blocks,
+            "--seed",
+            seed,
+        ]);
+        assert_eq!(again.stdout, std::fs::read_to_string(&problem).unwrap());
+        let plan = dir.path().join(format!("b{blocks}.plan"));
+        let run = gasp(&["plan", p(&domain), p(&problem), "-o", p(&plan), "-v"]);
+        assert_eq!(run.code, 0, "{run:?}");
+        assert!(run.stderr.starts_with("engine compiled;"), "{run:?}");
+        let run = gasp(&["validate", p(&domain), p(&problem), p(&plan)]);
+        assert_eq!(run.code, 0, "{run:?}");
+    }
+    for (args, expected) in [
+        (
+            &["--domain", "blocksworld", "--seed", "1"][..],
+            "error: blocksworld needs --blocks N",
+        ),
+        (
+            &["--domain", "blocksworld", "--blocks", "1", "--seed", "1"][..],
+            "error: a blocksworld problem needs at least 2 blocks (one can only stand on the table), got 1",
+        ),
+        (
+            &["--domain", "blocksworld", "--blocks", "4", "--width", "3", "--seed", "1"][..],
+            "error: --width does not apply to blocksworld",
+        ),
+        (
+            &["--domain", "droneworld_scan", "--blocks", "4", "--seed", "1"][..],
+            "error: --blocks does not apply to droneworld_scan",
+        ),
+        (
+            &["--domain", "droneworld_simple", "--seed", "1"][..],
+            "error: droneworld_simple_dir needs --width W",
+        ),
+    ] {
+        let run = gasp(&[&["generate"][..], args].concat());
+        assert_eq!(run.code, 2, "{args:?}: {run:?}");
+        assert_eq!(run.first_stderr_line(), expected, "{run:?}");
+        assert!(run.stdout.is_empty(), "{run:?}");
+    }
+}
