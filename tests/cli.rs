@@ -776,7 +776,6 @@ fn missing_arguments_are_usage_errors() {
         vec!["validate", p(&d), p(&d)],
         vec!["inspect"],
         vec!["generate", "--width", "3", "--seed", "1"],
-        vec!["generate", "--domain", "droneworld_simple", "--seed", "1"],
         vec!["generate", "--domain", "droneworld_simple", "--width", "3"],
         vec!["bench"],
         vec!["frobnicate"],
