@@ -1,9 +1,11 @@
-//! Reinforcement learning: episodes with the paper's rewards, the PPO objective, its batched,
-//! deterministic gradient, and the clipped update step.
+//! Reinforcement learning: episodes with the paper's rewards, the size curriculum, the PPO
+//! objective, its batched, deterministic gradient, and the clipped update step.
 
+pub mod curriculum;
 pub mod env;
 pub mod ppo;
 
+pub use curriculum::{CurriculumError, Schedule, SizeRange};
 pub use env::{
     Ending, EnvConfig, EnvError, Environment, Episode, RewardConfig, StepLimit, Transition,
 };
