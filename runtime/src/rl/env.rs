@@ -23,7 +23,8 @@ use crate::state::bitset;
 use crate::task::{ActionId, FluentId, Task};
 
 /// The paper's rewards.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct RewardConfig {
     /// Reward for reaching the goal.
     pub goal: f32,
@@ -45,7 +46,8 @@ impl Default for RewardConfig {
 
 /// The most steps of an episode: `per_size` times the problem's size (the grid's side where
 /// there is a grid, else the number of objects), and at least `min`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct StepLimit {
     pub per_size: f32,
     pub min: usize,

@@ -1,10 +1,13 @@
-//! Reinforcement learning: episodes with the paper's rewards, the size curriculum, the PPO
-//! objective, its batched, deterministic gradient, and the clipped update step.
+//! Reinforcement learning: episodes with the paper's rewards, the size curriculum, the
+//! training configuration and its presets, the PPO objective, its batched, deterministic
+//! gradient, and the clipped update step.
 
+pub mod config;
 pub mod curriculum;
 pub mod env;
 pub mod ppo;
 
+pub use config::{Preset, TrainConfig};
 pub use curriculum::{CurriculumError, Schedule, SizeRange};
 pub use env::{
     Ending, EnvConfig, EnvError, Environment, Episode, RewardConfig, StepLimit, Transition,

@@ -1,0 +1,431 @@
+//! Every hyperparameter of a training run in one TOML file, on top of a preset.
+//!
+//! A file names its preset (`preset = "paper"` or `"fast"`; the paper's when absent) and sets
+//! any field of [`TrainConfig`] over it, section by section (`[ppo]`, `[curriculum]`, ...).
+//! A key that does not exist or a value of the wrong type is a located error (file:line:col,
+//! as for PDDL); values out of their range are refused by [`TrainConfig::validate`].
+//!
+//! Rationale: the file is checked against the paper's preset first, which locates every
+//! error, and only then merged over the preset it names: checking the merged table instead
+//! would lose the file's positions.
+
+use std::sync::Arc;
+
+use gasp_compiler::{Error, ErrorKind, Source, Span};
+use serde::{Deserialize, Serialize};
+
+use super::curriculum::{CurriculumError, Schedule, SizeRange};
+use super::env::{EnvConfig, RewardConfig, StepLimit};
+use super::ppo::PpoConfig;
+use crate::model::ModelConfig;
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// The paper's values: hidden 512, 100 iterations of 100 episodes.
+    #[default]
+    Paper,
+    /// Small and quick, for a laptop: hidden 64, short iterations.
+    Fast,
+}
+
+/// PPO and its optimizer.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PpoSection {
+    /// Clipping ratio (paper: 0.2).
+    pub clip: f32,
+    pub value_coef: f32,
+    /// Entropy bonus (paper: 0.01).
+    pub entropy_coef: f32,
+    /// Global-norm gradient clipping; 0 turns it off.
+    pub max_grad_norm: f32,
+    /// Discount (paper: 0.99).
+    pub gamma: f32,
+    /// GAE's lambda.
+    pub gae_lambda: f32,
+    /// Adam's learning rate (paper: 1e-4).
+    pub learning_rate: f32,
+    /// Gradient steps an iteration at most (paper: 20).
+    pub max_gradient_steps: usize,
+    /// An iteration stops its gradient steps once the approximate KL exceeds this (paper:
+    /// 0.01).
+    pub target_kl: f32,
+    /// States a gradient step's batch holds.
+    pub batch: usize,
+}
+
+impl Default for PpoSection {
+    fn default() -> PpoSection {
+        let ppo = PpoConfig::default();
+        PpoSection {
+            clip: ppo.clip,
+            value_coef: ppo.value_coef,
+            entropy_coef: ppo.entropy_coef,
+            max_grad_norm: ppo.max_grad_norm.unwrap_or(0.0),
+            gamma: 0.99,
+            gae_lambda: 0.95,
+            learning_rate: 1e-4,
+            max_gradient_steps: 20,
+            target_kl: 0.01,
+            batch: 200,
+        }
+    }
+}
+
+/// Problem sizes: the curriculum, or sizes uniform in the same range.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CurriculumSection {
+    pub base: usize,
+    pub max: usize,
+    /// Successes in a row that grow the size.
+    pub threshold: usize,
+    /// The baseline: every episode's size uniform in `base..=max`.
+    pub random_sizes: bool,
+}
+
+impl Default for CurriculumSection {
+    fn default() -> CurriculumSection {
+        CurriculumSection {
+            base: 5,
+            max: 15,
+            threshold: 10,
+            random_sizes: false,
+        }
+    }
+}
+
+/// Greedy evaluation during training.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EvalSection {
+    /// Iterations between evaluations.
+    pub every: usize,
+    /// Unseen problems an evaluation runs (paper: 20).
+    pub problems: usize,
+    /// The fixed larger size evaluated beside the current one.
+    pub larger_size: usize,
+}
+
+impl Default for EvalSection {
+    fn default() -> EvalSection {
+        EvalSection {
+            every: 5,
+            problems: 20,
+            larger_size: 20,
+        }
+    }
+}
+
+/// The network's shape (the rest of [`ModelConfig`] keeps its defaults).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelSection {
+    /// Width of every latent (paper: 512).
+    pub hidden: usize,
+    /// GN blocks (paper: 2).
+    pub blocks: usize,
+    pub mlp_layers: usize,
+    /// Seed of the initial weights.
+    pub seed: u64,
+}
+
+impl Default for ModelSection {
+    fn default() -> ModelSection {
+        let m = ModelConfig::default();
+        ModelSection {
+            hidden: m.hidden,
+            blocks: m.blocks,
+            mlp_layers: m.mlp_layers,
+            seed: m.seed,
+        }
+    }
+}
+
+/// A whole training run's configuration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainConfig {
+    pub preset: Preset,
+    pub seed: u64,
+    pub iterations: usize,
+    /// Episodes an iteration (paper: 100).
+    pub episodes: usize,
+    /// Iterations between checkpoints.
+    pub checkpoint_every: usize,
+    pub model: ModelSection,
+    pub ppo: PpoSection,
+    pub curriculum: CurriculumSection,
+    pub rewards: RewardConfig,
+    pub step_limit: StepLimit,
+    pub eval: EvalSection,
+}
+
+impl Default for TrainConfig {
+    fn default() -> TrainConfig {
+        TrainConfig::preset(Preset::Paper)
+    }
+}
+
+impl TrainConfig {
+    pub fn preset(preset: Preset) -> TrainConfig {
+        let paper = TrainConfig {
+            preset,
+            seed: 0,
+            iterations: 100,
+            episodes: 100,
+            checkpoint_every: 10,
+            model: ModelSection::default(),
+            ppo: PpoSection::default(),
+            curriculum: CurriculumSection::default(),
+            rewards: RewardConfig::default(),
+            step_limit: StepLimit::default(),
+            eval: EvalSection::default(),
+        };
+        match preset {
+            Preset::Paper => paper,
+            Preset::Fast => TrainConfig {
+                iterations: 40,
+                episodes: 32,
+                checkpoint_every: 5,
+                model: ModelSection {
+                    hidden: 64,
+                    ..ModelSection::default()
+                },
+                ppo: PpoSection {
+                    learning_rate: 1e-3,
+                    batch: 64,
+                    ..PpoSection::default()
+                },
+                curriculum: CurriculumSection {
+                    threshold: 8,
+                    ..CurriculumSection::default()
+                },
+                eval: EvalSection {
+                    every: 5,
+                    ..EvalSection::default()
+                },
+                ..paper
+            },
+        }
+    }
+
+    /// The configuration of a TOML file: its preset with the file's values over it.
+    pub fn parse(source: &Arc<Source>) -> Result<TrainConfig, Error> {
+        let located = |e: toml::de::Error| {
+            let span = e.span().unwrap_or(0..1);
+            Error::new(
+                ErrorKind::Malformed {
+                    message: format!("invalid training configuration: {}", e.message()),
+                },
+                source.clone(),
+                Span::new(span.start, span.end.max(span.start + 1)),
+                "here",
+            )
+        };
+        let checked: TrainConfig = toml::from_str(source.text()).map_err(located)?;
+        let file: toml::Table = toml::from_str(source.text()).map_err(located)?;
+        let mut merged =
+            toml::Table::try_from(TrainConfig::preset(checked.preset)).map_err(|e| {
+                Error::new(
+                    ErrorKind::Malformed {
+                        message: format!("cannot write the preset as TOML: {e}"),
+                    },
+                    source.clone(),
+                    Span::new(0, 1),
+                    "",
+                )
+            })?;
+        merge(&mut merged, file);
+        toml::Value::Table(merged).try_into().map_err(located)
+    }
+
+    /// The configuration as TOML, every field written (a run's `config.toml`).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_else(|e| format!("# not representable as TOML: {e}\n"))
+    }
+
+    /// Refuses values out of their range, naming the key.
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = [
+            ("iterations", self.iterations),
+            ("episodes", self.episodes),
+            ("checkpoint_every", self.checkpoint_every),
+            ("ppo.max_gradient_steps", self.ppo.max_gradient_steps),
+            ("ppo.batch", self.ppo.batch),
+            ("eval.every", self.eval.every),
+            ("eval.problems", self.eval.problems),
+            ("eval.larger_size", self.eval.larger_size),
+        ];
+        if let Some((key, _)) = positive.iter().find(|(_, v)| *v == 0) {
+            return Err(format!("{key} must be at least 1"));
+        }
+        let unit = [
+            ("ppo.gamma", self.ppo.gamma),
+            ("ppo.gae_lambda", self.ppo.gae_lambda),
+        ];
+        if let Some((key, v)) = unit.iter().find(|(_, v)| !(0.0..=1.0).contains(v)) {
+            return Err(format!("{key} must be in [0, 1], got {v}"));
+        }
+        let strictly_positive = [
+            ("ppo.clip", self.ppo.clip),
+            ("ppo.learning_rate", self.ppo.learning_rate),
+            ("ppo.target_kl", self.ppo.target_kl),
+        ];
+        if let Some((key, v)) = strictly_positive
+            .iter()
+            .find(|(_, v)| !(v.is_finite() && *v > 0.0))
+        {
+            return Err(format!("{key} must be a positive number, got {v}"));
+        }
+        let non_negative = [
+            ("ppo.value_coef", self.ppo.value_coef),
+            ("ppo.entropy_coef", self.ppo.entropy_coef),
+            ("ppo.max_grad_norm", self.ppo.max_grad_norm),
+            ("rewards.move_penalty", self.rewards.move_penalty),
+            ("step_limit.per_size", self.step_limit.per_size),
+        ];
+        if let Some((key, v)) = non_negative
+            .iter()
+            .find(|(_, v)| !(v.is_finite() && *v >= 0.0))
+        {
+            return Err(format!("{key} must be a number of at least 0, got {v}"));
+        }
+        let finite = [
+            ("rewards.goal", self.rewards.goal),
+            ("rewards.scan_bonus", self.rewards.scan_bonus),
+        ];
+        if let Some((key, v)) = finite.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(format!("{key} must be a finite number, got {v}"));
+        }
+        self.model().validate().map_err(|e| e.to_string())?;
+        self.schedule().map_err(|e| e.to_string())?;
+        Ok(())
+    }
+
+    /// The size schedule the configuration describes.
+    pub fn schedule(&self) -> Result<Schedule, CurriculumError> {
+        let c = &self.curriculum;
+        let range = SizeRange::new(c.base, c.max)?;
+        if c.random_sizes {
+            Ok(Schedule::Random {
+                range,
+                seed: self.seed,
+            })
+        } else {
+            Schedule::curriculum(range, c.threshold)
+        }
+    }
+
+    pub fn model(&self) -> ModelConfig {
+        ModelConfig {
+            hidden: self.model.hidden,
+            blocks: self.model.blocks,
+            mlp_layers: self.model.mlp_layers,
+            seed: self.model.seed,
+            ..ModelConfig::default()
+        }
+    }
+
+    pub fn env(&self) -> EnvConfig {
+        EnvConfig {
+            rewards: self.rewards,
+            step_limit: self.step_limit,
+        }
+    }
+}
+
+/// `over`'s values over `base`, tables merged key by key.
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (key, value) in over {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<TrainConfig, Error> {
+        TrainConfig::parse(&Source::new("train.toml", text))
+    }
+
+    #[test]
+    fn a_file_sets_fields_over_its_preset() {
+        assert_eq!(parse("").unwrap(), TrainConfig::preset(Preset::Paper));
+        let c = parse("preset = \"fast\"\niterations = 3\n[ppo]\nclip = 0.3\n").unwrap();
+        let fast = TrainConfig::preset(Preset::Fast);
+        assert_eq!(c.iterations, 3);
+        assert_eq!(c.ppo.clip, 0.3);
+        assert_eq!(
+            c.ppo.learning_rate, fast.ppo.learning_rate,
+            "the rest of [ppo] stays"
+        );
+        assert_eq!(c.model.hidden, 64);
+        assert_eq!(c.episodes, fast.episodes);
+        let paper = parse("[model]\nhidden = 128\n").unwrap();
+        assert_eq!(paper.model.hidden, 128);
+        assert_eq!(paper.model.blocks, 2);
+        assert_eq!(paper.iterations, 100);
+    }
+
+    #[test]
+    fn unknown_keys_and_wrong_types_are_located() {
+        let check = |text: &str, line: usize, col: usize, message: &str| {
+            let e = parse(text).unwrap_err();
+            let loc = e.location();
+            assert_eq!((loc.line, loc.col), (line, col), "{text}: {e}");
+            assert!(e.to_string().contains(message), "{text}: {e}");
+        };
+        check(
+            "iterations = 3\nepisodez = 4\n",
+            2,
+            1,
+            "unknown field `episodez`",
+        );
+        check("[ppo]\nclip = \"wide\"\n", 2, 8, "invalid type: string");
+        check("[curriculum]\nbase = -5\n", 2, 8, "invalid value");
+        check("preset = \"slow\"\n", 1, 10, "unknown variant `slow`");
+        check("[eval\nevery = 1", 1, 6, "invalid training configuration");
+    }
+
+    #[test]
+    fn values_out_of_range_are_refused_with_their_key() {
+        let check = |text: &str, expected: &str| {
+            let c = parse(text).unwrap();
+            assert_eq!(c.validate(), Err(expected.to_string()), "{text}");
+        };
+        check("episodes = 0", "episodes must be at least 1");
+        check("[ppo]\ngamma = 1.5", "ppo.gamma must be in [0, 1], got 1.5");
+        check(
+            "[ppo]\nlearning_rate = 0.0",
+            "ppo.learning_rate must be a positive number, got 0",
+        );
+        check(
+            "[curriculum]\nbase = 15\nmax = 5",
+            "the size range 15..5 is inverted: its base must not exceed its maximum",
+        );
+        check(
+            "[curriculum]\nbase = 0\nmax = 3",
+            "the size range 0..3 starts at 0: sizes start at 1",
+        );
+        assert_eq!(TrainConfig::preset(Preset::Paper).validate(), Ok(()));
+        assert_eq!(TrainConfig::preset(Preset::Fast).validate(), Ok(()));
+    }
+
+    #[test]
+    fn the_written_configuration_reads_back_the_same() {
+        let mut c = TrainConfig::preset(Preset::Fast);
+        c.seed = 9;
+        c.curriculum.random_sizes = true;
+        let text = c.to_toml();
+        assert_eq!(parse(&text).unwrap(), c);
+        assert!(text.contains("random_sizes = true"), "{text}");
+    }
+}
