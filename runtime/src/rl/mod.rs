@@ -1,10 +1,11 @@
 //! Reinforcement learning: episodes with the paper's rewards, the size curriculum, the
-//! training configuration and its presets, the PPO objective, its batched, deterministic
+//! training configuration and its presets, generalized advantage estimation, the PPO objective, its batched, deterministic
 //! gradient, and the clipped update step.
 
 pub mod config;
 pub mod curriculum;
 pub mod env;
+pub mod gae;
 pub mod ppo;
 
 pub use config::{Preset, TrainConfig};
