@@ -1,6 +1,6 @@
 //! Reinforcement learning: episodes with the paper's rewards, the size curriculum, the
-//! training configuration and its presets, generalized advantage estimation, the PPO objective, its batched, deterministic
-//! gradient, and the clipped update step.
+//! training configuration and its presets, generalized advantage estimation, the PPO
+//! objective, its batched, deterministic gradient, and the clipped update step.
 
 pub mod config;
 pub mod curriculum;
