@@ -1,12 +1,14 @@
 //! Reinforcement learning: episodes with the paper's rewards, the size curriculum, the
-//! training configuration and its presets, generalized advantage estimation, the PPO
-//! objective, its batched, deterministic gradient, and the clipped update step.
+//! training configuration and its presets, episodes played by a policy, generalized advantage
+//! estimation, the PPO objective, its batched, deterministic gradient, and the clipped update
+//! step.
 
 pub mod config;
 pub mod curriculum;
 pub mod env;
 pub mod gae;
 pub mod ppo;
+pub mod rollout;
 
 pub use config::{Preset, TrainConfig};
 pub use curriculum::{CurriculumError, Schedule, SizeRange};
