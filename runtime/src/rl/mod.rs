@@ -1,7 +1,7 @@
 //! Reinforcement learning: episodes with the paper's rewards, the size curriculum, the
 //! training configuration and its presets, episodes played by a policy, generalized advantage
-//! estimation, the PPO objective, its batched, deterministic gradient, and the clipped update
-//! step.
+//! estimation, the PPO objective, its batched, deterministic gradient, the clipped update
+//! step, and an iteration's update from its episodes.
 
 pub mod config;
 pub mod curriculum;
@@ -9,6 +9,7 @@ pub mod env;
 pub mod gae;
 pub mod ppo;
 pub mod rollout;
+pub mod update;
 
 pub use config::{Preset, TrainConfig};
 pub use curriculum::{CurriculumError, Schedule, SizeRange};

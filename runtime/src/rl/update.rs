@@ -1,0 +1,175 @@
+//! One PPO update from an iteration's episodes: advantages by GAE and normalized over the
+//! iteration, then up to `max_gradient_steps` steps of the clipped objective over all the
+//! iteration's states, stopping early once the approximate KL divergence from the policy
+//! that played the episodes exceeds `target_kl` (the paper: 20 steps, 0.01).
+//!
+//! Invariant: the update is a function of the episodes and the policy, whatever the thread
+//! count: the states are cut into chunks in episode order and the chunks' gradients summed
+//! in that order ([`super::ppo::gradient_with`]).
+
+use std::borrow::Cow;
+
+use crate::graph::{ActionBatch, ActionRef, Batch};
+use crate::model::Policy;
+use crate::nn::{Adam, NnError};
+
+use super::gae::advantages;
+use super::ppo::{gradient_with, step, Chunk, PpoConfig, PpoTargets};
+use super::rollout::{Inputs, Trajectory};
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UpdateConfig {
+    pub ppo: PpoConfig,
+    pub gamma: f32,
+    pub gae_lambda: f32,
+    pub max_gradient_steps: usize,
+    pub target_kl: f32,
+    /// States a chunk holds (the unit of parallel work).
+    pub chunk_states: usize,
+}
+
+impl Default for UpdateConfig {
+    fn default() -> UpdateConfig {
+        UpdateConfig {
+            ppo: PpoConfig::default(),
+            gamma: 0.99,
+            gae_lambda: 0.95,
+            max_gradient_steps: 20,
+            target_kl: 0.01,
+            chunk_states: 32,
+        }
+    }
+}
+
+/// What an update did, as means over its states.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct UpdateReport {
+    pub states: usize,
+    pub gradient_steps: usize,
+    pub policy_loss: f64,
+    pub value_loss: f64,
+    pub entropy: f64,
+    /// The approximate KL divergence at the last gradient pass.
+    pub approx_kl: f64,
+    /// The gradient's global norm at the first step, before clipping.
+    pub grad_norm: f32,
+}
+
+/// One state of the update: the problem it is of and its step's targets.
+struct Sample<'a> {
+    inputs: &'a Inputs<'a>,
+    episode: usize,
+    step: usize,
+    advantage: f32,
+    returns: f32,
+}
+
+/// Updates `policy` from `episodes`, each played on the problem of its `Inputs`.
+pub fn update(
+    policy: &mut Policy,
+    adam: &mut Adam,
+    episodes: &[(&Inputs<'_>, &Trajectory)],
+    config: &UpdateConfig,
+) -> Result<UpdateReport, NnError> {
+    let mut samples = Vec::new();
+    for (e, (inputs, t)) in episodes.iter().enumerate() {
+        let steps: Vec<(f32, f32)> = t.steps.iter().map(|s| (s.reward, s.value)).collect();
+        let (adv, ret) = advantages(&steps, t.bootstrap, config.gamma, config.gae_lambda);
+        for (i, (advantage, returns)) in adv.into_iter().zip(ret).enumerate() {
+            samples.push(Sample {
+                inputs,
+                episode: e,
+                step: i,
+                advantage,
+                returns,
+            });
+        }
+    }
+    let n = samples.len();
+    let mut report = UpdateReport {
+        states: n,
+        ..UpdateReport::default()
+    };
+    if n == 0 {
+        return Ok(report);
+    }
+    let mean = samples.iter().map(|s| f64::from(s.advantage)).sum::<f64>() / n as f64;
+    let var = samples
+        .iter()
+        .map(|s| (f64::from(s.advantage) - mean).powi(2))
+        .sum::<f64>()
+        / n as f64;
+    let scale = 1.0 / (var.sqrt() + 1e-8);
+    for s in &mut samples {
+        s.advantage = ((f64::from(s.advantage) - mean) * scale) as f32;
+    }
+    let groups: Vec<&[Sample<'_>]> = samples.chunks(config.chunk_states.max(1)).collect();
+    let encode = |group: &&[Sample<'_>]| -> Result<Cow<'_, Chunk>, NnError> {
+        Ok(Cow::Owned(chunk(group, episodes)))
+    };
+    for k in 0..config.max_gradient_steps {
+        let (grads, r) = gradient_with(policy, &groups, encode, &config.ppo)?;
+        let states = n as f64;
+        report.policy_loss = r.policy_loss / states;
+        report.value_loss = r.value_loss / states;
+        report.entropy = r.entropy / states;
+        report.approx_kl = r.approx_kl / states;
+        if k > 0 && report.approx_kl > f64::from(config.target_kl) {
+            break;
+        }
+        let norm = step(policy, adam, grads, &config.ppo)?;
+        if k == 0 {
+            report.grad_norm = norm;
+        }
+        report.gradient_steps += 1;
+    }
+    Ok(report)
+}
+
+/// The chunk of `group`'s states: their graphs, applicable actions and targets.
+fn chunk(group: &[Sample<'_>], episodes: &[(&Inputs<'_>, &Trajectory)]) -> Chunk {
+    let steps: Vec<_> = group
+        .iter()
+        .map(|s| &episodes[s.episode].1.steps[s.step])
+        .collect();
+    let graphs: Vec<_> = group
+        .iter()
+        .zip(&steps)
+        .map(|(s, step)| {
+            let i = s.inputs;
+            i.graph.encode(i.layout, i.task.true_atoms(&step.state))
+        })
+        .collect();
+    let refs: Vec<&_> = graphs.iter().collect();
+    let layout = group[0].inputs.layout;
+    let batch = Batch::new(&refs, layout.widths());
+    let lists: Vec<Vec<ActionRef>> = group
+        .iter()
+        .zip(&steps)
+        .map(|(s, step)| {
+            step.actions
+                .iter()
+                .map(|&a| ActionRef::of_task(s.inputs.task, a))
+                .collect()
+        })
+        .collect();
+    let slices: Vec<&[ActionRef]> = lists.iter().map(Vec::as_slice).collect();
+    let actions = ActionBatch::new(group[0].inputs.actions, &batch, &slices);
+    let mut targets = PpoTargets::default();
+    let mut first = 0u32;
+    for (s, step) in group.iter().zip(&steps) {
+        targets.taken.push(first + step.taken as u32);
+        targets.old_log_prob.push(step.log_prob);
+        targets.advantage.push(s.advantage);
+        targets.returns.push(s.returns);
+        first += step.actions.len() as u32;
+    }
+    Chunk {
+        batch,
+        actions,
+        targets,
+    }
+}
+
+#[cfg(test)]
+mod tests;
