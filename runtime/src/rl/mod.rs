@@ -1,5 +1,5 @@
 //! Reinforcement learning: episodes with the paper's rewards, the size curriculum, the
-//! training configuration and its presets, episodes played by a policy, generalized advantage
+//! training configuration and its presets, problem sources, episodes played by a policy, generalized advantage
 //! estimation, the PPO objective, its batched, deterministic gradient, the clipped update
 //! step, and an iteration's update from its episodes.
 
@@ -9,6 +9,7 @@ pub mod env;
 pub mod gae;
 pub mod ppo;
 pub mod rollout;
+pub mod source;
 pub mod update;
 
 pub use config::{Preset, TrainConfig};
@@ -16,6 +17,7 @@ pub use curriculum::{CurriculumError, Schedule, SizeRange};
 pub use env::{
     Ending, EnvConfig, EnvError, Environment, Episode, RewardConfig, StepLimit, Transition,
 };
+pub use source::ProblemSource;
 
 pub use ppo::{
     chunk_ranges, gradient, gradient_with, step, Chunk, PpoConfig, PpoTargets, StepReport,
