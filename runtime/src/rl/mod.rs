@@ -1,7 +1,7 @@
 //! Reinforcement learning: episodes with the paper's rewards, the size curriculum, the
 //! training configuration and its presets, problem sources, episodes played by a policy, generalized advantage
 //! estimation, the PPO objective, its batched, deterministic gradient, the clipped update
-//! step, and an iteration's update from its episodes.
+//! step, an iteration's update from its episodes, and the training iterations themselves.
 
 pub mod config;
 pub mod curriculum;
@@ -10,6 +10,7 @@ pub mod gae;
 pub mod ppo;
 pub mod rollout;
 pub mod source;
+pub mod train;
 pub mod update;
 
 pub use config::{Preset, TrainConfig};

@@ -1,0 +1,274 @@
+//! Training iterations: each draws its episodes' problems from a [`ProblemSource`] at the
+//! sizes the [`Schedule`] gives, plays them with the current policy in parallel, updates the
+//! policy by PPO from all of them, and records their outcomes in the schedule.
+//!
+//! Invariant: an iteration is a function of the trainer's state (policy, optimizer,
+//! schedule, iteration number) and the configuration's seed: episode `e` of iteration `i`
+//! plays the problem drawn by seed `(seed, i, e)` and samples its actions from the same
+//! stream, the episodes run in parallel but are collected in order, and the update sums its
+//! gradients in episode order. The thread count changes nothing but the time.
+
+use std::time::Instant;
+
+use gasp_compiler::{Domain, Problem};
+use rayon::prelude::*;
+
+use crate::budget::Budget;
+use crate::graph::{ActionLayout, FeatureLayout, GraphError, ProblemGraph, SpatialConfig};
+use crate::model::Policy;
+use crate::nn::{Adam, AdamConfig, NnError, SplitMix64};
+use crate::task::{GroundError, Task};
+
+use super::config::TrainConfig;
+use super::curriculum::Schedule;
+use super::env::{Ending, EnvError, Environment};
+use super::ppo::PpoConfig;
+use super::rollout::{rollout, Choice, Inputs, RolloutError, Trajectory};
+use super::source::ProblemSource;
+use super::update::{update, UpdateConfig, UpdateReport};
+
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    #[error("problem of size {size} (seed {seed}): {source}")]
+    Source {
+        size: usize,
+        seed: u64,
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    #[error(transparent)]
+    Ground(#[from] GroundError),
+    #[error(transparent)]
+    Graph(#[from] GraphError),
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    #[error(transparent)]
+    Nn(#[from] NnError),
+    #[error("{0}")]
+    Config(String),
+}
+
+impl From<RolloutError> for TrainError {
+    fn from(e: RolloutError) -> TrainError {
+        match e {
+            RolloutError::Nn(e) => TrainError::Nn(e),
+            RolloutError::Env(e) => TrainError::Env(e),
+        }
+    }
+}
+
+/// What one iteration did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IterationReport {
+    pub iteration: u64,
+    /// The smallest and largest size its episodes had.
+    pub sizes: (usize, usize),
+    pub episodes: usize,
+    pub successes: usize,
+    pub mean_return: f64,
+    /// Steps taken in all its episodes.
+    pub env_steps: usize,
+    pub update: UpdateReport,
+    pub wall_s: f64,
+}
+
+/// A problem as an episode plays it.
+struct Played {
+    problem: Problem,
+    task: Task,
+    graph: ProblemGraph,
+}
+
+/// The state of a training run.
+pub struct Trainer<'a, S: ProblemSource> {
+    pub config: TrainConfig,
+    pub policy: Policy,
+    pub adam: Adam,
+    pub schedule: Schedule,
+    /// Iterations done.
+    pub iteration: u64,
+    source: &'a S,
+    domain: &'a Domain,
+    spatial: Option<&'a SpatialConfig>,
+    layout: &'a FeatureLayout,
+    actions: &'a ActionLayout,
+    budget: Budget,
+}
+
+impl<'a, S: ProblemSource> Trainer<'a, S> {
+    /// A run at its start: a new policy of the configuration's model, a new optimizer.
+    pub fn new(
+        config: TrainConfig,
+        source: &'a S,
+        domain: &'a Domain,
+        spatial: Option<&'a SpatialConfig>,
+        layout: &'a FeatureLayout,
+        actions: &'a ActionLayout,
+        budget: Budget,
+    ) -> Result<Trainer<'a, S>, TrainError> {
+        config.validate().map_err(TrainError::Config)?;
+        let schedule = config
+            .schedule()
+            .map_err(|e| TrainError::Config(e.to_string()))?;
+        let policy = Policy::new(config.model(), layout, actions)?;
+        let adam = Adam::new(
+            AdamConfig {
+                lr: config.ppo.learning_rate,
+                ..AdamConfig::default()
+            },
+            &policy.params,
+        );
+        Ok(Trainer {
+            config,
+            policy,
+            adam,
+            schedule,
+            iteration: 0,
+            source,
+            domain,
+            spatial,
+            layout,
+            actions,
+            budget,
+        })
+    }
+
+    /// The seed of episode `episode` of iteration `iteration`.
+    pub fn episode_seed(&self, iteration: u64, episode: u64) -> u64 {
+        let stream = iteration.wrapping_mul(0x1_0000_0000) ^ episode;
+        SplitMix64::with_stream(self.config.seed, stream).next_u64()
+    }
+
+    fn update_config(&self) -> UpdateConfig {
+        let p = &self.config.ppo;
+        UpdateConfig {
+            ppo: PpoConfig {
+                clip: p.clip,
+                value_coef: p.value_coef,
+                entropy_coef: p.entropy_coef,
+                max_grad_norm: (p.max_grad_norm > 0.0).then_some(p.max_grad_norm),
+            },
+            gamma: p.gamma,
+            gae_lambda: p.gae_lambda,
+            max_gradient_steps: p.max_gradient_steps,
+            target_kl: p.target_kl,
+            chunk_states: p.batch,
+        }
+    }
+
+    fn play(&self, size: usize, seed: u64) -> Result<Played, TrainError> {
+        let problem = self
+            .source
+            .problem(size, seed)
+            .map_err(|e| TrainError::Source {
+                size,
+                seed,
+                source: Box::new(e),
+            })?;
+        let task = Task::ground_within(self.domain, &problem, &self.budget)?;
+        let graph = ProblemGraph::new(self.layout, self.domain, &problem)?;
+        Ok(Played {
+            problem,
+            task,
+            graph,
+        })
+    }
+
+    fn episode(&self, played: &Played, choice: Choice) -> Result<Trajectory, TrainError> {
+        let inputs = self.inputs(played);
+        let env = Environment::new(
+            &played.task,
+            &played.problem,
+            self.spatial,
+            self.config.env(),
+        )?;
+        Ok(rollout(&self.policy, &inputs, &env, choice)?)
+    }
+
+    fn inputs<'p>(&'p self, played: &'p Played) -> Inputs<'p> {
+        Inputs {
+            task: &played.task,
+            layout: self.layout,
+            actions: self.actions,
+            graph: &played.graph,
+        }
+    }
+
+    /// Runs the next iteration.
+    pub fn iteration(&mut self) -> Result<IterationReport, TrainError> {
+        let start = Instant::now();
+        let i = self.iteration;
+        let draws: Vec<(usize, u64)> = (0..self.config.episodes as u64)
+            .map(|e| (self.schedule.size(i, e), self.episode_seed(i, e)))
+            .collect();
+        let played: Vec<Played> = draws
+            .par_iter()
+            .map(|&(size, seed)| self.play(size, seed))
+            .collect::<Result<_, _>>()?;
+        let trajectories: Vec<Trajectory> = played
+            .par_iter()
+            .zip(&draws)
+            .map(|(p, &(_, seed))| self.episode(p, Choice::Sample { seed }))
+            .collect::<Result<_, _>>()?;
+        let (layout, actions) = (self.layout, self.actions);
+        let inputs: Vec<Inputs<'_>> = played
+            .iter()
+            .map(|p| Inputs {
+                task: &p.task,
+                layout,
+                actions,
+                graph: &p.graph,
+            })
+            .collect();
+        let pairs: Vec<(&Inputs<'_>, &Trajectory)> = inputs.iter().zip(&trajectories).collect();
+        let config = self.update_config();
+        let report = update(&mut self.policy, &mut self.adam, &pairs, &config)?;
+        let successes: Vec<bool> = trajectories
+            .iter()
+            .map(|t| t.ending == Ending::Goal)
+            .collect();
+        self.schedule.record(successes.iter().copied());
+        self.iteration += 1;
+        let sizes = draws.iter().map(|d| d.0);
+        Ok(IterationReport {
+            iteration: i,
+            sizes: (sizes.clone().min().unwrap_or(0), sizes.max().unwrap_or(0)),
+            episodes: trajectories.len(),
+            successes: successes.iter().filter(|&&s| s).count(),
+            mean_return: trajectories.iter().map(|t| f64::from(t.total)).sum::<f64>()
+                / trajectories.len().max(1) as f64,
+            env_steps: trajectories.iter().map(|t| t.steps.len()).sum(),
+            update: report,
+            wall_s: start.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// Greedy episodes of the current policy on `problems` problems of `size`, drawn by
+    /// seeds of their own (`evaluation_seed` and up): `(successes, mean return, mean plan
+    /// length of the successes)`.
+    pub fn evaluate(
+        &self,
+        size: usize,
+        problems: usize,
+        evaluation_seed: u64,
+    ) -> Result<(usize, f64, f64), TrainError> {
+        let results: Vec<Trajectory> = (0..problems as u64)
+            .into_par_iter()
+            .map(|k| {
+                let played = self.play(size, evaluation_seed.wrapping_add(k))?;
+                self.episode(&played, Choice::Greedy)
+            })
+            .collect::<Result<_, _>>()?;
+        let solved: Vec<&Trajectory> = results
+            .iter()
+            .filter(|t| t.ending == Ending::Goal)
+            .collect();
+        let mean_return =
+            results.iter().map(|t| f64::from(t.total)).sum::<f64>() / problems.max(1) as f64;
+        let mean_length =
+            solved.iter().map(|t| t.steps.len() as f64).sum::<f64>() / solved.len().max(1) as f64;
+        Ok((solved.len(), mean_return, mean_length))
+    }
+}
+
+#[cfg(test)]
+mod tests;

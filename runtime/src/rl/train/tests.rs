@@ -1,0 +1,108 @@
+use gasp_compiler::{load_domain, load_problem, Source};
+
+use super::*;
+use crate::graph::fixtures::{scan_grid, SCAN, SCAN_SIDECAR};
+use crate::graph::GraphConfig;
+use crate::rl::config::Preset;
+
+/// Obstacle-free droneworld_scan grids of side `size` (one target in a corner), whatever the
+/// seed.
+struct Grids(Domain);
+
+impl ProblemSource for Grids {
+    type Error = gasp_compiler::Error;
+
+    fn problem(&self, size: usize, _seed: u64) -> Result<Problem, Self::Error> {
+        load_problem(&self.0, &Source::new("grid.pddl", scan_grid(size)))
+    }
+
+    fn max_size(&self) -> Option<usize> {
+        None
+    }
+}
+
+fn config(seed: u64) -> TrainConfig {
+    let mut c = TrainConfig::preset(Preset::Fast);
+    c.seed = seed;
+    c.episodes = 16;
+    c.model.hidden = 32;
+    c.ppo.learning_rate = 1e-3;
+    c.ppo.batch = 32;
+    c.curriculum.base = 3;
+    c.curriculum.max = 4;
+    c.curriculum.threshold = 6;
+    c.eval.larger_size = 4;
+    c
+}
+
+fn run(iterations: usize, threads: usize) -> (Vec<IterationReport>, (usize, f64, f64), Schedule) {
+    let domain = load_domain(&Source::new("d.pddl", SCAN)).unwrap();
+    let spatial = SpatialConfig::parse(&Source::new("d.toml", SCAN_SIDECAR), &domain).unwrap();
+    let layout = FeatureLayout::new(&domain, None, Some(spatial.clone()), GraphConfig::default());
+    let actions = ActionLayout::new(&domain);
+    let source = Grids(domain.clone());
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut trainer = Trainer::new(
+            config(5),
+            &source,
+            &domain,
+            Some(&spatial),
+            &layout,
+            &actions,
+            Budget::UNLIMITED,
+        )
+        .unwrap();
+        let reports = (0..iterations)
+            .map(|_| trainer.iteration().unwrap())
+            .collect();
+        let eval = trainer.evaluate(3, 4, 1000).unwrap();
+        (reports, eval, trainer.schedule)
+    })
+}
+
+/// Measured: 6 goals in the first 5 iterations of 16 episodes, 45 in the last 5, the size
+/// growing from 3 to 4 at iteration 41. (Greedy episodes do not succeed yet at this budget:
+/// the most probable actions loop; search on the policy is the next issue's.)
+#[test]
+fn training_learns_the_small_grid_and_climbs_the_curriculum() {
+    let (reports, _, schedule) = run(60, 2);
+    let first: usize = reports[..5].iter().map(|r| r.successes).sum();
+    let last: usize = reports[55..].iter().map(|r| r.successes).sum();
+    assert!(
+        last >= first + 20,
+        "goals: {first} in the first 5 iterations, {last} in the last 5"
+    );
+    assert!(
+        reports.iter().any(|r| r.sizes.1 == 4),
+        "the curriculum reached size 4"
+    );
+    assert!(matches!(
+        schedule,
+        Schedule::Curriculum {
+            curriculum_step: 1,
+            ..
+        }
+    ));
+    assert!(reports.iter().all(|r| r.update.gradient_steps >= 1));
+    assert_eq!(reports.iter().map(|r| r.episodes).sum::<usize>(), 60 * 16);
+}
+
+#[test]
+fn iterations_do_not_depend_on_the_thread_count() {
+    let (one, eval_one, _) = run(3, 1);
+    let (two, eval_two, _) = run(3, 2);
+    let strip = |r: &[IterationReport]| -> Vec<IterationReport> {
+        r.iter()
+            .map(|r| IterationReport {
+                wall_s: 0.0,
+                ..r.clone()
+            })
+            .collect()
+    };
+    assert_eq!(strip(&one), strip(&two));
+    assert_eq!(eval_one, eval_two);
+}
