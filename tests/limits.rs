@@ -34,6 +34,23 @@ fn small(dir: &TempDir) -> (PathBuf, PathBuf) {
     (domain("droneworld_simple.pddl"), problem)
 }
 
+/// A 100x100 droneworld_scan problem with `targets` targets and its domain.
+fn scan_100(dir: &TempDir, targets: &str) -> (PathBuf, PathBuf) {
+    let problem = generated(
+        dir,
+        "scan.pddl",
+        &[
+            "--domain",
+            "droneworld_scan",
+            "--width",
+            "100",
+            "--targets",
+            targets,
+        ],
+    );
+    (domain("droneworld_scan.pddl"), problem)
+}
+
 /// A domain whose one action has `params` parameters and no static precondition, over
 /// `objects` objects: `objects^params` ground actions.
 fn cross_product(dir: &TempDir, params: usize, objects: usize) -> (PathBuf, PathBuf) {
@@ -389,19 +406,7 @@ fn grounding_a_cross_product_stops_at_the_memory_limit() {
 #[test]
 fn a_search_stops_at_the_memory_limit_and_the_process_stays_below_it() {
     let dir = TempDir::new().unwrap();
-    let pr = generated(
-        &dir,
-        "scan.pddl",
-        &[
-            "--domain",
-            "droneworld_scan",
-            "--width",
-            "100",
-            "--targets",
-            "4",
-        ],
-    );
-    let d = domain("droneworld_scan.pddl");
+    let (d, pr) = scan_100(&dir, "4");
     let stats = dir.path().join("stats.json");
     let run = gasp(&[
         "plan",
@@ -431,19 +436,7 @@ fn a_search_stops_at_the_memory_limit_and_the_process_stays_below_it() {
 #[test]
 fn a_search_stops_at_the_time_limit_of_the_whole_command() {
     let dir = TempDir::new().unwrap();
-    let pr = generated(
-        &dir,
-        "scan.pddl",
-        &[
-            "--domain",
-            "droneworld_scan",
-            "--width",
-            "100",
-            "--targets",
-            "8",
-        ],
-    );
-    let d = domain("droneworld_scan.pddl");
+    let (d, pr) = scan_100(&dir, "8");
     let run = gasp(&[
         "plan",
         p(&d),
@@ -649,19 +642,7 @@ fn an_unbounded_shortening_depth_still_returns_the_plan_at_once() {
 #[test]
 fn an_exhaustive_bench_that_did_not_finish_fails() {
     let dir = TempDir::new().unwrap();
-    let pr = generated(
-        &dir,
-        "scan.pddl",
-        &[
-            "--domain",
-            "droneworld_scan",
-            "--width",
-            "100",
-            "--targets",
-            "8",
-        ],
-    );
-    let d = domain("droneworld_scan.pddl");
+    let (d, pr) = scan_100(&dir, "8");
     let run = gasp(&[
         "bench",
         "search",

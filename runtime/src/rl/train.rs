@@ -78,6 +78,19 @@ struct Played {
     graph: ProblemGraph,
 }
 
+/// What a run trains on: the domain, where its problems come from, and how the policy reads
+/// them.
+pub struct Setting<'a, S> {
+    pub source: &'a S,
+    pub domain: &'a Domain,
+    /// The domain's grid sidecar, if it has one.
+    pub spatial: Option<&'a SpatialConfig>,
+    pub layout: &'a FeatureLayout,
+    pub actions: &'a ActionLayout,
+    /// Limits for grounding each episode's problem.
+    pub budget: Budget,
+}
+
 /// The state of a training run.
 pub struct Trainer<'a, S: ProblemSource> {
     pub config: TrainConfig,
@@ -86,30 +99,17 @@ pub struct Trainer<'a, S: ProblemSource> {
     pub schedule: Schedule,
     /// Iterations done.
     pub iteration: u64,
-    source: &'a S,
-    domain: &'a Domain,
-    spatial: Option<&'a SpatialConfig>,
-    layout: &'a FeatureLayout,
-    actions: &'a ActionLayout,
-    budget: Budget,
+    setting: Setting<'a, S>,
 }
 
 impl<'a, S: ProblemSource> Trainer<'a, S> {
     /// A run at its start: a new policy of the configuration's model, a new optimizer.
-    pub fn new(
-        config: TrainConfig,
-        source: &'a S,
-        domain: &'a Domain,
-        spatial: Option<&'a SpatialConfig>,
-        layout: &'a FeatureLayout,
-        actions: &'a ActionLayout,
-        budget: Budget,
-    ) -> Result<Trainer<'a, S>, TrainError> {
+    pub fn new(config: TrainConfig, setting: Setting<'a, S>) -> Result<Trainer<'a, S>, TrainError> {
         config.validate().map_err(TrainError::Config)?;
         let schedule = config
             .schedule()
             .map_err(|e| TrainError::Config(e.to_string()))?;
-        let policy = Policy::new(config.model(), layout, actions)?;
+        let policy = Policy::new(config.model(), setting.layout, setting.actions)?;
         let adam = Adam::new(
             AdamConfig {
                 lr: config.ppo.learning_rate,
@@ -123,12 +123,7 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
             adam,
             schedule,
             iteration: 0,
-            source,
-            domain,
-            spatial,
-            layout,
-            actions,
-            budget,
+            setting,
         })
     }
 
@@ -156,7 +151,8 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
     }
 
     fn play(&self, size: usize, seed: u64) -> Result<Played, TrainError> {
-        let problem = self
+        let setting = &self.setting;
+        let problem = setting
             .source
             .problem(size, seed)
             .map_err(|e| TrainError::Source {
@@ -164,8 +160,8 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
                 seed,
                 source: Box::new(e),
             })?;
-        let task = Task::ground_within(self.domain, &problem, &self.budget)?;
-        let graph = ProblemGraph::new(self.layout, self.domain, &problem)?;
+        let task = Task::ground_within(setting.domain, &problem, &setting.budget)?;
+        let graph = ProblemGraph::new(setting.layout, setting.domain, &problem)?;
         Ok(Played {
             problem,
             task,
@@ -178,7 +174,7 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
         let env = Environment::new(
             &played.task,
             &played.problem,
-            self.spatial,
+            self.setting.spatial,
             self.config.env(),
         )?;
         Ok(rollout(&self.policy, &inputs, &env, choice)?)
@@ -187,8 +183,8 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
     fn inputs<'p>(&'p self, played: &'p Played) -> Inputs<'p> {
         Inputs {
             task: &played.task,
-            layout: self.layout,
-            actions: self.actions,
+            layout: self.setting.layout,
+            actions: self.setting.actions,
             graph: &played.graph,
         }
     }
@@ -209,7 +205,7 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
             .zip(&draws)
             .map(|(p, &(_, seed))| self.episode(p, Choice::Sample { seed }))
             .collect::<Result<_, _>>()?;
-        let (layout, actions) = (self.layout, self.actions);
+        let (layout, actions) = (self.setting.layout, self.setting.actions);
         let inputs: Vec<Inputs<'_>> = played
             .iter()
             .map(|p| Inputs {

@@ -46,16 +46,15 @@ fn run(iterations: usize, threads: usize) -> (Vec<IterationReport>, (usize, f64,
         .build()
         .unwrap();
     pool.install(|| {
-        let mut trainer = Trainer::new(
-            config(5),
-            &source,
-            &domain,
-            Some(&spatial),
-            &layout,
-            &actions,
-            Budget::UNLIMITED,
-        )
-        .unwrap();
+        let setting = Setting {
+            source: &source,
+            domain: &domain,
+            spatial: Some(&spatial),
+            layout: &layout,
+            actions: &actions,
+            budget: Budget::UNLIMITED,
+        };
+        let mut trainer = Trainer::new(config(5), setting).unwrap();
         let reports = (0..iterations)
             .map(|_| trainer.iteration().unwrap())
             .collect();
