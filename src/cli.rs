@@ -319,6 +319,10 @@ pub enum BenchCommand {
     /// Latency of encoding one droneworld_simple state and one forward pass of the network.
     #[command(allow_negative_numbers = true)]
     Forward(BenchForwardArgs),
+    /// Episodes played by an untrained policy on generated drone problems (the rollouts of
+    /// training): environment steps per second, as one JSON line.
+    #[command(allow_negative_numbers = true)]
+    Rollout(BenchRolloutArgs),
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -418,6 +422,35 @@ pub struct BenchMemoryArgs {
     pub threads: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchRolloutArgs {
+    #[arg(long, value_enum, default_value = "droneworld_simple")]
+    pub domain: RolloutDomain,
+    /// Grid side of the generated problems.
+    #[arg(long, default_value_t = 10, value_parser = whole::<2, ANY>)]
+    pub width: usize,
+    /// Targets of droneworld_scan problems.
+    #[arg(long, default_value_t = 1, value_parser = whole::<0, ANY>)]
+    pub targets: usize,
+    /// Episodes (one generated problem each, seeds seed..).
+    #[arg(long, default_value_t = 20, value_parser = whole::<1, ANY>)]
+    pub episodes: usize,
+    #[arg(long, default_value_t = 64, value_parser = whole::<1, HIDDEN>)]
+    pub hidden: usize,
+    /// Worker threads (0: one per core). The episodes do not depend on it.
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+#[value(rename_all = "snake_case")]
+pub enum RolloutDomain {
+    DroneworldSimple,
+    DroneworldScan,
 }
 
 #[derive(Args, Debug)]

@@ -38,6 +38,10 @@ pub enum Error {
     },
     #[error(transparent)]
     Ground(#[from] gasp_runtime::task::GroundError),
+    #[error(transparent)]
+    Env(#[from] gasp_runtime::rl::EnvError),
+    #[error(transparent)]
+    Rollout(#[from] gasp_runtime::rl::rollout::RolloutError),
     /// A limit of the command was reached outside the search.
     #[error("{0}")]
     Limit(String),

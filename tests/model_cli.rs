@@ -374,3 +374,53 @@ fn a_bench_within_its_budget_reports_its_estimate() {
     let line: serde_json::Value = serde_json::from_str(run.stdout.trim()).unwrap();
     assert!(line["estimated_gb"].as_f64().unwrap() > 0.0, "{line}");
 }
+
+/// `bench rollout` plays the same episodes whatever the thread count, and reports their
+/// steps and goals.
+#[test]
+fn bench_rollout_episodes_do_not_depend_on_the_threads() {
+    let line = |threads: &str| -> serde_json::Value {
+        let run = gasp(&[
+            "bench",
+            "rollout",
+            "--width",
+            "5",
+            "--episodes",
+            "6",
+            "--hidden",
+            "16",
+            "--threads",
+            threads,
+        ]);
+        assert_eq!(run.code, 0, "{run:?}");
+        serde_json::from_str(run.stdout.trim()).unwrap()
+    };
+    let (one, two) = (line("1"), line("2"));
+    assert_eq!(one["env_steps"], two["env_steps"]);
+    assert_eq!(one["goals"], two["goals"]);
+    assert!(one["env_steps"].as_u64().unwrap() >= 6, "{one}");
+    assert!(one["env_steps_per_sec"].as_f64().unwrap() > 0.0, "{one}");
+    refused(
+        &["bench", "rollout", "--episodes", "0"],
+        "'--episodes <EPISODES>': must be a whole number of at least 1",
+    );
+    let run = gasp(&[
+        "bench",
+        "rollout",
+        "--domain",
+        "droneworld_scan",
+        "--width",
+        "5",
+        "--targets",
+        "2",
+        "--episodes",
+        "2",
+        "--hidden",
+        "8",
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    assert!(
+        run.stdout.contains("\"domain\":\"droneworld_scan\""),
+        "{run:?}"
+    );
+}

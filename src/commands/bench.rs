@@ -18,6 +18,7 @@ pub fn run(cmd: BenchCommand, budget: Budget) -> Result<CommandOutcome, Error> {
         BenchCommand::Search(args) => search(args, budget),
         BenchCommand::Memory(args) => super::learn_bench::memory(args, budget),
         BenchCommand::Forward(args) => super::learn_bench::forward(args, budget),
+        BenchCommand::Rollout(args) => super::rollout_bench::run(args, budget),
     }
 }
 

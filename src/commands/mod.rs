@@ -8,6 +8,7 @@ mod inspect;
 mod learn_bench;
 mod model;
 mod plan;
+mod rollout_bench;
 mod validate;
 
 use gasp::engine::{Algorithm, EngineChoice, SearchConfig};
