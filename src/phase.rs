@@ -20,6 +20,8 @@ pub enum Phase {
     Writing,
     Working,
     Generating,
+    /// Playing episodes with a policy (training's rollouts).
+    Playing,
 }
 
 static PHASE: AtomicU8 = AtomicU8::new(Phase::Starting as u8);
@@ -38,7 +40,7 @@ pub fn in_phase<R>(phase: Phase, work: impl FnOnce() -> R) -> R {
 
 /// The phase being run now.
 pub fn current() -> Phase {
-    const ALL: [Phase; 9] = [
+    const ALL: [Phase; 10] = [
         Phase::Starting,
         Phase::Reading,
         Phase::Parsing,
@@ -48,6 +50,7 @@ pub fn current() -> Phase {
         Phase::Writing,
         Phase::Working,
         Phase::Generating,
+        Phase::Playing,
     ];
     ALL[usize::from(PHASE.load(Ordering::SeqCst)).min(ALL.len() - 1)]
 }
@@ -65,6 +68,7 @@ impl Phase {
             Phase::Writing => "writing the output",
             Phase::Working => "working",
             Phase::Generating => "generating the problem",
+            Phase::Playing => "playing episodes",
         }
     }
 

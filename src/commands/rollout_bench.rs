@@ -5,6 +5,7 @@
 use std::time::Instant;
 
 use gasp::generators::droneworld::DroneDomain;
+use gasp::phase::{in_phase, Phase};
 use gasp::sources::Generated;
 use gasp::Error;
 use gasp_runtime::budget::Budget;
@@ -50,39 +51,44 @@ pub fn run(args: BenchRolloutArgs, budget: Budget) -> Result<CommandOutcome, Err
         .build()
         .map_err(|e| Error::Usage(format!("--threads: {e}")))?;
     let setup = Instant::now();
-    let played = pool.install(|| {
-        (0..args.episodes as u64)
-            .into_par_iter()
-            .map(|e| -> Result<_, Error> {
-                let seed = args.seed.wrapping_add(e);
-                let problem = source.problem(args.width, seed)?;
-                let task = Task::ground_within(&domain, &problem, &budget)?;
-                let graph = ProblemGraph::new(&layout, &domain, &problem)?;
-                Ok((problem, task, graph, seed))
-            })
-            .collect::<Result<Vec<_>, _>>()
+    let played = in_phase(Phase::Generating, || {
+        pool.install(|| {
+            (0..args.episodes as u64)
+                .into_par_iter()
+                .map(|e| -> Result<_, Error> {
+                    let seed = args.seed.wrapping_add(e);
+                    let problem = source.problem(args.width, seed)?;
+                    let task = Task::ground_within(&domain, &problem, &budget)?;
+                    let graph = ProblemGraph::new(&layout, &domain, &problem)?;
+                    Ok((problem, task, graph, seed))
+                })
+                .collect::<Result<Vec<_>, _>>()
+        })
     })?;
     let setup_s = setup.elapsed().as_secs_f64();
     let start = Instant::now();
-    let results = pool.install(|| {
-        played
-            .par_iter()
-            .map(|(problem, task, graph, seed)| -> Result<_, Error> {
-                let env = Environment::new(task, problem, Some(&spatial), EnvConfig::default())?;
-                let inputs = Inputs {
-                    task,
-                    layout: &layout,
-                    actions: &actions,
-                    graph,
-                };
-                Ok(rollout(
-                    &policy,
-                    &inputs,
-                    &env,
-                    Choice::Sample { seed: *seed },
-                )?)
-            })
-            .collect::<Result<Vec<_>, _>>()
+    let results = in_phase(Phase::Playing, || {
+        pool.install(|| {
+            played
+                .par_iter()
+                .map(|(problem, task, graph, seed)| -> Result<_, Error> {
+                    let env =
+                        Environment::new(task, problem, Some(&spatial), EnvConfig::default())?;
+                    let inputs = Inputs {
+                        task,
+                        layout: &layout,
+                        actions: &actions,
+                        graph,
+                    };
+                    Ok(rollout(
+                        &policy,
+                        &inputs,
+                        &env,
+                        Choice::Sample { seed: *seed },
+                    )?)
+                })
+                .collect::<Result<Vec<_>, _>>()
+        })
     })?;
     let wall_s = start.elapsed().as_secs_f64();
     let steps: usize = results.iter().map(|t| t.steps.len()).sum();
