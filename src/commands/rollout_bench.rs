@@ -85,6 +85,7 @@ pub fn run(args: BenchRolloutArgs, budget: Budget) -> Result<CommandOutcome, Err
                         &inputs,
                         &env,
                         Choice::Sample { seed: *seed },
+                        &budget,
                     )?)
                 })
                 .collect::<Result<Vec<_>, _>>()

@@ -6,6 +6,7 @@
 //! draws from the stream `(seed, t)`, so episodes run on any thread give the same
 //! trajectory.
 
+use crate::budget::{Budget, Exhausted};
 use crate::graph::{ActionBatch, ActionLayout, ActionRef, Batch, FeatureLayout, ProblemGraph};
 use crate::model::Policy;
 use crate::nn::{NnError, SplitMix64, Tape};
@@ -54,6 +55,8 @@ pub enum RolloutError {
     Nn(#[from] NnError),
     #[error(transparent)]
     Env(#[from] EnvError),
+    #[error("episode stopped after {steps} steps: {exhausted}")]
+    Budget { steps: usize, exhausted: Exhausted },
 }
 
 /// What a policy reads of a task: its layouts and the problem's static graph.
@@ -87,17 +90,22 @@ pub fn evaluate(
     Ok((log_probs, value))
 }
 
-/// Plays one episode of `env` with `policy`.
+/// Plays one episode of `env` with `policy`, checking `budget` before every step.
 pub fn rollout(
     policy: &Policy,
     inputs: &Inputs<'_>,
     env: &Environment<'_>,
     choice: Choice,
+    budget: &Budget,
 ) -> Result<Trajectory, RolloutError> {
     let mut episode = env.reset();
     let mut steps = Vec::new();
     let mut actions = Vec::new();
     while episode.ending.is_none() {
+        budget.check().map_err(|exhausted| RolloutError::Budget {
+            steps: steps.len(),
+            exhausted,
+        })?;
         actions.clear();
         env.applicable(&episode, &mut actions);
         let (log_probs, value) = evaluate(policy, inputs, &episode.state, &actions)?;

@@ -45,6 +45,8 @@ pub enum TrainError {
     Nn(#[from] NnError),
     #[error("{0}")]
     Config(String),
+    #[error("training stopped: {0}")]
+    Budget(crate::budget::Exhausted),
 }
 
 impl From<RolloutError> for TrainError {
@@ -52,6 +54,7 @@ impl From<RolloutError> for TrainError {
         match e {
             RolloutError::Nn(e) => TrainError::Nn(e),
             RolloutError::Env(e) => TrainError::Env(e),
+            RolloutError::Budget { exhausted, .. } => TrainError::Budget(exhausted),
         }
     }
 }
@@ -87,7 +90,7 @@ pub struct Setting<'a, S> {
     pub spatial: Option<&'a SpatialConfig>,
     pub layout: &'a FeatureLayout,
     pub actions: &'a ActionLayout,
-    /// Limits for grounding each episode's problem.
+    /// Limits for grounding each episode's problem and playing it.
     pub budget: Budget,
 }
 
@@ -177,7 +180,13 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
             self.setting.spatial,
             self.config.env(),
         )?;
-        Ok(rollout(&self.policy, &inputs, &env, choice)?)
+        Ok(rollout(
+            &self.policy,
+            &inputs,
+            &env,
+            choice,
+            &self.setting.budget,
+        )?)
     }
 
     fn inputs<'p>(&'p self, played: &'p Played) -> Inputs<'p> {

@@ -1,6 +1,7 @@
 use gasp_compiler::{load_domain, load_problem, Domain, Problem, Source};
 
 use super::*;
+use crate::budget::Budget;
 use crate::graph::fixtures::{scan_grid, SCAN, SCAN_SIDECAR};
 use crate::graph::{GraphConfig, SpatialConfig};
 use crate::model::ModelConfig;
@@ -49,7 +50,7 @@ fn play(f: &Fixture, choice: Choice) -> Trajectory {
     };
     let env =
         Environment::new(&f.task, &f.problem, Some(&f.spatial), EnvConfig::default()).unwrap();
-    rollout(&f.policy, &inputs, &env, choice).unwrap()
+    rollout(&f.policy, &inputs, &env, choice, &Budget::UNLIMITED).unwrap()
 }
 
 /// Every step's action was applicable in its state, each state follows from the one before,
@@ -138,4 +139,20 @@ fn drawing_follows_the_cumulative_probabilities() {
         1,
         "the first of equals"
     );
+}
+
+#[test]
+fn a_spent_budget_stops_the_episode() {
+    let f = fixture(3);
+    let inputs = Inputs {
+        task: &f.task,
+        layout: &f.layout,
+        actions: &f.actions,
+        graph: &f.graph,
+    };
+    let env =
+        Environment::new(&f.task, &f.problem, Some(&f.spatial), EnvConfig::default()).unwrap();
+    let spent = Budget::starting_now(Some(std::time::Duration::ZERO), None);
+    let e = rollout(&f.policy, &inputs, &env, Choice::Greedy, &spent).unwrap_err();
+    assert!(matches!(e, RolloutError::Budget { steps: 0, .. }), "{e}");
 }

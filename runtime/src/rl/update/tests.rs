@@ -1,6 +1,7 @@
 use gasp_compiler::{load_domain, load_problem, Source};
 
 use super::*;
+use crate::budget::Budget;
 use crate::graph::fixtures::{scan_grid, SCAN, SCAN_SIDECAR};
 use crate::graph::{ActionLayout, FeatureLayout, GraphConfig, ProblemGraph, SpatialConfig};
 use crate::model::ModelConfig;
@@ -43,9 +44,15 @@ fn updates_from_the_episodes_make_the_goal_more_likely() {
     let success = |policy: &Policy, seeds: std::ops::Range<u64>| -> usize {
         seeds
             .filter(|&seed| {
-                rollout(policy, &inputs, &env, Choice::Sample { seed })
-                    .unwrap()
-                    .ending
+                rollout(
+                    policy,
+                    &inputs,
+                    &env,
+                    Choice::Sample { seed },
+                    &Budget::UNLIMITED,
+                )
+                .unwrap()
+                .ending
                     == Ending::Goal
             })
             .count()
@@ -63,6 +70,7 @@ fn updates_from_the_episodes_make_the_goal_more_likely() {
                     Choice::Sample {
                         seed: iteration * 100 + e,
                     },
+                    &Budget::UNLIMITED,
                 )
                 .unwrap()
             })
