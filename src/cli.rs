@@ -177,6 +177,9 @@ pub enum SearchKind {
     GbfsHadd,
     /// Greedy best-first search with h_FF and preferred operators.
     GbfsFf,
+    /// Follow a trained policy's most probable action (`--model`; `plan` only), at most
+    /// `--max-expansions` steps (default: 8 per unit of the grid's side).
+    Policy,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -226,6 +229,10 @@ pub struct PlanArgs {
     /// Write the search statistics as JSON.
     #[arg(long, value_name = "FILE")]
     pub stats_json: Option<PathBuf>,
+    /// The policy checkpoint of `--search policy` (path without extension, or ending in
+    /// .safetensors or .json).
+    #[arg(long, value_name = "CKPT")]
+    pub model: Option<PathBuf>,
     /// Print timings and sizes of each phase on standard error.
     #[arg(short, long)]
     pub verbose: bool,

@@ -424,3 +424,120 @@ fn bench_rollout_episodes_do_not_depend_on_the_threads() {
         "{run:?}"
     );
 }
+
+/// `plan --search policy` follows a checkpoint's most probable action: its plan, when it
+/// reaches the goal within the step limit, validates; otherwise it exits 1 with no plan. An
+/// untrained policy is near uniform, so which of the two happens is not asserted.
+#[test]
+fn plan_with_a_policy_writes_a_valid_plan_or_none() {
+    let dir = TempDir::new().unwrap();
+    let domain = simple();
+    let model = dir.path().join("m");
+    let run = gasp(&[
+        "model",
+        "init",
+        p(&domain),
+        "-o",
+        p(&model),
+        "--hidden",
+        "16",
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    for seed in ["1", "2", "3"] {
+        let problem = dir.path().join(format!("p{seed}.pddl"));
+        let run = gasp(&[
+            "generate",
+            "--domain",
+            "droneworld_simple",
+            "--width",
+            "3",
+            "--seed",
+            seed,
+            "-o",
+            p(&problem),
+        ]);
+        assert_eq!(run.code, 0, "{run:?}");
+        let plan = dir.path().join(format!("p{seed}.plan"));
+        let run = gasp(&[
+            "plan",
+            p(&domain),
+            p(&problem),
+            "--search",
+            "policy",
+            "--model",
+            p(&model),
+            "-o",
+            p(&plan),
+            "--max-expansions",
+            "30",
+        ]);
+        match run.code {
+            0 => {
+                assert!(run.stderr.starts_with("policy: solved"), "{run:?}");
+                let valid = gasp(&["validate", p(&domain), p(&problem), p(&plan)]);
+                assert_eq!(valid.code, 0, "{valid:?}");
+            }
+            1 => {
+                assert!(
+                    run.stderr
+                        .starts_with("policy: no plan found: expansion limit reached; 30 expanded"),
+                    "{run:?}"
+                );
+                assert!(!plan.exists());
+            }
+            _ => panic!("{run:?}"),
+        }
+    }
+    let problem = dir.path().join("p1.pddl");
+    let scan_model = dir.path().join("scan");
+    let scan = Path::new(env!("CARGO_MANIFEST_DIR")).join("domains/droneworld_scan.pddl");
+    assert_eq!(
+        gasp(&[
+            "model",
+            "init",
+            p(&scan),
+            "-o",
+            p(&scan_model),
+            "--hidden",
+            "8"
+        ])
+        .code,
+        0
+    );
+    for (args, expected) in [
+        (
+            vec!["plan", p(&domain), p(&problem), "--search", "policy"],
+            "error: --search policy needs --model CKPT (a checkpoint of gasp model init)",
+        ),
+        (
+            vec!["plan", p(&domain), p(&problem), "--model", p(&model)],
+            "error: --model applies to --search policy only",
+        ),
+        (
+            vec![
+                "bench",
+                "search",
+                p(&domain),
+                p(&problem),
+                "--search",
+                "policy",
+            ],
+            "error: --search policy runs in gasp plan (with --model)",
+        ),
+    ] {
+        let run = refused(&args, expected);
+        assert_eq!(run.stderr.lines().next(), Some(expected), "{run:?}");
+    }
+    refused(
+        &[
+            "plan",
+            p(&domain),
+            p(&problem),
+            "--search",
+            "policy",
+            "--model",
+            p(&scan_model),
+        ],
+        "the checkpoint was trained on domain `droneworld_scan`, not `droneworld_simple_dir`",
+    );
+}

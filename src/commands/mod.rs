@@ -8,6 +8,7 @@ mod inspect;
 mod learn_bench;
 mod model;
 mod plan;
+mod policy;
 mod rollout_bench;
 mod validate;
 
@@ -84,6 +85,11 @@ pub fn search_config(
         SearchKind::AstarHmax => Algorithm::AstarHmax,
         SearchKind::GbfsHadd => Algorithm::GbfsHadd,
         SearchKind::GbfsFf => Algorithm::GbfsFf,
+        SearchKind::Policy => {
+            return Err(Error::Usage(
+                "--search policy runs in gasp plan (with --model)".into(),
+            ))
+        }
     };
     if exhaust && algorithm != Algorithm::Bfs {
         return Err(Error::Usage(

@@ -110,7 +110,7 @@ impl CheckpointOutput {
     }
 }
 
-fn read(path: &Path) -> Result<(Vec<u8>, String), Error> {
+pub fn read(path: &Path) -> Result<(Vec<u8>, String), Error> {
     let (wpath, jpath) = checkpoint_paths(path);
     let io = |path: &Path| {
         let path = path.to_path_buf();
@@ -123,7 +123,7 @@ fn read(path: &Path) -> Result<(Vec<u8>, String), Error> {
 
 /// The policy of the checkpoint at `path`, read as `weights` and `json`, checked against the
 /// domain file `domain`.
-fn policy(
+pub fn policy(
     path: &Path,
     weights: &[u8],
     json: &str,

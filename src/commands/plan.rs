@@ -10,14 +10,38 @@ use serde_json::json;
 use gasp::engine;
 
 use super::CommandOutcome;
-use crate::cli::PlanArgs;
+use crate::cli::{PlanArgs, SearchKind};
 use gasp::files::{self, OutputFile};
 use gasp::phase::{in_phase, Phase};
 use gasp::Error;
 
+/// What finds the plan.
+enum Planner {
+    Search(gasp::engine::SearchConfig),
+    /// A policy checkpoint, followed greedily.
+    Policy(std::path::PathBuf),
+}
+
 pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     let start = Instant::now();
-    let config = super::search_config(&args.search, budget, false)?;
+    let planner = match (args.search.search, &args.model) {
+        (SearchKind::Policy, Some(model)) => Planner::Policy(model.clone()),
+        (SearchKind::Policy, None) => {
+            return Err(Error::Usage(
+                "--search policy needs --model CKPT (a checkpoint of gasp model init)".into(),
+            ))
+        }
+        (_, Some(_)) => {
+            return Err(Error::Usage(
+                "--model applies to --search policy only".into(),
+            ))
+        }
+        (_, None) => Planner::Search(super::search_config(&args.search, budget, false)?),
+    };
+    let search_name = match &planner {
+        Planner::Search(config) => config.algorithm.name(),
+        Planner::Policy(_) => "policy",
+    };
     let output = args
         .output
         .as_deref()
@@ -48,13 +72,16 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     let domain = files::load_domain(&args.domain, &budget)?;
     let problem = files::load_problem(&domain, &args.problem, &budget)?;
     let parse_s = start.elapsed().as_secs_f64();
-    let report = engine::solve(&domain, &problem, &config)?;
+    let report = match &planner {
+        Planner::Search(config) => engine::solve(&domain, &problem, config)?,
+        Planner::Policy(model) => super::policy::solve(&args, model, &domain, &problem, budget)?,
+    };
     let solved = report.status == Status::Solved;
     let s = &report.stats;
     let stats = json!({
         "solved": solved,
         "status": report.status,
-        "search": config.algorithm.name(),
+        "search": search_name,
         "engine": report.engine,
         "engine_fallback": report.fallback,
         "domain": domain.name,
@@ -125,11 +152,7 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     };
     eprintln!(
         "{}: {status}; {} expanded, {} generated, {} evaluated in {:.3} s",
-        config.algorithm.name(),
-        s.expanded,
-        s.generated,
-        s.evaluated,
-        s.wall_s
+        search_name, s.expanded, s.generated, s.evaluated, s.wall_s
     );
     Ok(if solved {
         CommandOutcome::Success
