@@ -16,7 +16,7 @@ use rayon::prelude::*;
 use crate::budget::Budget;
 use crate::graph::{ActionLayout, FeatureLayout, GraphError, ProblemGraph, SpatialConfig};
 use crate::model::Policy;
-use crate::nn::{Adam, AdamConfig, NnError, SplitMix64};
+use crate::nn::{Adam, AdamConfig, NnError, ParamStore, SplitMix64};
 use crate::task::{GroundError, Task};
 
 use super::config::TrainConfig;
@@ -94,6 +94,16 @@ pub struct Setting<'a, S> {
     pub budget: Budget,
 }
 
+/// Everything a run's next iterations depend on besides its configuration and setting: what a
+/// checkpoint must hold for a resumed run to continue exactly as the uninterrupted one.
+#[derive(Clone)]
+pub struct TrainerState {
+    pub params: ParamStore,
+    pub adam: Adam,
+    pub schedule: Schedule,
+    pub iteration: u64,
+}
+
 /// The state of a training run.
 pub struct Trainer<'a, S: ProblemSource> {
     pub config: TrainConfig,
@@ -128,6 +138,38 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
             iteration: 0,
             setting,
         })
+    }
+
+    /// The run's state now.
+    pub fn state(&self) -> TrainerState {
+        TrainerState {
+            params: self.policy.params.clone(),
+            adam: self.adam.clone(),
+            schedule: self.schedule,
+            iteration: self.iteration,
+        }
+    }
+
+    /// A run continued from `state` (taken from a run of the same configuration).
+    pub fn resume(
+        config: TrainConfig,
+        setting: Setting<'a, S>,
+        state: TrainerState,
+    ) -> Result<Trainer<'a, S>, TrainError> {
+        let mut trainer = Trainer::new(config, setting)?;
+        let shapes = |p: &ParamStore| -> Vec<(usize, usize)> {
+            p.ids().map(|id| p.value(id).shape()).collect()
+        };
+        if shapes(&state.params) != shapes(&trainer.policy.params) {
+            return Err(TrainError::Config(
+                "the saved parameters do not fit the configuration's model".into(),
+            ));
+        }
+        trainer.policy.params = state.params;
+        trainer.adam = state.adam;
+        trainer.schedule = state.schedule;
+        trainer.iteration = state.iteration;
+        Ok(trainer)
     }
 
     /// The seed of episode `episode` of iteration `iteration`.

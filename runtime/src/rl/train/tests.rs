@@ -105,3 +105,47 @@ fn iterations_do_not_depend_on_the_thread_count() {
     assert_eq!(strip(&one), strip(&two));
     assert_eq!(eval_one, eval_two);
 }
+
+/// Two iterations, a snapshot, and two more from the snapshot in a new trainer end exactly
+/// where four uninterrupted iterations end: the state is the whole of the run.
+#[test]
+fn a_run_resumed_from_its_state_continues_exactly() {
+    let domain = load_domain(&Source::new("d.pddl", SCAN)).unwrap();
+    let spatial = SpatialConfig::parse(&Source::new("d.toml", SCAN_SIDECAR), &domain).unwrap();
+    let layout = FeatureLayout::new(&domain, None, Some(spatial.clone()), GraphConfig::default());
+    let actions = ActionLayout::new(&domain);
+    let source = Grids(domain.clone());
+    let setting = || Setting {
+        source: &source,
+        domain: &domain,
+        spatial: Some(&spatial),
+        layout: &layout,
+        actions: &actions,
+        budget: Budget::UNLIMITED,
+    };
+    let strip = |r: IterationReport| IterationReport { wall_s: 0.0, ..r };
+    let mut whole = Trainer::new(config(8), setting()).unwrap();
+    let all: Vec<_> = (0..4).map(|_| strip(whole.iteration().unwrap())).collect();
+    let mut first = Trainer::new(config(8), setting()).unwrap();
+    let mut parts: Vec<_> = (0..2).map(|_| strip(first.iteration().unwrap())).collect();
+    let state = first.state();
+    drop(first);
+    let mut second = Trainer::resume(config(8), setting(), state).unwrap();
+    parts.extend((0..2).map(|_| strip(second.iteration().unwrap())));
+    assert_eq!(parts, all);
+    let end = (whole.state(), second.state());
+    assert!(end
+        .0
+        .params
+        .ids()
+        .all(|id| end.0.params.value(id) == end.1.params.value(id)));
+    assert_eq!(end.0.schedule, end.1.schedule);
+    assert_eq!(end.0.iteration, 4);
+
+    let mut small = config(8);
+    small.model.hidden = 8;
+    assert!(matches!(
+        Trainer::resume(small, setting(), whole.state()),
+        Err(TrainError::Config(_))
+    ));
+}
