@@ -73,8 +73,10 @@ pub fn load_sidecar(
 /// end the process during a write.
 static TEMPORARIES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
-/// Regular files a command would replace with its result: removed when it ends without one
-/// (an error, a limit), so that an old result is never read as the new one.
+/// Regular files a command would replace with its answer (a plan, its statistics): removed
+/// when it ends without one (an error, a limit), so that an old answer is never read as the
+/// new one. Outputs that are artifacts (a generated problem, a checkpoint) are not registered:
+/// a refused command leaves them as they were.
 static STALE: Mutex<Vec<(PathBuf, PathBuf)>> = Mutex::new(Vec::new());
 
 pub fn remove_temporaries() {

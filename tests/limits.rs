@@ -732,3 +732,37 @@ fn code_generation_takes_large_schemas_and_refuses_huge_ones() {
         "{run:?}"
     );
 }
+
+/// Artifacts are not answers: a refused `generate` or `model init` leaves the files it would
+/// have replaced as they were.
+#[test]
+fn a_refused_generate_or_model_init_keeps_the_old_files() {
+    let dir = TempDir::new().unwrap();
+    let problem = dir.path().join("p.pddl");
+    std::fs::write(&problem, "keep").unwrap();
+    let run = gasp(&[
+        "generate",
+        "--domain",
+        "blocksworld",
+        "--blocks",
+        "1",
+        "--seed",
+        "1",
+        "-o",
+        p(&problem),
+    ]);
+    assert_eq!(run.code, 2, "{run:?}");
+    assert_eq!(std::fs::read_to_string(&problem).unwrap(), "keep");
+    let model = dir.path().join("m");
+    let d = domain("droneworld_simple.pddl");
+    let init = |hidden: &str| gasp(&["model", "init", p(&d), "-o", p(&model), "--hidden", hidden]);
+    assert_eq!(init("8").code, 0);
+    let weights = std::fs::read(dir.path().join("m.safetensors")).unwrap();
+    let run = init("65536");
+    assert_eq!(run.code, 2, "{run:?}");
+    assert_eq!(
+        std::fs::read(dir.path().join("m.safetensors")).unwrap(),
+        weights
+    );
+    assert!(dir.path().join("m.json").exists());
+}

@@ -16,9 +16,6 @@ pub fn run(args: GenerateArgs) -> Result<CommandOutcome, Error> {
         .as_deref()
         .map(OutputFile::prepare)
         .transpose()?;
-    if let Some(out) = &output {
-        out.replaced_on_success();
-    }
     let pddl = match args.domain {
         GenerateDomain::Blocksworld => blocks(&args)?,
         GenerateDomain::DroneworldSimple => drones(&args, DroneDomain::Simple)?,

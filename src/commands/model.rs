@@ -90,8 +90,6 @@ impl CheckpointOutput {
             &[("-o", &output.weights), ("-o", &output.description)],
             inputs,
         )?;
-        output.weights.replaced_on_success();
-        output.description.replaced_on_success();
         Ok(output)
     }
 
