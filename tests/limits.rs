@@ -361,45 +361,44 @@ fn memory_limits_are_sizes() {
     }
 }
 
+/// Grounding a cross product stops at the time or the memory limit, for `plan` and
+/// `inspect`, with the schema and the size it would reach; within the time limit plus a
+/// second, and within the memory limit.
 #[test]
-fn grounding_a_cross_product_stops_at_the_time_limit_with_the_estimate() {
+fn grounding_a_cross_product_stops_at_the_limits_with_the_estimate() {
     let dir = TempDir::new().unwrap();
-    let (d, pr) = cross_product(&dir, 8, 50);
-    for command in ["plan", "inspect"] {
-        let run = gasp(&[command, p(&d), p(&pr), "--time-limit", "1"]);
-        assert_eq!(run.code, 2, "{command}: {run:?}");
-        assert!(
-            run.stderr
-                .starts_with("error: grounding stopped: time limit reached after "),
-            "{command}: {run:?}"
-        );
-        assert!(
-            run.stderr.contains(
-                "action `spread` has 8 parameter(s) over up to 50 object(s) each, up to 3.9e13 bindings"
-            ),
-            "{command}: {run:?}"
-        );
-        assert!(run.elapsed < Duration::from_secs(2), "{command}: {run:?}");
-    }
-}
-
-#[test]
-fn grounding_a_cross_product_stops_at_the_memory_limit() {
-    let dir = TempDir::new().unwrap();
-    let (d, pr) = cross_product(&dir, 5, 30);
-    for command in ["plan", "inspect"] {
-        let run = gasp(&[command, p(&d), p(&pr), "--max-memory", "200M"]);
-        assert_eq!(run.code, 2, "{command}: {run:?}");
-        assert!(
-            run.stderr
-                .starts_with("error: grounding stopped: memory limit of 200 MiB reached ("),
-            "{command}: {run:?}"
-        );
-        assert!(
-            run.stderr.contains("up to 2.4e7 bindings"),
-            "{command}: {run:?}"
-        );
-        assert!(run.peak_rss <= 200 << 20, "{command}: {run:?}");
+    let time = cross_product(&dir, 8, 50);
+    let memory_dir = TempDir::new().unwrap();
+    let memory = cross_product(&memory_dir, 5, 30);
+    let cases = [
+        (
+            &time,
+            ["--time-limit", "1"],
+            "error: grounding stopped: time limit reached after ",
+            "action `spread` has 8 parameter(s) over up to 50 object(s) each, up to 3.9e13 bindings",
+        ),
+        (
+            &memory,
+            ["--max-memory", "200M"],
+            "error: grounding stopped: memory limit of 200 MiB reached (",
+            "action `spread` has 5 parameter(s) over up to 30 object(s) each, up to 2.4e7 bindings",
+        ),
+    ];
+    for ((d, pr), limit, starts, says) in cases {
+        for command in ["plan", "inspect"] {
+            let run = gasp(&[&[command, p(d), p(pr)][..], &limit[..]].concat());
+            assert_eq!(run.code, 2, "{command} {limit:?}: {run:?}");
+            assert!(
+                run.stderr.starts_with(starts),
+                "{command} {limit:?}: {run:?}"
+            );
+            assert!(run.stderr.contains(says), "{command} {limit:?}: {run:?}");
+            assert!(run.elapsed < Duration::from_secs(2), "{run:?}");
+            assert!(
+                run.peak_rss <= 200 << 20 || limit[0] == "--time-limit",
+                "{run:?}"
+            );
+        }
     }
 }
 

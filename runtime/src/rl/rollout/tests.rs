@@ -41,27 +41,37 @@ fn fixture(width: usize) -> Fixture {
     }
 }
 
+impl Fixture {
+    fn inputs(&self) -> Inputs<'_> {
+        Inputs {
+            task: &self.task,
+            layout: &self.layout,
+            actions: &self.actions,
+            graph: &self.graph,
+        }
+    }
+
+    fn env(&self) -> Environment<'_> {
+        Environment::new(
+            &self.task,
+            &self.problem,
+            Some(&self.spatial),
+            EnvConfig::default(),
+        )
+        .unwrap()
+    }
+}
+
 fn play(f: &Fixture, choice: Choice) -> Trajectory {
-    let inputs = Inputs {
-        task: &f.task,
-        layout: &f.layout,
-        actions: &f.actions,
-        graph: &f.graph,
-    };
-    let env =
-        Environment::new(&f.task, &f.problem, Some(&f.spatial), EnvConfig::default()).unwrap();
+    let inputs = f.inputs();
+    let env = f.env();
     rollout(&f.policy, &inputs, &env, choice, &Budget::UNLIMITED).unwrap()
 }
 
 /// Every step's action was applicable in its state, each state follows from the one before,
 /// the recorded log-probability is the taken action's, and the return sums the rewards.
 fn check(f: &Fixture, t: &Trajectory) {
-    let inputs = Inputs {
-        task: &f.task,
-        layout: &f.layout,
-        actions: &f.actions,
-        graph: &f.graph,
-    };
+    let inputs = f.inputs();
     let mut state = f.task.init.clone();
     let mut next = vec![0; state.len()];
     for step in &t.steps {
@@ -107,12 +117,7 @@ fn greedy_episodes_take_the_most_probable_action() {
     let t = play(&f, Choice::Greedy);
     check(&f, &t);
     assert_eq!(play(&f, Choice::Greedy), t);
-    let inputs = Inputs {
-        task: &f.task,
-        layout: &f.layout,
-        actions: &f.actions,
-        graph: &f.graph,
-    };
+    let inputs = f.inputs();
     for step in &t.steps {
         let (log_probs, _) = evaluate(&f.policy, &inputs, &step.state, &step.actions).unwrap();
         assert!(log_probs.iter().all(|&p| p <= log_probs[step.taken]));
@@ -144,14 +149,8 @@ fn drawing_follows_the_cumulative_probabilities() {
 #[test]
 fn a_spent_budget_stops_the_episode() {
     let f = fixture(3);
-    let inputs = Inputs {
-        task: &f.task,
-        layout: &f.layout,
-        actions: &f.actions,
-        graph: &f.graph,
-    };
-    let env =
-        Environment::new(&f.task, &f.problem, Some(&f.spatial), EnvConfig::default()).unwrap();
+    let inputs = f.inputs();
+    let env = f.env();
     let spent = Budget::starting_now(Some(std::time::Duration::ZERO), None);
     let e = rollout(&f.policy, &inputs, &env, Choice::Greedy, &spent).unwrap_err();
     assert!(matches!(e, RolloutError::Budget { steps: 0, .. }), "{e}");

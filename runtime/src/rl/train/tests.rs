@@ -35,26 +35,52 @@ fn config(seed: u64) -> TrainConfig {
     c
 }
 
+/// The scan domain, its layouts and the grids source, owned for the tests' settings.
+struct World {
+    domain: Domain,
+    spatial: SpatialConfig,
+    layout: FeatureLayout,
+    actions: ActionLayout,
+    source: Grids,
+}
+
+impl World {
+    fn new() -> World {
+        let domain = load_domain(&Source::new("d.pddl", SCAN)).unwrap();
+        let spatial = SpatialConfig::parse(&Source::new("d.toml", SCAN_SIDECAR), &domain).unwrap();
+        let layout =
+            FeatureLayout::new(&domain, None, Some(spatial.clone()), GraphConfig::default());
+        let actions = ActionLayout::new(&domain);
+        let source = Grids(domain.clone());
+        World {
+            domain,
+            spatial,
+            layout,
+            actions,
+            source,
+        }
+    }
+
+    fn setting(&self) -> Setting<'_, Grids> {
+        Setting {
+            source: &self.source,
+            domain: &self.domain,
+            spatial: Some(&self.spatial),
+            layout: &self.layout,
+            actions: &self.actions,
+            budget: Budget::UNLIMITED,
+        }
+    }
+}
+
 fn run(iterations: usize, threads: usize) -> (Vec<IterationReport>, (usize, f64, f64), Schedule) {
-    let domain = load_domain(&Source::new("d.pddl", SCAN)).unwrap();
-    let spatial = SpatialConfig::parse(&Source::new("d.toml", SCAN_SIDECAR), &domain).unwrap();
-    let layout = FeatureLayout::new(&domain, None, Some(spatial.clone()), GraphConfig::default());
-    let actions = ActionLayout::new(&domain);
-    let source = Grids(domain.clone());
+    let world = World::new();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .unwrap();
     pool.install(|| {
-        let setting = Setting {
-            source: &source,
-            domain: &domain,
-            spatial: Some(&spatial),
-            layout: &layout,
-            actions: &actions,
-            budget: Budget::UNLIMITED,
-        };
-        let mut trainer = Trainer::new(config(5), setting).unwrap();
+        let mut trainer = Trainer::new(config(5), world.setting()).unwrap();
         let reports = (0..iterations)
             .map(|_| trainer.iteration().unwrap())
             .collect();
@@ -110,19 +136,8 @@ fn iterations_do_not_depend_on_the_thread_count() {
 /// where four uninterrupted iterations end: the state is the whole of the run.
 #[test]
 fn a_run_resumed_from_its_state_continues_exactly() {
-    let domain = load_domain(&Source::new("d.pddl", SCAN)).unwrap();
-    let spatial = SpatialConfig::parse(&Source::new("d.toml", SCAN_SIDECAR), &domain).unwrap();
-    let layout = FeatureLayout::new(&domain, None, Some(spatial.clone()), GraphConfig::default());
-    let actions = ActionLayout::new(&domain);
-    let source = Grids(domain.clone());
-    let setting = || Setting {
-        source: &source,
-        domain: &domain,
-        spatial: Some(&spatial),
-        layout: &layout,
-        actions: &actions,
-        budget: Budget::UNLIMITED,
-    };
+    let world = World::new();
+    let setting = || world.setting();
     let strip = |r: IterationReport| IterationReport { wall_s: 0.0, ..r };
     let mut whole = Trainer::new(config(8), setting()).unwrap();
     let all: Vec<_> = (0..4).map(|_| strip(whole.iteration().unwrap())).collect();
