@@ -114,6 +114,9 @@ pub struct Episode {
     /// The sum of the rewards so far.
     pub total: f32,
     pub ending: Option<Ending>,
+    /// The actions applicable in `state`, in the task's order (not computed, so empty, once
+    /// the goal holds).
+    pub actions: Vec<ActionId>,
 }
 
 /// What one step did.
@@ -185,19 +188,15 @@ impl<'a> Environment<'a> {
     }
 
     pub fn reset(&self) -> Episode {
-        let state = self.task.init.clone();
-        let ending = self.ending(&state, 0);
-        Episode {
-            state,
+        let mut episode = Episode {
+            state: self.task.init.clone(),
             steps: 0,
             total: 0.0,
-            ending,
-        }
-    }
-
-    /// Appends the actions applicable in the episode's state.
-    pub fn applicable(&self, episode: &Episode, out: &mut Vec<ActionId>) {
-        self.task.applicable(&episode.state, out);
+            ending: None,
+            actions: Vec::new(),
+        };
+        episode.ending = self.ending(&mut episode);
+        episode
     }
 
     /// Applies `action` and returns its reward and, if the episode ended, why.
@@ -229,7 +228,7 @@ impl<'a> Environment<'a> {
         }
         episode.state = next;
         episode.steps += 1;
-        let ending = self.ending(&episode.state, episode.steps);
+        let ending = self.ending(episode);
         if ending == Some(Ending::Goal) {
             reward += r.goal;
         }
@@ -238,15 +237,17 @@ impl<'a> Environment<'a> {
         Ok(Transition { reward, ending })
     }
 
-    fn ending(&self, state: &[u64], steps: usize) -> Option<Ending> {
-        if self.task.is_goal(state) {
+    /// Why the episode ends in its state, if it does; fills in its applicable actions unless
+    /// the goal holds.
+    fn ending(&self, episode: &mut Episode) -> Option<Ending> {
+        episode.actions.clear();
+        if self.task.is_goal(&episode.state) {
             return Some(Ending::Goal);
         }
-        let mut applicable = Vec::new();
-        self.task.applicable(state, &mut applicable);
-        if applicable.is_empty() {
+        self.task.applicable(&episode.state, &mut episode.actions);
+        if episode.actions.is_empty() {
             Some(Ending::DeadEnd)
-        } else if steps >= self.limit {
+        } else if episode.steps >= self.limit {
             Some(Ending::StepLimit)
         } else {
             None

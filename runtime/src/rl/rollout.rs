@@ -100,15 +100,12 @@ pub fn rollout(
 ) -> Result<Trajectory, RolloutError> {
     let mut episode = env.reset();
     let mut steps = Vec::new();
-    let mut actions = Vec::new();
     while episode.ending.is_none() {
         budget.check().map_err(|exhausted| RolloutError::Budget {
             steps: steps.len(),
             exhausted,
         })?;
-        actions.clear();
-        env.applicable(&episode, &mut actions);
-        let (log_probs, value) = evaluate(policy, inputs, &episode.state, &actions)?;
+        let (log_probs, value) = evaluate(policy, inputs, &episode.state, &episode.actions)?;
         let taken = match choice {
             Choice::Greedy => most_probable(&log_probs),
             Choice::Sample { seed } => {
@@ -117,10 +114,11 @@ pub fn rollout(
             }
         };
         let state = episode.state.clone();
+        let actions = episode.actions.clone();
         let transition = env.step(&mut episode, actions[taken])?;
         steps.push(Step {
             state,
-            actions: actions.clone(),
+            actions,
             taken,
             log_prob: log_probs[taken],
             value,
@@ -129,11 +127,7 @@ pub fn rollout(
     }
     let ending = episode.ending.unwrap_or(Ending::StepLimit);
     let bootstrap = match ending {
-        Ending::StepLimit => {
-            actions.clear();
-            env.applicable(&episode, &mut actions);
-            Some(evaluate(policy, inputs, &episode.state, &actions)?.1)
-        }
+        Ending::StepLimit => Some(evaluate(policy, inputs, &episode.state, &episode.actions)?.1),
         Ending::Goal | Ending::DeadEnd => None,
     };
     Ok(Trajectory {
