@@ -65,13 +65,7 @@ pub fn solve(
             },
             trajectory.steps,
         ),
-        Err(RolloutError::Budget { exhausted, .. }) => (
-            match exhausted {
-                gasp_runtime::budget::Exhausted::Time => Status::TimeLimit,
-                gasp_runtime::budget::Exhausted::Memory { .. } => Status::MemoryLimit,
-            },
-            Vec::new(),
-        ),
+        Err(RolloutError::Budget { exhausted, .. }) => (Status::from(exhausted), Vec::new()),
         Err(e) => return Err(e.into()),
     };
     let plan = (status == Status::Solved).then(|| {

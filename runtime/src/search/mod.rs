@@ -104,6 +104,16 @@ pub enum Status {
     MemoryLimit,
 }
 
+impl From<Exhausted> for Status {
+    /// The status of a search whose budget ran out.
+    fn from(e: Exhausted) -> Status {
+        match e {
+            Exhausted::Time => Status::TimeLimit,
+            Exhausted::Memory { .. } => Status::MemoryLimit,
+        }
+    }
+}
+
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct Stats {
     pub expanded: u64,
@@ -174,11 +184,11 @@ impl Clock {
         self.stride.set(stride);
         self.next_check.set(expanded + stride);
         self.last_check.set(now);
-        match self.limits.budget.check_with_growth() {
-            Ok(()) => None,
-            Err(Exhausted::Time) => Some(Status::TimeLimit),
-            Err(Exhausted::Memory { .. }) => Some(Status::MemoryLimit),
-        }
+        self.limits
+            .budget
+            .check_with_growth()
+            .err()
+            .map(Status::from)
     }
 }
 
