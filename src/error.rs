@@ -42,6 +42,8 @@ pub enum Error {
     Env(#[from] gasp_runtime::rl::EnvError),
     #[error(transparent)]
     Rollout(#[from] gasp_runtime::rl::rollout::RolloutError),
+    #[error(transparent)]
+    Train(#[from] gasp_runtime::rl::train::TrainError),
     /// A limit of the command was reached outside the search.
     #[error("{0}")]
     Limit(String),

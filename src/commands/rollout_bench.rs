@@ -9,11 +9,11 @@ use gasp::phase::{in_phase, Phase};
 use gasp::sources::Generated;
 use gasp::Error;
 use gasp_runtime::budget::Budget;
-use gasp_runtime::graph::{ActionLayout, GraphConfig, ProblemGraph};
+use gasp_runtime::graph::{ActionLayout, GraphConfig};
 use gasp_runtime::model::{ModelConfig, Policy};
-use gasp_runtime::rl::rollout::{rollout, Choice, Inputs};
-use gasp_runtime::rl::{Ending, EnvConfig, Environment, ProblemSource};
-use gasp_runtime::Task;
+use gasp_runtime::rl::rollout::Choice;
+use gasp_runtime::rl::train::Setting;
+use gasp_runtime::rl::{Ending, EnvConfig};
 use rayon::prelude::*;
 use serde_json::json;
 
@@ -50,18 +50,20 @@ pub fn run(args: BenchRolloutArgs, budget: Budget) -> Result<CommandOutcome, Err
         .num_threads(threads)
         .build()
         .map_err(|e| Error::Usage(format!("--threads: {e}")))?;
+    let setting = Setting {
+        source: &source,
+        domain: &domain,
+        spatial: Some(&spatial),
+        layout: &layout,
+        actions: &actions,
+        budget,
+    };
     let setup = Instant::now();
     let played = in_phase(Phase::Generating, || {
         pool.install(|| {
             (0..args.episodes as u64)
                 .into_par_iter()
-                .map(|e| -> Result<_, Error> {
-                    let seed = args.seed.wrapping_add(e);
-                    let problem = source.problem(args.width, seed)?;
-                    let task = Task::ground_within(&domain, &problem, &budget)?;
-                    let graph = ProblemGraph::new(&layout, &domain, &problem)?;
-                    Ok((problem, task, graph, seed))
-                })
+                .map(|e| setting.play(args.width, args.seed.wrapping_add(e)))
                 .collect::<Result<Vec<_>, _>>()
         })
     })?;
@@ -71,22 +73,10 @@ pub fn run(args: BenchRolloutArgs, budget: Budget) -> Result<CommandOutcome, Err
         pool.install(|| {
             played
                 .par_iter()
-                .map(|(problem, task, graph, seed)| -> Result<_, Error> {
-                    let env =
-                        Environment::new(task, problem, Some(&spatial), EnvConfig::default())?;
-                    let inputs = Inputs {
-                        task,
-                        layout: &layout,
-                        actions: &actions,
-                        graph,
-                    };
-                    Ok(rollout(
-                        &policy,
-                        &inputs,
-                        &env,
-                        Choice::Sample { seed: *seed },
-                        &budget,
-                    )?)
+                .enumerate()
+                .map(|(e, p)| {
+                    let seed = args.seed.wrapping_add(e as u64);
+                    setting.episode(&policy, p, EnvConfig::default(), Choice::Sample { seed })
                 })
                 .collect::<Result<Vec<_>, _>>()
         })

@@ -21,7 +21,7 @@ use crate::task::{GroundError, Task};
 
 use super::config::TrainConfig;
 use super::curriculum::Schedule;
-use super::env::{Ending, EnvError, Environment};
+use super::env::{Ending, EnvConfig, EnvError, Environment};
 use super::ppo::PpoConfig;
 use super::rollout::{rollout, Choice, Inputs, RolloutError, Trajectory};
 use super::source::ProblemSource;
@@ -74,11 +74,11 @@ pub struct IterationReport {
     pub wall_s: f64,
 }
 
-/// A problem as an episode plays it.
-struct Played {
-    problem: Problem,
-    task: Task,
-    graph: ProblemGraph,
+/// A problem as an episode plays it: grounded, and its static graph built.
+pub struct Played {
+    pub problem: Problem,
+    pub task: Task,
+    pub graph: ProblemGraph,
 }
 
 /// What a run trains on: the domain, where its problems come from, and how the policy reads
@@ -102,6 +102,56 @@ pub struct TrainerState {
     pub adam: Adam,
     pub schedule: Schedule,
     pub iteration: u64,
+}
+
+impl<S: ProblemSource> Setting<'_, S> {
+    /// The problem of `size` drawn by `seed`, ready to be played.
+    pub fn play(&self, size: usize, seed: u64) -> Result<Played, TrainError> {
+        let problem = self
+            .source
+            .problem(size, seed)
+            .map_err(|e| TrainError::Source {
+                size,
+                seed,
+                source: Box::new(e),
+            })?;
+        let task = Task::ground_within(self.domain, &problem, &self.budget)?;
+        let graph = ProblemGraph::new(self.layout, self.domain, &problem)?;
+        Ok(Played {
+            problem,
+            task,
+            graph,
+        })
+    }
+
+    /// What `policy` reads of `played`.
+    pub fn inputs<'p>(&'p self, played: &'p Played) -> Inputs<'p> {
+        Inputs {
+            task: &played.task,
+            layout: self.layout,
+            actions: self.actions,
+            graph: &played.graph,
+        }
+    }
+
+    /// One episode of `played` by `policy`.
+    pub fn episode(
+        &self,
+        policy: &Policy,
+        played: &Played,
+        env: EnvConfig,
+        choice: Choice,
+    ) -> Result<Trajectory, TrainError> {
+        let environment = Environment::new(&played.task, &played.problem, self.spatial, env)?;
+        let inputs = self.inputs(played);
+        Ok(rollout(
+            policy,
+            &inputs,
+            &environment,
+            choice,
+            &self.budget,
+        )?)
+    }
 }
 
 /// The state of a training run.
@@ -195,51 +245,6 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
         }
     }
 
-    fn play(&self, size: usize, seed: u64) -> Result<Played, TrainError> {
-        let setting = &self.setting;
-        let problem = setting
-            .source
-            .problem(size, seed)
-            .map_err(|e| TrainError::Source {
-                size,
-                seed,
-                source: Box::new(e),
-            })?;
-        let task = Task::ground_within(setting.domain, &problem, &setting.budget)?;
-        let graph = ProblemGraph::new(setting.layout, setting.domain, &problem)?;
-        Ok(Played {
-            problem,
-            task,
-            graph,
-        })
-    }
-
-    fn episode(&self, played: &Played, choice: Choice) -> Result<Trajectory, TrainError> {
-        let inputs = self.inputs(played);
-        let env = Environment::new(
-            &played.task,
-            &played.problem,
-            self.setting.spatial,
-            self.config.env(),
-        )?;
-        Ok(rollout(
-            &self.policy,
-            &inputs,
-            &env,
-            choice,
-            &self.setting.budget,
-        )?)
-    }
-
-    fn inputs<'p>(&'p self, played: &'p Played) -> Inputs<'p> {
-        Inputs {
-            task: &played.task,
-            layout: self.setting.layout,
-            actions: self.setting.actions,
-            graph: &played.graph,
-        }
-    }
-
     /// Runs the next iteration.
     pub fn iteration(&mut self) -> Result<IterationReport, TrainError> {
         let start = Instant::now();
@@ -249,23 +254,17 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
             .collect();
         let played: Vec<Played> = draws
             .par_iter()
-            .map(|&(size, seed)| self.play(size, seed))
+            .map(|&(size, seed)| self.setting.play(size, seed))
             .collect::<Result<_, _>>()?;
         let trajectories: Vec<Trajectory> = played
             .par_iter()
             .zip(&draws)
-            .map(|(p, &(_, seed))| self.episode(p, Choice::Sample { seed }))
-            .collect::<Result<_, _>>()?;
-        let (layout, actions) = (self.setting.layout, self.setting.actions);
-        let inputs: Vec<Inputs<'_>> = played
-            .iter()
-            .map(|p| Inputs {
-                task: &p.task,
-                layout,
-                actions,
-                graph: &p.graph,
+            .map(|(p, &(_, seed))| {
+                self.setting
+                    .episode(&self.policy, p, self.config.env(), Choice::Sample { seed })
             })
-            .collect();
+            .collect::<Result<_, _>>()?;
+        let inputs: Vec<Inputs<'_>> = played.iter().map(|p| self.setting.inputs(p)).collect();
         let pairs: Vec<(&Inputs<'_>, &Trajectory)> = inputs.iter().zip(&trajectories).collect();
         let config = self.update_config();
         let report = update(&mut self.policy, &mut self.adam, &pairs, &config)?;
@@ -301,8 +300,9 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
         let results: Vec<Trajectory> = (0..problems as u64)
             .into_par_iter()
             .map(|k| {
-                let played = self.play(size, evaluation_seed.wrapping_add(k))?;
-                self.episode(&played, Choice::Greedy)
+                let played = self.setting.play(size, evaluation_seed.wrapping_add(k))?;
+                self.setting
+                    .episode(&self.policy, &played, self.config.env(), Choice::Greedy)
             })
             .collect::<Result<_, _>>()?;
         let solved: Vec<&Trajectory> = results
