@@ -235,6 +235,11 @@ mod tests {
         assert_eq!(folder.problem(3, 9).unwrap().objects.len(), 6);
         assert!(folder.problem(0, 0).is_err() && folder.problem(4, 0).is_err());
         assert_eq!(folder.max_size(), Some(3));
+        let empty = tempfile::TempDir::new().unwrap();
+        assert!(matches!(
+            Folder::read(empty.path(), &domain, &Budget::UNLIMITED),
+            Err(Error::Usage(m)) if m.ends_with("holds no problem files (*.pddl)")
+        ));
         std::fs::write(dir.path().join("d.pddl"), "(define (problem").unwrap();
         assert!(matches!(
             Folder::read(dir.path(), &domain, &Budget::UNLIMITED),
