@@ -1,5 +1,6 @@
-//! The drone domains built into the binary (the files of `domains/`, embedded), so the main
-//! job and the learning benchmarks run without any input file.
+//! The drone domains and blocksworld built into the binary (the files of `domains/`,
+//! embedded), so the main job, training and the learning benchmarks run without any input
+//! file.
 
 use gasp_compiler::{Domain, Source};
 use gasp_runtime::graph::SpatialConfig;
@@ -33,4 +34,13 @@ pub fn sidecar(domain: DroneDomain, parsed: &Domain) -> Result<SpatialConfig, Er
     let (path, _, toml) = texts(domain);
     let path = path.replace(".pddl", ".toml");
     Ok(SpatialConfig::parse(&Source::new(path, toml), parsed)?)
+}
+
+/// `domains/blocksworld.pddl`, the built-in domain without a grid.
+pub fn blocksworld() -> Result<Domain, Error> {
+    let source = Source::new(
+        "domains/blocksworld.pddl",
+        include_str!("../domains/blocksworld.pddl"),
+    );
+    Ok(gasp_compiler::load_domain(&source)?)
 }

@@ -123,6 +123,80 @@ pub enum Command {
     /// Policy checkpoints: create an untrained one, or describe one and check it fits a domain.
     #[command(subcommand)]
     Model(ModelCommand),
+    /// Train a policy by PPO with the size curriculum: a run directory with the resolved
+    /// config, per-iteration metrics, checkpoints and the final model. Resumable.
+    #[command(allow_negative_numbers = true)]
+    Train(TrainArgs),
+}
+
+/// A range of sizes or counts, `A..B` (inclusive).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Range(pub usize, pub usize);
+
+fn range(s: &str) -> Result<Range, String> {
+    let expected =
+        || format!("expected A..B with whole numbers A <= B (such as 5..15), found `{s}`");
+    let (a, b) = s.split_once("..").ok_or_else(expected)?;
+    let (a, b) = (
+        a.trim().parse::<usize>().map_err(|_| expected())?,
+        b.trim().parse::<usize>().map_err(|_| expected())?,
+    );
+    if a > b {
+        return Err(format!("the range {a}..{b} is inverted: expected A <= B"));
+    }
+    Ok(Range(a, b))
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PresetArg {
+    Paper,
+    Fast,
+}
+
+#[derive(Args, Debug)]
+#[command(group = clap::ArgGroup::new("run").required(true).args(["out", "resume"]))]
+pub struct TrainArgs {
+    /// The domain: droneworld_simple, droneworld_scan, blocksworld, or a PDDL domain file
+    /// (with --problems).
+    #[arg(long)]
+    pub domain: Option<String>,
+    /// A folder of problems of the domain, trained on smallest first (size k is the k-th).
+    #[arg(long, value_name = "DIR")]
+    pub problems: Option<PathBuf>,
+    /// The curriculum's base and largest size, A..B.
+    #[arg(long, value_parser = range, value_name = "A..B")]
+    pub curriculum: Option<Range>,
+    /// droneworld_scan: the number of targets of each problem, drawn from A..B.
+    #[arg(long, value_parser = range, value_name = "A..B")]
+    pub targets: Option<Range>,
+    /// The baseline: sizes drawn uniformly from the curriculum's range.
+    #[arg(long)]
+    pub random_sizes: bool,
+    /// Every hyperparameter as TOML, over its preset (the flags override it).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// The preset without --config (default: fast).
+    #[arg(long, value_enum)]
+    pub preset: Option<PresetArg>,
+    #[arg(long, value_parser = whole::<1, ANY>)]
+    pub iterations: Option<usize>,
+    /// Episodes an iteration.
+    #[arg(long, value_parser = whole::<1, ANY>)]
+    pub episodes: Option<usize>,
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Iterations between checkpoints.
+    #[arg(long, value_parser = whole::<1, ANY>)]
+    pub checkpoint_every: Option<usize>,
+    /// Worker threads (0: one per core). The run does not depend on it.
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// The run directory to create (or to continue, if it holds a run of the same config).
+    #[arg(long, value_name = "RUN_DIR")]
+    pub out: Option<PathBuf>,
+    /// Continue the run in RUN_DIR from its last checkpoint.
+    #[arg(long, value_name = "RUN_DIR")]
+    pub resume: Option<PathBuf>,
 }
 
 #[derive(Subcommand, Debug)]

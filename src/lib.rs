@@ -1,7 +1,8 @@
 //! The `gasp` library: what the command line, the trainer and the evaluation harness share.
 //! Choosing and running an engine on a problem under a validated configuration
 //! ([`engine`]), the drone domains built in ([`builtin`]) and their problem generators
-//! ([`generators`]) and the problem sources of training built on them ([`sources`]), reading
+//! ([`generators`]) and the problem sources of training built on them ([`sources`]), training
+//! runs in their directories ([`training`]), reading
 //! inputs and writing checked, atomic outputs ([`files`]), the
 //! phase a piece of work is in ([`phase`]), and one error enum for all of it ([`Error`]).
 //!
@@ -15,5 +16,6 @@ pub mod files;
 pub mod generators;
 pub mod phase;
 pub mod sources;
+pub mod training;
 
 pub use error::Error;

@@ -22,6 +22,8 @@ pub enum Phase {
     Generating,
     /// Playing episodes with a policy (training's rollouts).
     Playing,
+    /// Training a policy: iterations of episodes, updates and evaluations.
+    Training,
 }
 
 static PHASE: AtomicU8 = AtomicU8::new(Phase::Starting as u8);
@@ -40,7 +42,7 @@ pub fn in_phase<R>(phase: Phase, work: impl FnOnce() -> R) -> R {
 
 /// The phase being run now.
 pub fn current() -> Phase {
-    const ALL: [Phase; 10] = [
+    const ALL: [Phase; 11] = [
         Phase::Starting,
         Phase::Reading,
         Phase::Parsing,
@@ -51,6 +53,7 @@ pub fn current() -> Phase {
         Phase::Working,
         Phase::Generating,
         Phase::Playing,
+        Phase::Training,
     ];
     ALL[usize::from(PHASE.load(Ordering::SeqCst)).min(ALL.len() - 1)]
 }
@@ -69,6 +72,7 @@ impl Phase {
             Phase::Working => "working",
             Phase::Generating => "generating the problem",
             Phase::Playing => "playing episodes",
+            Phase::Training => "training",
         }
     }
 

@@ -10,6 +10,7 @@ mod model;
 mod plan;
 mod policy;
 mod rollout_bench;
+mod train;
 mod validate;
 
 use gasp::engine::{Algorithm, EngineChoice, SearchConfig};
@@ -71,6 +72,7 @@ pub fn run(cli: Cli) -> Result<CommandOutcome, Error> {
         Command::Bench(args) => bench::run(args, budget),
         Command::Compile(args) => compile::run(args, budget),
         Command::Model(cmd) => model::run(cmd, budget),
+        Command::Train(args) => train::run(args, budget),
     }
 }
 

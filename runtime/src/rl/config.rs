@@ -18,6 +18,7 @@ use super::curriculum::{CurriculumError, Schedule, SizeRange};
 use super::env::{EnvConfig, RewardConfig, StepLimit};
 use super::ppo::PpoConfig;
 use crate::model::ModelConfig;
+use crate::nn::AdamConfig;
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -143,6 +144,34 @@ impl Default for ModelSection {
     }
 }
 
+/// What a run trains on: the domain and where its problems come from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ProblemsSection {
+    /// The domain: a built-in one's name or a PDDL domain file.
+    pub domain: String,
+    /// A folder of problems ordered by size; empty for the domain's generator.
+    pub folder: String,
+    /// Fraction of a generated grid's cells that are obstacles.
+    pub obstacles: f64,
+    /// The number of targets of a droneworld_scan problem is drawn uniformly from
+    /// `min_targets..=max_targets`.
+    pub min_targets: usize,
+    pub max_targets: usize,
+}
+
+impl Default for ProblemsSection {
+    fn default() -> ProblemsSection {
+        ProblemsSection {
+            domain: "droneworld_simple".into(),
+            folder: String::new(),
+            obstacles: 0.1,
+            min_targets: 1,
+            max_targets: 1,
+        }
+    }
+}
+
 /// A whole training run's configuration.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -154,6 +183,7 @@ pub struct TrainConfig {
     pub episodes: usize,
     /// Iterations between checkpoints.
     pub checkpoint_every: usize,
+    pub problems: ProblemsSection,
     pub model: ModelSection,
     pub ppo: PpoSection,
     pub curriculum: CurriculumSection,
@@ -176,6 +206,7 @@ impl TrainConfig {
             iterations: 100,
             episodes: 100,
             checkpoint_every: 10,
+            problems: ProblemsSection::default(),
             model: ModelSection::default(),
             ppo: PpoSection::default(),
             curriculum: CurriculumSection::default(),
@@ -261,6 +292,21 @@ impl TrainConfig {
         if let Some((key, _)) = positive.iter().find(|(_, v)| *v == 0) {
             return Err(format!("{key} must be at least 1"));
         }
+        if self.problems.min_targets == 0 {
+            return Err("problems.min_targets must be at least 1".into());
+        }
+        if self.problems.min_targets > self.problems.max_targets {
+            return Err(format!(
+                "the target range {}..{} is inverted",
+                self.problems.min_targets, self.problems.max_targets
+            ));
+        }
+        if !(0.0..1.0).contains(&self.problems.obstacles) {
+            return Err(format!(
+                "problems.obstacles must be in [0, 1), got {}",
+                self.problems.obstacles
+            ));
+        }
         let unit = [
             ("ppo.gamma", self.ppo.gamma),
             ("ppo.gae_lambda", self.ppo.gae_lambda),
@@ -325,6 +371,14 @@ impl TrainConfig {
             mlp_layers: self.model.mlp_layers,
             seed: self.model.seed,
             ..ModelConfig::default()
+        }
+    }
+
+    /// The optimizer of the run.
+    pub fn adam(&self) -> AdamConfig {
+        AdamConfig {
+            lr: self.ppo.learning_rate,
+            ..AdamConfig::default()
         }
     }
 

@@ -1,7 +1,8 @@
 //! Reinforcement learning: episodes with the paper's rewards, the size curriculum, the
 //! training configuration and its presets, problem sources, episodes played by a policy, generalized advantage
 //! estimation, the PPO objective, its batched, deterministic gradient, the clipped update
-//! step, an iteration's update from its episodes, and the training iterations themselves.
+//! step, an iteration's update from its episodes, the training iterations themselves, and
+//! their checkpoints.
 
 pub mod config;
 pub mod curriculum;
@@ -9,15 +10,17 @@ pub mod env;
 pub mod gae;
 pub mod ppo;
 pub mod rollout;
+pub mod snapshot;
 pub mod source;
 pub mod train;
 pub mod update;
 
-pub use config::{Preset, TrainConfig};
+pub use config::{Preset, ProblemsSection, TrainConfig};
 pub use curriculum::{CurriculumError, Schedule, SizeRange};
 pub use env::{
     Ending, EnvConfig, EnvError, Environment, Episode, RewardConfig, StepLimit, Transition,
 };
+pub use snapshot::{Snapshot, SnapshotError};
 pub use source::ProblemSource;
 
 pub use ppo::{

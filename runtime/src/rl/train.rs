@@ -16,7 +16,7 @@ use rayon::prelude::*;
 use crate::budget::Budget;
 use crate::graph::{ActionLayout, FeatureLayout, GraphError, ProblemGraph, SpatialConfig};
 use crate::model::Policy;
-use crate::nn::{Adam, AdamConfig, NnError, ParamStore, SplitMix64};
+use crate::nn::{Adam, NnError, ParamStore, SplitMix64};
 use crate::task::{GroundError, Task};
 
 use super::config::TrainConfig;
@@ -58,6 +58,10 @@ impl From<RolloutError> for TrainError {
         }
     }
 }
+
+/// The first seed of the problems evaluations draw: training draws only seeds below it, so no
+/// evaluation problem is ever one trained on.
+pub const EVALUATION_SEEDS: u64 = 1 << 63;
 
 /// What one iteration did.
 #[derive(Clone, Debug, PartialEq)]
@@ -173,13 +177,7 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
             .schedule()
             .map_err(|e| TrainError::Config(e.to_string()))?;
         let policy = Policy::new(config.model(), setting.layout, setting.actions)?;
-        let adam = Adam::new(
-            AdamConfig {
-                lr: config.ppo.learning_rate,
-                ..AdamConfig::default()
-            },
-            &policy.params,
-        );
+        let adam = Adam::new(config.adam(), &policy.params);
         Ok(Trainer {
             config,
             policy,
@@ -222,10 +220,10 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
         Ok(trainer)
     }
 
-    /// The seed of episode `episode` of iteration `iteration`.
+    /// The seed of episode `episode` of iteration `iteration`: below [`EVALUATION_SEEDS`].
     pub fn episode_seed(&self, iteration: u64, episode: u64) -> u64 {
         let stream = iteration.wrapping_mul(0x1_0000_0000) ^ episode;
-        SplitMix64::with_stream(self.config.seed, stream).next_u64()
+        SplitMix64::with_stream(self.config.seed, stream).next_u64() & (EVALUATION_SEEDS - 1)
     }
 
     fn update_config(&self) -> UpdateConfig {

@@ -1,0 +1,560 @@
+//! Training runs on disk: what a run trains on ([`Subject`]), its directory ([`Run`]) and the
+//! loop that plays its iterations, evaluates, logs and checkpoints.
+//!
+//! A run directory holds `config.toml` (the whole resolved configuration), `metrics.jsonl`
+//! (one [`Metrics`] line an iteration), `checkpoint.safetensors` (weights, Adam's moments,
+//! curriculum state and iteration: [`gasp_runtime::rl::snapshot`]) and, once the last
+//! iteration is done, the policy as `model.safetensors` and `model.json`.
+//!
+//! Invariant: every file is replaced atomically, and the checkpoint is written after the
+//! metrics of the iterations it covers, so a run killed at any point leaves a checkpoint and at
+//! least its iterations' metrics. A resume keeps the metrics of the checkpoint's iterations,
+//! drops the rest and plays them again: a resumed run ends with the same metrics (wall-clock
+//! fields aside) and the same bytes of model as an uninterrupted one.
+//!
+//! Rationale: the checkpoint of iteration 0 is written when the run starts, so a run is
+//! resumable from its first moment, and a directory without a checkpoint is not a run.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use gasp_compiler::{Domain, Problem};
+use gasp_runtime::budget::Budget;
+use gasp_runtime::graph::{ActionLayout, FeatureLayout, GraphConfig, SpatialConfig};
+use gasp_runtime::model::Checkpoint;
+use gasp_runtime::rl::train::{Setting, Trainer, EVALUATION_SEEDS};
+use gasp_runtime::rl::{ProblemSource, Snapshot, TrainConfig};
+use serde::{Deserialize, Serialize};
+
+use crate::error::Error;
+use crate::files::OutputFile;
+use crate::generators::droneworld::DroneDomain;
+use crate::sources::{Folder, Generated};
+
+/// The domains `problems.domain` may name instead of a file.
+pub const BUILT_IN: [&str; 3] = ["droneworld_simple", "droneworld_scan", "blocksworld"];
+
+const CONFIG: &str = "config.toml";
+const METRICS: &str = "metrics.jsonl";
+const CHECKPOINT: &str = "checkpoint.safetensors";
+const MODEL: &str = "model.safetensors";
+const MODEL_JSON: &str = "model.json";
+
+/// Where a run's problems come from.
+pub enum Problems {
+    Generated(Generated),
+    Folder(Folder),
+}
+
+impl ProblemSource for Problems {
+    type Error = Error;
+
+    fn problem(&self, size: usize, seed: u64) -> Result<Problem, Error> {
+        match self {
+            Problems::Generated(g) => g.problem(size, seed),
+            Problems::Folder(f) => f.problem(size, seed),
+        }
+    }
+
+    fn max_size(&self) -> Option<usize> {
+        match self {
+            Problems::Generated(g) => g.max_size(),
+            Problems::Folder(f) => f.max_size(),
+        }
+    }
+}
+
+/// What a run trains on: the domain, its sidecar, the layouts the policy reads and the
+/// problem source, as the configuration's `[problems]` section names them.
+pub struct Subject {
+    pub domain: Domain,
+    pub spatial: Option<SpatialConfig>,
+    pub layout: FeatureLayout,
+    pub actions: ActionLayout,
+    pub problems: Problems,
+}
+
+impl Subject {
+    /// The subject of `config`: a built-in domain with its generator, or a domain file with
+    /// the folder of problems it names.
+    pub fn new(config: &TrainConfig, budget: &Budget) -> Result<Subject, Error> {
+        let p = &config.problems;
+        let drone = match p.domain.as_str() {
+            "droneworld_simple" => Some(DroneDomain::Simple),
+            "droneworld_scan" => Some(DroneDomain::Scan),
+            _ => None,
+        };
+        let targets = (p.min_targets, p.max_targets);
+        if drone != Some(DroneDomain::Scan) && targets != (1, 1) {
+            return Err(Error::Usage(format!(
+                "a number of targets is for droneworld_scan, not {}",
+                p.domain
+            )));
+        }
+        let (domain, spatial) = match drone {
+            Some(which) => {
+                let domain = crate::builtin::domain(which)?;
+                let spatial = crate::builtin::sidecar(which, &domain)?;
+                (domain, Some(spatial))
+            }
+            None if p.domain == "blocksworld" => (crate::builtin::blocksworld()?, None),
+            None if p.domain.ends_with(".pddl") => {
+                let path = Path::new(&p.domain);
+                let domain = crate::files::load_domain(path, budget)?;
+                let spatial = crate::files::load_sidecar(path, &domain, budget)?;
+                (domain, spatial)
+            }
+            None => {
+                return Err(Error::Usage(format!(
+                    "unknown domain `{}`: expected one of {} or a PDDL domain file",
+                    p.domain,
+                    BUILT_IN.join(", ")
+                )))
+            }
+        };
+        let problems = if !p.folder.is_empty() {
+            Problems::Folder(Folder::read(Path::new(&p.folder), &domain, budget)?)
+        } else {
+            match drone {
+                Some(which) => {
+                    let targets = match which {
+                        DroneDomain::Simple => (0, 0),
+                        DroneDomain::Scan => targets,
+                    };
+                    Problems::Generated(Generated::drones(
+                        domain.clone(),
+                        which,
+                        p.obstacles,
+                        targets,
+                    )?)
+                }
+                None if p.domain == "blocksworld" => {
+                    Problems::Generated(Generated::blocks(domain.clone()))
+                }
+                None => {
+                    return Err(Error::Usage(format!(
+                        "{} has no problem generator: give a folder of problems (--problems DIR)",
+                        p.domain
+                    )))
+                }
+            }
+        };
+        if let Some(max) = problems.max_size() {
+            let largest = config.curriculum.max.max(config.eval.larger_size);
+            if largest > max {
+                return Err(Error::Usage(format!(
+                    "size {largest} is beyond the largest problem the source has ({max})"
+                )));
+            }
+        }
+        let layout =
+            crate::engine::feature_layout(&domain, spatial.clone(), GraphConfig::default());
+        let actions = ActionLayout::new(&domain);
+        Ok(Subject {
+            domain,
+            spatial,
+            layout,
+            actions,
+            problems,
+        })
+    }
+
+    fn setting(&self, budget: Budget) -> Setting<'_, Problems> {
+        Setting {
+            source: &self.problems,
+            domain: &self.domain,
+            spatial: self.spatial.as_ref(),
+            layout: &self.layout,
+            actions: &self.actions,
+            budget,
+        }
+    }
+}
+
+/// One line of `metrics.jsonl`: an iteration, and the evaluation that followed it when one
+/// did.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Metrics {
+    pub iteration: u64,
+    /// The curriculum's size (for random sizes the largest drawn).
+    pub size: usize,
+    pub size_min: usize,
+    pub episodes: usize,
+    pub train_success: f64,
+    pub train_mean_reward: f64,
+    pub eval_size: Option<usize>,
+    pub eval_success: Option<f64>,
+    pub eval_mean_reward: Option<f64>,
+    pub eval_plan_length: Option<f64>,
+    pub eval_larger_size: Option<usize>,
+    pub eval_larger_success: Option<f64>,
+    pub eval_larger_mean_reward: Option<f64>,
+    pub eval_larger_plan_length: Option<f64>,
+    pub policy_loss: f64,
+    pub value_loss: f64,
+    pub kl: f64,
+    pub entropy: f64,
+    pub grad_norm: f64,
+    pub gradient_steps: usize,
+    pub env_steps: usize,
+    pub steps_per_s: f64,
+    pub wall_s: f64,
+    /// Seconds of training since the run started, over all its sessions.
+    pub elapsed_s: f64,
+}
+
+impl Metrics {
+    /// The line without its wall-clock fields, which alone may differ between a resumed run
+    /// and an uninterrupted one.
+    pub fn without_times(&self) -> Metrics {
+        Metrics {
+            steps_per_s: 0.0,
+            wall_s: 0.0,
+            elapsed_s: 0.0,
+            ..self.clone()
+        }
+    }
+}
+
+/// A greedy evaluation: `problems` unseen problems of one size.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Evaluation {
+    pub size: usize,
+    pub problems: usize,
+    pub success: f64,
+    pub mean_reward: f64,
+    /// Mean steps of the solved problems.
+    pub plan_length: f64,
+}
+
+/// How a run directory is opened.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Open {
+    /// `--out`: a new run, or the continuation of a run of the same configuration.
+    Out,
+    /// `--resume`: a run that must have a checkpoint.
+    Resume,
+}
+
+/// A training run in its directory.
+pub struct Run<'a> {
+    subject: &'a Subject,
+    budget: Budget,
+    dir: PathBuf,
+    config_text: String,
+    trainer: Trainer<'a, Problems>,
+    metrics: Vec<Metrics>,
+    /// Training seconds of the sessions before this one.
+    elapsed_before: f64,
+    started: Instant,
+    checkpointed: u64,
+}
+
+impl<'a> Run<'a> {
+    /// The configuration of the run in `dir`, if `dir` holds one.
+    pub fn saved_config(dir: &Path) -> Result<Option<TrainConfig>, Error> {
+        let path = dir.join(CONFIG);
+        if !path.exists() {
+            return Ok(None);
+        }
+        let source = crate::files::read_source(&path, &Budget::default())?;
+        Ok(Some(TrainConfig::parse(&source)?))
+    }
+
+    /// Opens the run of `config` in `dir`: creates it, or continues the run there from its
+    /// checkpoint. A directory holding anything but a run of this very configuration is
+    /// refused, and so is `--resume` of a directory without a checkpoint.
+    pub fn open(
+        dir: &Path,
+        config: TrainConfig,
+        subject: &'a Subject,
+        budget: Budget,
+        how: Open,
+    ) -> Result<Run<'a>, Error> {
+        config.validate().map_err(Error::Usage)?;
+        let config_text = config.to_toml();
+        let usage = |why: String| Error::Usage(format!("{}: {why}", dir.display()));
+        let exists = dir.is_dir();
+        if !exists && dir.exists() {
+            return Err(usage("exists and is not a directory".into()));
+        }
+        if !exists && how == Open::Resume {
+            return Err(usage("no such run directory".into()));
+        }
+        let saved = if exists {
+            Run::saved_config(dir)?
+        } else {
+            None
+        };
+        if let Some(saved) = &saved {
+            if let Some(difference) = first_difference(&saved.to_toml(), &config_text) {
+                return Err(usage(format!(
+                    "holds a run of another configuration ({difference}); \
+                     a run is never overwritten: choose another directory"
+                )));
+            }
+        } else if exists {
+            let mut entries = std::fs::read_dir(dir).map_err(|source| Error::Io {
+                path: dir.into(),
+                source,
+            })?;
+            if entries.next().is_some() {
+                return Err(usage(format!(
+                    "is not empty and holds no run ({CONFIG}): a directory is never overwritten"
+                )));
+            }
+        }
+        let checkpoint = dir.join(CHECKPOINT);
+        let has_checkpoint = checkpoint.is_file();
+        if how == Open::Resume && !has_checkpoint {
+            return Err(usage(format!(
+                "holds no checkpoint ({CHECKPOINT}) to resume"
+            )));
+        }
+        let trainer = Trainer::new(config.clone(), subject.setting(budget))?;
+        let mut run = Run {
+            subject,
+            budget,
+            dir: dir.to_path_buf(),
+            config_text,
+            trainer,
+            metrics: Vec::new(),
+            elapsed_before: 0.0,
+            started: Instant::now(),
+            checkpointed: 0,
+        };
+        if has_checkpoint {
+            run.restore(&checkpoint)?;
+        } else {
+            if !exists {
+                std::fs::create_dir(dir).map_err(|source| Error::Io {
+                    path: dir.into(),
+                    source,
+                })?;
+            }
+            run.write(CONFIG, run.config_text.as_bytes())?;
+            run.write_metrics()?;
+            run.checkpoint()?;
+        }
+        Ok(run)
+    }
+
+    fn restore(&mut self, path: &Path) -> Result<(), Error> {
+        let bytes = std::fs::read(path).map_err(|source| Error::Io {
+            path: path.into(),
+            source,
+        })?;
+        let config = self.trainer.config.clone();
+        let snapshot = Snapshot::from_bytes(&bytes, &self.trainer.policy.params, config.adam())
+            .map_err(|e| Error::Usage(format!("{}: {e}", path.display())))?;
+        if let Some(difference) = first_difference(&snapshot.config, &self.config_text) {
+            return Err(Error::Usage(format!(
+                "{}: the checkpoint is of another configuration than {CONFIG} ({difference})",
+                path.display()
+            )));
+        }
+        let iteration = snapshot.state.iteration;
+        let setting = self.subject.setting(self.budget);
+        self.trainer = Trainer::resume(config, setting, snapshot.state)?;
+        self.metrics = self.read_metrics(iteration)?;
+        self.elapsed_before = self.metrics.last().map_or(0.0, |m| m.elapsed_s);
+        self.checkpointed = iteration;
+        Ok(())
+    }
+
+    /// The metrics of the first `iterations` iterations, from the file.
+    fn read_metrics(&self, iterations: u64) -> Result<Vec<Metrics>, Error> {
+        let path = self.dir.join(METRICS);
+        let text = std::fs::read_to_string(&path).map_err(|source| Error::Io {
+            path: path.clone(),
+            source,
+        })?;
+        let mut metrics = Vec::new();
+        for (n, line) in text.lines().enumerate().take(iterations as usize) {
+            let m: Metrics = serde_json::from_str(line)
+                .map_err(|e| Error::Usage(format!("{}:{}: {e}", path.display(), n + 1)))?;
+            metrics.push(m);
+        }
+        if metrics.len() as u64 != iterations
+            || metrics.iter().zip(0..).any(|(m, i)| m.iteration != i)
+        {
+            return Err(Error::Usage(format!(
+                "{}: the checkpoint is of iteration {iterations} but the metrics do not list \
+                 iterations 0 to {} in order",
+                path.display(),
+                iterations.saturating_sub(1)
+            )));
+        }
+        Ok(metrics)
+    }
+
+    pub fn config(&self) -> &TrainConfig {
+        &self.trainer.config
+    }
+
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Iterations done.
+    pub fn iteration(&self) -> u64 {
+        self.trainer.iteration
+    }
+
+    pub fn metrics(&self) -> &[Metrics] {
+        &self.metrics
+    }
+
+    /// Whether every iteration of the configuration is done.
+    pub fn done(&self) -> bool {
+        self.trainer.iteration >= self.trainer.config.iterations as u64
+    }
+
+    /// The size the next iteration trains on (its first episode's).
+    pub fn size(&self) -> usize {
+        self.trainer.schedule.size(self.trainer.iteration, 0)
+    }
+
+    /// Plays the next iteration, evaluates when one is due (every `eval.every` iterations and
+    /// after the last), logs its metrics and checkpoints when one is due (every
+    /// `checkpoint_every` iterations and after the last).
+    pub fn step(&mut self) -> Result<&Metrics, Error> {
+        let report = self.trainer.iteration()?;
+        let c = &self.trainer.config;
+        let done = report.iteration + 1;
+        let last = done >= c.iterations as u64;
+        let evaluation = if done % c.eval.every as u64 == 0 || last {
+            let size = report.sizes.1;
+            let larger = c.eval.larger_size;
+            Some((self.evaluate(size)?, self.evaluate(larger)?))
+        } else {
+            None
+        };
+        let episodes = report.episodes.max(1) as f64;
+        let u = &report.update;
+        let elapsed_s = self.elapsed_before + self.started.elapsed().as_secs_f64();
+        let (now, larger) = (evaluation.map(|e| e.0), evaluation.map(|e| e.1));
+        self.metrics.push(Metrics {
+            iteration: report.iteration,
+            size: report.sizes.1,
+            size_min: report.sizes.0,
+            episodes: report.episodes,
+            train_success: report.successes as f64 / episodes,
+            train_mean_reward: report.mean_return,
+            eval_size: now.map(|e| e.size),
+            eval_success: now.map(|e| e.success),
+            eval_mean_reward: now.map(|e| e.mean_reward),
+            eval_plan_length: now.map(|e| e.plan_length),
+            eval_larger_size: larger.map(|e| e.size),
+            eval_larger_success: larger.map(|e| e.success),
+            eval_larger_mean_reward: larger.map(|e| e.mean_reward),
+            eval_larger_plan_length: larger.map(|e| e.plan_length),
+            policy_loss: u.policy_loss,
+            value_loss: u.value_loss,
+            kl: u.approx_kl,
+            entropy: u.entropy,
+            grad_norm: f64::from(u.grad_norm),
+            gradient_steps: u.gradient_steps,
+            env_steps: report.env_steps,
+            steps_per_s: report.env_steps as f64 / report.wall_s.max(1e-9),
+            wall_s: report.wall_s,
+            elapsed_s,
+        });
+        self.write_metrics()?;
+        if done % c.checkpoint_every as u64 == 0 || last {
+            self.checkpoint()?;
+        }
+        if last {
+            self.write_model()?;
+        }
+        Ok(self.metrics.last().expect("just pushed"))
+    }
+
+    /// Greedy episodes of the current policy on the run's unseen problems of `size`.
+    pub fn evaluate(&self, size: usize) -> Result<Evaluation, Error> {
+        let problems = self.trainer.config.eval.problems;
+        let (solved, mean_reward, plan_length) =
+            self.trainer.evaluate(size, problems, EVALUATION_SEEDS)?;
+        Ok(Evaluation {
+            size,
+            problems,
+            success: solved as f64 / problems.max(1) as f64,
+            mean_reward,
+            plan_length,
+        })
+    }
+
+    /// Writes the checkpoint of the iterations done, unless it is already written.
+    pub fn checkpoint(&mut self) -> Result<(), Error> {
+        let state = self.trainer.state();
+        if self.checkpointed == state.iteration && self.dir.join(CHECKPOINT).is_file() {
+            return Ok(());
+        }
+        let bytes = state
+            .to_bytes(&self.config_text)
+            .map_err(|e| Error::Usage(format!("cannot write the checkpoint: {e}")))?;
+        self.write(CHECKPOINT, &bytes)?;
+        self.checkpointed = state.iteration;
+        Ok(())
+    }
+
+    /// Writes the current policy as `model.safetensors` and `model.json`; returns the
+    /// weights' path.
+    pub fn write_model(&self) -> Result<PathBuf, Error> {
+        let weights = self.dir.join(MODEL);
+        let json = self.dir.join(MODEL_JSON);
+        let (bytes, description) = Checkpoint::to_bytes(
+            &self.trainer.policy,
+            &self.subject.layout,
+            &self.subject.actions,
+        )
+        .map_err(|source| Error::Checkpoint {
+            path: weights.clone(),
+            source,
+        })?;
+        let (w, j) = (OutputFile::prepare(&weights)?, OutputFile::prepare(&json)?);
+        crate::files::write_all(&[(&w, &bytes), (&j, description.as_bytes())])?;
+        Ok(weights)
+    }
+
+    fn write_metrics(&self) -> Result<(), Error> {
+        let mut text = String::new();
+        for m in &self.metrics {
+            let line = serde_json::to_string(m)
+                .map_err(|e| Error::Usage(format!("cannot write the metrics: {e}")))?;
+            text.push_str(&line);
+            text.push('\n');
+        }
+        self.write(METRICS, text.as_bytes())
+    }
+
+    fn write(&self, name: &str, bytes: &[u8]) -> Result<(), Error> {
+        OutputFile::prepare(&self.dir.join(name))?.write(bytes)
+    }
+}
+
+/// The first line where two configurations' TOML texts differ, with its section:
+/// ``[ppo] `clip = 0.2` there, `clip = 0.3` here``.
+fn first_difference(saved: &str, ours: &str) -> Option<String> {
+    let (a, b): (Vec<&str>, Vec<&str>) = (saved.lines().collect(), ours.lines().collect());
+    let mut section = "";
+    for k in 0..a.len().max(b.len()) {
+        let (x, y) = (a.get(k).copied(), b.get(k).copied());
+        if x != y {
+            let section = if section.is_empty() {
+                String::new()
+            } else {
+                format!("{section} ")
+            };
+            return Some(format!(
+                "{section}`{}` there, `{}` here",
+                x.unwrap_or("(nothing)"),
+                y.unwrap_or("(nothing)")
+            ));
+        }
+        if let Some(s) = x.filter(|s| s.starts_with('[')) {
+            section = s;
+        }
+    }
+    None
+}
