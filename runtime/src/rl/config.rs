@@ -52,7 +52,7 @@ pub struct PpoSection {
     /// An iteration stops its gradient steps once the approximate KL exceeds this (paper:
     /// 0.01).
     pub target_kl: f32,
-    /// States a gradient step's batch holds.
+    /// States a gradient step's minibatch holds (paper: 200).
     pub batch: usize,
 }
 

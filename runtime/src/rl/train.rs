@@ -63,6 +63,13 @@ impl From<RolloutError> for TrainError {
 /// evaluation problem is ever one trained on.
 pub const EVALUATION_SEEDS: u64 = 1 << 63;
 
+/// States a chunk of an update's minibatch holds: the unit of parallel work, fixed so that
+/// the gradient's summation order never depends on the thread count.
+const CHUNK_STATES: usize = 32;
+
+/// Keeps the minibatches' shuffles apart from the episodes' streams of the same seed.
+const MINIBATCH_STREAM: u64 = 0x6d69_6e69_6261_7463;
+
 /// What one iteration did.
 #[derive(Clone, Debug, PartialEq)]
 pub struct IterationReport {
@@ -239,7 +246,10 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
             gae_lambda: p.gae_lambda,
             max_gradient_steps: p.max_gradient_steps,
             target_kl: p.target_kl,
-            chunk_states: p.batch,
+            batch: p.batch,
+            chunk_states: CHUNK_STATES,
+            seed: SplitMix64::with_stream(self.config.seed ^ MINIBATCH_STREAM, self.iteration)
+                .next_u64(),
         }
     }
 

@@ -1,17 +1,24 @@
 //! One PPO update from an iteration's episodes: advantages by GAE and normalized over the
-//! iteration, then up to `max_gradient_steps` steps of the clipped objective over all the
-//! iteration's states, stopping early once the approximate KL divergence from the policy
-//! that played the episodes exceeds `target_kl` (the paper: 20 steps, 0.01).
+//! iteration, then up to `max_gradient_steps` steps of the clipped objective, each over a
+//! minibatch of `batch` states, stopping early once the approximate KL divergence from the
+//! policy that played the episodes exceeds `target_kl` on the minibatch about to be stepped
+//! on (the paper: 20 steps, 0.01). The minibatches are the iteration's states shuffled, cut
+//! in turn, and shuffled again once they run out (epochs, as in Schulman et al.'s PPO).
 //!
-//! Invariant: the update is a function of the episodes and the policy, whatever the thread
-//! count: the states are cut into chunks in episode order and the chunks' gradients summed
-//! in that order ([`super::ppo::gradient_with`]).
+//! Rationale: minibatches, because a gradient step over every state of an iteration costs a
+//! pass over all of them: with a thousand states an iteration and twenty steps, most of
+//! training's time went into twenty full passes for twenty Adam steps.
+//!
+//! Invariant: the update is a function of the episodes, the policy and `seed`, whatever the
+//! thread count: the shuffles are drawn from `(seed, epoch)`, a minibatch is cut into chunks
+//! of `chunk_states` in its order and the chunks' gradients summed in that order
+//! ([`super::ppo::gradient_with`]).
 
 use std::borrow::Cow;
 
 use crate::graph::{ActionBatch, ActionRef, Batch};
 use crate::model::Policy;
-use crate::nn::{Adam, NnError};
+use crate::nn::{Adam, NnError, SplitMix64};
 
 use super::gae::advantages;
 use super::ppo::{gradient_with, step, Chunk, PpoConfig, PpoTargets};
@@ -24,8 +31,12 @@ pub struct UpdateConfig {
     pub gae_lambda: f32,
     pub max_gradient_steps: usize,
     pub target_kl: f32,
+    /// States a gradient step's minibatch holds (all of the iteration's when fewer).
+    pub batch: usize,
     /// States a chunk holds (the unit of parallel work).
     pub chunk_states: usize,
+    /// Seed of the minibatches' shuffles.
+    pub seed: u64,
 }
 
 impl Default for UpdateConfig {
@@ -36,7 +47,9 @@ impl Default for UpdateConfig {
             gae_lambda: 0.95,
             max_gradient_steps: 20,
             target_kl: 0.01,
+            batch: 200,
             chunk_states: 32,
+            seed: 0,
         }
     }
 }
@@ -56,6 +69,7 @@ pub struct UpdateReport {
 }
 
 /// One state of the update: the problem it is of and its step's targets.
+#[derive(Clone, Copy)]
 struct Sample<'a> {
     inputs: &'a Inputs<'a>,
     episode: usize,
@@ -103,13 +117,15 @@ pub fn update(
     for s in &mut samples {
         s.advantage = ((f64::from(s.advantage) - mean) * scale) as f32;
     }
-    let groups: Vec<&[Sample<'_>]> = samples.chunks(config.chunk_states.max(1)).collect();
-    let encode = |group: &&[Sample<'_>]| -> Result<Cow<'_, Chunk>, NnError> {
-        Ok(Cow::Owned(chunk(group, episodes)))
-    };
+    let mut batches = Minibatches::new(n, config.batch, config.seed);
     for k in 0..config.max_gradient_steps {
+        let minibatch: Vec<Sample<'_>> = batches.next_batch().iter().map(|&i| samples[i]).collect();
+        let groups: Vec<&[Sample<'_>]> = minibatch.chunks(config.chunk_states.max(1)).collect();
+        let encode = |group: &&[Sample<'_>]| -> Result<Cow<'_, Chunk>, NnError> {
+            Ok(Cow::Owned(chunk(group, episodes)))
+        };
         let (grads, r) = gradient_with(policy, &groups, encode, &config.ppo)?;
-        let states = n as f64;
+        let states = minibatch.len() as f64;
         report.policy_loss = r.policy_loss / states;
         report.value_loss = r.value_loss / states;
         report.entropy = r.entropy / states;
@@ -124,6 +140,46 @@ pub fn update(
         report.gradient_steps += 1;
     }
     Ok(report)
+}
+
+/// The indices of an update's minibatches: `0..n` shuffled by `(seed, epoch)`, cut into
+/// runs of `batch` (the last of an epoch shorter), a new shuffle once an epoch is used up.
+struct Minibatches {
+    n: usize,
+    batch: usize,
+    seed: u64,
+    epoch: u64,
+    order: Vec<usize>,
+    at: usize,
+}
+
+impl Minibatches {
+    fn new(n: usize, batch: usize, seed: u64) -> Minibatches {
+        Minibatches {
+            n,
+            batch: batch.clamp(1, n.max(1)),
+            seed,
+            epoch: 0,
+            order: Vec::new(),
+            at: n,
+        }
+    }
+
+    fn next_batch(&mut self) -> &[usize] {
+        if self.at >= self.n {
+            self.order = (0..self.n).collect();
+            let mut rng = SplitMix64::with_stream(self.seed, self.epoch);
+            for i in (1..self.n).rev() {
+                let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+                self.order.swap(i, j);
+            }
+            self.epoch += 1;
+            self.at = 0;
+        }
+        let start = self.at;
+        self.at = (start + self.batch).min(self.n);
+        &self.order[start..self.at]
+    }
 }
 
 /// The chunk of `group`'s states: their graphs, applicable actions and targets.
