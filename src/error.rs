@@ -44,6 +44,8 @@ pub enum Error {
     Rollout(#[from] gasp_runtime::rl::rollout::RolloutError),
     #[error(transparent)]
     Train(#[from] gasp_runtime::rl::train::TrainError),
+    #[error(transparent)]
+    Plot(#[from] crate::plots::PlotError),
     /// A limit of the command was reached outside the search.
     #[error("{0}")]
     Limit(String),

@@ -3,7 +3,8 @@
 //! ([`engine`]), the drone domains built in ([`builtin`]) and their problem generators
 //! ([`generators`]) and the problem sources of training built on them ([`sources`]), reading
 //! inputs and writing checked, atomic outputs ([`files`]), the
-//! phase a piece of work is in ([`phase`]), and one error enum for all of it ([`Error`]).
+//! phase a piece of work is in ([`phase`]), the figures of training runs ([`plots`]), and one
+//! error enum for all of it ([`Error`]).
 //!
 //! Invariant: nothing here prints or parses arguments; the binary (`src/main.rs`) does, and
 //! renders the errors.
@@ -14,6 +15,7 @@ pub mod error;
 pub mod files;
 pub mod generators;
 pub mod phase;
+pub mod plots;
 pub mod sources;
 
 pub use error::Error;
