@@ -123,6 +123,8 @@ pub enum Command {
     /// Policy checkpoints: create an untrained one, or describe one and check it fits a domain.
     #[command(subcommand)]
     Model(ModelCommand),
+    /// Draw the curves of training runs: one figure per metric, one curve per run.
+    Plot(PlotArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -524,4 +526,34 @@ pub struct BenchSearchArgs {
     /// Breadth-first search only: expand the whole reachable space.
     #[arg(long)]
     pub exhaust: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct PlotArgs {
+    /// Training run directories, as `gasp train` writes them (config.toml, metrics.jsonl).
+    #[arg(required = true, value_name = "RUN_DIR")]
+    pub runs: Vec<PathBuf>,
+    /// Directory of the figures (plot-METRIC.svg, ...); default: the runs' common parent.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    #[arg(long, value_enum, default_value = "svg")]
+    pub format: PlotFormatArg,
+    /// The horizontal axis: the iteration, the environment steps so far, or the seconds
+    /// since the run started.
+    #[arg(long = "x", value_enum, default_value = "iteration")]
+    pub x: PlotXArg,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlotFormatArg {
+    Svg,
+    /// Drawn with the font compiled in.
+    Png,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlotXArg {
+    Iteration,
+    EnvSteps,
+    Seconds,
 }

@@ -8,6 +8,7 @@ mod inspect;
 mod learn_bench;
 mod model;
 mod plan;
+mod plot;
 mod policy;
 mod rollout_bench;
 mod validate;
@@ -71,6 +72,7 @@ pub fn run(cli: Cli) -> Result<CommandOutcome, Error> {
         Command::Bench(args) => bench::run(args, budget),
         Command::Compile(args) => compile::run(args, budget),
         Command::Model(cmd) => model::run(cmd, budget),
+        Command::Plot(args) => plot::run(args, budget),
     }
 }
 
