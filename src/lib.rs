@@ -4,7 +4,8 @@
 //! ([`generators`]) and the problem sources of training built on them ([`sources`]), training
 //! runs in their directories ([`training`]), reading
 //! inputs and writing checked, atomic outputs ([`files`]), the
-//! phase a piece of work is in ([`phase`]), and one error enum for all of it ([`Error`]).
+//! phase a piece of work is in ([`phase`]), the figures of training runs ([`plots`]), and one
+//! error enum for all of it ([`Error`]).
 //!
 //! Invariant: nothing here prints or parses arguments; the binary (`src/main.rs`) does, and
 //! renders the errors.
@@ -15,6 +16,7 @@ pub mod error;
 pub mod files;
 pub mod generators;
 pub mod phase;
+pub mod plots;
 pub mod sources;
 pub mod training;
 

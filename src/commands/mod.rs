@@ -8,6 +8,7 @@ mod inspect;
 mod learn_bench;
 mod model;
 mod plan;
+mod plot;
 mod policy;
 mod rollout_bench;
 mod train;
@@ -73,6 +74,7 @@ pub fn run(cli: Cli) -> Result<CommandOutcome, Error> {
         Command::Compile(args) => compile::run(args, budget),
         Command::Model(cmd) => model::run(cmd, budget),
         Command::Train(args) => train::run(args, budget),
+        Command::Plot(args) => plot::run(args, budget),
     }
 }
 
