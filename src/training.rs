@@ -223,8 +223,8 @@ pub struct Evaluation {
     pub problems: usize,
     pub success: f64,
     pub mean_reward: f64,
-    /// Mean steps of the solved problems.
-    pub plan_length: f64,
+    /// Mean steps of the solved problems (none when none was solved).
+    pub plan_length: Option<f64>,
 }
 
 /// How a run directory is opened.
@@ -444,11 +444,11 @@ impl<'a> Run<'a> {
             eval_size: now.map(|e| e.size),
             eval_success: now.map(|e| e.success),
             eval_mean_reward: now.map(|e| e.mean_reward),
-            eval_plan_length: now.map(|e| e.plan_length),
+            eval_plan_length: now.and_then(|e| e.plan_length),
             eval_larger_size: larger.map(|e| e.size),
             eval_larger_success: larger.map(|e| e.success),
             eval_larger_mean_reward: larger.map(|e| e.mean_reward),
-            eval_larger_plan_length: larger.map(|e| e.plan_length),
+            eval_larger_plan_length: larger.and_then(|e| e.plan_length),
             policy_loss: u.policy_loss,
             value_loss: u.value_loss,
             kl: u.approx_kl,
@@ -480,7 +480,7 @@ impl<'a> Run<'a> {
             problems,
             success: solved as f64 / problems.max(1) as f64,
             mean_reward,
-            plan_length,
+            plan_length: (solved > 0).then_some(plan_length),
         })
     }
 

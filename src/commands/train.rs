@@ -243,12 +243,11 @@ fn summary(run: &Run<'_>) -> String {
                 m.eval_larger_plan_length,
             ),
         ] {
-            if let (Some(size), Some(success), Some(reward), Some(length)) =
-                (size, success, reward, length)
-            {
+            if let (Some(size), Some(success), Some(reward)) = (size, success, reward) {
+                let length = length.map_or("none solved".into(), |l| format!("plan length {l:.1}"));
                 text.push_str(&format!(
                     "eval        {size}x{size}: {:.0}% of {} solved greedily, mean reward {reward:.2}, \
-                     plan length {length:.1}\n",
+                     {length}\n",
                     success * 100.0,
                     c.eval.problems
                 ));

@@ -58,7 +58,10 @@ fn updates_from_the_episodes_make_the_goal_more_likely() {
             .count()
     };
     let before = success(&policy, 1000..1040);
-    let update_config = UpdateConfig::default();
+    let update_config = UpdateConfig {
+        batch: usize::MAX,
+        ..UpdateConfig::default()
+    };
     let mut last = UpdateReport::default();
     for iteration in 0..40u64 {
         let episodes: Vec<Trajectory> = (0..16)
