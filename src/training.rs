@@ -558,3 +558,48 @@ fn first_difference(saved: &str, ours: &str) -> Option<String> {
     }
     None
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use gasp_runtime::rl::rollout::Choice;
+    use gasp_runtime::rl::{Ending, Preset};
+
+    /// Greedy episodes after a short training on 5x5 to 6x6 grids against a random walk (the
+    /// untrained policy, near uniform, sampled) on the same unseen 10x10 problems. Measured:
+    /// 5 of 20 for the random walk, 14 of 20 greedily.
+    #[test]
+    fn a_short_training_beats_a_random_walk_greedily_on_larger_unseen_grids() {
+        let mut config = TrainConfig::preset(Preset::Fast);
+        config.iterations = 60;
+        config.episodes = 16;
+        config.model.hidden = 16;
+        config.curriculum.base = 5;
+        config.curriculum.max = 6;
+        let budget = Budget::default();
+        let subject = Subject::new(&config, &budget).unwrap();
+        let setting = subject.setting(budget);
+        let mut trainer = Trainer::new(config.clone(), subject.setting(budget)).unwrap();
+        let problems = 20;
+        let random = (0..problems)
+            .filter(|&k| {
+                let played = setting.play(10, EVALUATION_SEEDS + k).unwrap();
+                let choice = Choice::Sample { seed: k };
+                let t = setting
+                    .episode(&trainer.policy, &played, config.env(), choice)
+                    .unwrap();
+                t.ending == Ending::Goal
+            })
+            .count();
+        for _ in 0..config.iterations {
+            trainer.iteration().unwrap();
+        }
+        let (greedy, _, _) = trainer
+            .evaluate(10, problems as usize, EVALUATION_SEEDS)
+            .unwrap();
+        assert!(
+            greedy >= random + 6,
+            "greedy {greedy} of {problems}, random walk {random}"
+        );
+    }
+}

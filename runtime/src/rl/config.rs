@@ -30,6 +30,17 @@ pub enum Preset {
     Fast,
 }
 
+/// How the learning rate changes over a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LrSchedule {
+    /// `learning_rate` throughout (the paper).
+    #[default]
+    Constant,
+    /// From `learning_rate` at the first iteration down linearly towards 0 at the last.
+    Linear,
+}
+
 /// PPO and its optimizer.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -47,6 +58,7 @@ pub struct PpoSection {
     pub gae_lambda: f32,
     /// Adam's learning rate (paper: 1e-4).
     pub learning_rate: f32,
+    pub lr_schedule: LrSchedule,
     /// Gradient steps an iteration at most (paper: 20).
     pub max_gradient_steps: usize,
     /// An iteration stops its gradient steps once the approximate KL exceeds this (paper:
@@ -67,6 +79,7 @@ impl Default for PpoSection {
             gamma: 0.99,
             gae_lambda: 0.95,
             learning_rate: 1e-4,
+            lr_schedule: LrSchedule::Constant,
             max_gradient_steps: 20,
             target_kl: 0.01,
             batch: 200,
@@ -379,6 +392,17 @@ impl TrainConfig {
         AdamConfig {
             lr: self.ppo.learning_rate,
             ..AdamConfig::default()
+        }
+    }
+
+    /// The learning rate of iteration `iteration` (from 0).
+    pub fn learning_rate_at(&self, iteration: u64) -> f32 {
+        match self.ppo.lr_schedule {
+            LrSchedule::Constant => self.ppo.learning_rate,
+            LrSchedule::Linear => {
+                let left = 1.0 - iteration as f64 / self.iterations.max(1) as f64;
+                (f64::from(self.ppo.learning_rate) * left.max(0.0)) as f32
+            }
         }
     }
 

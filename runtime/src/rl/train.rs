@@ -257,6 +257,7 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
     pub fn iteration(&mut self) -> Result<IterationReport, TrainError> {
         let start = Instant::now();
         let i = self.iteration;
+        self.adam.set_lr(self.config.learning_rate_at(i));
         let draws: Vec<(usize, u64)> = (0..self.config.episodes as u64)
             .map(|e| (self.schedule.size(i, e), self.episode_seed(i, e)))
             .collect();
