@@ -567,7 +567,7 @@ mod tests {
 
     /// Greedy episodes after a short training on 5x5 to 6x6 grids against a random walk (the
     /// untrained policy, near uniform, sampled) on the same unseen 10x10 problems. Measured:
-    /// 5 of 20 for the random walk, 14 of 20 greedily.
+    /// 5 of 20 for the random walk, 13 of 20 greedily.
     #[test]
     fn a_short_training_beats_a_random_walk_greedily_on_larger_unseen_grids() {
         let mut config = TrainConfig::preset(Preset::Fast);

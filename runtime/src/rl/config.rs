@@ -26,7 +26,9 @@ pub enum Preset {
     /// The paper's values: hidden 512, 100 iterations of 100 episodes.
     #[default]
     Paper,
-    /// Small and quick, for a laptop: hidden 64, short iterations.
+    /// Small and quick, for a laptop: hidden 32, 300 iterations of 32 episodes, minibatches of
+    /// 128 states, the learning rate 1e-3 decaying linearly, a looser KL stop (0.05) and a
+    /// curriculum that grows after 16 successes in a row.
     Fast,
 }
 
@@ -230,24 +232,26 @@ impl TrainConfig {
         match preset {
             Preset::Paper => paper,
             Preset::Fast => TrainConfig {
-                iterations: 40,
+                iterations: 300,
                 episodes: 32,
-                checkpoint_every: 5,
+                checkpoint_every: 25,
                 model: ModelSection {
-                    hidden: 64,
+                    hidden: 32,
                     ..ModelSection::default()
                 },
                 ppo: PpoSection {
                     learning_rate: 1e-3,
-                    batch: 64,
+                    lr_schedule: LrSchedule::Linear,
+                    target_kl: 0.05,
+                    batch: 128,
                     ..PpoSection::default()
                 },
                 curriculum: CurriculumSection {
-                    threshold: 8,
+                    threshold: 16,
                     ..CurriculumSection::default()
                 },
                 eval: EvalSection {
-                    every: 5,
+                    every: 25,
                     ..EvalSection::default()
                 },
                 ..paper
@@ -445,7 +449,8 @@ mod tests {
             c.ppo.learning_rate, fast.ppo.learning_rate,
             "the rest of [ppo] stays"
         );
-        assert_eq!(c.model.hidden, 64);
+        assert_eq!(c.model.hidden, 32);
+        assert_eq!(c.ppo.lr_schedule, LrSchedule::Linear);
         assert_eq!(c.episodes, fast.episodes);
         let paper = parse("[model]\nhidden = 128\n").unwrap();
         assert_eq!(paper.model.hidden, 128);
