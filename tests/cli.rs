@@ -2193,6 +2193,7 @@ fn bench_forward_times_one_state() {
     assert_eq!(run.code, 0, "{run:?}");
     assert_eq!(json["nodes"], 26);
     assert!(json["forward_ms"].as_f64().unwrap() > 0.0);
+    assert!(json["infer_ms"].as_f64().unwrap() > 0.0);
     assert!(json["actions"].as_u64().unwrap() >= 1);
 }
 

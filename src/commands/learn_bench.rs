@@ -10,7 +10,7 @@ use gasp_runtime::graph::{
     ProblemGraph,
 };
 use gasp_runtime::model::{InputWidths, ModelConfig, Policy};
-use gasp_runtime::nn::{NnError, Tape};
+use gasp_runtime::nn::{NnError, Tape, Workspace};
 use gasp_runtime::rl::{chunk_ranges, gradient_with, Chunk, PpoConfig, PpoTargets};
 use gasp_runtime::Task;
 use serde_json::json;
@@ -253,10 +253,11 @@ fn graph_size(
     Ok((n, pg.encode(layout, &s.atoms).edges()))
 }
 
-/// One state's encoding and forward pass, timed; refused before anything is generated when
-/// its estimated peak does not fit `budget`: the policy, the problem's graph and the state's,
-/// their batch and the forward pass's tape, the state taken at the size [`state_size`]
-/// bounds.
+/// One state's encoding, forward pass and inference pass, timed (the inference pass's
+/// median is of a warm workspace: the first repetition fills it); refused before anything is
+/// generated when its estimated peak does not fit `budget`: the policy, the problem's graph
+/// and the state's, their batch, the forward pass's tape and the inference pass's workspace
+/// (at most as large), the state taken at the size [`state_size`] bounds.
 pub fn forward(args: BenchForwardArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     let domain = gasp::builtin::domain(DroneDomain::Simple)?;
     let layout = layout(&domain, args.mode.mode())?;
@@ -274,7 +275,7 @@ pub fn forward(args: BenchForwardArgs, budget: Budget) -> Result<CommandOutcome,
         .parameter_bytes(inputs)?
         .saturating_add(state.graph_bytes(&layout).saturating_mul(2))
         .saturating_add(state.batch_bytes(&layout, &action_layout))
-        .saturating_add(config.forward_bytes(inputs, state));
+        .saturating_add(config.forward_bytes(inputs, state).saturating_mul(2));
     super::within_budget(estimated, &budget, || describe(layout.config.mode, &state))?;
     let s = sample(&domain, &generated)?;
     let policy = Policy::new(config, &layout, &action_layout)?;
@@ -284,6 +285,8 @@ pub fn forward(args: BenchForwardArgs, budget: Budget) -> Result<CommandOutcome,
     let widths = layout.widths();
     let mut encode_ms = Vec::new();
     let mut forward_ms = Vec::new();
+    let mut infer_ms = Vec::new();
+    let mut workspace = Workspace::new();
     let mut nodes_edges = (0, 0);
     for _ in 0..args.repeats {
         let t = Instant::now();
@@ -297,6 +300,11 @@ pub fn forward(args: BenchForwardArgs, budget: Budget) -> Result<CommandOutcome,
         let out = policy.forward(&mut tape, &batch, &actions)?;
         std::hint::black_box(tape.value(out.log_probs));
         forward_ms.push(t.elapsed().as_secs_f64() * 1e3);
+        drop(tape);
+        let t = Instant::now();
+        let out = policy.infer(&mut workspace, &batch, &actions)?;
+        std::hint::black_box(out.log_probs);
+        infer_ms.push(t.elapsed().as_secs_f64() * 1e3);
     }
     let median = |v: &mut Vec<f64>| {
         v.sort_by(f64::total_cmp);
@@ -314,6 +322,8 @@ pub fn forward(args: BenchForwardArgs, budget: Budget) -> Result<CommandOutcome,
         "problem_graph_ms": problem_ms,
         "encode_ms": median(&mut encode_ms),
         "forward_ms": median(&mut forward_ms),
+        "infer_ms": median(&mut infer_ms),
+        "workspace_mb": workspace.bytes() as f64 / (1024.0 * 1024.0),
         "peak_rss_mb": files::peak_rss_mb(),
     });
     crate::report::print(&format!("{line}\n"))?;

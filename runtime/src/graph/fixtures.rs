@@ -1,4 +1,5 @@
-//! Test inputs shared by the graph and model tests: the drone domains and a small grid.
+//! Test inputs shared by the graph and model tests: the drone domains and a small grid,
+//! blocksworld and four blocks.
 
 pub const SIMPLE: &str = include_str!("../../../domains/droneworld_simple.pddl");
 pub const SIMPLE_SIDECAR: &str = include_str!("../../../domains/droneworld_simple.toml");
@@ -54,3 +55,11 @@ pub fn scan_grid(width: usize) -> String {
   (:goal (and (scanned t1) (at drone {last}))))"
     )
 }
+
+pub const BLOCKS: &str = include_str!("../../../domains/blocksworld.pddl");
+
+/// Four blocks, two towers (b on a, d on c), the goal one tower a-b-c-d.
+pub const BLOCKS_4: &str = "(define (problem towers) (:domain blocks)
+  (:objects a b c d)
+  (:init (handempty) (ontable a) (on b a) (clear b) (ontable c) (on d c) (clear d))
+  (:goal (and (on a b) (on b c) (on c d))))";

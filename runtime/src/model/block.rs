@@ -5,7 +5,8 @@ use std::sync::Arc;
 
 use super::{identity, Aggregation, Builder, Dense, ModelConfig, NodeMessages, Split};
 use crate::graph::Batch;
-use crate::nn::{NnError, Tape, Var};
+use crate::nn::infer::{Out, Pass, Value};
+use crate::nn::{NnError, ParamStore, Tape, Var};
 
 pub(super) struct Block {
     edge: (Split, Dense),
@@ -33,12 +34,13 @@ impl Identities {
     }
 }
 
-/// A batch's latents: nodes, edges and globals, one column per item.
+/// A batch's latents: nodes, edges and globals, one column per item (tape variables, or
+/// values of an inference pass).
 #[derive(Clone, Copy)]
-pub(super) struct Latents {
-    pub v: Var,
-    pub e: Var,
-    pub u: Var,
+pub(super) struct Latents<T> {
+    pub v: T,
+    pub e: T,
+    pub u: T,
 }
 
 impl Block {
@@ -78,9 +80,9 @@ impl Block {
         tape: &mut Tape,
         batch: &Batch,
         ids: &Identities,
-        x: Latents,
+        x: Latents<Var>,
         config: &ModelConfig,
-    ) -> Result<Latents, NnError> {
+    ) -> Result<Latents<Var>, NnError> {
         let act = config.activation;
         let mut parts = vec![
             (x.e, ids.edges.clone()),
@@ -121,5 +123,60 @@ impl Block {
         )?;
         let u = self.global.1.forward(tape, u, act, false)?;
         Ok(Latents { v, e, u })
+    }
+
+    /// What [`Block::forward`] computes, in `pass`.
+    pub fn infer<'a>(
+        &self,
+        pass: &mut Pass<'_>,
+        params: &ParamStore,
+        batch: &'a Batch,
+        x: Latents<Value<'a>>,
+        config: &ModelConfig,
+    ) -> Latents<Value<'a>> {
+        let act = config.activation;
+        let global = |index: &'a [u32]| self.reads_global.then_some((x.u, index));
+        let e = self.edge.0.infer(
+            pass,
+            params,
+            &[Some(x.e)],
+            [
+                Some((x.v, &batch.src[..])),
+                Some((x.v, &batch.dst[..])),
+                global(&batch.edge_graph),
+            ],
+            act,
+        );
+        let e = self.edge.1.infer(pass, params, e, act, false);
+        let incoming = pass.segment_sum(e.into(), None, &batch.dst, batch.nodes);
+        let outgoing = (config.node_messages == NodeMessages::Both)
+            .then(|| pass.segment_sum(e.into(), None, &batch.src, batch.nodes));
+        let v = self.node.0.infer(
+            pass,
+            params,
+            &[Some(x.v), Some(incoming.into()), outgoing.map(Value::from)],
+            [global(&batch.node_graph)],
+            act,
+        );
+        let v = self.node.1.infer(pass, params, v, act, false);
+        let mut aggregate = |x: Out, segment: &[u32]| match config.global_aggregation {
+            Aggregation::Sum => pass.segment_sum(x.into(), None, segment, batch.graphs),
+            Aggregation::Mean => pass.segment_mean(x.into(), segment, batch.graphs),
+        };
+        let edges = aggregate(e, &batch.edge_graph);
+        let nodes = aggregate(v, &batch.node_graph);
+        let u = self.global.0.infer(
+            pass,
+            params,
+            &[Some(x.u), Some(edges.into()), Some(nodes.into())],
+            [],
+            act,
+        );
+        let u = self.global.1.infer(pass, params, u, act, false);
+        Latents {
+            v: v.into(),
+            e: e.into(),
+            u: u.into(),
+        }
     }
 }

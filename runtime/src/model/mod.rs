@@ -31,6 +31,10 @@
 //! large grid is a mean diluted to almost nothing; the heads still read the last block's
 //! global.
 //!
+//! [`Policy::forward`] records the network on a tape (for PPO's gradient);
+//! [`Policy::infer`] computes the same function without one, into a reused
+//! [`Workspace`](crate::nn::Workspace) (for the rollouts).
+//!
 //! Rationale: the first layer of every update is split by input part: each part is projected
 //! once where it lives (nodes, globals) and gathered and added per item ([`Tape::gather_add`]),
 //! so no per-edge concatenation `[e; v_src; v_dst; u]` is ever materialized.
@@ -42,9 +46,10 @@ mod policy;
 pub use checkpoint::{
     Checkpoint, CheckpointError, CheckpointMeta, CheckpointPart, CheckpointSummary,
 };
-pub use policy::{Forward, Policy};
+pub use policy::{Forward, Inferred, Policy};
 
 use crate::graph::{ActionLayout, BatchSize, FeatureLayout};
+use crate::nn::infer::{Nonlinearity, Out, Pass, Value};
 use crate::nn::{Init, NnError, ParamId, ParamStore, SplitMix64, Tape, Var};
 use std::sync::Arc;
 
@@ -53,6 +58,15 @@ use std::sync::Arc;
 pub enum Activation {
     Relu,
     Tanh,
+}
+
+impl From<Activation> for Nonlinearity {
+    fn from(a: Activation) -> Nonlinearity {
+        match a {
+            Activation::Relu => Nonlinearity::Relu,
+            Activation::Tanh => Nonlinearity::Tanh,
+        }
+    }
 }
 
 /// How a global update aggregates a graph's edges and nodes.
@@ -197,7 +211,8 @@ impl ModelConfig {
     /// Bytes of the values a forward pass of the policy for inputs of `widths` records on its
     /// tape over a batch of `size`, as [`Tape::bytes`] counts them, every action taken to
     /// have `widths.arity` arguments. A backward pass adds a gradient per recorded value (at
-    /// most as many bytes again) and the parameters' gradients.
+    /// most as many bytes again) and the parameters' gradients; the workspace of an inference
+    /// pass over the same batch ([`Policy::infer`]) holds at most as many bytes.
     pub fn forward_bytes(&self, widths: InputWidths, size: BatchSize) -> u64 {
         let u = |x: usize| x as u128;
         let (h, l) = (u(self.hidden), u(self.mlp_layers));
@@ -368,7 +383,87 @@ impl Split {
     }
 }
 
+impl Split {
+    /// What [`Split::forward`] computes, in `pass`: the parts in `same` live on the updated
+    /// items (an identity index), those in `gathered` are gathered onto them through their
+    /// index. The weights are `same`'s then `gathered`'s, an absent (`None`) part having none.
+    ///
+    /// Invariant: a split layer's parts on the updated items come first and there is at least
+    /// one (the item's own latent), so the sum runs in the tape's order.
+    fn infer<'a, const G: usize>(
+        &self,
+        pass: &mut Pass<'_>,
+        params: &ParamStore,
+        same: &[Option<Value<'a>>],
+        gathered: [Option<(Value<'a>, &'a [u32])>; G],
+        activation: Activation,
+    ) -> Out {
+        let mut acc = None;
+        for (k, &x) in same.iter().flatten().enumerate() {
+            acc = Some(self.project(pass, params, k, x, acc));
+        }
+        let acc = acc.expect("a split layer reads the updated items' own latents");
+        let first = same.iter().flatten().count();
+        self.gather(pass, params, acc, first, gathered, activation)
+    }
+
+    /// `acc + W_part x` (`W_part x` without `acc`), for a part on the updated items.
+    fn project(
+        &self,
+        pass: &mut Pass<'_>,
+        params: &ParamStore,
+        part: usize,
+        x: Value<'_>,
+        acc: Option<Out>,
+    ) -> Out {
+        pass.matmul(params.value(self.weights[part]), x, acc)
+    }
+
+    /// `act(acc + sum_k W_k x_k[:, index_k] + b)` over the present parts of `gathered`, the
+    /// weights from `first` on.
+    fn gather<'a, const G: usize>(
+        &self,
+        pass: &mut Pass<'_>,
+        params: &ParamStore,
+        acc: Out,
+        first: usize,
+        gathered: [Option<(Value<'a>, &'a [u32])>; G],
+        activation: Activation,
+    ) -> Out {
+        let mut k = first;
+        let terms = gathered.map(|part| {
+            part.map(|(x, index)| {
+                let w = params.value(self.weights[k]);
+                k += 1;
+                (Value::from(pass.matmul(w, x, None)), index)
+            })
+        });
+        pass.gather_add(acc, terms, params.value(self.bias), activation.into())
+    }
+}
+
 impl Dense {
+    /// What [`Dense::forward`] computes, in `pass`.
+    fn infer(
+        &self,
+        pass: &mut Pass<'_>,
+        params: &ParamStore,
+        mut x: Out,
+        activation: Activation,
+        linear_out: bool,
+    ) -> Out {
+        for (i, &(w, b)) in self.layers.iter().enumerate() {
+            let act = if linear_out && i + 1 == self.layers.len() {
+                Nonlinearity::Identity
+            } else {
+                activation.into()
+            };
+            let y = pass.matmul(params.value(w), x.into(), None);
+            x = pass.gather_add(y, [], params.value(b), act);
+        }
+        x
+    }
+
     /// The layers in turn; the last one is linear when `linear_out`.
     fn forward(
         &self,

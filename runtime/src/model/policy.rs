@@ -5,7 +5,8 @@ use std::sync::Arc;
 use super::block::{Block, Identities, Latents};
 use super::{Builder, Dense, InputWidths, ModelConfig, Sink, Split, POLICY_GAIN, VALUE_GAIN};
 use crate::graph::{ActionBatch, ActionLayout, Batch, FeatureLayout};
-use crate::nn::{NnError, ParamStore, Tape, Var};
+use crate::nn::infer::Value;
+use crate::nn::{NnError, ParamStore, Tape, Var, Workspace};
 
 pub struct Policy {
     pub config: ModelConfig,
@@ -21,6 +22,13 @@ pub struct Policy {
 pub struct Forward {
     pub log_probs: Var,
     pub values: Var,
+}
+
+/// What one inference pass gives ([`Policy::infer`]), in its workspace: per action (of the
+/// [`ActionBatch`]) its log-probability under its state's softmax, per state its value.
+pub struct Inferred<'w> {
+    pub log_probs: &'w [f32],
+    pub values: &'w [f32],
 }
 
 /// The embedding blocks, the action head and the value head (each a first layer over its
@@ -99,22 +107,7 @@ impl Policy {
         batch: &Batch,
         actions: &ActionBatch,
     ) -> Result<Forward, NnError> {
-        let w = self.widths;
-        let found = (
-            batch.node_x.nrows(),
-            batch.edge_x.nrows(),
-            batch.global_x.nrows(),
-            actions.x.nrows(),
-            actions.args.len(),
-        );
-        let expected = (w.node, w.edge, w.global, w.action, w.arity);
-        if found != expected {
-            return Err(NnError::Shape {
-                op: "policy input",
-                expected: format!("feature widths {expected:?}"),
-                found: format!("{found:?}"),
-            });
-        }
+        self.check_widths(batch, actions)?;
         let mut x = Latents {
             v: tape.constant(batch.node_x.clone()),
             e: tape.constant(batch.edge_x.clone()),
@@ -147,6 +140,75 @@ impl Policy {
         Ok(Forward { log_probs, values })
     }
 
+    /// What [`Policy::forward`] computes, without a tape: the log-probabilities and values,
+    /// in `workspace`'s buffers (they stay there until its next pass). The batch's shapes and
+    /// indices are checked first, as the tape's ops check theirs.
+    pub fn infer<'w>(
+        &self,
+        workspace: &'w mut Workspace,
+        batch: &Batch,
+        actions: &ActionBatch,
+    ) -> Result<Inferred<'w>, NnError> {
+        self.check_widths(batch, actions)?;
+        check_batch(batch, actions, self.widths.constants)?;
+        let (params, act) = (&self.params, self.config.activation);
+        let mut pass = workspace.pass();
+        let mut x = Latents {
+            v: Value::Input(&batch.node_x),
+            e: Value::Input(&batch.edge_x),
+            u: Value::Input(&batch.global_x),
+        };
+        for block in &self.blocks {
+            x = block.infer(&mut pass, params, batch, x, &self.config);
+        }
+        let k = self.widths.constants;
+        let constants = (k > 0)
+            .then(|| Value::from(pass.run_means(x.v, &batch.node_offsets[..batch.graphs], k)));
+        let (split, dense) = &self.action;
+        let mut acc = split.project(&mut pass, params, 0, Value::Input(&actions.x), None);
+        for (k, (which, nodes)) in actions.args.iter().enumerate() {
+            let placed = pass.segment_sum(x.v, Some(nodes), which, actions.actions);
+            acc = split.project(&mut pass, params, 1 + k, placed.into(), Some(acc));
+        }
+        let state = &actions.state[..];
+        let gathered = [Some((x.u, state)), constants.map(|k| (k, state))];
+        let first = 1 + actions.args.len();
+        let hidden = split.gather(&mut pass, params, acc, first, gathered, act);
+        let scores = dense.infer(&mut pass, params, hidden, act, true);
+        let log_probs = pass.segment_log_softmax(scores, state, batch.graphs);
+        let per_state = pass.segment_mean(hidden.into(), state, batch.graphs);
+        let (split, dense) = &self.value;
+        let parts = [Some(x.u), Some(per_state.into()), constants];
+        let hidden = split.infer(&mut pass, params, &parts, [], act);
+        let values = dense.infer(&mut pass, params, hidden, act, true);
+        let workspace = pass.finish();
+        Ok(Inferred {
+            log_probs: workspace.read(log_probs),
+            values: workspace.read(values),
+        })
+    }
+
+    /// The batch's and the actions' feature widths are the ones this policy reads.
+    fn check_widths(&self, batch: &Batch, actions: &ActionBatch) -> Result<(), NnError> {
+        let w = self.widths;
+        let found = (
+            batch.node_x.nrows(),
+            batch.edge_x.nrows(),
+            batch.global_x.nrows(),
+            actions.x.nrows(),
+            actions.args.len(),
+        );
+        let expected = (w.node, w.edge, w.global, w.action, w.arity);
+        if found != expected {
+            return Err(NnError::Shape {
+                op: "policy input",
+                expected: format!("feature widths {expected:?}"),
+                found: format!("{found:?}"),
+            });
+        }
+        Ok(())
+    }
+
     /// The mean embedding of each graph's constants (its first nodes), `(hidden, graphs)`;
     /// `None` when the domain has no constants.
     fn constants(&self, tape: &mut Tape, batch: &Batch, v: Var) -> Result<Option<Var>, NnError> {
@@ -158,12 +220,7 @@ impl Policy {
         for (g, range) in batch.node_offsets.windows(2).enumerate() {
             let n = range[1].saturating_sub(range[0]) as usize;
             if n < k {
-                return Err(NnError::Argument {
-                    op: "policy input",
-                    detail: format!(
-                        "graph {g} has {n} nodes, fewer than the domain's {k} constants"
-                    ),
-                });
+                return Err(missing_constants(g, n, k));
             }
             nodes.extend(range[0]..range[0] + k as u32);
         }
@@ -173,4 +230,77 @@ impl Policy {
         let gathered = tape.gather_cols(v, nodes.into())?;
         Ok(Some(tape.segment_mean(gathered, segment, batch.graphs)?))
     }
+}
+
+fn missing_constants(graph: usize, nodes: usize, constants: usize) -> NnError {
+    NnError::Argument {
+        op: "policy input",
+        detail: format!(
+            "graph {graph} has {nodes} nodes, fewer than the domain's {constants} constants"
+        ),
+    }
+}
+
+/// The batch's item counts, index lists and node offsets agree, and every graph begins with
+/// the domain's `constants`: what the inference pass assumes (the tape's ops check each
+/// operand as they meet it).
+fn check_batch(batch: &Batch, actions: &ActionBatch, constants: usize) -> Result<(), NnError> {
+    let op = "policy input";
+    let count = |what: &str, found: usize, expected: usize| {
+        if found == expected {
+            Ok(())
+        } else {
+            Err(NnError::Shape {
+                op,
+                expected: format!("{expected} {what}"),
+                found: found.to_string(),
+            })
+        }
+    };
+    let index = |list: &[u32], bound: usize| match list.iter().find(|&&i| i as usize >= bound) {
+        Some(&i) => Err(NnError::Index {
+            op,
+            index: i as usize,
+            bound,
+        }),
+        None => Ok(()),
+    };
+    let (graphs, nodes, edges) = (batch.graphs, batch.nodes, batch.edges);
+    count("node feature columns", batch.node_x.ncols(), nodes)?;
+    count("edge feature columns", batch.edge_x.ncols(), edges)?;
+    count("global feature columns", batch.global_x.ncols(), graphs)?;
+    count("edge sources", batch.src.len(), edges)?;
+    count("edge targets", batch.dst.len(), edges)?;
+    count("node graphs", batch.node_graph.len(), nodes)?;
+    count("edge graphs", batch.edge_graph.len(), edges)?;
+    count("node offsets", batch.node_offsets.len(), graphs + 1)?;
+    count("action feature columns", actions.x.ncols(), actions.actions)?;
+    count("action states", actions.state.len(), actions.actions)?;
+    index(&batch.src, nodes)?;
+    index(&batch.dst, nodes)?;
+    index(&batch.node_graph, graphs)?;
+    index(&batch.edge_graph, graphs)?;
+    index(&actions.state, graphs)?;
+    for (which, args) in &actions.args {
+        count("argument nodes", args.len(), which.len())?;
+        index(which, actions.actions)?;
+        index(args, nodes)?;
+    }
+    if constants > 0 {
+        for (g, range) in batch.node_offsets.windows(2).enumerate() {
+            let n = range[1].saturating_sub(range[0]) as usize;
+            if n < constants {
+                return Err(missing_constants(g, n, constants));
+            }
+            let end = range[0] as usize + constants;
+            if end > nodes {
+                return Err(NnError::Index {
+                    op,
+                    index: end - 1,
+                    bound: nodes,
+                });
+            }
+        }
+    }
+    Ok(())
 }

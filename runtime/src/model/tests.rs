@@ -5,8 +5,8 @@ use crate::graph::{
     ActionBatch, ActionLayout, ActionRef, Batch, BatchSize, FeatureLayout, GraphConfig, GraphMode,
     ProblemGraph, SpatialConfig,
 };
-use crate::nn::Tape;
 use crate::nn::{Adam, AdamConfig};
+use crate::nn::{Tape, Workspace};
 use crate::rl::{chunk_ranges, gradient, step, Chunk, PpoConfig, PpoTargets};
 use crate::{ActionId, Task};
 
@@ -27,6 +27,21 @@ fn fixture(config: GraphConfig) -> Fixture {
 fn scan_fixture() -> Fixture {
     use crate::graph::fixtures::{scan_grid, SCAN, SCAN_SIDECAR};
     fixture_of(SCAN, &scan_grid(3), SCAN_SIDECAR, GraphConfig::default())
+}
+
+/// Blocksworld (no sidecar, no constants, a nullary predicate) with four blocks.
+fn blocks_fixture() -> Fixture {
+    use crate::graph::fixtures::{BLOCKS, BLOCKS_4};
+    let domain = load_domain(&Source::new("d.pddl", BLOCKS)).unwrap();
+    let problem = load_problem(&domain, &Source::new("p.pddl", BLOCKS_4)).unwrap();
+    let layout = FeatureLayout::new(&domain, None, None, GraphConfig::default());
+    let actions = ActionLayout::new(&domain);
+    Fixture {
+        domain,
+        problem,
+        layout,
+        actions,
+    }
 }
 
 fn fixture_of(pddl: &str, problem: &str, sidecar: &str, config: GraphConfig) -> Fixture {
@@ -616,7 +631,8 @@ fn size_of(chunk: &Chunk) -> BatchSize {
 
 /// The estimates are exact on droneworld_simple, whose actions all have the largest arity:
 /// the bytes of a batch and its actions, and of a forward pass's tape, sparse and full, for
-/// every activation, kind of node message and aggregation, and several depths.
+/// every activation, kind of node message and aggregation, and several depths. An inference
+/// pass's workspace holds no more than the tape.
 #[test]
 fn batch_and_forward_bytes_are_the_allocated_ones() {
     let configs = [
@@ -677,6 +693,9 @@ fn batch_and_forward_bytes_are_the_allocated_ones() {
                 tape.bytes() as u64,
                 "{mode:?} {config:?}"
             );
+            let mut ws = Workspace::new();
+            policy.infer(&mut ws, b, a).unwrap();
+            assert!(ws.bytes() <= tape.bytes(), "{mode:?} {config:?}");
         }
     }
 }
@@ -974,4 +993,167 @@ fn forward_bytes_count_the_constants_readout() {
         policy.forward(&mut tape, &batch, &actions).unwrap();
         assert_eq!(config.forward_bytes(widths, size), tape.bytes() as u64);
     }
+}
+
+/// The batch of `states` and their actions.
+fn batch_of(f: &Fixture, states: &[(crate::graph::Graph, Vec<ActionRef>)]) -> (Batch, ActionBatch) {
+    let graphs: Vec<_> = states.iter().map(|s| &s.0).collect();
+    let lists: Vec<&[ActionRef]> = states.iter().map(|s| s.1.as_slice()).collect();
+    let batch = Batch::new(&graphs, f.layout.widths());
+    let actions = ActionBatch::new(&f.actions, &batch, &lists);
+    (batch, actions)
+}
+
+/// The log-probabilities and values of an inference pass, copied out of its workspace.
+fn infer(
+    policy: &Policy,
+    ws: &mut Workspace,
+    (batch, actions): &(Batch, ActionBatch),
+) -> (Vec<f32>, Vec<f32>) {
+    let out = policy.infer(ws, batch, actions).unwrap();
+    (out.log_probs.to_vec(), out.values.to_vec())
+}
+
+fn bits(v: &[f32]) -> Vec<u32> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+/// The inference pass computes the tape's forward pass within float32 rounding: on batches of
+/// several states of both drone domains and of blocksworld, for both activations, both kinds
+/// of node messages, both aggregations and several depths. A workspace reused across batches
+/// of other shapes (the largest first, then smaller, then larger again) gives what a fresh
+/// one gives, bit for bit.
+#[test]
+fn inference_computes_the_forward_pass() {
+    let configs = [
+        small(Activation::Relu),
+        small(Activation::Tanh),
+        ModelConfig {
+            node_messages: NodeMessages::Incoming,
+            global_aggregation: Aggregation::Sum,
+            ..small(Activation::Tanh)
+        },
+        ModelConfig {
+            hidden: 3,
+            blocks: 1,
+            mlp_layers: 1,
+            ..small(Activation::Relu)
+        },
+        ModelConfig {
+            hidden: 16,
+            blocks: 3,
+            mlp_layers: 3,
+            ..small(Activation::Relu)
+        },
+    ];
+    let close = |a: &[f32], b: &[f32]| {
+        a.len() == b.len()
+            && a.iter()
+                .zip(b)
+                .all(|(x, y)| (x - y).abs() <= 1e-5 * x.abs().max(y.abs()).max(1.0))
+    };
+    for f in [
+        fixture(GraphConfig::default()),
+        scan_fixture(),
+        blocks_fixture(),
+    ] {
+        let s = states(&f, 7);
+        let batches = [
+            batch_of(&f, &s),
+            batch_of(&f, &s[2..4]),
+            batch_of(&f, &s[5..6]),
+            batch_of(&f, &s[1..6]),
+        ];
+        for config in configs {
+            let policy = Policy::new(config, &f.layout, &f.actions).unwrap();
+            let mut reused = Workspace::new();
+            for b in &batches {
+                let mut tape = Tape::new(&policy.params);
+                let out = policy.forward(&mut tape, &b.0, &b.1).unwrap();
+                let (log_probs, values) = (tape.value(out.log_probs), tape.value(out.values));
+                let fresh = infer(&policy, &mut Workspace::new(), b);
+                let again = infer(&policy, &mut reused, b);
+                let case = format!("{} {config:?} {} graphs", f.domain.name, b.0.graphs);
+                assert!(close(&fresh.0, log_probs.as_slice()), "{case}: log-probs");
+                assert!(close(&fresh.1, values.as_slice()), "{case}: values");
+                assert_eq!(bits(&fresh.0), bits(&again.0), "{case}");
+                assert_eq!(bits(&fresh.1), bits(&again.1), "{case}");
+            }
+        }
+    }
+}
+
+/// A state's log-probabilities and value are the same, bit for bit, whether it is inferred
+/// alone or in a batch of other states.
+#[test]
+fn a_state_infers_the_same_alone_and_in_a_batch() {
+    for f in [
+        fixture(GraphConfig::default()),
+        scan_fixture(),
+        blocks_fixture(),
+    ] {
+        let s = states(&f, 6);
+        let config = ModelConfig {
+            hidden: 32,
+            ..small(Activation::Relu)
+        };
+        let policy = Policy::new(config, &f.layout, &f.actions).unwrap();
+        let (log_probs, values) = infer(&policy, &mut Workspace::new(), &batch_of(&f, &s));
+        let mut first = 0;
+        for (i, state) in s.iter().enumerate() {
+            let alone = infer(&policy, &mut Workspace::new(), &batch_of(&f, &s[i..=i]));
+            let n = state.1.len();
+            assert_eq!(
+                bits(&alone.0),
+                bits(&log_probs[first..first + n]),
+                "state {i}"
+            );
+            assert_eq!(bits(&alone.1), bits(&values[i..=i]), "state {i}");
+            first += n;
+        }
+    }
+}
+
+/// Inference refuses what the tape's forward pass refuses, with the same errors, and an index
+/// out of range in the batch.
+#[test]
+fn inference_refuses_inconsistent_batches() {
+    let f = fixture(GraphConfig::default());
+    let plain = fixture(GraphConfig {
+        goal_aware: false,
+        ..GraphConfig::default()
+    });
+    let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
+    let mut ws = Workspace::new();
+    let other = batch_of(&plain, &states(&plain, 2));
+    let e = policy.infer(&mut ws, &other.0, &other.1).err().unwrap();
+    let mut tape = Tape::new(&policy.params);
+    let tape_error = policy.forward(&mut tape, &other.0, &other.1).err().unwrap();
+    assert_eq!(e, tape_error);
+
+    let (mut batch, actions) = batch_of(&f, &states(&f, 2));
+    let mut src = batch.src.to_vec();
+    src[1] = batch.nodes as u32;
+    batch.src = src.into();
+    let e = policy.infer(&mut ws, &batch, &actions).err().unwrap();
+    assert_eq!(
+        e.to_string(),
+        format!("policy input: index {0} out of range 0..{0}", batch.nodes)
+    );
+
+    let s = scan(3);
+    let policy = Policy::new(small(Activation::Relu), &s.layout, &s.actions).unwrap();
+    let mut g = s.graph.encode(&s.layout, s.task.true_atoms(&s.task.init));
+    g.nodes = 4;
+    g.node_x.truncate(4 * s.layout.node_width);
+    g.src.clear();
+    g.dst.clear();
+    g.edge_x.clear();
+    let batch = Batch::new(&[&g], s.layout.widths());
+    let actions = ActionBatch::new(&s.actions, &batch, &[&[]]);
+    let e = policy.infer(&mut ws, &batch, &actions).err().unwrap();
+    assert_eq!(
+        e.to_string(),
+        "policy input: graph 0 has 4 nodes, fewer than the domain's 5 constants"
+    );
 }

@@ -450,7 +450,7 @@ fn col_mut(m: &mut Matrix, j: usize) -> &mut [f32] {
     &mut m.as_mut_slice()[j * r..(j + 1) * r]
 }
 
-fn add_to(dst: &mut [f32], src: &[f32]) {
+pub(super) fn add_to(dst: &mut [f32], src: &[f32]) {
     for (d, s) in dst.iter_mut().zip(src) {
         *d += s;
     }
@@ -569,7 +569,7 @@ fn blocked(m: usize, k: usize, n: usize) -> bool {
 }
 
 /// Below this many rows a column is too short to be an inner loop.
-const SHORT: usize = 8;
+pub(super) const SHORT: usize = 8;
 
 /// `a` transposed, as a strided view of its storage (no copy).
 fn transposed(a: &Matrix) -> DMatrixView<'_, f32, Dyn, Dyn> {
@@ -641,7 +641,7 @@ fn dots(c: &mut Matrix, a: &Matrix, b: &Matrix) {
     }
 }
 
-fn axpy(y: &mut [f32], x: &[f32], s: f32) {
+pub(super) fn axpy(y: &mut [f32], x: &[f32], s: f32) {
     for (y, &x) in y.iter_mut().zip(x) {
         *y += x * s;
     }
@@ -649,7 +649,7 @@ fn axpy(y: &mut [f32], x: &[f32], s: f32) {
 
 /// Dot product over eight interleaved partial sums (a fixed order, so still deterministic),
 /// which lets the compiler keep them in one SIMD register.
-fn dot(a: &[f32], b: &[f32]) -> f32 {
+pub(super) fn dot(a: &[f32], b: &[f32]) -> f32 {
     let mut lanes = [0.0f32; 8];
     let (a8, b8) = (a.chunks_exact(8), b.chunks_exact(8));
     let tail: f32 = a8
