@@ -1,6 +1,7 @@
 //! `gasp bench rollout`: the rollouts of training measured: episodes of an untrained policy on
-//! generated drone problems, sampled as training samples them, and the environment steps per
-//! second they run at (every step one encoding and one forward pass of the network).
+//! generated drone problems, sampled and played in lock-step batches as training plays them,
+//! and the environment steps per second they run at (every step an encoding per episode in
+//! flight and one inference pass over them all).
 
 use std::time::Instant;
 
@@ -12,7 +13,7 @@ use gasp_runtime::budget::Budget;
 use gasp_runtime::graph::{ActionLayout, GraphConfig};
 use gasp_runtime::model::{ModelConfig, Policy};
 use gasp_runtime::rl::rollout::Choice;
-use gasp_runtime::rl::train::Setting;
+use gasp_runtime::rl::train::{Played, Setting};
 use gasp_runtime::rl::{Ending, EnvConfig};
 use rayon::prelude::*;
 use serde_json::json;
@@ -69,17 +70,16 @@ pub fn run(args: BenchRolloutArgs, budget: Budget) -> Result<CommandOutcome, Err
     })?;
     let setup_s = setup.elapsed().as_secs_f64();
     let start = Instant::now();
-    let results = in_phase(Phase::Playing, || {
-        pool.install(|| {
-            played
-                .par_iter()
-                .enumerate()
-                .map(|(e, p)| {
-                    let seed = args.seed.wrapping_add(e as u64);
-                    setting.episode(&policy, p, EnvConfig::default(), Choice::Sample { seed })
-                })
-                .collect::<Result<Vec<_>, _>>()
+    let games: Vec<(&Played, Choice)> = played
+        .iter()
+        .enumerate()
+        .map(|(e, p)| {
+            let seed = args.seed.wrapping_add(e as u64);
+            (p, Choice::Sample { seed })
         })
+        .collect();
+    let results = in_phase(Phase::Playing, || {
+        pool.install(|| setting.episodes(&policy, &games, EnvConfig::default()))
     })?;
     let wall_s = start.elapsed().as_secs_f64();
     let steps: usize = results.iter().map(|t| t.steps.len()).sum();

@@ -1,18 +1,49 @@
-//! One episode played by a policy: each state encoded as its goal-aware graph, the network's
-//! action distribution and value read off one forward pass, an action sampled from it (or the
-//! most probable one, for greedy evaluation) and applied in the [`Environment`].
+//! Episodes played by a policy, many at once in lock-step: each step encodes the state of
+//! every episode in flight as its goal-aware graph, reads the network's action distributions
+//! and values off one inference pass over all of them as one batch ([`Policy::infer`]), and
+//! applies in each [`Environment`] an action sampled from its distribution (or the most
+//! probable one, for greedy evaluation). An episode the step limit cut off is evaluated once
+//! more, in the next step's batch, for the value that bootstraps its advantages.
 //!
 //! Invariant: an episode is a function of the policy, the task and `seed` alone: step `t`
-//! draws from the stream `(seed, t)`, so episodes run on any thread give the same
-//! trajectory.
+//! draws from the stream `(seed, t)`, and a state's outputs do not depend on the other states
+//! of its batch ([`crate::nn::Workspace`]), so an episode played among others is the episode
+//! played alone, whatever the thread count. The batches are a function of the episodes alone
+//! too: [`rollouts`] cuts its episodes into fixed chunks of [`LOCKSTEP_EPISODES`] (the unit of
+//! parallel work, each with its own workspace), and an episode leaves its chunk's batch when
+//! it ends.
+//!
+//! Rationale: one pass over many states instead of one pass per state spreads a pass's fixed
+//! costs (its thirty-odd ops, the kernels' packing of the weights, the products over a few
+//! globals) over all of them, and the inference pass allocates and clears nothing once its
+//! workspace is warm, where the tape allocated and cleared every op's output. Measured
+//! (`gasp bench rollout --episodes 64 --hidden 64 --threads 2`, environment steps per second;
+//! two cores shared with two other training runs, so the best of 5 runs of each, the two
+//! binaries interleaved; before: a tape forward pass per step, an episode per parallel task):
+//!
+//! | domain            | grid  | before | after  |
+//! |-------------------|-------|--------|--------|
+//! | droneworld_simple | 5x5   | 9,825  | 15,344 |
+//! | droneworld_simple | 15x15 | 1,645  | 1,897  |
+//! | droneworld_scan   | 5x5   | 8,427  | 12,701 |
+//! | droneworld_scan   | 15x15 | 1,393  | 1,577  |
+//!
+//! Where the time goes now (`perf`, one thread): at 15x15 the inference pass is 94% of it and
+//! its products 70% (matrixmultiply's kernel 52%, its packing of the operands 17%), the
+//! gathers and segment sums most of the rest; encoding the states and building the batches is
+//! under 4% even at 5x5. What is left is the network's arithmetic.
+
+use rayon::prelude::*;
 
 use crate::budget::{Budget, Exhausted};
-use crate::graph::{ActionBatch, ActionLayout, ActionRef, Batch, FeatureLayout, ProblemGraph};
+use crate::graph::{
+    ActionBatch, ActionLayout, ActionRef, Batch, FeatureLayout, Graph, ProblemGraph,
+};
 use crate::model::Policy;
-use crate::nn::{NnError, SplitMix64, Tape};
+use crate::nn::{NnError, SplitMix64, Workspace};
 use crate::task::{ActionId, Task};
 
-use super::env::{Ending, EnvError, Environment};
+use super::env::{Ending, EnvError, Environment, Episode};
 
 /// How an action is chosen.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -55,7 +86,7 @@ pub enum RolloutError {
     Nn(#[from] NnError),
     #[error(transparent)]
     Env(#[from] EnvError),
-    #[error("episode stopped after {steps} steps: {exhausted}")]
+    #[error("episodes stopped after {steps} steps: {exhausted}")]
     Budget { steps: usize, exhausted: Exhausted },
 }
 
@@ -67,28 +98,27 @@ pub struct Inputs<'a> {
     pub graph: &'a ProblemGraph,
 }
 
-/// The policy's log-probabilities of `actions` in `state`, and the state's value.
-pub fn evaluate(
-    policy: &Policy,
-    inputs: &Inputs<'_>,
-    state: &[u64],
-    actions: &[ActionId],
-) -> Result<(Vec<f32>, f32), NnError> {
-    let graph = inputs
-        .graph
-        .encode(inputs.layout, inputs.task.true_atoms(state));
-    let batch = Batch::new(&[&graph], inputs.layout.widths());
-    let refs: Vec<ActionRef> = actions
-        .iter()
-        .map(|&a| ActionRef::of_task(inputs.task, a))
-        .collect();
-    let action_batch = ActionBatch::new(inputs.actions, &batch, &[refs.as_slice()]);
-    let mut tape = Tape::new(&policy.params);
-    let out = policy.forward(&mut tape, &batch, &action_batch)?;
-    let log_probs = tape.value(out.log_probs).iter().copied().collect();
-    let value = tape.value(out.values).iter().copied().next().unwrap_or(0.0);
-    Ok((log_probs, value))
+/// An episode to play: its problem as the policy reads it, its environment, and how its
+/// actions are chosen.
+///
+/// Invariant: the games played together read one feature layout and one action layout (a
+/// batch is built with the first game's).
+#[derive(Clone, Copy)]
+pub struct Game<'a> {
+    pub inputs: &'a Inputs<'a>,
+    pub env: &'a Environment<'a>,
+    pub choice: Choice,
 }
+
+/// Episodes a chunk of [`rollouts`] plays in lock-step, as one batch.
+///
+/// Rationale: larger batches spread a pass's fixed costs further but outgrow the caches on
+/// larger grids, and fewer chunks balance worse over the threads. Measured (as in the module
+/// doc, steps per second of chunks of 1, 4, 8 and 16 episodes): droneworld_simple 5x5 10.2k,
+/// 13.3k, 14.9k, 15.5k; 15x15 1.91k, 2.00k, 1.89k, 1.63k; droneworld_scan 5x5 8.7k, 11.8k,
+/// 10.9k, 12.1k; 15x15 1.59k, 1.62k, 1.57k, 1.33k. A training iteration of 16 episodes is
+/// still two chunks, one per core.
+pub const LOCKSTEP_EPISODES: usize = 8;
 
 /// Plays one episode of `env` with `policy`, checking `budget` before every step.
 pub fn rollout(
@@ -98,44 +128,134 @@ pub fn rollout(
     choice: Choice,
     budget: &Budget,
 ) -> Result<Trajectory, RolloutError> {
-    let mut episode = env.reset();
-    let mut steps = Vec::new();
-    while episode.ending.is_none() {
+    let game = Game {
+        inputs,
+        env,
+        choice,
+    };
+    let mut played = lockstep(policy, &[game], &mut Workspace::new(), budget)?;
+    Ok(played.pop().expect("one trajectory per game"))
+}
+
+/// Plays the episodes of `games` with `policy`, in lock-step chunks of [`LOCKSTEP_EPISODES`]
+/// run in parallel, checking `budget` before every step of a chunk; the trajectories in the
+/// order of `games`.
+pub fn rollouts(
+    policy: &Policy,
+    games: &[Game<'_>],
+    budget: &Budget,
+) -> Result<Vec<Trajectory>, RolloutError> {
+    let chunks: Vec<Vec<Trajectory>> = games
+        .par_chunks(LOCKSTEP_EPISODES)
+        .map_init(Workspace::new, |workspace, chunk| {
+            lockstep(policy, chunk, workspace, budget)
+        })
+        .collect::<Result<_, _>>()?;
+    Ok(chunks.into_iter().flatten().collect())
+}
+
+/// The episodes of `games` played in lock-step: every step evaluates the states of the
+/// episodes in flight, and the last states of those the step limit has just cut off, as one
+/// batch.
+fn lockstep(
+    policy: &Policy,
+    games: &[Game<'_>],
+    workspace: &mut Workspace,
+    budget: &Budget,
+) -> Result<Vec<Trajectory>, RolloutError> {
+    let Some(first) = games.first() else {
+        return Ok(Vec::new());
+    };
+    let (layout, action_layout) = (first.inputs.layout, first.inputs.actions);
+    let mut episodes: Vec<Episode> = games.iter().map(|g| g.env.reset()).collect();
+    let mut steps: Vec<Vec<Step>> = games.iter().map(|_| Vec::new()).collect();
+    let mut bootstrap: Vec<Option<f32>> = vec![None; games.len()];
+    for t in 0.. {
+        let evaluated: Vec<usize> = (0..games.len())
+            .filter(|&k| match episodes[k].ending {
+                None => true,
+                Some(Ending::StepLimit) => bootstrap[k].is_none(),
+                Some(Ending::Goal | Ending::DeadEnd) => false,
+            })
+            .collect();
+        if evaluated.is_empty() {
+            break;
+        }
         budget.check().map_err(|exhausted| RolloutError::Budget {
-            steps: steps.len(),
+            steps: t,
             exhausted,
         })?;
-        let (log_probs, value) = evaluate(policy, inputs, &episode.state, &episode.actions)?;
-        let taken = match choice {
-            Choice::Greedy => most_probable(&log_probs),
-            Choice::Sample { seed } => {
-                let mut rng = SplitMix64::with_stream(seed, steps.len() as u64);
-                draw(&log_probs, rng.next_f32())
+        let graphs: Vec<Graph> = evaluated
+            .iter()
+            .map(|&k| {
+                let i = games[k].inputs;
+                i.graph
+                    .encode(i.layout, i.task.true_atoms(&episodes[k].state))
+            })
+            .collect();
+        let refs: Vec<&Graph> = graphs.iter().collect();
+        let batch = Batch::new(&refs, layout.widths());
+        let lists: Vec<Vec<ActionRef>> = evaluated
+            .iter()
+            .map(|&k| {
+                let task = games[k].inputs.task;
+                let actions = &episodes[k].actions;
+                actions
+                    .iter()
+                    .map(|&a| ActionRef::of_task(task, a))
+                    .collect()
+            })
+            .collect();
+        let slices: Vec<&[ActionRef]> = lists.iter().map(Vec::as_slice).collect();
+        let actions = ActionBatch::new(action_layout, &batch, &slices);
+        let out = policy.infer(workspace, &batch, &actions)?;
+        let mut first_action = 0;
+        for (g, &k) in evaluated.iter().enumerate() {
+            let episode = &mut episodes[k];
+            let log_probs = &out.log_probs[first_action..first_action + episode.actions.len()];
+            first_action += episode.actions.len();
+            let value = out.values[g];
+            if episode.ending.is_some() {
+                bootstrap[k] = Some(value);
+                continue;
             }
-        };
-        let state = episode.state.clone();
-        let actions = episode.actions.clone();
-        let transition = env.step(&mut episode, actions[taken])?;
-        steps.push(Step {
-            state,
-            actions,
-            taken,
-            log_prob: log_probs[taken],
-            value,
-            reward: transition.reward,
-        });
+            let taken = choose(games[k].choice, steps[k].len(), log_probs);
+            let state = episode.state.clone();
+            let actions = episode.actions.clone();
+            let transition = games[k].env.step(episode, actions[taken])?;
+            steps[k].push(Step {
+                state,
+                actions,
+                taken,
+                log_prob: log_probs[taken],
+                value,
+                reward: transition.reward,
+            });
+        }
     }
-    let ending = episode.ending.unwrap_or(Ending::StepLimit);
-    let bootstrap = match ending {
-        Ending::StepLimit => Some(evaluate(policy, inputs, &episode.state, &episode.actions)?.1),
-        Ending::Goal | Ending::DeadEnd => None,
-    };
-    Ok(Trajectory {
-        steps,
-        ending,
-        total: episode.total,
-        bootstrap,
-    })
+    Ok(episodes
+        .into_iter()
+        .zip(steps)
+        .zip(bootstrap)
+        .map(|((episode, steps), bootstrap)| Trajectory {
+            steps,
+            ending: episode.ending.unwrap_or(Ending::StepLimit),
+            total: episode.total,
+            bootstrap,
+        })
+        .collect())
+}
+
+/// The index of the action taken at step `step` of an episode whose actions have the
+/// log-probabilities `log_probs`.
+fn choose(choice: Choice, step: usize, log_probs: &[f32]) -> usize {
+    match choice {
+        Choice::Greedy => most_probable(log_probs),
+        Choice::Sample { seed } => {
+            let mut rng = SplitMix64::with_stream(seed, step as u64);
+            draw(log_probs, rng.next_f32())
+        }
+    }
 }
 
 fn most_probable(log_probs: &[f32]) -> usize {

@@ -23,7 +23,7 @@ use super::config::TrainConfig;
 use super::curriculum::Schedule;
 use super::env::{Ending, EnvConfig, EnvError, Environment};
 use super::ppo::PpoConfig;
-use super::rollout::{rollout, Choice, Inputs, RolloutError, Trajectory};
+use super::rollout::{rollouts, Choice, Game, Inputs, RolloutError, Trajectory};
 use super::source::ProblemSource;
 use super::update::{update, UpdateConfig, UpdateReport};
 
@@ -134,23 +134,30 @@ impl<S: ProblemSource> Setting<'_, S> {
         }
     }
 
-    /// One episode of `played` by `policy`.
-    pub fn episode(
+    /// An episode of each played problem of `games` by `policy`, its actions chosen by its
+    /// choice, played in lock-step batches ([`rollouts`]); the trajectories in order.
+    pub fn episodes(
         &self,
         policy: &Policy,
-        played: &Played,
+        games: &[(&Played, Choice)],
         env: EnvConfig,
-        choice: Choice,
-    ) -> Result<Trajectory, TrainError> {
-        let environment = Environment::new(&played.task, &played.problem, self.spatial, env)?;
-        let inputs = self.inputs(played);
-        Ok(rollout(
-            policy,
-            &inputs,
-            &environment,
-            choice,
-            &self.budget,
-        )?)
+    ) -> Result<Vec<Trajectory>, TrainError> {
+        let environments: Vec<Environment<'_>> = games
+            .iter()
+            .map(|(p, _)| Environment::new(&p.task, &p.problem, self.spatial, env))
+            .collect::<Result<_, _>>()?;
+        let inputs: Vec<Inputs<'_>> = games.iter().map(|(p, _)| self.inputs(p)).collect();
+        let games: Vec<Game<'_>> = games
+            .iter()
+            .zip(&inputs)
+            .zip(&environments)
+            .map(|((&(_, choice), inputs), env)| Game {
+                inputs,
+                env,
+                choice,
+            })
+            .collect();
+        Ok(rollouts(policy, &games, &self.budget)?)
     }
 }
 
@@ -256,14 +263,14 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
             .par_iter()
             .map(|&(size, seed)| self.setting.play(size, seed))
             .collect::<Result<_, _>>()?;
-        let trajectories: Vec<Trajectory> = played
-            .par_iter()
+        let games: Vec<(&Played, Choice)> = played
+            .iter()
             .zip(&draws)
-            .map(|(p, &(_, seed))| {
-                self.setting
-                    .episode(&self.policy, p, self.config.env(), Choice::Sample { seed })
-            })
-            .collect::<Result<_, _>>()?;
+            .map(|(p, &(_, seed))| (p, Choice::Sample { seed }))
+            .collect();
+        let trajectories = self
+            .setting
+            .episodes(&self.policy, &games, self.config.env())?;
         let inputs: Vec<Inputs<'_>> = played.iter().map(|p| self.setting.inputs(p)).collect();
         let pairs: Vec<(&Inputs<'_>, &Trajectory)> = inputs.iter().zip(&trajectories).collect();
         let config = self.update_config();
@@ -297,14 +304,14 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
         problems: usize,
         evaluation_seed: u64,
     ) -> Result<(usize, f64, f64), TrainError> {
-        let results: Vec<Trajectory> = (0..problems as u64)
+        let played: Vec<Played> = (0..problems as u64)
             .into_par_iter()
-            .map(|k| {
-                let played = self.setting.play(size, evaluation_seed.wrapping_add(k))?;
-                self.setting
-                    .episode(&self.policy, &played, self.config.env(), Choice::Greedy)
-            })
+            .map(|k| self.setting.play(size, evaluation_seed.wrapping_add(k)))
             .collect::<Result<_, _>>()?;
+        let games: Vec<(&Played, Choice)> = played.iter().map(|p| (p, Choice::Greedy)).collect();
+        let results = self
+            .setting
+            .episodes(&self.policy, &games, self.config.env())?;
         let solved: Vec<&Trajectory> = results
             .iter()
             .filter(|t| t.ending == Ending::Goal)

@@ -5,7 +5,8 @@ use crate::budget::Budget;
 use crate::graph::fixtures::{scan_grid, SCAN, SCAN_SIDECAR};
 use crate::graph::{GraphConfig, SpatialConfig};
 use crate::model::ModelConfig;
-use crate::rl::env::EnvConfig;
+use crate::nn::{Matrix, Tape};
+use crate::rl::env::{EnvConfig, StepLimit};
 
 struct Fixture {
     problem: Problem,
@@ -68,28 +69,57 @@ fn play(f: &Fixture, choice: Choice) -> Trajectory {
     rollout(&f.policy, &inputs, &env, choice, &Budget::UNLIMITED).unwrap()
 }
 
-/// Every step's action was applicable in its state, each state follows from the one before,
-/// the recorded log-probability is the taken action's, and the return sums the rewards.
-fn check(f: &Fixture, t: &Trajectory) {
-    let inputs = f.inputs();
+/// The log-probabilities of `actions` in `state` and the state's value, by the policy's
+/// forward pass on the tape: the reference the rollouts' inference passes are checked
+/// against.
+fn reference(f: &Fixture, state: &[u64], actions: &[ActionId]) -> (Vec<f32>, f32) {
+    let graph = f.graph.encode(&f.layout, f.task.true_atoms(state));
+    let batch = Batch::new(&[&graph], f.layout.widths());
+    let refs: Vec<ActionRef> = actions
+        .iter()
+        .map(|&a| ActionRef::of_task(&f.task, a))
+        .collect();
+    let action_batch = ActionBatch::new(&f.actions, &batch, &[refs.as_slice()]);
+    let mut tape = Tape::new(&f.policy.params);
+    let out = f.policy.forward(&mut tape, &batch, &action_batch).unwrap();
+    let log_probs = tape.value(out.log_probs).iter().copied().collect();
+    (log_probs, tape.value(out.values)[0])
+}
+
+fn close(a: f32, b: f32) -> bool {
+    (a - b).abs() <= 1e-5 * a.abs().max(b.abs()).max(1.0)
+}
+
+/// The trajectory is the one-at-a-time episode of the tape's forward pass: every step's
+/// action was applicable in its state, each state follows from the one before, the action
+/// taken is the one `choice` takes on the tape's log-probabilities, the recorded
+/// log-probability and value are the tape's within rounding, the return sums the rewards and
+/// a cut-off episode is bootstrapped by the tape's value of its last state.
+fn check(f: &Fixture, t: &Trajectory, choice: Choice) {
     let mut state = f.task.init.clone();
     let mut next = vec![0; state.len()];
-    for step in &t.steps {
+    for (i, step) in t.steps.iter().enumerate() {
         assert_eq!(step.state, state);
         let mut applicable = Vec::new();
         f.task.applicable(&state, &mut applicable);
         assert_eq!(step.actions, applicable);
-        let (log_probs, value) = evaluate(&f.policy, &inputs, &state, &applicable).unwrap();
+        let (log_probs, value) = reference(f, &state, &applicable);
         let total: f32 = log_probs.iter().map(|p| p.exp()).sum();
         assert!((total - 1.0).abs() < 1e-5, "probabilities sum to {total}");
-        assert_eq!(log_probs[step.taken], step.log_prob);
-        assert_eq!(value, step.value);
+        assert_eq!(choose(choice, i, &log_probs), step.taken, "step {i}");
+        assert!(close(log_probs[step.taken], step.log_prob), "step {i}");
+        assert!(close(value, step.value), "step {i}: {value} {}", step.value);
         f.task.apply(&state, step.actions[step.taken], &mut next);
         state.clone_from(&next);
     }
     let rewards: f32 = t.steps.iter().map(|s| s.reward).sum();
     assert!((rewards - t.total).abs() < 1e-4, "{rewards} vs {}", t.total);
     assert_eq!(t.bootstrap.is_some(), t.ending == Ending::StepLimit);
+    if let Some(bootstrap) = t.bootstrap {
+        let mut applicable = Vec::new();
+        f.task.applicable(&state, &mut applicable);
+        assert!(close(reference(f, &state, &applicable).1, bootstrap));
+    }
     assert_eq!(f.task.is_goal(&state), t.ending == Ending::Goal);
 }
 
@@ -97,7 +127,7 @@ fn check(f: &Fixture, t: &Trajectory) {
 fn an_episode_is_a_function_of_its_seed_and_its_steps_are_consistent() {
     let f = fixture(4);
     let a = play(&f, Choice::Sample { seed: 3 });
-    check(&f, &a);
+    check(&f, &a, Choice::Sample { seed: 3 });
     assert_eq!(play(&f, Choice::Sample { seed: 3 }), a);
     let others: Vec<Trajectory> = (4..12)
         .map(|s| play(&f, Choice::Sample { seed: s }))
@@ -106,8 +136,8 @@ fn an_episode_is_a_function_of_its_seed_and_its_steps_are_consistent() {
         others.iter().any(|t| t.steps != a.steps),
         "seeds draw apart"
     );
-    for t in &others {
-        check(&f, t);
+    for (t, seed) in others.iter().zip(4..) {
+        check(&f, t, Choice::Sample { seed });
     }
 }
 
@@ -115,11 +145,10 @@ fn an_episode_is_a_function_of_its_seed_and_its_steps_are_consistent() {
 fn greedy_episodes_take_the_most_probable_action() {
     let f = fixture(3);
     let t = play(&f, Choice::Greedy);
-    check(&f, &t);
+    check(&f, &t, Choice::Greedy);
     assert_eq!(play(&f, Choice::Greedy), t);
-    let inputs = f.inputs();
     for step in &t.steps {
-        let (log_probs, _) = evaluate(&f.policy, &inputs, &step.state, &step.actions).unwrap();
+        let (log_probs, _) = reference(&f, &step.state, &step.actions);
         assert!(log_probs.iter().all(|&p| p <= log_probs[step.taken]));
     }
 }
@@ -154,4 +183,106 @@ fn a_spent_budget_stops_the_episode() {
     let spent = Budget::starting_now(Some(std::time::Duration::ZERO), None);
     let e = rollout(&f.policy, &inputs, &env, Choice::Greedy, &spent).unwrap_err();
     assert!(matches!(e, RolloutError::Budget { steps: 0, .. }), "{e}");
+}
+
+/// An episode to play: its fixture's index, its choice and its step limit.
+type Spec = (usize, Choice, usize);
+
+/// Sampled and greedy episodes on a 3x3 and a 4x4 grid, cut off after 4 to 32 steps, more
+/// than two chunks of them.
+fn mixed() -> Vec<Spec> {
+    (0..2 * LOCKSTEP_EPISODES as u64 + 3)
+        .map(|k| {
+            let choice = if k % 5 == 4 {
+                Choice::Greedy
+            } else {
+                Choice::Sample { seed: k }
+            };
+            (k as usize % 2, choice, 4 + 4 * (k as usize % 8))
+        })
+        .collect()
+}
+
+fn environment(f: &Fixture, steps: usize) -> Environment<'_> {
+    let config = EnvConfig {
+        step_limit: StepLimit {
+            per_size: 0.0,
+            min: steps,
+        },
+        ..EnvConfig::default()
+    };
+    Environment::new(&f.task, &f.problem, Some(&f.spatial), config).unwrap()
+}
+
+/// The episodes of `specs` played together by the first fixture's policy.
+fn together(
+    fixtures: &[Fixture; 2],
+    specs: &[Spec],
+    budget: &Budget,
+) -> Result<Vec<Trajectory>, RolloutError> {
+    let inputs = [fixtures[0].inputs(), fixtures[1].inputs()];
+    let envs: Vec<Environment<'_>> = specs
+        .iter()
+        .map(|&(f, _, steps)| environment(&fixtures[f], steps))
+        .collect();
+    let games: Vec<Game<'_>> = specs
+        .iter()
+        .zip(&envs)
+        .map(|(&(f, choice, _), env)| Game {
+            inputs: &inputs[f],
+            env,
+            choice,
+        })
+        .collect();
+    rollouts(&fixtures[0].policy, &games, budget)
+}
+
+/// Episodes played together in lock-step batches are the episodes played one at a time, bit
+/// for bit, and the one-at-a-time episodes of the tape's forward pass (the same actions, the
+/// log-probabilities and values within rounding, the bootstraps too), episodes of two grids
+/// and many lengths mixed (the untrained policy reaches no goal: every episode is cut off).
+#[test]
+fn episodes_played_together_are_the_episodes_played_alone() {
+    let fixtures = [fixture(3), fixture(4)];
+    let params = |f: &Fixture| -> Vec<Matrix> {
+        let p = &f.policy.params;
+        p.ids().map(|id| p.value(id).clone()).collect()
+    };
+    assert_eq!(params(&fixtures[0]), params(&fixtures[1]), "one policy");
+    let specs = mixed();
+    let played = together(&fixtures, &specs, &Budget::UNLIMITED).unwrap();
+    assert_eq!(played.len(), specs.len());
+    for (t, &(f, choice, steps)) in played.iter().zip(&specs) {
+        let f = &fixtures[f];
+        let env = environment(f, steps);
+        let alone = rollout(&f.policy, &f.inputs(), &env, choice, &Budget::UNLIMITED).unwrap();
+        assert_eq!(*t, alone);
+        check(f, t, choice);
+    }
+    let lengths: std::collections::BTreeSet<usize> = played.iter().map(|t| t.steps.len()).collect();
+    assert!(lengths.len() > 4, "{lengths:?}");
+    assert!(played.iter().all(|t| t.ending == Ending::StepLimit));
+}
+
+#[test]
+fn episodes_played_together_do_not_depend_on_the_thread_count() {
+    let fixtures = [fixture(3), fixture(4)];
+    let games = mixed();
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| together(&fixtures, &games, &Budget::UNLIMITED).unwrap())
+    };
+    assert_eq!(run(1), run(2));
+}
+
+#[test]
+fn a_spent_budget_stops_the_episodes_played_together() {
+    let fixtures = [fixture(3), fixture(4)];
+    let spent = Budget::starting_now(Some(std::time::Duration::ZERO), None);
+    let e = together(&fixtures, &mixed(), &spent).unwrap_err();
+    assert!(matches!(e, RolloutError::Budget { steps: 0, .. }), "{e}");
+    assert_eq!(together(&fixtures, &[], &spent).unwrap(), []);
 }

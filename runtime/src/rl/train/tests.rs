@@ -89,8 +89,8 @@ fn run(iterations: usize, threads: usize) -> (Vec<IterationReport>, (usize, f64,
     })
 }
 
-/// Measured: 6 goals in the first 5 iterations of 16 episodes, 45 in the last 5, the size
-/// growing from 3 to 4 at iteration 41. (Greedy episodes do not succeed yet at this budget:
+/// Measured: 6 goals in the first 5 iterations of 16 episodes, 34 in the last 5, the size
+/// growing from 3 to 4 at iteration 49. (Greedy episodes do not succeed yet at this budget:
 /// the most probable actions loop; search on the policy is the next issue's.)
 #[test]
 fn training_learns_the_small_grid_and_climbs_the_curriculum() {
