@@ -89,8 +89,8 @@ fn run(iterations: usize, threads: usize) -> (Vec<IterationReport>, (usize, f64,
     })
 }
 
-/// Measured: 11 goals in the first 5 iterations of 16 episodes, 40 in the last 5, the size
-/// growing from 3 to 4 after the last iteration.
+/// Measured: 8 goals in the first 5 iterations of 16 episodes, 73 in the last 5, the size
+/// grown from 3 to 4.
 #[test]
 fn training_learns_the_small_grid_and_climbs_the_curriculum() {
     let (reports, _, schedule) = run(60, 2);
