@@ -257,3 +257,34 @@ fn a_killed_run_resumes_to_the_same_model() {
         );
     }
 }
+
+#[test]
+fn a_time_limit_stops_training_with_a_checkpoint_to_resume() {
+    let tmp = TempDir::new().unwrap();
+    let config = tiny(tmp.path());
+    let dir = tmp.path().join("run");
+    let d = p(&dir);
+    let args = |limit: &'static str| {
+        vec![
+            "--time-limit",
+            limit,
+            "train",
+            "--config",
+            &config,
+            "--iterations",
+            "100000",
+            "--out",
+            d,
+        ]
+    };
+    let first = refused(
+        &args("2"),
+        "the run is checkpointed: continue it with `gasp train --resume",
+    );
+    assert!(first.elapsed < Duration::from_secs(10), "{first:?}");
+    let done = metrics(&dir).len();
+    assert!(done >= 1, "{first:?}");
+    let again = refused(&args("2"), "while training, after");
+    assert!(metrics(&dir).len() > done, "{again:?}");
+    assert!(!dir.join("model.safetensors").exists());
+}
