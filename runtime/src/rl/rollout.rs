@@ -8,10 +8,10 @@
 //! Invariant: an episode is a function of the policy, the task and `seed` alone: step `t`
 //! draws from the stream `(seed, t)`, and a state's outputs do not depend on the other states
 //! of its batch ([`crate::nn::Workspace`]), so an episode played among others is the episode
-//! played alone, whatever the thread count. The batches are a function of the episodes alone
-//! too: [`rollouts`] cuts its episodes into fixed chunks of [`LOCKSTEP_EPISODES`] (the unit of
-//! parallel work, each with its own workspace), and an episode leaves its chunk's batch when
-//! it ends.
+//! played alone, whatever the thread count. The batches are a function of the episodes too:
+//! [`rollouts`] cuts its episodes into chunks by their count and their problems' sizes
+//! ([`LOCKSTEP_EPISODES`], [`LOCKSTEP_NODES`]; a chunk is the unit of parallel work, with a
+//! workspace of its own), and an episode leaves its chunk's batch when it ends.
 //!
 //! Rationale: one pass over many states instead of one pass per state spreads a pass's fixed
 //! costs (its thirty-odd ops, the kernels' packing of the weights, the products over a few
@@ -33,6 +33,8 @@
 //! gathers and segment sums most of the rest; encoding the states and building the batches is
 //! under 4% even at 5x5. What is left is the network's arithmetic.
 
+use std::ops::Range;
+
 use rayon::prelude::*;
 
 use crate::budget::{Budget, Exhausted};
@@ -44,6 +46,7 @@ use crate::nn::{NnError, SplitMix64, Workspace};
 use crate::task::{ActionId, Task};
 
 use super::env::{Ending, EnvError, Environment, Episode};
+use super::ppo::chunk_ranges;
 
 /// How an action is chosen.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -110,7 +113,7 @@ pub struct Game<'a> {
     pub choice: Choice,
 }
 
-/// Episodes a chunk of [`rollouts`] plays in lock-step, as one batch.
+/// Most episodes a chunk of [`rollouts`] plays in lock-step, as one batch.
 ///
 /// Rationale: larger batches spread a pass's fixed costs further but outgrow the caches on
 /// larger grids, and fewer chunks balance worse over the threads. Measured (as in the module
@@ -119,6 +122,16 @@ pub struct Game<'a> {
 /// 10.9k, 12.1k; 15x15 1.59k, 1.62k, 1.57k, 1.33k. A training iteration of 16 episodes is
 /// still two chunks, one per core.
 pub const LOCKSTEP_EPISODES: usize = 8;
+
+/// Most nodes (objects) the problems of a chunk of [`rollouts`] have together, unless the
+/// chunk is a single episode.
+///
+/// Rationale: a pass's workspace grows with its batch (61 MB for one 100x100 state at hidden
+/// 64), and batching large states gains nothing: at 15x15 (226 nodes) a state a pass ran as
+/// fast as eight. Eight 15x15 problems make a chunk, five 20x20 ones, and from 32x32 on an
+/// episode is a chunk of its own, its workspace no larger than the tape the one-at-a-time
+/// rollouts recorded.
+pub const LOCKSTEP_NODES: usize = 2048;
 
 /// Plays one episode of `env` with `policy`, checking `budget` before every step.
 pub fn rollout(
@@ -137,21 +150,38 @@ pub fn rollout(
     Ok(played.pop().expect("one trajectory per game"))
 }
 
-/// Plays the episodes of `games` with `policy`, in lock-step chunks of [`LOCKSTEP_EPISODES`]
-/// run in parallel, checking `budget` before every step of a chunk; the trajectories in the
-/// order of `games`.
+/// Plays the episodes of `games` with `policy`, in lock-step chunks ([`chunks`]) run in
+/// parallel, checking `budget` before every step of a chunk; the trajectories in the order of
+/// `games`.
 pub fn rollouts(
     policy: &Policy,
     games: &[Game<'_>],
     budget: &Budget,
 ) -> Result<Vec<Trajectory>, RolloutError> {
-    let chunks: Vec<Vec<Trajectory>> = games
-        .par_chunks(LOCKSTEP_EPISODES)
-        .map_init(Workspace::new, |workspace, chunk| {
-            lockstep(policy, chunk, workspace, budget)
+    let nodes: Vec<usize> = games.iter().map(|g| g.inputs.graph.nodes()).collect();
+    let played: Vec<Vec<Trajectory>> = chunks(&nodes)
+        .into_par_iter()
+        .map_init(Workspace::new, |workspace, range| {
+            lockstep(policy, &games[range], workspace, budget)
         })
         .collect::<Result<_, _>>()?;
-    Ok(chunks.into_iter().flatten().collect())
+    Ok(played.into_iter().flatten().collect())
+}
+
+/// Cuts episodes whose problems have `nodes` nodes each into consecutive chunks of at most
+/// [`LOCKSTEP_EPISODES`] episodes and [`LOCKSTEP_NODES`] nodes (an episode with more is a
+/// chunk of its own).
+fn chunks(nodes: &[usize]) -> Vec<Range<usize>> {
+    let mut out = Vec::new();
+    for range in chunk_ranges(nodes, LOCKSTEP_NODES) {
+        let mut start = range.start;
+        while start < range.end {
+            let end = range.end.min(start + LOCKSTEP_EPISODES);
+            out.push(start..end);
+            start = end;
+        }
+    }
+    out
 }
 
 /// The episodes of `games` played in lock-step: every step evaluates the states of the

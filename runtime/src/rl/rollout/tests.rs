@@ -286,3 +286,17 @@ fn a_spent_budget_stops_the_episodes_played_together() {
     assert!(matches!(e, RolloutError::Budget { steps: 0, .. }), "{e}");
     assert_eq!(together(&fixtures, &[], &spent).unwrap(), []);
 }
+
+/// Chunks hold at most [`LOCKSTEP_EPISODES`] episodes and, past their first, at most
+/// [`LOCKSTEP_NODES`] nodes.
+#[test]
+fn chunks_are_cut_by_the_episodes_and_their_sizes() {
+    assert_eq!(chunks(&[30; 20]), [0..8, 8..16, 16..20]);
+    assert_eq!(chunks(&[226; 9]), [0..8, 8..9]);
+    assert_eq!(chunks(&[401; 6]), [0..5, 5..6]);
+    assert_eq!(
+        chunks(&[1025, 1025, 10, 10_001, 5]),
+        [0..1, 1..3, 3..4, 4..5]
+    );
+    assert_eq!(chunks(&[]), Vec::<Range<usize>>::new());
+}
