@@ -17,16 +17,22 @@
 //! costs (its thirty-odd ops, the kernels' packing of the weights, the products over a few
 //! globals) over all of them, and the inference pass allocates and clears nothing once its
 //! workspace is warm, where the tape allocated and cleared every op's output. Measured
-//! (`gasp bench rollout --episodes 64 --hidden 64 --threads 2`, environment steps per second;
-//! two cores shared with two other training runs, so the best of 5 runs of each, the two
-//! binaries interleaved; before: a tape forward pass per step, an episode per parallel task):
+//! (`gasp bench rollout --episodes 64 --hidden 64 --threads 2`; before: a tape forward pass
+//! per step, an episode per parallel task): the two cores were shared with other training
+//! runs, so the comparison is the environment steps per CPU-second of the whole command, the
+//! best of 8 runs of each binary, interleaved:
 //!
 //! | domain            | grid  | before | after  |
 //! |-------------------|-------|--------|--------|
-//! | droneworld_simple | 5x5   | 9,825  | 15,344 |
-//! | droneworld_simple | 15x15 | 1,645  | 1,897  |
-//! | droneworld_scan   | 5x5   | 8,427  | 12,701 |
-//! | droneworld_scan   | 15x15 | 1,393  | 1,577  |
+//! | droneworld_simple | 5x5   | 8,556  | 15,211 |
+//! | droneworld_simple | 15x15 | 1,592  | 1,889  |
+//! | droneworld_simple | 30x30 | 370    | 442    | (best of 2)
+//! | droneworld_scan   | 5x5   | 7,709  | 11,747 |
+//! | droneworld_scan   | 15x15 | 1,347  | 1,586  |
+//!
+//! In the quietest of those runs, steps per second of wall time: droneworld_simple 5x5 15.0k
+//! before and 26.6k after, droneworld_scan 5x5 15.3k and 24.3k, droneworld_scan 15x15 2.48k
+//! and 3.34k.
 //!
 //! Where the time goes now (`perf`, one thread): at 15x15 the inference pass is 94% of it and
 //! its products 70% (matrixmultiply's kernel 52%, its packing of the operands 17%), the
@@ -150,9 +156,9 @@ pub fn rollout(
     Ok(played.pop().expect("one trajectory per game"))
 }
 
-/// Plays the episodes of `games` with `policy`, in lock-step chunks ([`chunks`]) run in
-/// parallel, checking `budget` before every step of a chunk; the trajectories in the order of
-/// `games`.
+/// Plays the episodes of `games` with `policy`, in lock-step chunks of consecutive games (at
+/// most [`LOCKSTEP_EPISODES`] and [`LOCKSTEP_NODES`]) run in parallel, checking `budget`
+/// before every step of a chunk; the trajectories in the order of `games`.
 pub fn rollouts(
     policy: &Policy,
     games: &[Game<'_>],
