@@ -8,30 +8,38 @@
 //! Invariant: an episode is a function of the policy, the task and `seed` alone: step `t`
 //! draws from the stream `(seed, t)`, and a state's outputs do not depend on the other states
 //! of its batch ([`crate::nn::Workspace`]), so an episode played among others is the episode
-//! played alone, whatever the thread count. The batches are a function of the episodes alone
-//! too: [`rollouts`] cuts its episodes into fixed chunks of [`LOCKSTEP_EPISODES`] (the unit of
-//! parallel work, each with its own workspace), and an episode leaves its chunk's batch when
-//! it ends.
+//! played alone, whatever the thread count. The batches are a function of the episodes too:
+//! [`rollouts`] cuts its episodes into chunks by their count and their problems' sizes
+//! ([`LOCKSTEP_EPISODES`], [`LOCKSTEP_NODES`]; a chunk is the unit of parallel work, with a
+//! workspace of its own), and an episode leaves its chunk's batch when it ends.
 //!
 //! Rationale: one pass over many states instead of one pass per state spreads a pass's fixed
 //! costs (its thirty-odd ops, the kernels' packing of the weights, the products over a few
 //! globals) over all of them, and the inference pass allocates and clears nothing once its
 //! workspace is warm, where the tape allocated and cleared every op's output. Measured
-//! (`gasp bench rollout --episodes 64 --hidden 64 --threads 2`, environment steps per second;
-//! two cores shared with two other training runs, so the best of 5 runs of each, the two
-//! binaries interleaved; before: a tape forward pass per step, an episode per parallel task):
+//! (`gasp bench rollout --episodes 64 --hidden 64 --threads 2`; before: a tape forward pass
+//! per step, an episode per parallel task): the two cores were shared with other training
+//! runs, so the comparison is the environment steps per CPU-second of the whole command, the
+//! best of 8 runs of each binary, interleaved:
 //!
 //! | domain            | grid  | before | after  |
 //! |-------------------|-------|--------|--------|
-//! | droneworld_simple | 5x5   | 9,825  | 15,344 |
-//! | droneworld_simple | 15x15 | 1,645  | 1,897  |
-//! | droneworld_scan   | 5x5   | 8,427  | 12,701 |
-//! | droneworld_scan   | 15x15 | 1,393  | 1,577  |
+//! | droneworld_simple | 5x5   | 8,556  | 15,211 |
+//! | droneworld_simple | 15x15 | 1,592  | 1,889  |
+//! | droneworld_simple | 30x30 | 370    | 442    | (best of 2)
+//! | droneworld_scan   | 5x5   | 7,709  | 11,747 |
+//! | droneworld_scan   | 15x15 | 1,347  | 1,586  |
+//!
+//! In the quietest of those runs, steps per second of wall time: droneworld_simple 5x5 15.0k
+//! before and 26.6k after, droneworld_scan 5x5 15.3k and 24.3k, droneworld_scan 15x15 2.48k
+//! and 3.34k.
 //!
 //! Where the time goes now (`perf`, one thread): at 15x15 the inference pass is 94% of it and
 //! its products 70% (matrixmultiply's kernel 52%, its packing of the operands 17%), the
 //! gathers and segment sums most of the rest; encoding the states and building the batches is
 //! under 4% even at 5x5. What is left is the network's arithmetic.
+
+use std::ops::Range;
 
 use rayon::prelude::*;
 
@@ -44,6 +52,7 @@ use crate::nn::{NnError, SplitMix64, Workspace};
 use crate::task::{ActionId, Task};
 
 use super::env::{Ending, EnvError, Environment, Episode};
+use super::ppo::chunk_ranges;
 
 /// How an action is chosen.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -110,7 +119,7 @@ pub struct Game<'a> {
     pub choice: Choice,
 }
 
-/// Episodes a chunk of [`rollouts`] plays in lock-step, as one batch.
+/// Most episodes a chunk of [`rollouts`] plays in lock-step, as one batch.
 ///
 /// Rationale: larger batches spread a pass's fixed costs further but outgrow the caches on
 /// larger grids, and fewer chunks balance worse over the threads. Measured (as in the module
@@ -119,6 +128,16 @@ pub struct Game<'a> {
 /// 10.9k, 12.1k; 15x15 1.59k, 1.62k, 1.57k, 1.33k. A training iteration of 16 episodes is
 /// still two chunks, one per core.
 pub const LOCKSTEP_EPISODES: usize = 8;
+
+/// Most nodes (objects) the problems of a chunk of [`rollouts`] have together, unless the
+/// chunk is a single episode.
+///
+/// Rationale: a pass's workspace grows with its batch (61 MB for one 100x100 state at hidden
+/// 64), and batching large states gains nothing: at 15x15 (226 nodes) a state a pass ran as
+/// fast as eight. Eight 15x15 problems make a chunk, five 20x20 ones, and from 32x32 on an
+/// episode is a chunk of its own, its workspace no larger than the tape the one-at-a-time
+/// rollouts recorded.
+pub const LOCKSTEP_NODES: usize = 2048;
 
 /// Plays one episode of `env` with `policy`, checking `budget` before every step.
 pub fn rollout(
@@ -137,21 +156,38 @@ pub fn rollout(
     Ok(played.pop().expect("one trajectory per game"))
 }
 
-/// Plays the episodes of `games` with `policy`, in lock-step chunks of [`LOCKSTEP_EPISODES`]
-/// run in parallel, checking `budget` before every step of a chunk; the trajectories in the
-/// order of `games`.
+/// Plays the episodes of `games` with `policy`, in lock-step chunks of consecutive games (at
+/// most [`LOCKSTEP_EPISODES`] and [`LOCKSTEP_NODES`]) run in parallel, checking `budget`
+/// before every step of a chunk; the trajectories in the order of `games`.
 pub fn rollouts(
     policy: &Policy,
     games: &[Game<'_>],
     budget: &Budget,
 ) -> Result<Vec<Trajectory>, RolloutError> {
-    let chunks: Vec<Vec<Trajectory>> = games
-        .par_chunks(LOCKSTEP_EPISODES)
-        .map_init(Workspace::new, |workspace, chunk| {
-            lockstep(policy, chunk, workspace, budget)
+    let nodes: Vec<usize> = games.iter().map(|g| g.inputs.graph.nodes()).collect();
+    let played: Vec<Vec<Trajectory>> = chunks(&nodes)
+        .into_par_iter()
+        .map_init(Workspace::new, |workspace, range| {
+            lockstep(policy, &games[range], workspace, budget)
         })
         .collect::<Result<_, _>>()?;
-    Ok(chunks.into_iter().flatten().collect())
+    Ok(played.into_iter().flatten().collect())
+}
+
+/// Cuts episodes whose problems have `nodes` nodes each into consecutive chunks of at most
+/// [`LOCKSTEP_EPISODES`] episodes and [`LOCKSTEP_NODES`] nodes (an episode with more is a
+/// chunk of its own).
+fn chunks(nodes: &[usize]) -> Vec<Range<usize>> {
+    let mut out = Vec::new();
+    for range in chunk_ranges(nodes, LOCKSTEP_NODES) {
+        let mut start = range.start;
+        while start < range.end {
+            let end = range.end.min(start + LOCKSTEP_EPISODES);
+            out.push(start..end);
+            start = end;
+        }
+    }
+    out
 }
 
 /// The episodes of `games` played in lock-step: every step evaluates the states of the
