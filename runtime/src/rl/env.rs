@@ -1,7 +1,9 @@
 //! Episodes for reinforcement learning on a grounded task, with the paper's rewards.
 //!
 //! An episode starts in the task's initial state and applies one applicable action a step
-//! until the goal holds, no action is applicable, or the step limit is reached. The rewards
+//! until the goal holds, no action is applicable, or the step limit is reached. An action
+//! that would leave the state as it is (droneworld_scan's scan of a target already scanned)
+//! is not offered. The rewards
 //! (the paper's "Reward Design"):
 //! - the goal: a sparse reward when it is reached ([`RewardConfig::goal`]);
 //! - moving: `-alpha * d / W` for a step that moves the agent, `d` the Euclidean distance of
@@ -12,6 +14,10 @@
 //! of the goal atom that names the goal cell (`(at drone CELL)`): its cell is the argument the
 //! sidecar names in the fluent of that atom's pattern which holds. Without a sidecar (or a
 //! goal cell) only the goal reward applies, and the step limit scales with the objects.
+//!
+//! Rationale: an action that changes nothing is in no shortest plan, and offering it to a
+//! greedy policy is offering it a loop: a policy that prefers it in a state prefers it again
+//! in the same state, so its episode ends at the step limit.
 //!
 //! Invariant: the environment names no domain; everything it knows of the agent, the cells
 //! and the targets comes from the [`SpatialConfig`] and the problem's goal.
@@ -245,6 +251,9 @@ impl<'a> Environment<'a> {
             return Some(Ending::Goal);
         }
         self.task.applicable(&episode.state, &mut episode.actions);
+        episode
+            .actions
+            .retain(|&a| self.task.changes(&episode.state, a));
         if episode.actions.is_empty() {
             Some(Ending::DeadEnd)
         } else if episode.steps >= self.limit {

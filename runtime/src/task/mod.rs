@@ -149,6 +149,19 @@ impl Task {
         }
     }
 
+    /// Whether applying `a` in `state` changes it: it adds a fluent that is false or deletes
+    /// one that is true and not added back.
+    pub fn changes(&self, state: &[u64], a: ActionId) -> bool {
+        let add = self.actions.add.row(a as usize);
+        add.iter().any(|&f| !bitset::get(state, f))
+            || self
+                .actions
+                .del
+                .row(a as usize)
+                .iter()
+                .any(|&f| bitset::get(state, f) && !add.contains(&f))
+    }
+
     /// Writes the successor of `state` under `a` (which must be applicable) into `out`.
     #[inline]
     pub fn apply(&self, state: &[u64], a: ActionId, out: &mut [u64]) {

@@ -129,3 +129,25 @@ fn without_a_sidecar_only_the_goal_pays_and_the_limit_scales_with_the_objects() 
     assert_eq!(episode.total, 10.0);
     assert_eq!(rewards.iter().filter(|&&r| r != 0.0).count(), 1);
 }
+
+#[test]
+fn an_action_that_changes_nothing_is_not_offered() {
+    let (_, p, task, spatial) = load(SCAN, &scan_grid(4), SCAN_SIDECAR);
+    let env = Environment::new(&task, &p, Some(&spatial), EnvConfig::default()).unwrap();
+    let plan = bfs(&task, &BfsConfig::default()).plan.unwrap();
+    let scan = plan
+        .iter()
+        .position(|&a| task.action_text(a).starts_with("(scan"))
+        .unwrap();
+    let mut episode = env.reset();
+    for &a in &plan[..scan] {
+        env.step(&mut episode, a).unwrap();
+    }
+    assert!(episode.actions.contains(&plan[scan]));
+    env.step(&mut episode, plan[scan]).unwrap();
+    assert!(task.is_applicable(&episode.state, plan[scan]));
+    assert!(!episode.actions.contains(&plan[scan]), "the scan again");
+    let mut all = Vec::new();
+    task.applicable(&episode.state, &mut all);
+    assert_eq!(all.len(), episode.actions.len() + 1);
+}

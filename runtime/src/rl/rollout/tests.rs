@@ -91,7 +91,7 @@ fn close(a: f32, b: f32) -> bool {
 }
 
 /// The trajectory is the one-at-a-time episode of the tape's forward pass: every step's
-/// action was applicable in its state, each state follows from the one before, the action
+/// actions were those applicable in its state that change it, each state follows from the one before, the action
 /// taken is the one `choice` takes on the tape's log-probabilities, the recorded
 /// log-probability and value are the tape's within rounding, the return sums the rewards and
 /// a cut-off episode is bootstrapped by the tape's value of its last state.
@@ -102,6 +102,7 @@ fn check(f: &Fixture, t: &Trajectory, choice: Choice) {
         assert_eq!(step.state, state);
         let mut applicable = Vec::new();
         f.task.applicable(&state, &mut applicable);
+        applicable.retain(|&a| f.task.changes(&state, a));
         assert_eq!(step.actions, applicable);
         let (log_probs, value) = reference(f, &state, &applicable);
         let total: f32 = log_probs.iter().map(|p| p.exp()).sum();
