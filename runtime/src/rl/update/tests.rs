@@ -11,8 +11,8 @@ use crate::rl::rollout::{rollout, Choice};
 use crate::task::Task;
 
 /// Sampled episodes on a 3x3 droneworld_scan grid (scan the target, then reach the corner)
-/// reach the goal far more often after 40 updates of 16 episodes than before (measured: 0
-/// and 31 of 40).
+/// reach the goal far more often after 40 updates of 16 episodes than before (measured: 1
+/// and 40 of 40).
 #[test]
 fn updates_from_the_episodes_make_the_goal_more_likely() {
     let domain = load_domain(&Source::new("d.pddl", SCAN)).unwrap();
