@@ -395,8 +395,9 @@ pub enum BenchCommand {
     /// Time parsing, grounding and one search; print one JSON line.
     #[command(allow_negative_numbers = true)]
     Search(BenchSearchArgs),
-    /// One forward + backward pass of the PPO loss on a batch of generated droneworld_simple
-    /// states; print one JSON line with the graph sizes, peak memory and time.
+    /// Forward + backward passes of the PPO loss on a batch of generated droneworld_simple
+    /// states, in chunks as training cuts them; print one JSON line with the graph sizes,
+    /// peak memory, the time of a pass and the states per second.
     #[command(allow_negative_numbers = true)]
     Memory(BenchMemoryArgs),
     /// Latency of encoding one droneworld_simple state and one forward pass of the network.
@@ -491,15 +492,27 @@ pub struct BenchMemoryArgs {
     pub batch: usize,
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Edge budget of a chunk: the batch is cut into chunks of consecutive states with at
-    /// most this many edges in all (a larger state is a chunk of its own).
+    /// States a chunk holds: the batch is cut into chunks of consecutive states, each one
+    /// thread's forward and backward pass (training's chunks hold 32).
     #[arg(
         long,
-        default_value_t = 16384,
+        default_value_t = 32,
         value_parser = whole::<1, ANY>,
         allow_negative_numbers = true
     )]
-    pub chunk_edges: usize,
+    pub chunk_states: usize,
+    /// Edge budget of a chunk besides its states: a chunk holds at most this many edges in
+    /// all (a larger state is a chunk of its own); default: no budget, as in training.
+    #[arg(long, value_parser = whole::<1, ANY>, allow_negative_numbers = true)]
+    pub chunk_edges: Option<usize>,
+    /// Passes over the batch, each a whole gradient; the figures are the median pass's.
+    #[arg(
+        long,
+        default_value_t = 5,
+        value_parser = whole::<1, ANY>,
+        allow_negative_numbers = true
+    )]
+    pub repeats: usize,
     /// Worker threads (0: one per core). The result does not depend on it.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,

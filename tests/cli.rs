@@ -2094,8 +2094,8 @@ fn bench_json(args: &[&str]) -> (Run, serde_json::Value) {
     (run, json)
 }
 
-/// One PPO forward + backward on a small batch: sizes as generated, and the same loss and
-/// gradient norm with one thread as with two.
+/// PPO forward + backward passes on a small batch: sizes as generated, the chunks cut by
+/// states and by edges, and the same loss and gradient norm with one thread as with two.
 #[test]
 fn bench_memory_reports_the_batch_and_is_thread_count_independent() {
     let args = |threads: &'static str| {
@@ -2123,6 +2123,8 @@ fn bench_memory_reports_the_batch_and_is_thread_count_independent() {
         "edges",
         "peak_rss_mb",
         "wall_s",
+        "first_s",
+        "states_per_s",
         "loss",
         "grad_norm",
         "params",
@@ -2132,6 +2134,23 @@ fn bench_memory_reports_the_batch_and_is_thread_count_independent() {
     let (_, two) = bench_json(&args("2"));
     assert_eq!(one["loss"], two["loss"]);
     assert_eq!(one["grad_norm"], two["grad_norm"]);
+    let (run, by_states) = bench_json(&[
+        "bench",
+        "memory",
+        "--width",
+        "4",
+        "--batch",
+        "6",
+        "--hidden",
+        "8",
+        "--chunk-states",
+        "4",
+        "--repeats",
+        "2",
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    assert_eq!(by_states["chunks"], 2, "{by_states}");
+    assert_eq!(by_states["repeats"], 2, "{by_states}");
     let (run, full) = bench_json(&[
         "bench", "memory", "--mode", "full", "--width", "3", "--batch", "2", "--hidden", "4",
     ]);
@@ -2164,7 +2183,7 @@ fn bench_memory_refuses_what_would_not_fit_and_bad_sizes() {
     assert!(
         run.stderr.contains(
             "a batch of 20 states, each a sparse graph of 401 nodes and up to 1522 edges, in \
-             chunks of 10 run"
+             chunks of 20 run"
         ),
         "{run:?}"
     );

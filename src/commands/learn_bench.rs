@@ -107,11 +107,23 @@ fn layout(domain: &Domain, graph: GraphMode) -> Result<FeatureLayout, Error> {
     ))
 }
 
-/// One PPO forward + backward pass on a generated batch; when its estimated peak does not fit
-/// `budget` a line with `"fits": false` and exit 1, before anything is generated. The
-/// estimate: the policy, the summed gradient
-/// and one gradient per worker, and per worker a chunk's graphs, batch and tape (forward
-/// values and their gradients), every state taken at the size [`state_size`] bounds.
+/// Bytes of a sparse problem graph's map from an edge's endpoints to its index, per edge: a
+/// hash map entry of three `u32`s with its control byte and spare room.
+const PAIR_BYTES: u64 = 16;
+
+/// Forward + backward passes of the PPO loss on a generated batch, each as an update's
+/// gradient step runs it ([`gradient_with`]): the batch cut into chunks of consecutive states
+/// (at most `--chunk-states`, and at most `--chunk-edges` edges when given), each chunk
+/// encoded from its problems' graphs, its forward and backward pass run on one worker. The
+/// problems' graphs are built before the timer, as training builds a problem's graph once for
+/// all its states. The figures are the median pass's (`wall_s`, `states_per_s`) and the
+/// first's (`first_s`, which also fills the allocator's and the page cache's pools).
+///
+/// When its estimated peak does not fit `budget` a line with `"fits": false` and exit 1,
+/// before anything is generated. The estimate: the policy, the summed gradient and one
+/// gradient per worker, the batch's problem graphs, and per worker a chunk's graphs, batch
+/// and tape (forward values and their gradients), every state taken at the size
+/// [`state_size`] bounds.
 pub fn memory(args: BenchMemoryArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     let setup = Instant::now();
     let domain = gasp::builtin::domain(DroneDomain::Simple)?;
@@ -120,7 +132,10 @@ pub fn memory(args: BenchMemoryArgs, budget: Budget) -> Result<CommandOutcome, E
     let config = args.model.config();
     let inputs = InputWidths::of(&layout, &action_layout);
     let state = state_size(layout.config.mode, &problem(args.width, args.seed))?;
-    let per_chunk = (args.chunk_edges / state.edges).clamp(1, args.batch);
+    let by_edges = args
+        .chunk_edges
+        .map_or(args.batch, |budget| budget / state.edges);
+    let per_chunk = args.chunk_states.min(by_edges).clamp(1, args.batch);
     let threads = crate::limits::worker_threads(args.threads);
     let workers = threads.min(args.batch.div_ceil(per_chunk)) as u64;
     let chunk = state.times(per_chunk);
@@ -128,9 +143,14 @@ pub fn memory(args: BenchMemoryArgs, budget: Budget) -> Result<CommandOutcome, E
         .graph_bytes(&layout)
         .saturating_add(chunk.batch_bytes(&layout, &action_layout))
         .saturating_add(config.forward_bytes(inputs, chunk).saturating_mul(2));
+    let problem_graphs = state
+        .graph_bytes(&layout)
+        .saturating_add((state.edges as u64).saturating_mul(PAIR_BYTES))
+        .saturating_mul(args.batch as u64);
     let estimated = config
         .parameter_bytes(inputs)?
         .saturating_mul(workers + 2)
+        .saturating_add(problem_graphs)
         .saturating_add(per_worker.saturating_mul(workers));
     let fits = super::within_budget(estimated, &budget, || {
         format!(
@@ -156,16 +176,29 @@ pub fn memory(args: BenchMemoryArgs, budget: Budget) -> Result<CommandOutcome, E
     let samples = (0..args.batch as u64)
         .map(|i| sample(&domain, &problem(args.width, args.seed.wrapping_add(i))))
         .collect::<Result<Vec<_>, _>>()?;
-    let sizes = samples
+    let graphs = samples
         .iter()
-        .map(|s| graph_size(&layout, &domain, s))
-        .collect::<Result<Vec<(usize, usize)>, Error>>()?;
+        .map(|s| ProblemGraph::new(&layout, &domain, &s.problem))
+        .collect::<Result<Vec<_>, _>>()?;
+    let sizes: Vec<(usize, usize)> = samples
+        .iter()
+        .zip(&graphs)
+        .map(|(s, pg)| graph_size(&layout, s, pg))
+        .collect();
     let nodes: usize = sizes.iter().map(|s| s.0).sum();
     let edges: usize = sizes.iter().map(|s| s.1).sum();
-    let ranges = chunk_ranges(
+    let ranges: Vec<_> = chunk_ranges(
         &sizes.iter().map(|s| s.1).collect::<Vec<_>>(),
-        args.chunk_edges,
-    );
+        args.chunk_edges.unwrap_or(usize::MAX),
+    )
+    .into_iter()
+    .flat_map(|range| {
+        range
+            .clone()
+            .step_by(args.chunk_states)
+            .map(move |start| start..(start + args.chunk_states).min(range.end))
+    })
+    .collect();
     let threads = threads.min(ranges.len());
     let mut line = json!({
         "mode": layout.config.mode.name(),
@@ -177,6 +210,7 @@ pub fn memory(args: BenchMemoryArgs, budget: Budget) -> Result<CommandOutcome, E
         "edges": edges,
         "chunks": ranges.len(),
         "threads": threads,
+        "repeats": args.repeats,
         "fits": true,
         "estimated_gb": estimated as f64 / GIB as f64,
     });
@@ -187,15 +221,9 @@ pub fn memory(args: BenchMemoryArgs, budget: Budget) -> Result<CommandOutcome, E
         let part = &samples[range.clone()];
         let graphs: Vec<_> = part
             .iter()
-            .map(|s| {
-                ProblemGraph::new(&layout, &domain, &s.problem)
-                    .map(|pg| pg.encode(&layout, &s.atoms))
-                    .map_err(|e| NnError::Argument {
-                        op: "encode",
-                        detail: e.to_string(),
-                    })
-            })
-            .collect::<Result<_, _>>()?;
+            .zip(&graphs[range.clone()])
+            .map(|(s, pg)| pg.encode(&layout, &s.atoms))
+            .collect();
         let refs: Vec<&_> = graphs.iter().collect();
         let batch = Batch::new(&refs, widths);
         let lists: Vec<&[ActionRef]> = part.iter().map(|s| s.actions.as_slice()).collect();
@@ -224,11 +252,22 @@ pub fn memory(args: BenchMemoryArgs, budget: Budget) -> Result<CommandOutcome, E
         .num_threads(threads)
         .build()
         .map_err(|e| Error::Usage(format!("--threads: {e}")))?;
-    let t = Instant::now();
-    let (grads, report) =
-        pool.install(|| gradient_with(&policy, &ranges, encode, &PpoConfig::default()))?;
-    let wall_s = t.elapsed().as_secs_f64();
+    let mut passes = Vec::with_capacity(args.repeats);
+    let mut result = None;
+    for _ in 0..args.repeats {
+        let t = Instant::now();
+        let pass =
+            pool.install(|| gradient_with(&policy, &ranges, encode, &PpoConfig::default()))?;
+        passes.push(t.elapsed().as_secs_f64());
+        result = Some(pass);
+    }
+    let (grads, report) = result.expect("at least one pass");
+    let first_s = passes[0];
+    passes.sort_by(f64::total_cmp);
+    let wall_s = passes[passes.len() / 2];
     line["wall_s"] = json!(wall_s);
+    line["first_s"] = json!(first_s);
+    line["states_per_s"] = json!(args.batch as f64 / wall_s);
     line["setup_s"] = json!(setup_s);
     line["loss"] = json!(report.loss / args.batch as f64);
     line["grad_norm"] = json!(grads.global_norm());
@@ -239,18 +278,13 @@ pub fn memory(args: BenchMemoryArgs, budget: Budget) -> Result<CommandOutcome, E
     Ok(CommandOutcome::Success)
 }
 
-/// A state's node and edge count; in full mode without building its graph (`n^2` edges).
-fn graph_size(
-    layout: &FeatureLayout,
-    domain: &Domain,
-    s: &Sample,
-) -> Result<(usize, usize), Error> {
+/// A state's node and edge count; in full mode without encoding it (`n^2` edges).
+fn graph_size(layout: &FeatureLayout, s: &Sample, pg: &ProblemGraph) -> (usize, usize) {
     let n = s.problem.objects.len();
     if layout.config.mode == GraphMode::Full {
-        return Ok((n, n * n));
+        return (n, n * n);
     }
-    let pg = ProblemGraph::new(layout, domain, &s.problem)?;
-    Ok((n, pg.encode(layout, &s.atoms).edges()))
+    (n, pg.encode(layout, &s.atoms).edges())
 }
 
 /// One state's encoding, forward pass and inference pass, timed (the inference pass's
