@@ -464,11 +464,11 @@ fn add_row_sums(dst: &mut Matrix, m: &Matrix) {
     }
 }
 
+/// Zeroes `g` where the ReLU's output is not positive, over the storage slices (a select the
+/// compiler vectorizes; nalgebra's element iterators are not).
 fn relu_mask(g: &mut Matrix, out: &Matrix) {
-    for (g, &o) in g.iter_mut().zip(out.iter()) {
-        if o <= 0.0 {
-            *g = 0.0;
-        }
+    for (g, &o) in g.as_mut_slice().iter_mut().zip(out.as_slice()) {
+        *g = if o > 0.0 { *g } else { 0.0 };
     }
 }
 
