@@ -567,7 +567,7 @@ mod tests {
 
     /// Greedy episodes after a short training on 5x5 to 6x6 grids against a random walk (the
     /// untrained policy, near uniform, sampled) on the same unseen 10x10 problems. Measured:
-    /// 5 of 20 for the random walk, 13 of 20 greedily.
+    /// 5 of 20 for the random walk, 15 of 20 greedily.
     #[test]
     fn a_short_training_beats_a_random_walk_greedily_on_larger_unseen_grids() {
         let mut config = TrainConfig::preset(Preset::Fast);
@@ -581,15 +581,19 @@ mod tests {
         let setting = subject.setting(budget);
         let mut trainer = Trainer::new(config.clone(), subject.setting(budget)).unwrap();
         let problems = 20;
-        let random = (0..problems)
-            .filter(|&k| {
-                let played = setting.play(10, EVALUATION_SEEDS + k).unwrap();
-                let choice = Choice::Sample { seed: k };
-                let t = setting
-                    .episode(&trainer.policy, &played, config.env(), choice)
-                    .unwrap();
-                t.ending == Ending::Goal
-            })
+        let played: Vec<_> = (0..problems)
+            .map(|k| setting.play(10, EVALUATION_SEEDS + k).unwrap())
+            .collect();
+        let games: Vec<_> = played
+            .iter()
+            .zip(0..)
+            .map(|(p, seed)| (p, Choice::Sample { seed }))
+            .collect();
+        let random = setting
+            .episodes(&trainer.policy, &games, config.env())
+            .unwrap()
+            .iter()
+            .filter(|t| t.ending == Ending::Goal)
             .count();
         for _ in 0..config.iterations {
             trainer.iteration().unwrap();
