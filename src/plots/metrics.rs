@@ -1,5 +1,5 @@
 //! Reading a run's `metrics.jsonl`: one JSON object a line, one line an iteration, as `gasp
-//! train` appends them.
+//! train` writes them.
 //!
 //! Every field of the format is required and checked (whole numbers, fractions from 0 to 1,
 //! numbers; the `eval_*` fields may be `null`, on iterations without an evaluation); fields
@@ -9,9 +9,9 @@
 //! Invariant: the iterations kept have strictly increasing numbers.
 //!
 //! Rationale: a last line cut short inside its JSON (no newline after it, and the text ends
-//! before the object does) is skipped, not refused: `gasp train` appends a line at the end of
-//! each iteration, so plotting a live run can read the line being written. Any other bad line,
-//! the last one included, is an error.
+//! before the object does) is skipped, not refused: `gasp train` replaces the file atomically,
+//! but a copy of a run still being made (rsync from a cluster, say) can end in the middle of
+//! a line. Any other bad line, the last one included, is an error.
 
 use serde_json::{Map, Value};
 
