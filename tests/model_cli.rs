@@ -10,20 +10,11 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use common::run::{gasp, p, Run};
+use common::run::{gasp, p, refused};
 use tempfile::TempDir;
 
 fn simple() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("domains/droneworld_simple.pddl")
-}
-
-/// Runs gasp and expects a refusal: exit 2 and an `error:` line containing `expected`.
-fn refused(args: &[&str], expected: &str) -> Run {
-    let run = gasp(args);
-    assert_eq!(run.code, 2, "{args:?}: {run:?}");
-    assert!(run.stderr.contains(expected), "{args:?}: {run:?}");
-    assert!(!run.stderr.contains("panicked"), "{args:?}: {run:?}");
-    run
 }
 
 /// A checkpoint of droneworld_simple at hidden 4 in a fresh folder: the folder, and the

@@ -9,7 +9,7 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use common::run::{gasp, p, Run, GASP};
+use common::run::{gasp, p, refused, GASP};
 use serde_json::Value;
 use tempfile::TempDir;
 
@@ -37,14 +37,6 @@ fn tiny(dir: &Path) -> String {
     let path = dir.join("tiny.toml");
     std::fs::write(&path, TINY).unwrap();
     path.to_str().unwrap().to_string()
-}
-
-fn refused(args: &[&str], expected: &str) -> Run {
-    let run = gasp(args);
-    assert_eq!(run.code, 2, "{args:?}: {run:?}");
-    assert!(run.stderr.contains(expected), "{args:?}: {run:?}");
-    assert!(!run.stderr.contains("panicked"), "{args:?}: {run:?}");
-    run
 }
 
 /// The metrics of a run without their wall-clock fields.

@@ -92,6 +92,16 @@ pub fn gasp<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Run {
     gasp_to(args, None)
 }
 
+/// Runs gasp and expects a refusal: exit 2, no panic, and standard error containing
+/// `expected`.
+pub fn refused(args: &[&str], expected: &str) -> Run {
+    let run = gasp(args);
+    assert_eq!(run.code, 2, "{args:?}: {run:?}");
+    assert!(run.stderr.contains(expected), "{args:?}: {run:?}");
+    assert!(!run.stderr.contains("panicked"), "{args:?}: {run:?}");
+    run
+}
+
 pub fn p(path: &Path) -> &str {
     path.to_str().expect("temp paths are UTF-8")
 }
