@@ -484,12 +484,17 @@ impl<'a> Run<'a> {
         })
     }
 
-    /// Writes the checkpoint of the iterations done, unless it is already written.
+    /// Writes the checkpoint of the iterations done, unless it is already written or the last
+    /// iteration's metrics are not (a limit reached in its evaluation): a checkpoint never
+    /// covers an iteration the metrics do not list.
     pub fn checkpoint(&mut self) -> Result<(), Error> {
-        let state = self.trainer.state();
-        if self.checkpointed == state.iteration && self.dir.join(CHECKPOINT).is_file() {
+        if self.metrics.len() as u64 != self.trainer.iteration {
             return Ok(());
         }
+        if self.checkpointed == self.trainer.iteration && self.dir.join(CHECKPOINT).is_file() {
+            return Ok(());
+        }
+        let state = self.trainer.state();
         let bytes = state
             .to_bytes(&self.config_text)
             .map_err(|e| Error::Usage(format!("cannot write the checkpoint: {e}")))?;
