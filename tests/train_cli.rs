@@ -123,7 +123,7 @@ fn a_run_directory_is_never_overwritten() {
     let config = tiny(tmp.path());
     let dir = tmp.path().join("run");
     let d = p(&dir);
-    let first = gasp(&[
+    let train = [
         "train",
         "--config",
         &config,
@@ -131,19 +131,12 @@ fn a_run_directory_is_never_overwritten() {
         d,
         "--iterations",
         "2",
-    ]);
+    ];
+    let first = gasp(&train);
     assert_eq!(first.code, 0, "{first:?}");
     assert!(first.stdout.contains("model       "), "{first:?}");
     let model = std::fs::read(dir.join("model.safetensors")).unwrap();
-    let again = gasp(&[
-        "train",
-        "--config",
-        &config,
-        "--out",
-        d,
-        "--iterations",
-        "2",
-    ]);
+    let again = gasp(&train);
     assert_eq!(again.code, 0, "{again:?}");
     assert!(again.stderr.contains("is a complete run"), "{again:?}");
     assert_eq!(std::fs::read(dir.join("model.safetensors")).unwrap(), model);
