@@ -33,7 +33,7 @@
 //! what the tape spends allocating its outputs and faulting in and clearing their fresh
 //! pages; the rest, at both sizes, is the products.
 
-use super::tape::{add_to, axpy, dot, SHORT};
+use super::kernels::{add_to, product};
 use super::Matrix;
 
 /// The buffers of forward passes that record nothing ([`crate::model::Policy::infer`]),
@@ -327,79 +327,6 @@ impl<'w> Pass<'w> {
         self.put(si, sum, 1, segments);
         self.put(i, out, 1, n)
     }
-}
-
-/// `c = w x`, or `c += w x` when `accumulate`, for `w` (m, k), `x` (k, n) and `c` (m, n), every
-/// column computed the same way whatever `n`.
-fn product(c: &mut [f32], w: &Matrix, x: &[f32], n: usize, accumulate: bool) {
-    let (m, k) = w.shape();
-    assert!(
-        c.len() == m * n && x.len() >= k * n,
-        "product: operand lengths"
-    );
-    if n == 0 {
-        return;
-    }
-    if m > 5 && k > 5 {
-        let beta = if accumulate { 1.0 } else { 0.0 };
-        let (rows, depth) = (m as isize, k as isize);
-        // SAFETY: `w` is m x k, `x` at least k x n and `c` m x n, all column-major with unit
-        // row stride (checked above); `c` is exclusively borrowed, so it aliases neither
-        // operand; with `beta` zero `c` is only written.
-        unsafe {
-            matrixmultiply::sgemm(
-                m,
-                k,
-                n,
-                1.0,
-                w.as_ptr(),
-                1,
-                rows,
-                x.as_ptr(),
-                1,
-                depth,
-                beta,
-                c.as_mut_ptr(),
-                1,
-                rows,
-            );
-        }
-        return;
-    }
-    let w = w.as_slice();
-    for j in 0..n {
-        let (cj, xj) = (&mut c[j * m..(j + 1) * m], &x[j * k..(j + 1) * k]);
-        if !accumulate {
-            cj.fill(0.0);
-        }
-        if m < SHORT {
-            for (q, c) in cj.iter_mut().enumerate() {
-                *c += row_dot(w, m, q, xj);
-            }
-        } else {
-            for (p, &s) in xj.iter().enumerate() {
-                axpy(cj, &w[p * m..(p + 1) * m], s);
-            }
-        }
-    }
-}
-
-/// Row `q` of the column-major `w` of `m` rows, dotted with `x`: [`dot`] over a strided row
-/// (the same lanes, so the same value as [`dot`] of the row copied out).
-fn row_dot(w: &[f32], m: usize, q: usize, x: &[f32]) -> f32 {
-    if m == 1 {
-        return dot(w, x);
-    }
-    let mut lanes = [0.0f32; 8];
-    let blocks = x.len() / 8;
-    for b in 0..blocks {
-        for (l, lane) in lanes.iter_mut().enumerate() {
-            let p = b * 8 + l;
-            *lane += w[q + p * m] * x[p];
-        }
-    }
-    let tail: f32 = (blocks * 8..x.len()).map(|p| w[q + p * m] * x[p]).sum();
-    lanes.iter().sum::<f32>() + tail
 }
 
 #[cfg(test)]

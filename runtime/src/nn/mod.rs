@@ -15,6 +15,7 @@
 
 mod error;
 pub(crate) mod infer;
+mod kernels;
 mod optim;
 mod param;
 mod tape;

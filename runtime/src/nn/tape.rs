@@ -2,24 +2,43 @@
 //! and applies each op's backward rule, written next to its forward method.
 //!
 //! Layout: a value is a [`Matrix`] with features as rows and items (nodes, edges, graphs,
-//! actions) as columns, so gathering or scattering items moves contiguous columns.
+//! actions) as columns, so gathering or scattering items moves contiguous columns, and every
+//! per-item loop of a forward op or a backward rule runs over contiguous slices of the
+//! storage (never over nalgebra's element iterators, which the compiler does not vectorize).
 //!
 //! Memory: parameter leaves borrow the [`ParamStore`]; `detach` aliases its input; each op
 //! keeps only what its backward rule reads (inputs are on the tape anyway, activations such as
 //! ReLU read their own output, gathers keep only their index lists), and the fused ops
 //! ([`Tape::linear_relu`], [`Tape::gather_add_relu`]) never store their pre-activation.
 //! During `backward` each node's gradient buffer is created on its first contribution (moved
-//! in when possible), freed once the node is processed, and parameter gradients accumulate in
-//! place into one preallocated [`Gradients`].
+//! in when possible), returned once the node is processed, and parameter gradients
+//! accumulate in place into one preallocated [`Gradients`].
+//!
+//! Buffers: every value and node gradient a tape makes is drawn from its spare buffers, the
+//! smallest that is long enough (a new one, with an eighth more room, when none is), and a
+//! node gradient goes back to them once processed, for a later gradient of the same pass. A
+//! dropped tape leaves to the next tape made on its thread the buffers it used, and those it
+//! inherited from a tape that used them but did not use itself (a small chunk between large
+//! ones); older ones are freed, and [`Tape::release_buffers`] frees them all. So a thread's
+//! passes over chunks of similar sizes allocate nothing once warm, and a thread holds at most
+//! the buffers of its latest two tapes. A drawn buffer holds whatever it held before: an op
+//! writes every entry of its output, and a gradient's first contribution overwrites its
+//! buffer (a product with beta zero, a copy) where later ones add; only the contributions
+//! that scatter (the backward rules of gathers) clear theirs first.
+//!
+//! Invariant: what a buffer held never reaches a value or a gradient, so a pass's results do
+//! not depend on the passes before it on its thread. The crate's tests hold every op to it:
+//! there every drawn buffer is filled with NaN, which an entry read before it is written
+//! would carry into the results.
 //!
 //! Rationale: the tape is single-threaded and every reduction runs in a fixed order, so the
 //! same inputs give bit-identical values and gradients; parallelism belongs above it (one tape
 //! per micro-batch, gradients summed in a fixed order).
 
+use std::cell::RefCell;
 use std::sync::Arc;
 
-use nalgebra::{DMatrixView, Dyn};
-
+use super::kernels::{add_to, input_gradient, product, weight_gradient};
 use super::{Gradients, Matrix, NnError, ParamId, ParamStore};
 
 type Result<T> = std::result::Result<T, NnError>;
@@ -162,19 +181,134 @@ struct Node {
     grad: bool,
 }
 
+thread_local! {
+    /// The buffers the latest tape dropped on this thread left.
+    static LEFT: RefCell<Left> = const {
+        RefCell::new(Left {
+            used: Vec::new(),
+            idle: Vec::new(),
+        })
+    };
+}
+
+/// What a dropped tape leaves to the next one on its thread, each list sorted by capacity.
+#[derive(Default)]
+struct Left {
+    /// The buffers it used.
+    used: Vec<Vec<f32>>,
+    /// The buffers it inherited from a tape that used them and left unused itself.
+    idle: Vec<Vec<f32>>,
+}
+
+/// A new buffer gets room for `1 / SLACK` more entries than asked, for a later pass over a
+/// slightly larger chunk.
+const SLACK: usize = 8;
+
+/// The spare buffers of a tape, each list sorted by capacity.
+#[derive(Default)]
+struct Spare {
+    /// Used by this tape and free again.
+    free: Vec<Vec<f32>>,
+    /// Left by the thread's previous tape, and not used by this one yet.
+    left: Left,
+}
+
+impl Spare {
+    /// A buffer of `len` entries holding whatever it held before: the smallest spare one
+    /// whose capacity suffices, else a new one (and the largest idle or else inherited buffer,
+    /// too short for this one, is freed, so the spare buffers do not grow in number).
+    fn take(&mut self, len: usize) -> Vec<f32> {
+        let lists = [&mut self.free, &mut self.left.used, &mut self.left.idle];
+        let best = lists
+            .iter()
+            .enumerate()
+            .filter_map(|(l, list)| {
+                let i = list.partition_point(|b| b.capacity() < len);
+                list.get(i).map(|b| (b.capacity(), l, i))
+            })
+            .min();
+        let mut buffer = match best {
+            Some((_, l, i)) => lists
+                .into_iter()
+                .nth(l)
+                .expect("one of the lists")
+                .remove(i),
+            None => {
+                if self.left.idle.pop().is_none() {
+                    self.left.used.pop();
+                }
+                Vec::with_capacity(len + len / SLACK)
+            }
+        };
+        if buffer.len() >= len {
+            buffer.truncate(len);
+        } else {
+            buffer.resize(len, 0.0);
+        }
+        #[cfg(test)]
+        buffer.fill(f32::NAN);
+        buffer
+    }
+
+    /// A matrix over a buffer from [`Spare::take`]: its entries are unspecified.
+    fn matrix(&mut self, rows: usize, cols: usize) -> Matrix {
+        Matrix::from_vec(rows, cols, self.take(rows * cols))
+    }
+
+    fn give(&mut self, m: Matrix) {
+        let buffer = Vec::from(m.data);
+        let i = self
+            .free
+            .partition_point(|b| b.capacity() < buffer.capacity());
+        self.free.insert(i, buffer);
+    }
+}
+
 /// A recording of one forward pass over parameters borrowed from a [`ParamStore`].
 pub struct Tape<'p> {
     params: &'p ParamStore,
     nodes: Vec<Node>,
     param_vars: Vec<Option<Var>>,
+    /// Out of the tape while `backward` runs.
+    spare: RefCell<Spare>,
+}
+
+impl Drop for Tape<'_> {
+    fn drop(&mut self) {
+        let spare = std::mem::take(self.spare.get_mut());
+        let mut used = spare.free;
+        used.extend(self.nodes.drain(..).filter_map(|n| match n.value {
+            Value::Owned(m) => Some(Vec::from(m.data)),
+            Value::Param(_) | Value::Alias(_) => None,
+        }));
+        used.sort_by_key(Vec::capacity);
+        let left = Left {
+            used,
+            idle: spare.left.used,
+        };
+        let _ = LEFT.try_with(|l| *l.borrow_mut() = left);
+    }
+}
+
+impl Tape<'_> {
+    /// Frees the buffers the tapes dropped on this thread left to the next one, for a thread
+    /// that records no tape for a while (the workers of a PPO update once it ends).
+    pub fn release_buffers() {
+        let _ = LEFT.try_with(|l| l.take());
+    }
 }
 
 impl<'p> Tape<'p> {
     pub fn new(params: &'p ParamStore) -> Self {
+        let left = LEFT.try_with(|l| l.take()).unwrap_or_default();
         Self {
             params,
             nodes: Vec::new(),
             param_vars: vec![None; params.len()],
+            spare: RefCell::new(Spare {
+                free: Vec::new(),
+                left,
+            }),
         }
     }
 
@@ -271,6 +405,11 @@ impl<'p> Tape<'p> {
         }
     }
 
+    /// An output buffer of `rows x cols` whose entries the op must all write.
+    fn output(&self, rows: usize, cols: usize) -> Matrix {
+        self.spare.borrow_mut().matrix(rows, cols)
+    }
+
     /// Gradients of the 1x1 `loss` with respect to every parameter of the store: a parameter
     /// the loss does not depend on gets zeros.
     ///
@@ -292,21 +431,30 @@ impl<'p> Tape<'p> {
         let mut grads = Grads {
             nodes: (0..=loss.index()).map(|_| None).collect(),
             params: Gradients::zeros(self.params),
+            spare: self.spare.take(),
         };
         grads.give(self, loss, Matrix::from_element(1, 1, 1.0));
+        let mut result = Ok(());
         for i in (0..=loss.index()).rev() {
             if let Some(g) = grads.nodes[i].take() {
-                self.backward_node(i, g, &mut grads)?;
+                result = self.backward_node(i, g, &mut grads);
+                if result.is_err() {
+                    break;
+                }
             }
         }
-        Ok(grads.params)
+        for g in grads.nodes.iter_mut().filter_map(Option::take) {
+            grads.spare.give(g);
+        }
+        *self.spare.borrow_mut() = grads.spare;
+        result.map(|()| grads.params)
     }
 
     fn backward_node(&self, i: usize, g: Matrix, grads: &mut Grads) -> Result<()> {
         let node = &self.nodes[i];
         let out = self.value(Var(i as u32));
         match &node.op {
-            Op::Leaf => {}
+            Op::Leaf => grads.spare.give(g),
             Op::Linear { w, x, b, relu } => self.linear_backward(*w, *x, *b, *relu, out, g, grads),
             Op::AddBias { x, b } => self.add_bias_backward(*x, *b, g, grads),
             Op::Add { a, b } => self.add_backward(*a, *b, g, grads),
@@ -348,9 +496,40 @@ impl<'p> Tape<'p> {
             Op::Mean { x } => self.mean_backward(*x, g, grads),
             Op::RowSums { x } => self.row_sums_backward(*x, g, grads),
             Op::ColumnSums { x } => self.column_sums_backward(*x, g, grads),
-            Op::NotDifferentiable { op } => return Err(NnError::NotDifferentiable { op }),
+            Op::NotDifferentiable { op } => {
+                grads.spare.give(g);
+                return Err(NnError::NotDifferentiable { op });
+            }
         }
         Ok(())
+    }
+}
+
+/// The gradient buffer a backward rule writes a contribution into.
+struct Slot<'g> {
+    m: &'g mut Matrix,
+    /// Whether this is the first contribution: the buffer's entries are unspecified, so the
+    /// contribution must overwrite every one of them.
+    first: bool,
+}
+
+impl<'g> Slot<'g> {
+    /// The buffer for a contribution that scatters (reaches some entries, or one entry
+    /// several times), cleared on the first contribution.
+    fn cleared(self) -> &'g mut Matrix {
+        if self.first {
+            self.m.as_mut_slice().fill(0.0);
+        }
+        self.m
+    }
+}
+
+/// `dst = src` on a first contribution, else `dst += src`.
+fn contribute(dst: &mut [f32], src: &[f32], first: bool) {
+    if first {
+        dst.copy_from_slice(src);
+    } else {
+        add_to(dst, src);
     }
 }
 
@@ -359,21 +538,33 @@ struct Grads {
     /// Invariant: only nodes with `grad` set and not parameter leaves ever get a buffer.
     nodes: Vec<Option<Matrix>>,
     params: Gradients,
+    /// The tape's spare buffers, while the pass runs.
+    spare: Spare,
 }
 
 impl Grads {
-    /// The buffer to accumulate `v`'s gradient into (zeros on first use), or `None` if no
-    /// gradient flows into `v`.
-    fn slot(&mut self, tape: &Tape, v: Var) -> Option<&mut Matrix> {
+    /// The buffer to write a contribution to `v`'s gradient into, or `None` if no gradient
+    /// flows into `v`. A parameter's buffer already holds its earlier contributions (zeros at
+    /// first).
+    fn slot(&mut self, tape: &Tape, v: Var) -> Option<Slot<'_>> {
         let node = &tape.nodes[v.index()];
         if !node.grad {
             return None;
         }
         match node.value {
-            Value::Param(id) => Some(self.params.get_mut(id)),
+            Value::Param(id) => Some(Slot {
+                m: self.params.get_mut(id),
+                first: false,
+            }),
             Value::Owned(_) | Value::Alias(_) => {
                 let (r, c) = tape.shape(v);
-                Some(self.nodes[v.index()].get_or_insert_with(|| Matrix::zeros(r, c)))
+                let entry = &mut self.nodes[v.index()];
+                let first = entry.is_none();
+                let spare = &mut self.spare;
+                Some(Slot {
+                    m: entry.get_or_insert_with(|| spare.matrix(r, c)),
+                    first,
+                })
             }
         }
     }
@@ -382,29 +573,26 @@ impl Grads {
     fn give(&mut self, tape: &Tape, v: Var, contribution: Matrix) {
         let node = &tape.nodes[v.index()];
         if !node.grad {
-            return;
+            return self.spare.give(contribution);
         }
-        match node.value {
-            Value::Param(id) => *self.params.get_mut(id) += contribution,
+        let acc = match node.value {
+            Value::Param(id) => self.params.get_mut(id),
             Value::Owned(_) | Value::Alias(_) => match &mut self.nodes[v.index()] {
-                Some(acc) => *acc += contribution,
-                empty => *empty = Some(contribution),
+                Some(acc) => acc,
+                empty => {
+                    *empty = Some(contribution);
+                    return;
+                }
             },
-        }
+        };
+        add_to(acc.as_mut_slice(), contribution.as_slice());
+        self.spare.give(contribution);
     }
 
     /// Adds `contribution` to `v`'s gradient, copying it when `v` has none yet.
     fn add(&mut self, tape: &Tape, v: Var, contribution: &Matrix) {
-        let node = &tape.nodes[v.index()];
-        if !node.grad {
-            return;
-        }
-        match node.value {
-            Value::Param(id) => *self.params.get_mut(id) += contribution,
-            Value::Owned(_) | Value::Alias(_) => match &mut self.nodes[v.index()] {
-                Some(acc) => *acc += contribution,
-                empty => *empty = Some(contribution.clone()),
-            },
+        if let Some(slot) = self.slot(tape, v) {
+            contribute(slot.m.as_mut_slice(), contribution.as_slice(), slot.first);
         }
     }
 }
@@ -440,6 +628,11 @@ fn check_index(op: &'static str, index: &[u32], bound: usize) -> Result<()> {
     }
 }
 
+/// Whether `index` picks every one of `cols` columns in order.
+fn is_identity(index: &[u32], cols: usize) -> bool {
+    index.len() == cols && index.iter().enumerate().all(|(j, &i)| i as usize == j)
+}
+
 fn col(m: &Matrix, j: usize) -> &[f32] {
     let r = m.nrows();
     &m.as_slice()[j * r..(j + 1) * r]
@@ -450,25 +643,43 @@ fn col_mut(m: &mut Matrix, j: usize) -> &mut [f32] {
     &mut m.as_mut_slice()[j * r..(j + 1) * r]
 }
 
-pub(super) fn add_to(dst: &mut [f32], src: &[f32]) {
-    for (d, s) in dst.iter_mut().zip(src) {
-        *d += s;
-    }
+/// The columns of `m` in order (none for an empty matrix).
+fn columns(m: &Matrix) -> std::slice::ChunksExact<'_, f32> {
+    m.as_slice().chunks_exact(m.nrows().max(1))
+}
+
+fn columns_mut(m: &mut Matrix) -> std::slice::ChunksExactMut<'_, f32> {
+    let r = m.nrows().max(1);
+    m.as_mut_slice().chunks_exact_mut(r)
 }
 
 /// `dst[:, 0] += sum_j m[:, j]`.
 fn add_row_sums(dst: &mut Matrix, m: &Matrix) {
     let dst = dst.as_mut_slice();
-    for j in 0..m.ncols() {
-        add_to(dst, col(m, j));
+    for column in columns(m) {
+        add_to(dst, column);
     }
 }
 
-/// Zeroes `g` where the ReLU's output is not positive, over the storage slices (a select the
-/// compiler vectorizes; nalgebra's element iterators are not).
-fn relu_mask(g: &mut Matrix, out: &Matrix) {
-    for (g, &o) in g.as_mut_slice().iter_mut().zip(out.as_slice()) {
+/// Zeroes `g` where the ReLU's output is not positive (a select the compiler vectorizes).
+fn relu_mask(g: &mut [f32], out: &[f32]) {
+    for (g, &o) in g.iter_mut().zip(out) {
         *g = if o > 0.0 { *g } else { 0.0 };
+    }
+}
+
+/// The start of the backward rule of an op ending in a bias and an optional ReLU, in one
+/// pass over `g`: the mask applied to `g` (when `relu`), then each column added to the
+/// bias's gradient `db` (when there is one).
+fn mask_and_sum(g: &mut Matrix, out: &Matrix, relu: bool, db: Option<&mut Matrix>) {
+    let mut db = db.map(|d| d.as_mut_slice());
+    for (gj, oj) in columns_mut(g).zip(columns(out)) {
+        if relu {
+            relu_mask(gj, oj);
+        }
+        if let Some(db) = db.as_deref_mut() {
+            add_to(db, gj);
+        }
     }
 }
 
@@ -490,6 +701,8 @@ impl Tape<'_> {
         self.linear_op("linear_relu", w, x, b, true)
     }
 
+    /// Rationale: the product is inference's ([`product`]), so each output column is computed
+    /// the same way whatever the column count, as in [`crate::nn::Workspace`]'s passes.
     fn linear_op(
         &mut self,
         op: &'static str,
@@ -508,7 +721,7 @@ impl Tape<'_> {
                     xv.shape(),
                 ));
             }
-            let mut out = match b {
+            let bias = match b {
                 Some(b) => {
                     let bv = self.check(op, b)?;
                     if bv.shape() != (wv.nrows(), 1) {
@@ -518,13 +731,20 @@ impl Tape<'_> {
                             bv.shape(),
                         ));
                     }
-                    Matrix::from_fn(wv.nrows(), xv.ncols(), |i, _| bv[i])
+                    Some(bv.as_slice())
                 }
-                None => Matrix::zeros(wv.nrows(), xv.ncols()),
+                None => None,
             };
-            gemm_nn(&mut out, wv, xv);
+            let n = xv.ncols();
+            let mut out = self.output(wv.nrows(), n);
+            if let Some(bias) = bias {
+                for column in columns_mut(&mut out) {
+                    column.copy_from_slice(bias);
+                }
+            }
+            product(out.as_mut_slice(), wv, xv.as_slice(), n, bias.is_some());
             if relu {
-                out.apply(|v| *v = v.max(0.0));
+                out.as_mut_slice().iter_mut().for_each(|v| *v = v.max(0.0));
             }
             out
         };
@@ -545,125 +765,25 @@ impl Tape<'_> {
         mut g: Matrix,
         grads: &mut Grads,
     ) {
-        if relu {
-            relu_mask(&mut g, out);
-        }
-        if let Some(db) = b.and_then(|b| grads.slot(self, b)) {
-            add_row_sums(db, &g);
-        }
+        let db = b.and_then(|b| grads.slot(self, b)).map(Slot::cleared);
+        mask_and_sum(&mut g, out, relu, db);
+        let (wv, xv) = (self.value(w), self.value(x));
+        let (m, k, n) = (wv.nrows(), wv.ncols(), xv.ncols());
         if let Some(dw) = grads.slot(self, w) {
-            gemm_nt(dw, &g, self.value(x));
+            let shape = (m, k, n);
+            weight_gradient(
+                dw.m.as_mut_slice(),
+                g.as_slice(),
+                xv.as_slice(),
+                shape,
+                !dw.first,
+            );
         }
         if let Some(dx) = grads.slot(self, x) {
-            gemm_tn(dx, self.value(w), &g);
+            input_gradient(dx.m.as_mut_slice(), wv, g.as_slice(), n, !dx.first);
         }
+        grads.spare.give(g);
     }
-}
-
-/// nalgebra hands a product to matrixmultiply's blocked SIMD sgemm only when every
-/// dimension exceeds 5; smaller products use the loops below, each arranged so its inner loop
-/// runs over a long contiguous column (an output or input of 1 to 5 rows, such as a value
-/// head, would otherwise leave the inner loop a few entries long).
-fn blocked(m: usize, k: usize, n: usize) -> bool {
-    m > 5 && k > 5 && n > 5
-}
-
-/// Below this many rows a column is too short to be an inner loop.
-pub(super) const SHORT: usize = 8;
-
-/// `a` transposed, as a strided view of its storage (no copy).
-fn transposed(a: &Matrix) -> DMatrixView<'_, f32, Dyn, Dyn> {
-    let (r, c) = a.shape();
-    DMatrixView::from_slice_with_strides_generic(a.as_slice(), Dyn(c), Dyn(r), Dyn(r), Dyn(1))
-}
-
-/// `c += a b` for `a` (m, k), `b` (k, n).
-fn gemm_nn(c: &mut Matrix, a: &Matrix, b: &Matrix) {
-    let (m, k, n) = (a.nrows(), a.ncols(), b.ncols());
-    if blocked(m, k, n) {
-        c.gemm(1.0, a, b, 1.0);
-    } else if m < SHORT {
-        dots(c, &a.transpose(), b);
-    } else {
-        for j in 0..n {
-            let bj = col(b, j);
-            let cj = col_mut(c, j);
-            for (p, &s) in bj.iter().enumerate() {
-                axpy(cj, col(a, p), s);
-            }
-        }
-    }
-}
-
-/// `c += a bᵀ` for `a` (m, n), `b` (k, n): the weight gradient `g xᵀ`.
-fn gemm_nt(c: &mut Matrix, a: &Matrix, b: &Matrix) {
-    let (m, n, k) = (a.nrows(), a.ncols(), b.nrows());
-    if blocked(m, n, k) {
-        c.gemm(1.0, a, &transposed(b), 1.0);
-    } else if m < SHORT {
-        let mut ct = Matrix::zeros(k, m);
-        for p in 0..n {
-            let (ap, bp) = (col(a, p), col(b, p));
-            for (i, &s) in ap.iter().enumerate() {
-                axpy(col_mut(&mut ct, i), bp, s);
-            }
-        }
-        *c += ct.transpose();
-    } else {
-        for p in 0..n {
-            let (ap, bp) = (col(a, p), col(b, p));
-            for (q, &s) in bp.iter().enumerate() {
-                axpy(col_mut(c, q), ap, s);
-            }
-        }
-    }
-}
-
-/// `c += aᵀ b` for `a` (m, k), `b` (m, n): the input gradient `wᵀ g`.
-fn gemm_tn(c: &mut Matrix, a: &Matrix, b: &Matrix) {
-    let (m, k, n) = (a.nrows(), a.ncols(), b.ncols());
-    if blocked(k, m, n) {
-        c.gemm(1.0, &transposed(a), b, 1.0);
-    } else if k < SHORT {
-        dots(c, a, b);
-    } else {
-        gemm_nn(c, &a.transpose(), b);
-    }
-}
-
-/// `c[q, j] += a[:, q] · b[:, j]`, i.e. `c += aᵀ b` as dot products of contiguous columns.
-fn dots(c: &mut Matrix, a: &Matrix, b: &Matrix) {
-    for j in 0..b.ncols() {
-        let bj = col(b, j);
-        for q in 0..a.ncols() {
-            c[(q, j)] += dot(col(a, q), bj);
-        }
-    }
-}
-
-pub(super) fn axpy(y: &mut [f32], x: &[f32], s: f32) {
-    for (y, &x) in y.iter_mut().zip(x) {
-        *y += x * s;
-    }
-}
-
-/// Dot product over eight interleaved partial sums (a fixed order, so still deterministic),
-/// which lets the compiler keep them in one SIMD register.
-pub(super) fn dot(a: &[f32], b: &[f32]) -> f32 {
-    let mut lanes = [0.0f32; 8];
-    let (a8, b8) = (a.chunks_exact(8), b.chunks_exact(8));
-    let tail: f32 = a8
-        .remainder()
-        .iter()
-        .zip(b8.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
-    for (x, y) in a8.zip(b8) {
-        for l in 0..8 {
-            lanes[l] += x[l] * y[l];
-        }
-    }
-    lanes.iter().sum::<f32>() + tail
 }
 
 // ---- broadcasting and elementwise --------------------------------------------------------
@@ -681,9 +801,11 @@ impl Tape<'_> {
                     bv.shape(),
                 ));
             }
-            let mut out = xv.clone();
-            for j in 0..out.ncols() {
-                add_to(col_mut(&mut out, j), bv.as_slice());
+            let mut out = self.output(xv.nrows(), xv.ncols());
+            for (oj, xj) in columns_mut(&mut out).zip(columns(xv)) {
+                for ((o, &x), &b) in oj.iter_mut().zip(xj).zip(bv.as_slice()) {
+                    *o = x + b;
+                }
             }
             out
         };
@@ -693,13 +815,20 @@ impl Tape<'_> {
 
     fn add_bias_backward(&self, x: Var, b: Var, g: Matrix, grads: &mut Grads) {
         if let Some(db) = grads.slot(self, b) {
-            add_row_sums(db, &g);
+            add_row_sums(db.cleared(), &g);
         }
         grads.give(self, x, g);
     }
 
     fn unary(&mut self, name: &'static str, x: Var, f: impl Fn(f32) -> f32, op: Op) -> Result<Var> {
-        let out = self.check(name, x)?.map(f);
+        let out = {
+            let xv = self.check(name, x)?;
+            let mut out = self.output(xv.nrows(), xv.ncols());
+            for (o, &v) in out.as_mut_slice().iter_mut().zip(xv.as_slice()) {
+                *o = f(v);
+            }
+            out
+        };
         let grad = self.requires_grad(x);
         Ok(self.push(out, op, grad))
     }
@@ -716,10 +845,36 @@ impl Tape<'_> {
             let av = self.check(name, a)?;
             let bv = self.check(name, b)?;
             same_shape(name, av, bv)?;
-            av.zip_map(bv, f)
+            let mut out = self.output(av.nrows(), av.ncols());
+            let pairs = av.as_slice().iter().zip(bv.as_slice());
+            for (o, (&x, &y)) in out.as_mut_slice().iter_mut().zip(pairs) {
+                *o = f(x, y);
+            }
+            out
         };
         let grad = self.requires_grad(a) || self.requires_grad(b);
         Ok(self.push(out, op, grad))
+    }
+
+    /// `g` with each entry replaced by `f(g, a, b)` over the entries of `a` and `b`.
+    fn map_gradient(
+        mut g: Matrix,
+        a: &Matrix,
+        b: &Matrix,
+        f: impl Fn(f32, f32, f32) -> f32,
+    ) -> Matrix {
+        let pairs = a.as_slice().iter().zip(b.as_slice());
+        for (g, (&x, &y)) in g.as_mut_slice().iter_mut().zip(pairs) {
+            *g = f(*g, x, y);
+        }
+        g
+    }
+
+    /// A copy of `g` from the spare buffers.
+    fn copy_of(g: &Matrix, grads: &mut Grads) -> Matrix {
+        let mut copy = grads.spare.matrix(g.nrows(), g.ncols());
+        copy.as_mut_slice().copy_from_slice(g.as_slice());
+        copy
     }
 
     pub fn add(&mut self, a: Var, b: Var) -> Result<Var> {
@@ -741,7 +896,7 @@ impl Tape<'_> {
 
     fn sub_backward(&self, a: Var, b: Var, mut g: Matrix, grads: &mut Grads) {
         grads.add(self, a, &g);
-        g.neg_mut();
+        g.as_mut_slice().iter_mut().for_each(|v| *v = -*v);
         grads.give(self, b, g);
     }
 
@@ -750,13 +905,16 @@ impl Tape<'_> {
         self.binary("mul", a, b, |x, y| x * y, Op::Mul { a, b })
     }
 
-    fn mul_backward(&self, a: Var, b: Var, mut g: Matrix, grads: &mut Grads) {
+    fn mul_backward(&self, a: Var, b: Var, g: Matrix, grads: &mut Grads) {
+        let (av, bv) = (self.value(a), self.value(b));
         if self.requires_grad(a) {
-            grads.give(self, a, g.component_mul(self.value(b)));
+            let da = Self::map_gradient(Self::copy_of(&g, grads), bv, bv, |g, y, _| g * y);
+            grads.give(self, a, da);
         }
         if self.requires_grad(b) {
-            g.component_mul_assign(self.value(a));
-            grads.give(self, b, g);
+            grads.give(self, b, Self::map_gradient(g, av, av, |g, x, _| g * x));
+        } else {
+            grads.spare.give(g);
         }
     }
 
@@ -765,10 +923,12 @@ impl Tape<'_> {
         self.binary("div", a, b, |x, y| x / y, Op::Div { a, b })
     }
 
-    fn div_backward(&self, a: Var, b: Var, out: &Matrix, mut g: Matrix, grads: &mut Grads) {
-        g.component_div_assign(self.value(b));
+    fn div_backward(&self, a: Var, b: Var, out: &Matrix, g: Matrix, grads: &mut Grads) {
+        let bv = self.value(b);
+        let g = Self::map_gradient(g, bv, bv, |g, y, _| g / y);
         if self.requires_grad(b) {
-            grads.give(self, b, -g.component_mul(out));
+            let db = Self::map_gradient(Self::copy_of(&g, grads), out, out, |g, q, _| -(g * q));
+            grads.give(self, b, db);
         }
         grads.give(self, a, g);
     }
@@ -779,7 +939,7 @@ impl Tape<'_> {
     }
 
     fn scale_backward(&self, x: Var, c: f32, mut g: Matrix, grads: &mut Grads) {
-        g *= c;
+        g.as_mut_slice().iter_mut().for_each(|v| *v *= c);
         grads.give(self, x, g);
     }
 
@@ -793,7 +953,7 @@ impl Tape<'_> {
     }
 
     fn relu_backward(&self, x: Var, out: &Matrix, mut g: Matrix, grads: &mut Grads) {
-        relu_mask(&mut g, out);
+        relu_mask(g.as_mut_slice(), out.as_slice());
         grads.give(self, x, g);
     }
 
@@ -801,10 +961,8 @@ impl Tape<'_> {
         self.unary("tanh", x, f32::tanh, Op::Tanh { x })
     }
 
-    fn tanh_backward(&self, x: Var, out: &Matrix, mut g: Matrix, grads: &mut Grads) {
-        for (g, &o) in g.iter_mut().zip(out.iter()) {
-            *g *= 1.0 - o * o;
-        }
+    fn tanh_backward(&self, x: Var, out: &Matrix, g: Matrix, grads: &mut Grads) {
+        let g = Self::map_gradient(g, out, out, |g, o, _| g * (1.0 - o * o));
         grads.give(self, x, g);
     }
 
@@ -812,9 +970,8 @@ impl Tape<'_> {
         self.unary("exp", x, f32::exp, Op::Exp { x })
     }
 
-    fn exp_backward(&self, x: Var, out: &Matrix, mut g: Matrix, grads: &mut Grads) {
-        g.component_mul_assign(out);
-        grads.give(self, x, g);
+    fn exp_backward(&self, x: Var, out: &Matrix, g: Matrix, grads: &mut Grads) {
+        grads.give(self, x, Self::map_gradient(g, out, out, |g, o, _| g * o));
     }
 
     /// Natural logarithm; a non-positive entry gives NaN or −∞ (which `backward` then refuses
@@ -823,20 +980,22 @@ impl Tape<'_> {
         self.unary("log", x, f32::ln, Op::Log { x })
     }
 
-    fn log_backward(&self, x: Var, mut g: Matrix, grads: &mut Grads) {
-        g.component_div_assign(self.value(x));
-        grads.give(self, x, g);
+    fn log_backward(&self, x: Var, g: Matrix, grads: &mut Grads) {
+        let xv = self.value(x);
+        grads.give(self, x, Self::map_gradient(g, xv, xv, |g, v, _| g / v));
     }
 
     pub fn square(&mut self, x: Var) -> Result<Var> {
         self.unary("square", x, |v| v * v, Op::Square { x })
     }
 
-    fn square_backward(&self, x: Var, mut g: Matrix, grads: &mut Grads) {
-        for (g, &v) in g.iter_mut().zip(self.value(x).iter()) {
-            *g *= 2.0 * v;
-        }
-        grads.give(self, x, g);
+    fn square_backward(&self, x: Var, g: Matrix, grads: &mut Grads) {
+        let xv = self.value(x);
+        grads.give(
+            self,
+            x,
+            Self::map_gradient(g, xv, xv, |g, v, _| g * (2.0 * v)),
+        );
     }
 
     /// Elementwise minimum; the gradient goes to the smaller operand, to `a` on ties.
@@ -872,17 +1031,18 @@ impl Tape<'_> {
     /// Sends each entry of `g` to `a` where `to_a(a, b)`, else to `b`.
     fn route(&self, a: Var, b: Var, to_a: impl Fn(f32, f32) -> bool, g: Matrix, grads: &mut Grads) {
         let (av, bv) = (self.value(a), self.value(b));
-        let keep = |mut g: Matrix, side_a: bool| {
-            for ((g, &x), &y) in g.iter_mut().zip(av.iter()).zip(bv.iter()) {
-                if to_a(x, y) != side_a {
-                    *g = 0.0;
-                }
-            }
-            g
+        let keep = |g: Matrix, side_a: bool| {
+            Self::map_gradient(
+                g,
+                av,
+                bv,
+                |g, x, y| if to_a(x, y) == side_a { g } else { 0.0 },
+            )
         };
         match (self.requires_grad(a), self.requires_grad(b)) {
             (true, true) => {
-                grads.give(self, a, keep(g.clone(), true));
+                let da = keep(Self::copy_of(&g, grads), true);
+                grads.give(self, a, da);
                 grads.give(self, b, keep(g, false));
             }
             (true, false) => grads.give(self, a, keep(g, true)),
@@ -901,13 +1061,10 @@ impl Tape<'_> {
         self.unary("clamp", x, |v| v.clamp(lo, hi), Op::Clamp { x, lo, hi })
     }
 
-    fn clamp_backward(&self, x: Var, lo: f32, hi: f32, mut g: Matrix, grads: &mut Grads) {
-        for (g, &v) in g.iter_mut().zip(self.value(x).iter()) {
-            if !(lo..=hi).contains(&v) {
-                *g = 0.0;
-            }
-        }
-        grads.give(self, x, g);
+    fn clamp_backward(&self, x: Var, lo: f32, hi: f32, g: Matrix, grads: &mut Grads) {
+        let xv = self.value(x);
+        let inside = |g: f32, v: f32, _| if (lo..=hi).contains(&v) { g } else { 0.0 };
+        grads.give(self, x, Self::map_gradient(g, xv, xv, inside));
     }
 }
 
@@ -979,7 +1136,7 @@ impl Tape<'_> {
                 }
                 rows += pv.nrows();
             }
-            let mut out = Matrix::zeros(rows, cols);
+            let mut out = self.output(rows, cols);
             for j in 0..cols {
                 let mut offset = 0;
                 let oj = col_mut(&mut out, j);
@@ -1000,11 +1157,14 @@ impl Tape<'_> {
         let mut offset = 0;
         for &p in parts {
             let rows = self.value(p).nrows();
-            if self.requires_grad(p) {
-                grads.give(self, p, g.rows(offset, rows).into_owned());
+            if let Some(dp) = grads.slot(self, p) {
+                for (dj, gj) in columns_mut(dp.m).zip(columns(&g)) {
+                    contribute(dj, &gj[offset..offset + rows], dp.first);
+                }
             }
             offset += rows;
         }
+        grads.spare.give(g);
     }
 
     /// Rows `start..start + len` of `x`.
@@ -1018,7 +1178,11 @@ impl Tape<'_> {
                     xv.shape(),
                 ));
             }
-            xv.rows(start, len).into_owned()
+            let mut out = self.output(len, xv.ncols());
+            for (oj, xj) in columns_mut(&mut out).zip(columns(xv)) {
+                oj.copy_from_slice(&xj[start..start + len]);
+            }
+            out
         };
         let grad = self.requires_grad(x);
         Ok(self.push(out, Op::SliceRows { x, start }, grad))
@@ -1026,9 +1190,11 @@ impl Tape<'_> {
 
     fn slice_rows_backward(&self, x: Var, start: usize, g: Matrix, grads: &mut Grads) {
         if let Some(dx) = grads.slot(self, x) {
-            let mut rows = dx.rows_mut(start, g.nrows());
-            rows += &g;
+            for (dj, gj) in columns_mut(dx.cleared()).zip(columns(&g)) {
+                add_to(&mut dj[start..start + gj.len()], gj);
+            }
         }
+        grads.spare.give(g);
     }
 
     /// `out[:, j] = x[:, index[j]]`.
@@ -1036,9 +1202,9 @@ impl Tape<'_> {
         let out = {
             let xv = self.check("gather_cols", x)?;
             check_index("gather_cols", &index, xv.ncols())?;
-            let mut out = Matrix::zeros(xv.nrows(), index.len());
-            for (j, &i) in index.iter().enumerate() {
-                col_mut(&mut out, j).copy_from_slice(col(xv, i as usize));
+            let mut out = self.output(xv.nrows(), index.len());
+            for (oj, &i) in columns_mut(&mut out).zip(index.iter()) {
+                oj.copy_from_slice(col(xv, i as usize));
             }
             out
         };
@@ -1048,10 +1214,12 @@ impl Tape<'_> {
 
     fn gather_cols_backward(&self, x: Var, index: &[u32], g: Matrix, grads: &mut Grads) {
         if let Some(dx) = grads.slot(self, x) {
-            for (j, &i) in index.iter().enumerate() {
-                add_to(col_mut(dx, i as usize), col(&g, j));
+            let dx = dx.cleared();
+            for (gj, &i) in columns(&g).zip(index) {
+                add_to(col_mut(dx, i as usize), gj);
             }
         }
+        grads.spare.give(g);
     }
 
     /// `out[:, j] = sum_t terms[t].0[:, terms[t].1[j]] (+ bias)`: the first layer of an edge
@@ -1107,10 +1275,12 @@ impl Tape<'_> {
                 }
                 None => None,
             };
-            let mut out = Matrix::zeros(rows, n);
-            for j in 0..n {
-                let oj = col_mut(&mut out, j);
-                for (x, index) in terms {
+            let mut out = self.output(rows, n);
+            let (first, rest) = terms.split_first().expect("checked above");
+            let first_value = self.value(first.0);
+            for (j, oj) in columns_mut(&mut out).enumerate() {
+                oj.copy_from_slice(col(first_value, first.1[j] as usize));
+                for (x, index) in rest {
                     add_to(oj, col(self.value(*x), index[j] as usize));
                 }
                 if let Some(b) = bias_value {
@@ -1128,6 +1298,9 @@ impl Tape<'_> {
         Ok(self.push(out, Op::GatherAdd { terms, bias, relu }, grad))
     }
 
+    /// Rationale: a term through an identity index (a part on the updated items themselves)
+    /// has the node's gradient as its own: the last such term takes `g`'s buffer, the others a
+    /// copy; only a term that really gathers scatters into a cleared buffer.
     fn gather_add_backward(
         &self,
         terms: &[(Var, Arc<[u32]>)],
@@ -1137,18 +1310,30 @@ impl Tape<'_> {
         mut g: Matrix,
         grads: &mut Grads,
     ) {
-        if relu {
-            relu_mask(&mut g, out);
-        }
-        if let Some(db) = bias.and_then(|b| grads.slot(self, b)) {
-            add_row_sums(db, &g);
-        }
+        let db = bias.and_then(|b| grads.slot(self, b)).map(Slot::cleared);
+        mask_and_sum(&mut g, out, relu, db);
+        let mut identity = Vec::new();
         for (x, index) in terms {
-            if let Some(dx) = grads.slot(self, *x) {
-                for (j, &i) in index.iter().enumerate() {
-                    add_to(col_mut(dx, i as usize), col(&g, j));
+            if !self.requires_grad(*x) {
+                continue;
+            }
+            if is_identity(index, self.value(*x).ncols()) {
+                identity.push(*x);
+            } else if let Some(dx) = grads.slot(self, *x) {
+                let dx = dx.cleared();
+                for (gj, &i) in columns(&g).zip(index.iter()) {
+                    add_to(col_mut(dx, i as usize), gj);
                 }
             }
+        }
+        match identity.split_last() {
+            Some((&last, others)) => {
+                for &x in others {
+                    grads.add(self, x, &g);
+                }
+                grads.give(self, last, g);
+            }
+            None => grads.spare.give(g),
         }
     }
 }
@@ -1190,28 +1375,33 @@ impl Tape<'_> {
         Ok(xv.as_slice())
     }
 
+    /// Per segment the sum of `xv`'s columns, into a buffer of `rows x segments`.
+    fn segment_sums(&self, xv: &Matrix, segment: &[u32], segments: usize) -> Matrix {
+        let mut out = self.output(xv.nrows(), segments);
+        out.as_mut_slice().fill(0.0);
+        for (xj, &s) in columns(xv).zip(segment) {
+            add_to(col_mut(&mut out, s as usize), xj);
+        }
+        out
+    }
+
     /// `out[:, s] = sum of x[:, j] over segment[j] == s` (scatter-add), `out` (rows, segments).
     pub fn segment_sum(&mut self, x: Var, segment: Arc<[u32]>, segments: usize) -> Result<Var> {
         let out = {
             let xv = self.check_segment("segment_sum", x, &segment, segments)?;
-            let mut out = Matrix::zeros(xv.nrows(), segments);
-            for (j, &s) in segment.iter().enumerate() {
-                add_to(col_mut(&mut out, s as usize), col(xv, j));
-            }
-            out
+            self.segment_sums(xv, &segment, segments)
         };
         let grad = self.requires_grad(x);
         Ok(self.push(out, Op::SegmentSum { x, segment }, grad))
     }
 
     fn segment_sum_backward(&self, x: Var, segment: &[u32], g: Matrix, grads: &mut Grads) {
-        if self.requires_grad(x) {
-            let mut dx = Matrix::zeros(g.nrows(), segment.len());
-            for (j, &s) in segment.iter().enumerate() {
-                col_mut(&mut dx, j).copy_from_slice(col(&g, s as usize));
+        if let Some(dx) = grads.slot(self, x) {
+            for (dj, &s) in columns_mut(dx.m).zip(segment) {
+                contribute(dj, col(&g, s as usize), dx.first);
             }
-            grads.give(self, x, dx);
         }
+        grads.spare.give(g);
     }
 
     /// Like [`Tape::segment_sum`] divided by each segment's size; an empty segment gives zeros.
@@ -1224,12 +1414,9 @@ impl Tape<'_> {
                 .iter()
                 .map(|&c| if c == 0 { 0.0 } else { 1.0 / c as f32 })
                 .collect();
-            let mut out = Matrix::zeros(xv.nrows(), segments);
-            for (j, &s) in segment.iter().enumerate() {
-                add_to(col_mut(&mut out, s as usize), col(xv, j));
-            }
-            for (s, &inv) in inv_count.iter().enumerate() {
-                col_mut(&mut out, s).iter_mut().for_each(|v| *v *= inv);
+            let mut out = self.segment_sums(xv, &segment, segments);
+            for (column, &inv) in columns_mut(&mut out).zip(&inv_count) {
+                column.iter_mut().for_each(|v| *v *= inv);
             }
             (out, inv_count)
         };
@@ -1250,16 +1437,22 @@ impl Tape<'_> {
         g: Matrix,
         grads: &mut Grads,
     ) {
-        if self.requires_grad(x) {
-            let mut dx = Matrix::zeros(g.nrows(), segment.len());
-            for (j, &s) in segment.iter().enumerate() {
+        if let Some(dx) = grads.slot(self, x) {
+            for (dj, &s) in columns_mut(dx.m).zip(segment) {
                 let inv = inv_count[s as usize];
-                for (d, &v) in col_mut(&mut dx, j).iter_mut().zip(col(&g, s as usize)) {
-                    *d = v * inv;
+                let gs = col(&g, s as usize);
+                if dx.first {
+                    for (d, &v) in dj.iter_mut().zip(gs) {
+                        *d = v * inv;
+                    }
+                } else {
+                    for (d, &v) in dj.iter_mut().zip(gs) {
+                        *d += v * inv;
+                    }
                 }
             }
-            grads.give(self, x, dx);
         }
+        grads.spare.give(g);
     }
 
     /// Per segment max and `sum exp(x - max)` of the row `xs`.
@@ -1289,11 +1482,11 @@ impl Tape<'_> {
             let xs = self.segment_row("segment_log_softmax", x, &segment, segments)?;
             let (max, sum) = Self::segment_max_sum(xs, &segment, segments);
             let log_z: Vec<f32> = max.iter().zip(&sum).map(|(m, s)| m + s.ln()).collect();
-            Matrix::from_iterator(
-                1,
-                xs.len(),
-                segment.iter().zip(xs).map(|(&s, &v)| v - log_z[s as usize]),
-            )
+            let mut out = self.output(1, xs.len());
+            for ((o, &s), &v) in out.as_mut_slice().iter_mut().zip(segment.iter()).zip(xs) {
+                *o = v - log_z[s as usize];
+            }
+            out
         };
         let grad = self.requires_grad(x);
         let op = Op::SegmentLogSoftmax {
@@ -1315,10 +1508,11 @@ impl Tape<'_> {
         grads: &mut Grads,
     ) {
         let mut g_sum = vec![0.0f32; segments];
-        for (&s, &gj) in segment.iter().zip(g.iter()) {
+        for (&s, &gj) in segment.iter().zip(g.as_slice()) {
             g_sum[s as usize] += gj;
         }
-        for ((gj, &s), &y) in g.iter_mut().zip(segment).zip(out.iter()) {
+        let entries = segment.iter().zip(out.as_slice());
+        for (gj, (&s, &y)) in g.as_mut_slice().iter_mut().zip(entries) {
             *gj -= y.exp() * g_sum[s as usize];
         }
         grads.give(self, x, g);
@@ -1329,14 +1523,12 @@ impl Tape<'_> {
         let out = {
             let xs = self.segment_row("segment_softmax", x, &segment, segments)?;
             let (max, sum) = Self::segment_max_sum(xs, &segment, segments);
-            Matrix::from_iterator(
-                1,
-                xs.len(),
-                segment.iter().zip(xs).map(|(&s, &v)| {
-                    let s = s as usize;
-                    (v - max[s]).exp() / sum[s]
-                }),
-            )
+            let mut out = self.output(1, xs.len());
+            for ((o, &s), &v) in out.as_mut_slice().iter_mut().zip(segment.iter()).zip(xs) {
+                let s = s as usize;
+                *o = (v - max[s]).exp() / sum[s];
+            }
+            out
         };
         let grad = self.requires_grad(x);
         let op = Op::SegmentSoftmax {
@@ -1358,10 +1550,11 @@ impl Tape<'_> {
         grads: &mut Grads,
     ) {
         let mut dot = vec![0.0f32; segments];
-        for ((&s, &gj), &y) in segment.iter().zip(g.iter()).zip(out.iter()) {
+        for ((&s, &gj), &y) in segment.iter().zip(g.as_slice()).zip(out.as_slice()) {
             dot[s as usize] += gj * y;
         }
-        for ((gj, &s), &y) in g.iter_mut().zip(segment).zip(out.iter()) {
+        let entries = segment.iter().zip(out.as_slice());
+        for (gj, (&s, &y)) in g.as_mut_slice().iter_mut().zip(entries) {
             *gj = y * (*gj - dot[s as usize]);
         }
         grads.give(self, x, g);
@@ -1371,25 +1564,39 @@ impl Tape<'_> {
 // ---- reductions --------------------------------------------------------------------------
 
 impl Tape<'_> {
+    /// A 1x1 output holding `v`.
+    fn scalar(&self, v: f32) -> Matrix {
+        let mut out = self.output(1, 1);
+        out[0] = v;
+        out
+    }
+
     /// Sum of all entries, (1, 1). Rationale: accumulated in f64, so a sum over many entries
     /// keeps its small terms.
     pub fn sum(&mut self, x: Var) -> Result<Var> {
         let total = self
             .check("sum", x)?
+            .as_slice()
             .iter()
             .map(|&v| f64::from(v))
             .sum::<f64>();
         let grad = self.requires_grad(x);
-        Ok(self.push(
-            Matrix::from_element(1, 1, total as f32),
-            Op::Sum { x },
-            grad,
-        ))
+        Ok(self.push(self.scalar(total as f32), Op::Sum { x }, grad))
+    }
+
+    /// Adds `c` to every entry of `x`'s gradient.
+    fn broadcast_scalar(&self, x: Var, c: f32, g: Matrix, grads: &mut Grads) {
+        if let Some(dx) = grads.slot(self, x) {
+            let first = dx.first;
+            for d in dx.m.as_mut_slice() {
+                *d = if first { c } else { *d + c };
+            }
+        }
+        grads.spare.give(g);
     }
 
     fn sum_backward(&self, x: Var, g: Matrix, grads: &mut Grads) {
-        let (r, c) = self.shape(x);
-        grads.give(self, x, Matrix::from_element(r, c, g[0]));
+        self.broadcast_scalar(x, g[0], g, grads);
     }
 
     /// Mean of all entries, (1, 1); `x` must not be empty.
@@ -1398,22 +1605,23 @@ impl Tape<'_> {
         if xv.is_empty() {
             return Err(shape_error("mean", "a non-empty matrix", xv.shape()));
         }
-        let total = xv.iter().map(|&v| f64::from(v)).sum::<f64>();
+        let total = xv.as_slice().iter().map(|&v| f64::from(v)).sum::<f64>();
         let mean = (total / xv.len() as f64) as f32;
         let grad = self.requires_grad(x);
-        Ok(self.push(Matrix::from_element(1, 1, mean), Op::Mean { x }, grad))
+        Ok(self.push(self.scalar(mean), Op::Mean { x }, grad))
     }
 
     fn mean_backward(&self, x: Var, g: Matrix, grads: &mut Grads) {
         let (r, c) = self.shape(x);
-        grads.give(self, x, Matrix::from_element(r, c, g[0] / (r * c) as f32));
+        self.broadcast_scalar(x, g[0] / (r * c) as f32, g, grads);
     }
 
     /// Sum over columns: (rows, 1), the total of each feature.
     pub fn row_sums(&mut self, x: Var) -> Result<Var> {
         let out = {
             let xv = self.check("row_sums", x)?;
-            let mut out = Matrix::zeros(xv.nrows(), 1);
+            let mut out = self.output(xv.nrows(), 1);
+            out.as_mut_slice().fill(0.0);
             add_row_sums(&mut out, xv);
             out
         };
@@ -1422,27 +1630,38 @@ impl Tape<'_> {
     }
 
     fn row_sums_backward(&self, x: Var, g: Matrix, grads: &mut Grads) {
-        let (r, c) = self.shape(x);
-        grads.give(self, x, Matrix::from_fn(r, c, |i, _| g[i]));
+        if let Some(dx) = grads.slot(self, x) {
+            for dj in columns_mut(dx.m) {
+                contribute(dj, g.as_slice(), dx.first);
+            }
+        }
+        grads.spare.give(g);
     }
 
     /// Sum over rows: (1, cols), the total of each item.
     pub fn column_sums(&mut self, x: Var) -> Result<Var> {
         let out = {
             let xv = self.check("column_sums", x)?;
-            Matrix::from_iterator(
-                1,
-                xv.ncols(),
-                (0..xv.ncols()).map(|j| col(xv, j).iter().sum()),
-            )
+            let mut out = self.output(1, xv.ncols());
+            for (j, o) in out.as_mut_slice().iter_mut().enumerate() {
+                *o = col(xv, j).iter().sum();
+            }
+            out
         };
         let grad = self.requires_grad(x);
         Ok(self.push(out, Op::ColumnSums { x }, grad))
     }
 
     fn column_sums_backward(&self, x: Var, g: Matrix, grads: &mut Grads) {
-        let (r, c) = self.shape(x);
-        grads.give(self, x, Matrix::from_fn(r, c, |_, j| g[j]));
+        if let Some(dx) = grads.slot(self, x) {
+            let first = dx.first;
+            for (dj, &gj) in columns_mut(dx.m).zip(g.as_slice()) {
+                for d in dj {
+                    *d = if first { gj } else { *d + gj };
+                }
+            }
+        }
+        grads.spare.give(g);
     }
 }
 

@@ -13,12 +13,17 @@
 //! thread count: the shuffles are drawn from `(seed, epoch)`, a minibatch is cut into chunks
 //! of `chunk_states` in its order and the chunks' gradients summed in that order
 //! ([`super::ppo::gradient_with`]).
+//!
+//! Rationale: a chunk's tape draws its buffers from those the worker's previous tape left
+//! (see [`crate::nn::Tape`]), so after the first chunks an update's gradient steps allocate
+//! almost nothing; the update frees its workers' buffers when it ends, so the rollouts that
+//! follow do not run beside a tape's worth of idle memory per worker.
 
 use std::borrow::Cow;
 
 use crate::graph::{ActionBatch, ActionRef, Batch};
 use crate::model::Policy;
-use crate::nn::{Adam, NnError, SplitMix64};
+use crate::nn::{Adam, NnError, SplitMix64, Tape};
 
 use super::gae::advantages;
 use super::ppo::{gradient_with, step, Chunk, PpoConfig, PpoTargets};
@@ -139,6 +144,7 @@ pub fn update(
         }
         report.gradient_steps += 1;
     }
+    rayon::broadcast(|_| Tape::release_buffers());
     Ok(report)
 }
 

@@ -1,9 +1,11 @@
 //! Every op against central finite differences, plus the error paths.
 //!
-//! `check` makes each input a parameter, takes loss = sum(op(inputs) ⊙ R) for a fixed random
-//! R, and compares every analytic gradient entry with (L(x+h) − L(x−h)) / 2h, the loss summed
-//! in f64 from the f32 forward values. Inputs of kinked ops (ReLU, clamp, minimum) are kept
-//! farther than h from their kinks.
+//! `check` makes each input a parameter (read directly, and through a node that scales it by
+//! 1, so each backward rule writes both into parameters' gradients, which add, and into
+//! nodes', whose first contribution overwrites a buffer of NaN in the crate's tests), takes
+//! loss = sum(op(inputs) ⊙ R) for a fixed random R, and compares every analytic gradient
+//! entry with (L(x+h) − L(x−h)) / 2h, the loss summed in f64 from the f32 forward values.
+//! Inputs of kinked ops (ReLU, clamp, minimum) are kept farther than h from their kinks.
 
 use std::sync::Arc;
 
@@ -38,16 +40,42 @@ fn weighted_sum(out: &Matrix, r: &Matrix) -> f64 {
         .sum()
 }
 
+/// The parameters `ids` as the op's inputs: the leaves themselves, or (`through_nodes`) each
+/// scaled by 1, so that the op's backward rule writes into node gradients (whose first
+/// contribution must overwrite its buffer) rather than into the parameters' (which add).
+fn inputs(tape: &mut Tape, ids: &[ParamId], through_nodes: bool) -> Vec<Var> {
+    ids.iter()
+        .map(|&id| {
+            let p = tape.param(id);
+            if through_nodes {
+                tape.scale(p, 1.0).unwrap()
+            } else {
+                p
+            }
+        })
+        .collect()
+}
+
 fn check(inputs: Vec<Matrix>, build: impl Fn(&mut Tape, &[Var]) -> Result<Var>) {
+    for through_nodes in [false, true] {
+        check_gradients(inputs.clone(), &build, through_nodes);
+    }
+}
+
+fn check_gradients(
+    values: Vec<Matrix>,
+    build: impl Fn(&mut Tape, &[Var]) -> Result<Var>,
+    through_nodes: bool,
+) {
     let mut store = ParamStore::new();
-    let ids: Vec<ParamId> = inputs
+    let ids: Vec<ParamId> = values
         .into_iter()
         .enumerate()
         .map(|(i, m)| store.add(format!("x{i}"), m).unwrap())
         .collect();
     let forward = |store: &ParamStore| {
         let mut tape = Tape::new(store);
-        let vars: Vec<Var> = ids.iter().map(|&id| tape.param(id)).collect();
+        let vars = inputs(&mut tape, &ids, through_nodes);
         let out = build(&mut tape, &vars).unwrap();
         tape.value(out).clone()
     };
@@ -55,7 +83,7 @@ fn check(inputs: Vec<Matrix>, build: impl Fn(&mut Tape, &[Var]) -> Result<Var>) 
     let r = random(rows, cols, 99);
     let grads = {
         let mut tape = Tape::new(&store);
-        let vars: Vec<Var> = ids.iter().map(|&id| tape.param(id)).collect();
+        let vars = inputs(&mut tape, &ids, through_nodes);
         let out = build(&mut tape, &vars).unwrap();
         let rv = tape.constant(r.clone());
         let weighted = tape.mul(out, rv).unwrap();
@@ -75,7 +103,8 @@ fn check(inputs: Vec<Matrix>, build: impl Fn(&mut Tape, &[Var]) -> Result<Var>) 
             let tolerance = ATOL + RTOL * numeric.abs().max(analytic.abs());
             assert!(
                 (numeric - analytic).abs() <= tolerance,
-                "{} entry {e}: analytic {analytic}, numeric {numeric}",
+                "{} entry {e} (through nodes: {through_nodes}): analytic {analytic}, numeric \
+                 {numeric}",
                 store.name(id)
             );
         }
@@ -508,4 +537,67 @@ fn gradients_are_bit_identical_across_runs() {
         let bits = |g: &Gradients| g.get(id).iter().map(|v| v.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&first), bits(&second));
     }
+}
+
+/// A tape's outputs come from the buffers the tape before it on its thread left: a pass of
+/// the same ops over the same shapes draws every output from them.
+#[test]
+fn a_tape_draws_its_outputs_from_the_buffers_the_one_before_left() {
+    std::thread::spawn(|| {
+        let store = ParamStore::new();
+        let segment = idx(&(0..30).map(|j| j % 4).collect::<Vec<_>>());
+        let pass = || {
+            let mut t = Tape::new(&store);
+            let x = t.constant(random(8, 30, 1));
+            let y = t.relu(x).unwrap();
+            let z = t.gather_cols(y, idx(&[3, 1, 4, 1, 5])).unwrap();
+            let s = t.segment_sum(y, segment.clone(), 4).unwrap();
+            [x, y, z, s].map(|v| t.value(v).as_ptr() as usize)
+        };
+        let first = pass();
+        let second = pass();
+        for output in &second[1..] {
+            assert!(first.contains(output), "{second:?} from {first:?}");
+        }
+    })
+    .join()
+    .unwrap();
+}
+
+/// What the buffers of earlier tapes held never reaches a value or a gradient: after a tape
+/// that left buffers full of NaN, large enough for every output and gradient, a pass gives
+/// what it gives on a fresh thread, bit for bit; and [`Tape::release_buffers`] leaves a
+/// thread as fresh.
+#[test]
+fn buffers_left_by_earlier_tapes_change_nothing() {
+    let mut store = ParamStore::new();
+    let ids = [
+        store.add("w", Init::linear(32, 16, 1, 0)).unwrap(),
+        store.add("b", Init::bias(32)).unwrap(),
+        store.add("head", Init::linear(1, 32, 1, 1)).unwrap(),
+    ];
+    let bits = |g: &Gradients| {
+        ids.iter()
+            .flat_map(|&id| g.get(id).iter().map(|v| v.to_bits()).collect::<Vec<_>>())
+            .collect::<Vec<_>>()
+    };
+    let (fresh, after_nan, released) = std::thread::scope(|s| {
+        let fresh = s.spawn(|| bits(&composite_gradients(&store, &ids)));
+        let after_nan = s.spawn(|| {
+            {
+                let mut t = Tape::new(&store);
+                for _ in 0..60 {
+                    let c = t.constant(Matrix::from_element(32, 100, f32::NAN));
+                    t.exp(c).unwrap();
+                }
+            }
+            let after_nan = bits(&composite_gradients(&store, &ids));
+            Tape::release_buffers();
+            (after_nan, bits(&composite_gradients(&store, &ids)))
+        });
+        let (after_nan, released) = after_nan.join().unwrap();
+        (fresh.join().unwrap(), after_nan, released)
+    });
+    assert_eq!(fresh, after_nan);
+    assert_eq!(fresh, released);
 }
