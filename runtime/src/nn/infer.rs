@@ -12,15 +12,14 @@
 //!
 //! Invariant: an item's outputs depend on its own inputs alone, not on the other items of its
 //! batch nor on what the workspace held: a product computes each column by the same
-//! arithmetic whatever the number of columns (matrixmultiply's kernel whenever the weight has
-//! more than 5 rows and 5 columns, loops over contiguous columns otherwise), and a sum over a
-//! segment adds its items in their order. A state evaluated in a batch of many gives exactly
-//! what it gives alone.
+//! arithmetic whatever the number of columns ([`super::kernels::product`], which the tape's
+//! forward products share), and a sum over a segment adds its items in their order. A state
+//! evaluated in a batch of many gives exactly what it gives alone.
 //!
-//! Rationale: the tape's products take matrixmultiply only when the item count exceeds 5 as
-//! well (nalgebra's rule), so there a state's outputs change in the last bits with the size of
-//! its batch; calling the kernel directly for every item count is what makes a batched
-//! rollout's episodes those of one-at-a-time rollouts, bit for bit.
+//! Rationale: a product that took matrixmultiply's kernel only above some item count (as
+//! nalgebra's does) would change a state's outputs in the last bits with the size of its
+//! batch; the kernel for every item count is what makes a batched rollout's episodes those of
+//! one-at-a-time rollouts, bit for bit.
 //!
 //! Rationale: the ops assume consistent shapes and in-range indices and panic otherwise; they
 //! are crate-private, and their one caller checks the batch it is given before the pass
@@ -28,10 +27,10 @@
 //!
 //! Measured (`gasp bench forward --hidden 64`, one droneworld_simple state, one thread, the
 //! median of 20 repetitions; the machine shared with other work): at 100x100 (10,001 nodes,
-//! 32,034 edges) the tape's forward pass 58 to 70 ms, this pass 33 ms in a warm workspace of
-//! 61 MB; at 15x15 (226 nodes, 680 edges) 0.58 ms and 0.50 ms. The difference at 100x100 is
-//! what the tape spends allocating its outputs and faulting in and clearing their fresh
-//! pages; the rest, at both sizes, is the products.
+//! 32,034 edges) this pass 32 ms in a warm workspace of 61 MB, the tape's forward pass 36 ms
+//! over its reused buffers (63 ms when it allocated and cleared fresh ones each pass); at
+//! 15x15 (226 nodes, 680 edges) 0.51 ms and 0.53 ms. At both sizes most of it is the
+//! products.
 
 use super::kernels::{add_to, product};
 use super::Matrix;

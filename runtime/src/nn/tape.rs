@@ -701,8 +701,9 @@ impl Tape<'_> {
         self.linear_op("linear_relu", w, x, b, true)
     }
 
-    /// Rationale: the product is inference's ([`product`]), so each output column is computed
-    /// the same way whatever the column count, as in [`crate::nn::Workspace`]'s passes.
+    /// Rationale: the product is inference's ([`product`]), written over the output, then the
+    /// bias and the ReLU are applied in one pass: each output column is computed as
+    /// [`crate::nn::Workspace`]'s passes compute it, whatever the column count.
     fn linear_op(
         &mut self,
         op: &'static str,
@@ -737,14 +738,17 @@ impl Tape<'_> {
             };
             let n = xv.ncols();
             let mut out = self.output(wv.nrows(), n);
-            if let Some(bias) = bias {
-                for column in columns_mut(&mut out) {
-                    column.copy_from_slice(bias);
+            product(out.as_mut_slice(), wv, xv.as_slice(), n, false);
+            match (bias, relu) {
+                (Some(bias), _) => {
+                    for column in columns_mut(&mut out) {
+                        for (o, &b) in column.iter_mut().zip(bias) {
+                            *o = if relu { (*o + b).max(0.0) } else { *o + b };
+                        }
+                    }
                 }
-            }
-            product(out.as_mut_slice(), wv, xv.as_slice(), n, bias.is_some());
-            if relu {
-                out.as_mut_slice().iter_mut().for_each(|v| *v = v.max(0.0));
+                (None, true) => out.as_mut_slice().iter_mut().for_each(|v| *v = v.max(0.0)),
+                (None, false) => {}
             }
             out
         };
