@@ -7,7 +7,8 @@
 //! biases `(out, 1)`. The index-based ops (`gather_cols`, `gather_add`, `segment_*`) are
 //! what a graph network's message passing and a per-state action softmax are built from.
 //! [`Workspace`] holds the buffers of a forward pass that records nothing (the same ops,
-//! for evaluations without a gradient).
+//! for evaluations without a gradient); both kinds of pass compute their products with the
+//! same kernels (matrixmultiply called on the storage, `kernels`).
 //!
 //! Every failure a caller can cause is an [`NnError`]; methods that take a `Var` or a
 //! `ParamId` from another tape or store panic only where they return a reference

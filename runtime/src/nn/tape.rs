@@ -34,6 +34,27 @@
 //! Rationale: the tape is single-threaded and every reduction runs in a fixed order, so the
 //! same inputs give bit-identical values and gradients; parallelism belongs above it (one tape
 //! per micro-batch, gradients summed in a fixed order).
+//!
+//! Measured (`gasp bench memory --width W --batch 200 --hidden H --threads T`: the forward
+//! and backward passes of the PPO loss as an update's gradient step runs them, in chunks of
+//! 32 states; states per second, the median of 3 runs of 5 passes; the machine's 2 cores
+//! shared with other work, so 2 threads gained nothing here), before this design (fresh
+//! cleared buffers for every value and gradient, nalgebra's products and element iterators,
+//! the ReLU mask a branch per entry) and after:
+//!
+//! | H  | W  | T = 1          | T = 2          |
+//! |----|----|----------------|----------------|
+//! | 64 | 5  | 3,406 → 6,293  | 2,844 → 5,861  |
+//! | 64 | 15 | 300 → 531      | 284 → 481      |
+//! | 64 | 20 | 161 → 286      | 136 → 262      |
+//! | 32 | 5  | 7,693 → 16,204 | 7,414 → 15,866 |
+//! | 32 | 15 | 597 → 1,190    | 549 → 1,192    |
+//! | 32 | 20 | 342 → 738      | 328 → 633      |
+//!
+//! The ReLU mask alone was a third of a pass (3.4k to 5.1k states/s at 5x5); reusing buffers
+//! instead of allocating cleared ones gained 15% on one thread (5x5 and 20x20) and 40% on two
+//! (20x20). What remains is mostly the products: at hidden 64 matrixmultiply's kernel takes 40
+//! to 46% of a pass and its packing of the operands 15 to 19%.
 
 use std::cell::RefCell;
 use std::sync::Arc;
@@ -218,6 +239,9 @@ impl Spare {
     /// whose capacity suffices, else a new one (and the largest idle or else inherited buffer,
     /// too short for this one, is freed, so the spare buffers do not grow in number).
     fn take(&mut self, len: usize) -> Vec<f32> {
+        if len == 0 {
+            return Vec::new();
+        }
         let lists = [&mut self.free, &mut self.left.used, &mut self.left.idle];
         let best = lists
             .iter()
@@ -774,14 +798,8 @@ impl Tape<'_> {
         let (wv, xv) = (self.value(w), self.value(x));
         let (m, k, n) = (wv.nrows(), wv.ncols(), xv.ncols());
         if let Some(dw) = grads.slot(self, w) {
-            let shape = (m, k, n);
-            weight_gradient(
-                dw.m.as_mut_slice(),
-                g.as_slice(),
-                xv.as_slice(),
-                shape,
-                !dw.first,
-            );
+            let (dw, first) = (dw.m.as_mut_slice(), dw.first);
+            weight_gradient(dw, g.as_slice(), xv.as_slice(), (m, k, n), !first);
         }
         if let Some(dx) = grads.slot(self, x) {
             input_gradient(dx.m.as_mut_slice(), wv, g.as_slice(), n, !dx.first);
@@ -860,16 +878,10 @@ impl Tape<'_> {
         Ok(self.push(out, op, grad))
     }
 
-    /// `g` with each entry replaced by `f(g, a, b)` over the entries of `a` and `b`.
-    fn map_gradient(
-        mut g: Matrix,
-        a: &Matrix,
-        b: &Matrix,
-        f: impl Fn(f32, f32, f32) -> f32,
-    ) -> Matrix {
-        let pairs = a.as_slice().iter().zip(b.as_slice());
-        for (g, (&x, &y)) in g.as_mut_slice().iter_mut().zip(pairs) {
-            *g = f(*g, x, y);
+    /// `g` with each entry replaced by `f(g, x)` over the entries `x` of `a`.
+    fn map_gradient(mut g: Matrix, a: &Matrix, f: impl Fn(f32, f32) -> f32) -> Matrix {
+        for (g, &x) in g.as_mut_slice().iter_mut().zip(a.as_slice()) {
+            *g = f(*g, x);
         }
         g
     }
@@ -912,11 +924,11 @@ impl Tape<'_> {
     fn mul_backward(&self, a: Var, b: Var, g: Matrix, grads: &mut Grads) {
         let (av, bv) = (self.value(a), self.value(b));
         if self.requires_grad(a) {
-            let da = Self::map_gradient(Self::copy_of(&g, grads), bv, bv, |g, y, _| g * y);
+            let da = Self::map_gradient(Self::copy_of(&g, grads), bv, |g, y| g * y);
             grads.give(self, a, da);
         }
         if self.requires_grad(b) {
-            grads.give(self, b, Self::map_gradient(g, av, av, |g, x, _| g * x));
+            grads.give(self, b, Self::map_gradient(g, av, |g, x| g * x));
         } else {
             grads.spare.give(g);
         }
@@ -929,9 +941,9 @@ impl Tape<'_> {
 
     fn div_backward(&self, a: Var, b: Var, out: &Matrix, g: Matrix, grads: &mut Grads) {
         let bv = self.value(b);
-        let g = Self::map_gradient(g, bv, bv, |g, y, _| g / y);
+        let g = Self::map_gradient(g, bv, |g, y| g / y);
         if self.requires_grad(b) {
-            let db = Self::map_gradient(Self::copy_of(&g, grads), out, out, |g, q, _| -(g * q));
+            let db = Self::map_gradient(Self::copy_of(&g, grads), out, |g, q| -(g * q));
             grads.give(self, b, db);
         }
         grads.give(self, a, g);
@@ -966,7 +978,7 @@ impl Tape<'_> {
     }
 
     fn tanh_backward(&self, x: Var, out: &Matrix, g: Matrix, grads: &mut Grads) {
-        let g = Self::map_gradient(g, out, out, |g, o, _| g * (1.0 - o * o));
+        let g = Self::map_gradient(g, out, |g, o| g * (1.0 - o * o));
         grads.give(self, x, g);
     }
 
@@ -975,7 +987,7 @@ impl Tape<'_> {
     }
 
     fn exp_backward(&self, x: Var, out: &Matrix, g: Matrix, grads: &mut Grads) {
-        grads.give(self, x, Self::map_gradient(g, out, out, |g, o, _| g * o));
+        grads.give(self, x, Self::map_gradient(g, out, |g, o| g * o));
     }
 
     /// Natural logarithm; a non-positive entry gives NaN or −∞ (which `backward` then refuses
@@ -986,7 +998,7 @@ impl Tape<'_> {
 
     fn log_backward(&self, x: Var, g: Matrix, grads: &mut Grads) {
         let xv = self.value(x);
-        grads.give(self, x, Self::map_gradient(g, xv, xv, |g, v, _| g / v));
+        grads.give(self, x, Self::map_gradient(g, xv, |g, v| g / v));
     }
 
     pub fn square(&mut self, x: Var) -> Result<Var> {
@@ -995,11 +1007,7 @@ impl Tape<'_> {
 
     fn square_backward(&self, x: Var, g: Matrix, grads: &mut Grads) {
         let xv = self.value(x);
-        grads.give(
-            self,
-            x,
-            Self::map_gradient(g, xv, xv, |g, v, _| g * (2.0 * v)),
-        );
+        grads.give(self, x, Self::map_gradient(g, xv, |g, v| g * (2.0 * v)));
     }
 
     /// Elementwise minimum; the gradient goes to the smaller operand, to `a` on ties.
@@ -1035,13 +1043,14 @@ impl Tape<'_> {
     /// Sends each entry of `g` to `a` where `to_a(a, b)`, else to `b`.
     fn route(&self, a: Var, b: Var, to_a: impl Fn(f32, f32) -> bool, g: Matrix, grads: &mut Grads) {
         let (av, bv) = (self.value(a), self.value(b));
-        let keep = |g: Matrix, side_a: bool| {
-            Self::map_gradient(
-                g,
-                av,
-                bv,
-                |g, x, y| if to_a(x, y) == side_a { g } else { 0.0 },
-            )
+        let keep = |mut g: Matrix, side_a: bool| {
+            let pairs = av.as_slice().iter().zip(bv.as_slice());
+            for (g, (&x, &y)) in g.as_mut_slice().iter_mut().zip(pairs) {
+                if to_a(x, y) != side_a {
+                    *g = 0.0;
+                }
+            }
+            g
         };
         match (self.requires_grad(a), self.requires_grad(b)) {
             (true, true) => {
@@ -1067,8 +1076,8 @@ impl Tape<'_> {
 
     fn clamp_backward(&self, x: Var, lo: f32, hi: f32, g: Matrix, grads: &mut Grads) {
         let xv = self.value(x);
-        let inside = |g: f32, v: f32, _| if (lo..=hi).contains(&v) { g } else { 0.0 };
-        grads.give(self, x, Self::map_gradient(g, xv, xv, inside));
+        let inside = |g: f32, v: f32| if (lo..=hi).contains(&v) { g } else { 0.0 };
+        grads.give(self, x, Self::map_gradient(g, xv, inside));
     }
 }
 
