@@ -16,7 +16,7 @@
 //! Rationale: one pass over many states instead of one pass per state spreads a pass's fixed
 //! costs (its thirty-odd ops, the kernels' packing of the weights, the products over a few
 //! globals) over all of them, and the inference pass allocates and clears nothing once its
-//! workspace is warm, where the tape allocated and cleared every op's output. Measured
+//! workspace is warm, where the tape then allocated and cleared every op's output. Measured
 //! (`gasp bench rollout --episodes 64 --hidden 64 --threads 2`; before: a tape forward pass
 //! per step, an episode per parallel task): the two cores were shared with other training
 //! runs, so the comparison is the environment steps per CPU-second of the whole command, the

@@ -89,7 +89,7 @@ fn run(iterations: usize, threads: usize) -> (Vec<IterationReport>, (usize, f64,
     })
 }
 
-/// Measured: 5 goals in the first 5 iterations of 16 episodes, 67 in the last 5, the size
+/// Measured: 5 goals in the first 5 iterations of 16 episodes, 57 in the last 5, the size
 /// grown from 3 to 4.
 #[test]
 fn training_learns_the_small_grid_and_climbs_the_curriculum() {
