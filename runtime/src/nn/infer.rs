@@ -12,15 +12,14 @@
 //!
 //! Invariant: an item's outputs depend on its own inputs alone, not on the other items of its
 //! batch nor on what the workspace held: a product computes each column by the same
-//! arithmetic whatever the number of columns (matrixmultiply's kernel whenever the weight has
-//! more than 5 rows and 5 columns, loops over contiguous columns otherwise), and a sum over a
-//! segment adds its items in their order. A state evaluated in a batch of many gives exactly
-//! what it gives alone.
+//! arithmetic whatever the number of columns ([`super::kernels::product`], which the tape's
+//! forward products share), and a sum over a segment adds its items in their order. A state
+//! evaluated in a batch of many gives exactly what it gives alone.
 //!
-//! Rationale: the tape's products take matrixmultiply only when the item count exceeds 5 as
-//! well (nalgebra's rule), so there a state's outputs change in the last bits with the size of
-//! its batch; calling the kernel directly for every item count is what makes a batched
-//! rollout's episodes those of one-at-a-time rollouts, bit for bit.
+//! Rationale: a product that took matrixmultiply's kernel only above some item count (as
+//! nalgebra's does) would change a state's outputs in the last bits with the size of its
+//! batch; the kernel for every item count is what makes a batched rollout's episodes those of
+//! one-at-a-time rollouts, bit for bit.
 //!
 //! Rationale: the ops assume consistent shapes and in-range indices and panic otherwise; they
 //! are crate-private, and their one caller checks the batch it is given before the pass
@@ -28,12 +27,12 @@
 //!
 //! Measured (`gasp bench forward --hidden 64`, one droneworld_simple state, one thread, the
 //! median of 20 repetitions; the machine shared with other work): at 100x100 (10,001 nodes,
-//! 32,034 edges) the tape's forward pass 58 to 70 ms, this pass 33 ms in a warm workspace of
-//! 61 MB; at 15x15 (226 nodes, 680 edges) 0.58 ms and 0.50 ms. The difference at 100x100 is
-//! what the tape spends allocating its outputs and faulting in and clearing their fresh
-//! pages; the rest, at both sizes, is the products.
+//! 32,034 edges) this pass 32 ms in a warm workspace of 61 MB, the tape's forward pass 36 ms
+//! over its reused buffers (63 ms when it allocated and cleared fresh ones each pass); at
+//! 15x15 (226 nodes, 680 edges) 0.51 ms and 0.53 ms. At both sizes most of it is the
+//! products.
 
-use super::tape::{add_to, axpy, dot, SHORT};
+use super::kernels::{add_to, product};
 use super::Matrix;
 
 /// The buffers of forward passes that record nothing ([`crate::model::Policy::infer`]),
@@ -327,79 +326,6 @@ impl<'w> Pass<'w> {
         self.put(si, sum, 1, segments);
         self.put(i, out, 1, n)
     }
-}
-
-/// `c = w x`, or `c += w x` when `accumulate`, for `w` (m, k), `x` (k, n) and `c` (m, n), every
-/// column computed the same way whatever `n`.
-fn product(c: &mut [f32], w: &Matrix, x: &[f32], n: usize, accumulate: bool) {
-    let (m, k) = w.shape();
-    assert!(
-        c.len() == m * n && x.len() >= k * n,
-        "product: operand lengths"
-    );
-    if n == 0 {
-        return;
-    }
-    if m > 5 && k > 5 {
-        let beta = if accumulate { 1.0 } else { 0.0 };
-        let (rows, depth) = (m as isize, k as isize);
-        // SAFETY: `w` is m x k, `x` at least k x n and `c` m x n, all column-major with unit
-        // row stride (checked above); `c` is exclusively borrowed, so it aliases neither
-        // operand; with `beta` zero `c` is only written.
-        unsafe {
-            matrixmultiply::sgemm(
-                m,
-                k,
-                n,
-                1.0,
-                w.as_ptr(),
-                1,
-                rows,
-                x.as_ptr(),
-                1,
-                depth,
-                beta,
-                c.as_mut_ptr(),
-                1,
-                rows,
-            );
-        }
-        return;
-    }
-    let w = w.as_slice();
-    for j in 0..n {
-        let (cj, xj) = (&mut c[j * m..(j + 1) * m], &x[j * k..(j + 1) * k]);
-        if !accumulate {
-            cj.fill(0.0);
-        }
-        if m < SHORT {
-            for (q, c) in cj.iter_mut().enumerate() {
-                *c += row_dot(w, m, q, xj);
-            }
-        } else {
-            for (p, &s) in xj.iter().enumerate() {
-                axpy(cj, &w[p * m..(p + 1) * m], s);
-            }
-        }
-    }
-}
-
-/// Row `q` of the column-major `w` of `m` rows, dotted with `x`: [`dot`] over a strided row
-/// (the same lanes, so the same value as [`dot`] of the row copied out).
-fn row_dot(w: &[f32], m: usize, q: usize, x: &[f32]) -> f32 {
-    if m == 1 {
-        return dot(w, x);
-    }
-    let mut lanes = [0.0f32; 8];
-    let blocks = x.len() / 8;
-    for b in 0..blocks {
-        for (l, lane) in lanes.iter_mut().enumerate() {
-            let p = b * 8 + l;
-            *lane += w[q + p * m] * x[p];
-        }
-    }
-    let tail: f32 = (blocks * 8..x.len()).map(|p| w[q + p * m] * x[p]).sum();
-    lanes.iter().sum::<f32>() + tail
 }
 
 #[cfg(test)]
