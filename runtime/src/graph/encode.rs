@@ -198,16 +198,18 @@ impl ProblemGraph {
         let mut dynamic_pairs: HashMap<(u32, u32), u32> = HashMap::new();
         let mut targets_done: Vec<ObjectId> = Vec::new();
         let mut target_cells: Vec<(ObjectId, ObjectId)> = Vec::new();
+        let mut agent = None;
         let targets = layout.spatial.as_ref().and_then(|s| s.targets.as_ref());
         for atom in atoms {
             set(layout, &mut g, &self.pairs, &mut dynamic_pairs, atom, 0);
-            if let Some(t) = targets {
+            if let (Some(t), Some(grid)) = (targets, &self.grid) {
                 if atom.predicate == t.predicate {
                     targets_done.push(atom.args[t.object]);
                 }
                 if atom.predicate == t.located_by {
                     target_cells.push((atom.args[t.located_object], atom.args[t.located_cell]));
                 }
+                agent = agent.or_else(|| grid.agent_cell(atom));
             }
         }
         sort_edges(&mut g, self.base.edges(), layout.edge_width);
@@ -217,24 +219,25 @@ impl ProblemGraph {
             layout.config.goal_aware,
             targets,
         ) {
+            let open = grid.open_targets(
+                agent,
+                |target| targets_done.contains(&target),
+                |i| {
+                    if self.static_predicates[t.located_by] {
+                        grid.target_cells[i]
+                    } else {
+                        target_cells
+                            .iter()
+                            .find(|&&(o, _)| o == grid.targets[i])
+                            .map(|&(_, c)| c)
+                    }
+                },
+            );
             let w = layout.node_width;
             for slot in 0..t.slots {
-                let (done, cell) = match grid.targets.get(slot) {
+                let (done, cell) = match open.get(slot) {
                     None => (1.0, None),
-                    Some(&target) => {
-                        let cell = if self.static_predicates[t.located_by] {
-                            grid.target_cells[slot]
-                        } else {
-                            target_cells
-                                .iter()
-                                .find(|&&(o, _)| o == target)
-                                .map(|&(_, c)| c)
-                        };
-                        (
-                            f32::from(u8::from(targets_done.contains(&target))),
-                            cell.and_then(|c| grid.coords[c]),
-                        )
-                    }
+                    Some(cell) => (0.0, cell.and_then(|c| grid.coords[c])),
                 };
                 let at = base + 7 + slot * TARGET_FEATURES;
                 for (i, c) in grid.coords.iter().enumerate() {

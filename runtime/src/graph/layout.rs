@@ -9,8 +9,10 @@
 //!   (the object is that constant), the unary predicate columns (state, then goal), and, for
 //!   a spatial domain, `x`, `y` and `no-coordinates`;
 //! - `rel_i`, `dist_i`: the offset `(dx, dy)` to the goal cell, the distance and the angle;
-//! - `tgt_i`: per target slot, `done` (the target's goal atom holds) and the same four
-//!   descriptors towards the target's cell.
+//! - `tgt_i`: per target slot, `done` and the same four descriptors towards the target's
+//!   cell. The slots hold the targets whose goal atom does not hold yet, nearest the agent
+//!   first, re-chosen in every state ([`super::Grid::open_targets`]); a slot with no target
+//!   left for it reads done and zeros, so a problem may have any number of targets.
 //!
 //! Edge features are the binary (and star) predicate columns; global features the nullary
 //! ones.

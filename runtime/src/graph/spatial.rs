@@ -20,7 +20,7 @@ use std::collections::VecDeque;
 use std::sync::Arc;
 
 use gasp_compiler::{
-    excerpt, Domain, Error, ErrorKind, ObjectId, PredicateId, Problem, Source, Span,
+    excerpt, Domain, Error, ErrorKind, GroundAtom, ObjectId, PredicateId, Problem, Source, Span,
 };
 use serde::Deserialize;
 use toml::Spanned;
@@ -52,7 +52,8 @@ pub struct Targets {
     pub located_by: PredicateId,
     pub located_object: usize,
     pub located_cell: usize,
-    /// Feature slots for targets; a problem with more targets is an error.
+    /// Feature slots for targets: they hold the nearest targets not yet done, so a problem
+    /// may have any number of targets.
     pub slots: usize,
 }
 
@@ -225,8 +226,6 @@ pub enum GridError {
     Inconsistent { cell: String },
     #[error("the goal names {count} goal cells; the goal-aware features need at most one")]
     ManyGoalCells { count: usize },
-    #[error("the problem has {count} targets, but the domain's sidecar has {slots} target slots")]
-    TooManyTargets { count: usize, slots: usize },
 }
 
 /// Normalized coordinates of a problem's cells.
@@ -238,6 +237,12 @@ pub struct Grid {
     /// The larger side of the laid-out component, in cells.
     pub side: usize,
     pub goal_cell: Option<ObjectId>,
+    /// Per object: its cell's `(x, y)` in cells from the laid-out component's south-west
+    /// corner, or `None` (as `coords`).
+    pub cells: Vec<Option<(i64, i64)>>,
+    /// The goal atom that names the goal cell, and the argument that is the cell: a fluent
+    /// that agrees with it on every other argument places the agent.
+    pub agent: Option<(GroundAtom, usize)>,
     /// The target objects, ordered by their initial cell (row, then column), then by id.
     pub targets: Vec<ObjectId>,
     /// Each target's cell in the initial state (where a static locator keeps it).
@@ -317,12 +322,6 @@ impl Grid {
             None => (Vec::new(), Vec::new()),
             Some(t) => {
                 let mut targets = goal_arguments(problem, t.predicate, t.object);
-                if targets.len() > t.slots {
-                    return Err(GridError::TooManyTargets {
-                        count: targets.len(),
-                        slots: t.slots,
-                    });
-                }
                 let cell_of = |o: ObjectId| {
                     problem
                         .init
@@ -335,13 +334,70 @@ impl Grid {
                 (targets, cells)
             }
         };
+        let agent = config.goal.as_ref().and_then(|g| {
+            problem
+                .goal
+                .iter()
+                .find(|l| l.positive && l.atom.predicate == g.predicate)
+                .map(|l| (l.atom.clone(), g.cell))
+        });
+        let cells = raw
+            .iter()
+            .map(|p| p.map(|(x, y)| (x - min_x, y - min_y)))
+            .collect();
         Ok(Grid {
             coords,
             side,
             goal_cell,
+            cells,
+            agent,
             targets,
             target_cells,
         })
+    }
+}
+
+impl Grid {
+    /// The agent's cell if `atom` places it: it agrees with the goal atom that names the goal
+    /// cell on every argument but the cell.
+    pub fn agent_cell(&self, atom: &GroundAtom) -> Option<ObjectId> {
+        let (pattern, cell) = self.agent.as_ref()?;
+        let same = atom.predicate == pattern.predicate
+            && atom.args.len() == pattern.args.len()
+            && (0..atom.args.len()).all(|i| i == *cell || atom.args[i] == pattern.args[i]);
+        same.then(|| atom.args[*cell])
+    }
+
+    /// The cells of the targets that are not `done`, nearest first from `agent`'s cell (Manhattan distance in cells; `cell_of` gives a target's cell), ties and targets
+    /// without a distance in the order of `targets`.
+    ///
+    /// Rationale: a policy that reads the nearest open targets in fixed slots reads a mission
+    /// of any number of targets the way it read its training missions, and the slot it should
+    /// head for is the first; slots in the problem's order would tie the policy to the count
+    /// it was trained with and leave it to find the nearest open target itself.
+    pub fn open_targets(
+        &self,
+        agent: Option<ObjectId>,
+        done: impl Fn(ObjectId) -> bool,
+        cell_of: impl Fn(usize) -> Option<ObjectId>,
+    ) -> Vec<Option<ObjectId>> {
+        let from = agent.and_then(|c| self.cells[c]);
+        let mut open: Vec<(u64, usize, Option<ObjectId>)> = self
+            .targets
+            .iter()
+            .enumerate()
+            .filter(|&(_, &t)| !done(t))
+            .map(|(i, _)| {
+                let cell = cell_of(i);
+                let distance = match (from, cell.and_then(|c| self.cells[c])) {
+                    (Some((x, y)), Some((tx, ty))) => x.abs_diff(tx) + y.abs_diff(ty),
+                    _ => u64::MAX,
+                };
+                (distance, i, cell)
+            })
+            .collect();
+        open.sort_unstable_by_key(|&(d, i, _)| (d, i));
+        open.into_iter().map(|(_, _, c)| c).collect()
     }
 }
 

@@ -202,7 +202,7 @@ const SCAN_3X1: &str = "(define (problem s) (:domain droneworld_scan)
   (:goal (and (scanned t1) (scanned t2) (at drone p_0_0))))";
 
 #[test]
-fn targets_are_ordered_by_cell_and_carry_their_scanned_flag() {
+fn the_scanned_flag_leaves_a_target_out_of_the_slots() {
     let (d, p) = load(SCAN, SCAN_3X1);
     let l = layout(&d, Some(SCAN_SIDECAR), GraphConfig::default());
     assert_eq!(l.node_width, 4 + 5 + 5 + 3 + 4 + 4 * 5);
@@ -226,13 +226,12 @@ fn targets_are_ordered_by_cell_and_carry_their_scanned_flag() {
         &[
             ("p_0_0", "target0:done", 0.0),
             ("p_0_0", "target0:dx", third),
-            ("p_0_0", "target1:done", 1.0),
-            ("p_0_0", "target1:dx", 2.0 * third),
-            ("p_0_0", "target1:distance", 2.0 * third),
-            ("p_2_0", "target1:dx", 0.0),
             ("p_2_0", "target0:angle", std::f32::consts::PI),
-            ("drone", "target1:done", 1.0),
-            ("drone", "target1:dx", 0.0),
+            ("p_0_0", "target1:done", 1.0),
+            ("p_0_0", "target1:dx", 0.0),
+            ("p_0_0", "target1:distance", 0.0),
+            ("drone", "target0:done", 0.0),
+            ("drone", "target0:dx", 0.0),
             ("p_1_0", "target2:done", 1.0),
             ("p_1_0", "drone-to", 0.0),
             ("east", "drone-to", 1.0),
@@ -250,8 +249,72 @@ fn targets_are_ordered_by_cell_and_carry_their_scanned_flag() {
     );
 }
 
-/// The node feature rows of a graph, sorted: a graph isomorphism (a renaming of nodes) keeps
-/// them.
+/// A 7x1 corridor with five targets (more than the sidecar's four slots), the drone at
+/// `DRONE`: t1 at x = 0, t2 at 6, t3 at 2, t4 at 5, t5 at 3.
+fn corridor_of_five(drone: &str, scanned: &str) -> String {
+    let cells: Vec<String> = (0..7).map(|x| format!("p_{x}_0")).collect();
+    let adjacent: String = (0..6)
+        .map(|x| {
+            format!(
+                "(adjacent-east p_{x}_0 p_{}_0) (adjacent-west p_{}_0 p_{x}_0) ",
+                x + 1,
+                x + 1
+            )
+        })
+        .collect();
+    format!(
+        "(define (problem s) (:domain droneworld_scan)
+          (:objects t1 t2 t3 t4 t5 - unit {} - position)
+          (:init (at drone {drone}) (drone-to east) {adjacent} {scanned}
+            (at t1 p_0_0) (at t2 p_6_0) (at t3 p_2_0) (at t4 p_5_0) (at t5 p_3_0))
+          (:goal (and (scanned t1) (scanned t2) (scanned t3) (scanned t4) (scanned t5)
+            (at drone p_1_0))))",
+        cells.join(" ")
+    )
+}
+
+/// Slots hold the open targets nearest the drone, re-chosen in every state: the dx read at
+/// the drone's cell names which target each slot holds.
+#[test]
+fn target_slots_hold_the_nearest_open_targets() {
+    let check = |drone: &str, scanned: &str, expected: [Option<i32>; 4]| {
+        let (d, p) = load(SCAN, &corridor_of_five(drone, scanned));
+        let l = layout(&d, Some(SCAN_SIDECAR), GraphConfig::default());
+        let g = initial(&l, &d, &p);
+        let from: i32 = drone[2..3].parse().unwrap();
+        let slots: Vec<(&str, String, f32)> = expected
+            .iter()
+            .enumerate()
+            .flat_map(|(slot, x)| {
+                let (done, dx) = match x {
+                    Some(x) => (0.0, (x - from) as f32 / 7.0),
+                    None => (1.0, 0.0),
+                };
+                [
+                    (drone, format!("target{slot}:done"), done),
+                    (drone, format!("target{slot}:dx"), dx),
+                ]
+            })
+            .collect();
+        let slots: Vec<(&str, &str, f32)> =
+            slots.iter().map(|(o, f, v)| (*o, f.as_str(), *v)).collect();
+        check_nodes(&l, &p, &g, &slots);
+    };
+    check("p_1_0", "", [Some(0), Some(2), Some(3), Some(5)]);
+    check("p_4_0", "", [Some(3), Some(5), Some(2), Some(6)]);
+    check("p_6_0", "", [Some(6), Some(5), Some(3), Some(2)]);
+    check(
+        "p_4_0",
+        "(scanned t5) (scanned t4)",
+        [Some(2), Some(6), Some(0), None],
+    );
+    check(
+        "p_4_0",
+        "(scanned t1) (scanned t2) (scanned t3) (scanned t4) (scanned t5)",
+        [None; 4],
+    );
+}
+
 fn node_rows(l: &FeatureLayout, g: &Graph) -> Vec<Vec<u32>> {
     let mut rows: Vec<Vec<u32>> = g
         .node_x
@@ -326,15 +389,6 @@ fn grid_errors_are_reported() {
         GraphError::Grid(GridError::ManyGoalCells { count: 2 }),
     );
     let (sd, _) = load(SCAN, SCAN_3X1);
-    let sl = layout(&sd, Some(SCAN_SIDECAR), GraphConfig::default());
-    let many = "(define (problem s) (:domain droneworld_scan)
-      (:objects t1 t2 t3 t4 t5 - unit p - position) (:init (at drone p))
-      (:goal (and (scanned t1) (scanned t2) (scanned t3) (scanned t4) (scanned t5))))";
-    let p = load_problem(&sd, &Source::new("p.pddl", many)).unwrap();
-    assert_eq!(
-        ProblemGraph::new(&sl, &sd, &p).unwrap_err(),
-        GraphError::Grid(GridError::TooManyTargets { count: 5, slots: 4 })
-    );
     let p = load_problem(&sd, &Source::new("p.pddl", SCAN_3X1)).unwrap();
     assert!(matches!(
         ProblemGraph::new(&l, &sd, &p).unwrap_err(),

@@ -147,23 +147,10 @@ impl<'a> Environment<'a> {
         let mut size = problem.objects.len();
         if let Some(spatial) = spatial {
             let grid = Grid::new(spatial, problem)?;
-            if let Some(goal) = &spatial.goal {
-                let pattern = problem
-                    .goal
-                    .iter()
-                    .find(|l| l.positive && l.atom.predicate == goal.predicate)
-                    .map(|l| &l.atom);
-                if let Some(pattern) = pattern {
-                    size = grid.side;
-                    for (f, atom) in task.fluents.iter().enumerate() {
-                        let same_agent = atom.predicate == pattern.predicate
-                            && atom.args.len() == pattern.args.len()
-                            && (0..atom.args.len())
-                                .all(|i| i == goal.cell || atom.args[i] == pattern.args[i]);
-                        if same_agent {
-                            agent_cell[f] = Some(atom.args[goal.cell]);
-                        }
-                    }
+            if grid.agent.is_some() {
+                size = grid.side;
+                for (f, atom) in task.fluents.iter().enumerate() {
+                    agent_cell[f] = grid.agent_cell(atom);
                 }
             }
             if let Some(targets) = &spatial.targets {
