@@ -1,6 +1,7 @@
 //! `gasp plan --search policy`: the plan a trained policy makes by following its most
-//! probable action from the initial state, at most a step limit of steps, reported like any
-//! search (a step is an expansion and a network evaluation).
+//! probable action from the initial state, never back into a state it has been in while an
+//! action leads somewhere new ([`Choice::Fresh`]), at most a step limit of steps, reported
+//! like any search (a step is an expansion and a network evaluation).
 
 use std::path::Path;
 use std::time::Instant;
@@ -53,7 +54,7 @@ pub fn solve(
     };
     let t = Instant::now();
     let played = in_phase(Phase::Searching, || {
-        rollout(&policy, &inputs, &env, Choice::Greedy, &budget)
+        rollout(&policy, &inputs, &env, Choice::Fresh, &budget)
     });
     let wall_s = t.elapsed().as_secs_f64();
     let (status, steps) = match played {
@@ -68,6 +69,15 @@ pub fn solve(
         Err(RolloutError::Budget { exhausted, .. }) => (Status::from(exhausted), Vec::new()),
         Err(e) => return Err(e.into()),
     };
+    if std::env::var("GASP_TRACE").is_ok() {
+        for s in steps.iter().take(40) {
+            eprintln!(
+                "{} of {}",
+                task.action_text(s.actions[s.taken]),
+                s.actions.len()
+            );
+        }
+    }
     let plan = (status == Status::Solved).then(|| {
         steps
             .iter()

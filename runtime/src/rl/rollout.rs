@@ -39,6 +39,7 @@
 //! gathers and segment sums most of the rest; encoding the states and building the batches is
 //! under 4% even at 5x5. What is left is the network's arithmetic.
 
+use std::collections::HashSet;
 use std::ops::Range;
 
 use rayon::prelude::*;
@@ -61,6 +62,16 @@ pub enum Choice {
     Sample { seed: u64 },
     /// The most probable (the first of equals).
     Greedy,
+    /// The most probable action whose successor the episode has not visited (the first of
+    /// equals); where every successor was visited, the most probable.
+    ///
+    /// Rationale: a greedy policy that is close to indifferent between two actions that undo
+    /// each other (droneworld_scan's left and right turns) can prefer each in the state the
+    /// other leads to, and its episode then runs to the step limit between two states; a
+    /// sampled policy leaves such a cycle, an argmax never does. Refusing to return to a
+    /// state breaks every cycle without a search: the episode is still one path, each step
+    /// the policy's first choice among the states it has not been in.
+    Fresh,
 }
 
 /// One step of an episode, as PPO needs it.
@@ -206,6 +217,15 @@ fn lockstep(
     let mut episodes: Vec<Episode> = games.iter().map(|g| g.env.reset()).collect();
     let mut steps: Vec<Vec<Step>> = games.iter().map(|_| Vec::new()).collect();
     let mut bootstrap: Vec<Option<f32>> = vec![None; games.len()];
+    let mut visited: Vec<HashSet<Vec<u64>>> = episodes
+        .iter()
+        .zip(games)
+        .map(|(e, g)| match g.choice {
+            Choice::Fresh => HashSet::from([e.state.clone()]),
+            _ => HashSet::new(),
+        })
+        .collect();
+    let mut successor = Vec::new();
     for t in 0.. {
         let evaluated: Vec<usize> = (0..games.len())
             .filter(|&k| match episodes[k].ending {
@@ -255,10 +275,25 @@ fn lockstep(
                 bootstrap[k] = Some(value);
                 continue;
             }
-            let taken = choose(games[k].choice, steps[k].len(), log_probs);
+            let task = games[k].inputs.task;
+            let taken = match games[k].choice {
+                Choice::Fresh => {
+                    let mut fresh = |a: ActionId| {
+                        successor.resize(episode.state.len(), 0);
+                        task.apply(&episode.state, a, &mut successor);
+                        !visited[k].contains(&successor)
+                    };
+                    most_probable_of(log_probs, |i| fresh(episode.actions[i]))
+                        .unwrap_or_else(|| most_probable(log_probs))
+                }
+                choice => choose(choice, steps[k].len(), log_probs),
+            };
             let state = episode.state.clone();
             let actions = episode.actions.clone();
             let transition = games[k].env.step(episode, actions[taken])?;
+            if games[k].choice == Choice::Fresh {
+                visited[k].insert(episode.state.clone());
+            }
             steps[k].push(Step {
                 state,
                 actions,
@@ -286,7 +321,7 @@ fn lockstep(
 /// log-probabilities `log_probs`.
 fn choose(choice: Choice, step: usize, log_probs: &[f32]) -> usize {
     match choice {
-        Choice::Greedy => most_probable(log_probs),
+        Choice::Greedy | Choice::Fresh => most_probable(log_probs),
         Choice::Sample { seed } => {
             let mut rng = SplitMix64::with_stream(seed, step as u64);
             draw(log_probs, rng.next_f32())
@@ -295,10 +330,15 @@ fn choose(choice: Choice, step: usize, log_probs: &[f32]) -> usize {
 }
 
 fn most_probable(log_probs: &[f32]) -> usize {
-    let mut best = 0;
+    most_probable_of(log_probs, |_| true).unwrap_or(0)
+}
+
+/// The most probable of the actions `keep` accepts (the first of equals), if it accepts any.
+fn most_probable_of(log_probs: &[f32], mut keep: impl FnMut(usize) -> bool) -> Option<usize> {
+    let mut best: Option<usize> = None;
     for (i, &p) in log_probs.iter().enumerate() {
-        if p > log_probs[best] {
-            best = i;
+        if best.map_or(true, |b| p > log_probs[b]) && keep(i) {
+            best = Some(i);
         }
     }
     best

@@ -304,9 +304,9 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
         })
     }
 
-    /// Greedy episodes of the current policy on `problems` problems of `size`, drawn by
-    /// seeds of their own (`evaluation_seed` and up): `(successes, mean return, mean plan
-    /// length of the successes)`.
+    /// Greedy episodes ([`Choice::Fresh`]) of the current policy on `problems` problems of
+    /// `size`, drawn by seeds of their own (`evaluation_seed` and up): `(successes, mean
+    /// return, mean plan length of the successes)`.
     pub fn evaluate(
         &self,
         size: usize,
@@ -317,7 +317,7 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
             .into_par_iter()
             .map(|k| self.setting.play(size, evaluation_seed.wrapping_add(k)))
             .collect::<Result<_, _>>()?;
-        let games: Vec<(&Played, Choice)> = played.iter().map(|p| (p, Choice::Greedy)).collect();
+        let games: Vec<(&Played, Choice)> = played.iter().map(|p| (p, Choice::Fresh)).collect();
         let results = self
             .setting
             .episodes(&self.policy, &games, self.config.env())?;

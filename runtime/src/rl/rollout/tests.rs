@@ -154,6 +154,67 @@ fn greedy_episodes_take_the_most_probable_action() {
     }
 }
 
+/// The states an episode was in, its first and its last included.
+fn states(f: &Fixture, t: &Trajectory) -> Vec<Vec<u64>> {
+    let mut out: Vec<Vec<u64>> = t.steps.iter().map(|s| s.state.clone()).collect();
+    let mut last = f.task.init.clone();
+    if let Some(step) = t.steps.last() {
+        f.task
+            .apply(&step.state, step.actions[step.taken], &mut last);
+    }
+    out.push(last);
+    out
+}
+
+/// A fresh-greedy episode takes the greedy episode's steps until the greedy one returns to a
+/// state; it never returns to one itself while an action leads somewhere new, and where one
+/// does, it takes the most probable such action. Untrained policies of eight seeds, of which
+/// some loop greedily.
+#[test]
+fn fresh_greedy_episodes_take_the_most_probable_new_state() {
+    let mut loops = 0;
+    for seed in 0..8 {
+        let mut f = fixture(4);
+        let config = ModelConfig {
+            hidden: 16,
+            seed,
+            ..ModelConfig::default()
+        };
+        f.policy = Policy::new(config, &f.layout, &f.actions).unwrap();
+        let greedy = play(&f, Choice::Greedy);
+        let fresh = play(&f, Choice::Fresh);
+        let seen = states(&f, &greedy);
+        let revisit = (1..seen.len()).find(|&i| seen[..i].contains(&seen[i]));
+        let agree = revisit.map_or(greedy.steps.len(), |i| i - 1);
+        assert_eq!(fresh.steps[..agree], greedy.steps[..agree], "seed {seed}");
+        loops += usize::from(revisit.is_some());
+        let visited = states(&f, &fresh);
+        let mut next = vec![0; f.task.init.len()];
+        for (i, step) in fresh.steps.iter().enumerate() {
+            let (log_probs, _) = reference(&f, &step.state, &step.actions);
+            let new: Vec<usize> = (0..step.actions.len())
+                .filter(|&a| {
+                    f.task.apply(&step.state, step.actions[a], &mut next);
+                    !visited[..=i].contains(&next)
+                })
+                .collect();
+            match new
+                .iter()
+                .copied()
+                .reduce(|b, a| if log_probs[a] > log_probs[b] { a } else { b })
+            {
+                Some(best) => assert_eq!(step.taken, best, "seed {seed} step {i}"),
+                None => assert_eq!(
+                    step.taken,
+                    most_probable(&log_probs),
+                    "seed {seed} step {i}"
+                ),
+            }
+        }
+    }
+    assert!(loops > 0, "no untrained greedy episode returned to a state");
+}
+
 #[test]
 fn drawing_follows_the_cumulative_probabilities() {
     let log = |ps: &[f32]| -> Vec<f32> { ps.iter().map(|p| p.ln()).collect() };
