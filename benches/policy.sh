@@ -10,7 +10,8 @@
 #   N       problems (default 40), seeds FIRST_SEED.. (default 900000; gasp train draws its
 #           training problems by hashed seeds and evaluates on seeds >= 2^63, so these are
 #           unseen)
-#   TARGETS droneworld_scan's targets (default 1)
+#   TARGETS droneworld_scan's targets (default 1), or a range A..B: problem k has
+#           A + k mod (B - A + 1)
 set -euo pipefail
 model=$(realpath "$1")
 domain=$2
@@ -29,7 +30,14 @@ for ((k = 0; k < n; k++)); do
   seed=$((first + k))
   p=$work/p$seed.pddl
   extra=()
-  [[ $domain == droneworld_scan ]] && extra=(--targets "$targets")
+  if [[ $domain == droneworld_scan ]]; then
+    if [[ $targets == *..* ]]; then
+      lo=${targets%..*} hi=${targets#*..}
+      extra=(--targets $((lo + k % (hi - lo + 1))))
+    else
+      extra=(--targets "$targets")
+    fi
+  fi
   "$gasp" generate --domain "$domain" --width "$width" --seed "$seed" "${extra[@]}" -o "$p"
   if "$gasp" plan "$pddl" "$p" --search policy --model "$model" -o "$work/plan" 2>/dev/null \
     && "$gasp" validate "$pddl" "$p" "$work/plan" >/dev/null 2>&1; then
@@ -42,6 +50,6 @@ done
 python3 -c "
 import json
 n, s, l, o = $n, $solved, $length, $optimal
-print(json.dumps({'domain': '$domain', 'width': $width, 'targets': $targets, 'problems': n,
+print(json.dumps({'domain': '$domain', 'width': $width, 'targets': '$targets', 'problems': n,
   'solved': s, 'success': s / n, 'mean_plan_length': l / s if s else None,
   'mean_optimal_length': o / s if s else None, 'length_ratio': l / o if o else None}))"

@@ -7,6 +7,7 @@
 
 mod best_first;
 mod bfs;
+pub mod gbfs_gnn;
 mod shorten;
 
 use std::time::Instant;
@@ -15,6 +16,7 @@ use serde::Serialize;
 
 pub use best_first::{astar, gbfs, Evaluation, GbfsConfig, TieBreak};
 pub use bfs::{bfs, BfsConfig};
+pub use gbfs_gnn::{gbfs_gnn, GbfsGnnConfig, Guide, GuideStats, PolicyGuide};
 pub use shorten::{shorten, ShortenConfig};
 
 use crate::budget::{Budget, Exhausted};
@@ -212,6 +214,14 @@ impl<A: Copy> Parents<A> {
             self.of.resize(i + 1, None);
         }
         self.of[i] = Some((parent, action));
+    }
+
+    fn parent(&self, state: StateId) -> Option<StateId> {
+        self.of
+            .get(state as usize)
+            .copied()
+            .flatten()
+            .map(|(p, _)| p)
     }
 
     fn plan_to(&self, mut state: StateId) -> Vec<A> {

@@ -1,0 +1,236 @@
+//! GBFS-GNN (Rivlin et al. 2020; the paper's evaluation): greedy best-first search guided by
+//! a learned policy and value. Expanding a state `s` asks the guide once for `pi(.|s)` and
+//! `V(s)`; the successor reached by action `a` enters the open list with priority
+//!
+//! `g(s, a) = pi(a|s) * softplus(V(s)) / (1 + H(pi(.|s)))`, highest first,
+//!
+//! `H` the entropy of `pi(.|s)` in nats. Successors are goal-tested when generated, so a
+//! goal state is never evaluated, and registered when generated, so every state enters the
+//! open list at most once (duplicate detection); among equal priorities the newest comes
+//! first, as in the classical greedy searches.
+//!
+//! Rationale: the paper's `pi * V / (1 + H)` assumes `V > 0`. A learned `V` is often
+//! negative (droneworld's movement penalties before the goal reward is in sight), and a
+//! negative factor would turn the order around: the most probable successor would come last.
+//! `softplus(V) = ln(1 + e^V)` is positive and increasing, so among the successors of one
+//! state the most probable always comes first, and a state of higher value still ranks its
+//! successors higher; where `V` is large it is `V` itself (within `e^-V`), the paper's
+//! formula.
+//!
+//! Rationale: actions that leave the state unchanged are not offered to the guide, as the
+//! training environment never offered them ([`Task::changes`]): the policy's distribution is
+//! over the actions it was trained to choose among.
+
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::{finish, Clock, Limits, Outcome, Parents, Status};
+use crate::graph::{ActionBatch, ActionRef, Batch};
+use crate::model::Policy;
+use crate::nn::{NnError, Workspace};
+use crate::rl::rollout::Inputs;
+use crate::state::{StateId, StateRegistry};
+use crate::task::{ActionId, Task};
+
+/// What guides the search: a policy and value over the changing applicable actions of a
+/// state.
+pub trait Guide {
+    type Error;
+
+    /// `log pi(a|s)` for each of `actions` into `log_probs` (cleared first), and `V(s)`.
+    /// `id` is the state's id in the search's registry and `parent` the id of the state it
+    /// was generated from (`None` for the initial state), for a guide that evaluates a state
+    /// from what it kept of its parent.
+    fn guide(
+        &mut self,
+        state: &[u64],
+        id: StateId,
+        parent: Option<StateId>,
+        actions: &[ActionId],
+        log_probs: &mut Vec<f32>,
+    ) -> Result<f32, Self::Error>;
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+pub struct GbfsGnnConfig {
+    pub limits: Limits,
+}
+
+/// What the guide cost, beside the search's [`super::Stats`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct GuideStats {
+    pub gnn_evaluations: u64,
+    /// Seconds spent in the guide.
+    pub gnn_s: f64,
+}
+
+/// The priority of a successor reached by an action of probability `exp(log_prob)` from a
+/// state of value `value` whose policy has entropy `entropy`.
+pub fn priority(log_prob: f32, value: f32, entropy: f64) -> f64 {
+    let v = f64::from(value);
+    let softplus = if v > 30.0 { v } else { v.exp().ln_1p() };
+    f64::from(log_prob).exp() * softplus / (1.0 + entropy)
+}
+
+/// The entropy in nats of the distribution with log-probabilities `log_probs`.
+pub fn entropy(log_probs: &[f32]) -> f64 {
+    -log_probs
+        .iter()
+        .map(|&l| {
+            let l = f64::from(l);
+            if l == f64::NEG_INFINITY {
+                0.0
+            } else {
+                l.exp() * l
+            }
+        })
+        .sum::<f64>()
+}
+
+/// An open entry: a registered state not yet expanded, its priority and its arrival number.
+struct Entry {
+    priority: f64,
+    order: u64,
+    state: StateId,
+}
+
+impl PartialEq for Entry {
+    fn eq(&self, other: &Entry) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+
+impl Eq for Entry {}
+
+impl PartialOrd for Entry {
+    fn partial_cmp(&self, other: &Entry) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Entry {
+    /// Higher priority first, then the newest.
+    fn cmp(&self, other: &Entry) -> Ordering {
+        self.priority
+            .total_cmp(&other.priority)
+            .then(self.order.cmp(&other.order))
+    }
+}
+
+/// GBFS-GNN on `task` guided by `guide`; plans are not optimal. A guide's error ends the
+/// search with it.
+pub fn gbfs_gnn<G: Guide>(
+    task: &Task,
+    guide: &mut G,
+    config: &GbfsGnnConfig,
+) -> Result<(Outcome, GuideStats), G::Error> {
+    let clock = Clock::new(config.limits);
+    let mut stats = super::Stats::default();
+    let mut guided = GuideStats::default();
+    let mut registry = StateRegistry::new(task.state_words(), task.fluents.len());
+    let mut parents = Parents::new();
+    let mut open: BinaryHeap<Entry> = BinaryHeap::new();
+    let mut state = task.init.clone();
+    let mut succ = vec![0u64; task.state_words()];
+    let mut actions = Vec::new();
+    let mut log_probs = Vec::new();
+    let mut arrivals = 0u64;
+    registry.insert(&state);
+    let (status, goal) = if task.is_goal(&state) {
+        (Status::Solved, Some(0))
+    } else {
+        open.push(Entry {
+            priority: f64::INFINITY,
+            order: 0,
+            state: 0,
+        });
+        'search: loop {
+            let Some(Entry { state: id, .. }) = open.pop() else {
+                break (Status::Unsolvable, None);
+            };
+            if let Some(limit) = clock.exceeded(stats.expanded) {
+                break (limit, None);
+            }
+            state.copy_from_slice(registry.get(id));
+            actions.clear();
+            task.applicable(&state, &mut actions);
+            actions.retain(|&a| task.changes(&state, a));
+            stats.expanded += 1;
+            if actions.is_empty() {
+                continue;
+            }
+            let t = Instant::now();
+            let parent = parents.parent(id);
+            let value = guide.guide(&state, id, parent, &actions, &mut log_probs)?;
+            guided.gnn_s += t.elapsed().as_secs_f64();
+            guided.gnn_evaluations += 1;
+            stats.evaluated += 1;
+            let h = entropy(&log_probs);
+            for (&a, &log_prob) in actions.iter().zip(&log_probs) {
+                task.apply(&state, a, &mut succ);
+                stats.generated += 1;
+                let (sid, new) = registry.insert(&succ);
+                if !new {
+                    continue;
+                }
+                parents.set(sid, id, a);
+                if task.is_goal(&succ) {
+                    break 'search (Status::Solved, Some(sid));
+                }
+                arrivals += 1;
+                open.push(Entry {
+                    priority: priority(log_prob, value, h),
+                    order: arrivals,
+                    state: sid,
+                });
+            }
+        }
+    };
+    let plan = goal.map(|id| parents.plan_to(id));
+    let extra = parents.bytes() + open.capacity() * 24;
+    Ok((
+        finish(status, plan, stats, &clock, &registry, extra),
+        guided,
+    ))
+}
+
+/// The guide of a trained [`Policy`]: one inference pass per state, in a reused workspace.
+pub struct PolicyGuide<'a> {
+    pub policy: &'a Policy,
+    pub inputs: &'a Inputs<'a>,
+    pub workspace: Workspace,
+}
+
+impl Guide for PolicyGuide<'_> {
+    type Error = NnError;
+
+    fn guide(
+        &mut self,
+        state: &[u64],
+        _id: StateId,
+        _parent: Option<StateId>,
+        actions: &[ActionId],
+        log_probs: &mut Vec<f32>,
+    ) -> Result<f32, NnError> {
+        let i = self.inputs;
+        let graph = i.graph.encode(i.layout, i.task.true_atoms(state));
+        let batch = Batch::new(&[&graph], i.layout.widths());
+        let refs: Vec<ActionRef> = actions
+            .iter()
+            .map(|&a| ActionRef::of_task(i.task, a))
+            .collect();
+        let action_batch = ActionBatch::new(i.actions, &batch, &[refs.as_slice()]);
+        let out = self
+            .policy
+            .infer(&mut self.workspace, &batch, &action_batch)?;
+        log_probs.clear();
+        log_probs.extend_from_slice(out.log_probs);
+        Ok(out.values[0])
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,191 @@
+use std::collections::{HashMap, VecDeque};
+
+use gasp_compiler::{load_domain, load_problem, Source};
+
+use super::*;
+use crate::graph::fixtures::{scan_grid, SCAN, SCAN_SIDECAR};
+use crate::graph::{ActionLayout, FeatureLayout, GraphConfig, ProblemGraph, SpatialConfig};
+use crate::model::ModelConfig;
+
+fn scan_task(width: usize) -> (gasp_compiler::Domain, gasp_compiler::Problem, Task) {
+    let domain = load_domain(&Source::new("d.pddl", SCAN)).unwrap();
+    let problem = load_problem(&domain, &Source::new("p.pddl", scan_grid(width))).unwrap();
+    let task = Task::ground(&domain, &problem);
+    (domain, problem, task)
+}
+
+/// Every reachable state's distance to the nearest goal state, by breadth-first search
+/// backwards over the reachable space.
+fn goal_distances(task: &Task) -> HashMap<Vec<u64>, u32> {
+    let mut seen = vec![task.init.clone()];
+    let mut index = HashMap::from([(task.init.clone(), 0usize)]);
+    let mut back: Vec<Vec<usize>> = vec![Vec::new()];
+    let (mut actions, mut next) = (Vec::new(), vec![0; task.state_words()]);
+    let mut i = 0;
+    while i < seen.len() {
+        actions.clear();
+        task.applicable(&seen[i], &mut actions);
+        for &a in &actions {
+            task.apply(&seen[i], a, &mut next);
+            let j = *index.entry(next.clone()).or_insert_with(|| {
+                seen.push(next.clone());
+                back.push(Vec::new());
+                seen.len() - 1
+            });
+            back[j].push(i);
+        }
+        i += 1;
+    }
+    let mut distance = vec![u32::MAX; seen.len()];
+    let mut queue: VecDeque<usize> = (0..seen.len())
+        .filter(|&j| task.is_goal(&seen[j]))
+        .collect();
+    for &j in &queue {
+        distance[j] = 0;
+    }
+    while let Some(j) = queue.pop_front() {
+        for &p in &back[j] {
+            if distance[p] == u32::MAX {
+                distance[p] = distance[j] + 1;
+                queue.push_back(p);
+            }
+        }
+    }
+    seen.into_iter().zip(distance).collect()
+}
+
+/// A guide that knows the goal distances: `pi(a|s)` proportional to `exp(-d(s'))` and
+/// `V(s) = -1 - d(s)`, negative everywhere.
+struct Oracle<'a> {
+    task: &'a Task,
+    distance: HashMap<Vec<u64>, u32>,
+    evaluated: Vec<StateId>,
+}
+
+impl Guide for Oracle<'_> {
+    type Error = std::convert::Infallible;
+
+    fn guide(
+        &mut self,
+        state: &[u64],
+        id: StateId,
+        _parent: Option<StateId>,
+        actions: &[ActionId],
+        log_probs: &mut Vec<f32>,
+    ) -> Result<f32, Self::Error> {
+        self.evaluated.push(id);
+        let mut next = vec![0; state.len()];
+        let scores: Vec<f32> = actions
+            .iter()
+            .map(|&a| {
+                self.task.apply(state, a, &mut next);
+                -(self.distance[&next] as f32)
+            })
+            .collect();
+        let max = scores.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let log_sum = scores.iter().map(|s| (s - max).exp()).sum::<f32>().ln() + max;
+        log_probs.clear();
+        log_probs.extend(scores.iter().map(|s| s - log_sum));
+        Ok(-1.0 - self.distance[state] as f32)
+    }
+}
+
+fn valid(task: &Task, plan: &[ActionId]) -> bool {
+    let mut state = task.init.clone();
+    let mut next = vec![0; state.len()];
+    for &a in plan {
+        if !task.is_applicable(&state, a) {
+            return false;
+        }
+        task.apply(&state, a, &mut next);
+        state.clone_from(&next);
+    }
+    task.is_goal(&state)
+}
+
+#[test]
+fn with_a_negative_value_the_most_probable_successor_comes_first() {
+    let h = entropy(&[0.6f32.ln(), 0.3f32.ln(), 0.1f32.ln()]);
+    for value in [-50.0, -5.0, -0.5, 0.0, 3.0, 40.0] {
+        let ranked = [0.6f32, 0.3, 0.1].map(|p| priority(p.ln(), value, h));
+        assert!(
+            ranked[0] > ranked[1] && ranked[1] > ranked[2],
+            "V = {value}: {ranked:?}"
+        );
+        assert!(
+            ranked.iter().all(|&g| g > 0.0 && g.is_finite()),
+            "V = {value}"
+        );
+    }
+    assert!(priority(0.5f32.ln(), -2.0, h) < priority(0.5f32.ln(), -1.0, h));
+    assert!((priority(0.5f32.ln(), 40.0, 0.0) - 20.0).abs() < 1e-5);
+    assert!((entropy(&[0.5f32.ln(), 0.5f32.ln()]) - std::f64::consts::LN_2).abs() < 1e-6);
+    assert_eq!(entropy(&[0.0, f32::NEG_INFINITY]), 0.0);
+}
+
+/// Guided by goal distances with negative values, the search walks an optimal plan and
+/// expands only the states on it.
+#[test]
+fn a_perfect_guide_with_negative_values_walks_straight_to_the_goal() {
+    for width in [3, 4, 5] {
+        let (_, _, task) = scan_task(width);
+        let distance = goal_distances(&task);
+        let optimal = distance[&task.init] as usize;
+        let mut oracle = Oracle {
+            task: &task,
+            distance,
+            evaluated: Vec::new(),
+        };
+        let (outcome, guided) = gbfs_gnn(&task, &mut oracle, &GbfsGnnConfig::default()).unwrap();
+        assert_eq!(outcome.status, Status::Solved);
+        let plan = outcome.plan.unwrap();
+        assert!(valid(&task, &plan));
+        assert_eq!(plan.len(), optimal, "width {width}");
+        assert_eq!(outcome.stats.expanded as usize, optimal, "width {width}");
+        assert_eq!(guided.gnn_evaluations as usize, optimal);
+        assert_eq!(oracle.evaluated.len(), optimal);
+    }
+}
+
+/// An untrained policy still finds a valid plan (the space is finite and duplicates are
+/// never expanded twice), evaluating each expanded state once; a limit of expansions stops
+/// it.
+#[test]
+fn an_untrained_policy_guides_a_complete_search() {
+    let (domain, problem, task) = scan_task(4);
+    let spatial = SpatialConfig::parse(&Source::new("d.toml", SCAN_SIDECAR), &domain).unwrap();
+    let layout = FeatureLayout::new(&domain, None, Some(spatial), GraphConfig::default());
+    let actions = ActionLayout::new(&domain);
+    let graph = ProblemGraph::new(&layout, &domain, &problem).unwrap();
+    let config = ModelConfig {
+        hidden: 16,
+        ..ModelConfig::default()
+    };
+    let policy = Policy::new(config, &layout, &actions).unwrap();
+    let inputs = Inputs {
+        task: &task,
+        layout: &layout,
+        actions: &actions,
+        graph: &graph,
+    };
+    let mut guide = PolicyGuide {
+        policy: &policy,
+        inputs: &inputs,
+        workspace: Workspace::new(),
+    };
+    let (outcome, guided) = gbfs_gnn(&task, &mut guide, &GbfsGnnConfig::default()).unwrap();
+    assert_eq!(outcome.status, Status::Solved);
+    assert!(valid(&task, outcome.plan.as_ref().unwrap()));
+    assert_eq!(guided.gnn_evaluations, outcome.stats.evaluated);
+    assert!(outcome.stats.expanded <= outcome.stats.states);
+    let limited = GbfsGnnConfig {
+        limits: Limits {
+            max_expansions: Some(2),
+            ..Limits::default()
+        },
+    };
+    let (stopped, _) = gbfs_gnn(&task, &mut guide, &limited).unwrap();
+    assert_eq!(stopped.status, Status::NodeLimit);
+    assert_eq!(stopped.stats.expanded, 2);
+    assert!(stopped.plan.is_none());
+}
