@@ -253,9 +253,13 @@ pub enum SearchKind {
     GbfsHadd,
     /// Greedy best-first search with h_FF and preferred operators.
     GbfsFf,
-    /// Follow a trained policy's most probable action (`--model`; `plan` only), at most
+    /// Follow a trained policy's most probable action into a state not yet visited (`plan`
+    /// only; `--model`, else the checkpoint shipped for the domain), at most
     /// `--max-expansions` steps (default: 8 per unit of the grid's side).
     Policy,
+    /// GBFS-GNN: greedy best-first search guided by a trained policy and value (`plan` only;
+    /// `--model`, else the checkpoint shipped for the domain).
+    GbfsGnn,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -305,8 +309,8 @@ pub struct PlanArgs {
     /// Write the search statistics as JSON.
     #[arg(long, value_name = "FILE")]
     pub stats_json: Option<PathBuf>,
-    /// The policy checkpoint of `--search policy` (path without extension, or ending in
-    /// .safetensors or .json).
+    /// The policy checkpoint of `--search policy` and `gbfs-gnn` (path without extension, or
+    /// ending in .safetensors or .json); default: the one shipped in models/ for the domain.
     #[arg(long, value_name = "CKPT")]
     pub model: Option<PathBuf>,
     /// Print timings and sizes of each phase on standard error.

@@ -2,7 +2,8 @@
 //! Choosing and running an engine on a problem under a validated configuration
 //! ([`engine`]), the drone domains built in ([`builtin`]) and their problem generators
 //! ([`generators`]) and the problem sources of training built on them ([`sources`]), training
-//! runs in their directories ([`training`]), reading
+//! runs in their directories ([`training`]), planning with a trained policy
+//! ([`learned`]), reading
 //! inputs and writing checked, atomic outputs ([`files`]), the
 //! phase a piece of work is in ([`phase`]), the figures of training runs ([`plots`]), and one
 //! error enum for all of it ([`Error`]).
@@ -15,6 +16,7 @@ pub mod engine;
 pub mod error;
 pub mod files;
 pub mod generators;
+pub mod learned;
 pub mod phase;
 pub mod plots;
 pub mod sources;

@@ -488,6 +488,20 @@ fn plan_with_a_policy_writes_a_valid_plan_or_none() {
         }
     }
     let problem = dir.path().join("p1.pddl");
+    let blocks = Path::new(env!("CARGO_MANIFEST_DIR")).join("domains/blocksworld.pddl");
+    let towers = dir.path().join("towers.pddl");
+    let run = gasp(&[
+        "generate",
+        "--domain",
+        "blocksworld",
+        "--blocks",
+        "3",
+        "--seed",
+        "1",
+        "-o",
+        p(&towers),
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
     let scan_model = dir.path().join("scan");
     let scan = Path::new(env!("CARGO_MANIFEST_DIR")).join("domains/droneworld_scan.pddl");
     assert_eq!(
@@ -505,12 +519,13 @@ fn plan_with_a_policy_writes_a_valid_plan_or_none() {
     );
     for (args, expected) in [
         (
-            vec!["plan", p(&domain), p(&problem), "--search", "policy"],
-            "error: --search policy needs --model CKPT (a checkpoint of gasp model init)",
+            vec!["plan", p(&blocks), p(&towers), "--search", "gbfs-gnn"],
+            "error: no checkpoint is shipped for domain `blocks` (models/ has \
+             `droneworld_simple_dir`, `droneworld_scan`); give one with --model CKPT",
         ),
         (
             vec!["plan", p(&domain), p(&problem), "--model", p(&model)],
-            "error: --model applies to --search policy only",
+            "error: --model applies to --search policy and gbfs-gnn only",
         ),
         (
             vec![
@@ -521,7 +536,7 @@ fn plan_with_a_policy_writes_a_valid_plan_or_none() {
                 "--search",
                 "policy",
             ],
-            "error: --search policy runs in gasp plan (with --model)",
+            "error: --search policy and gbfs-gnn run in gasp plan",
         ),
     ] {
         let run = refused(&args, expected);
@@ -539,4 +554,48 @@ fn plan_with_a_policy_writes_a_valid_plan_or_none() {
         ],
         "the checkpoint was trained on domain `droneworld_scan`, not `droneworld_simple_dir`",
     );
+}
+
+/// The checkpoints shipped in models/ load without `--model` and solve unseen problems larger
+/// than their training grids, by GBFS-GNN and by the greedy policy; every plan validates.
+#[test]
+fn the_shipped_checkpoints_solve_unseen_problems() {
+    let dir = TempDir::new().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for (domain, width, extra, searches) in [
+        ("droneworld_simple", "25", None, &["gbfs-gnn", "policy"][..]),
+        ("droneworld_scan", "12", Some("2"), &["gbfs-gnn"][..]),
+    ] {
+        let pddl = root.join(format!("domains/{domain}.pddl"));
+        for seed in ["900001", "900002"] {
+            let problem = dir.path().join(format!("{domain}-{seed}.pddl"));
+            let mut args = vec![
+                "generate", "--domain", domain, "--width", width, "--seed", seed,
+            ];
+            if let Some(targets) = extra {
+                args.extend(["--targets", targets]);
+            }
+            args.extend(["-o", p(&problem)]);
+            let run = gasp(&args);
+            assert_eq!(run.code, 0, "{run:?}");
+            for search in searches {
+                let plan = dir.path().join(format!("{domain}-{seed}-{search}.plan"));
+                let run = gasp(&[
+                    "plan",
+                    p(&pddl),
+                    p(&problem),
+                    "--search",
+                    search,
+                    "-o",
+                    p(&plan),
+                ]);
+                assert_eq!(run.code, 0, "{search} on {domain} seed {seed}: {run:?}");
+                let shipped =
+                    format!("using models/{domain}/model, the checkpoint shipped for domain");
+                assert!(run.stderr.starts_with(&shipped), "{run:?}");
+                let valid = gasp(&["validate", p(&pddl), p(&problem), p(&plan)]);
+                assert_eq!(valid.code, 0, "{valid:?}");
+            }
+        }
+    }
 }

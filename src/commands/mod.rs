@@ -9,7 +9,6 @@ mod learn_bench;
 mod model;
 mod plan;
 mod plot;
-mod policy;
 mod rollout_bench;
 mod train;
 mod validate;
@@ -89,9 +88,9 @@ pub fn search_config(
         SearchKind::AstarHmax => Algorithm::AstarHmax,
         SearchKind::GbfsHadd => Algorithm::GbfsHadd,
         SearchKind::GbfsFf => Algorithm::GbfsFf,
-        SearchKind::Policy => {
+        SearchKind::Policy | SearchKind::GbfsGnn => {
             return Err(Error::Usage(
-                "--search policy runs in gasp plan (with --model)".into(),
+                "--search policy and gbfs-gnn run in gasp plan".into(),
             ))
         }
     };

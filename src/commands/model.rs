@@ -5,9 +5,7 @@ use std::path::{Path, PathBuf};
 
 use gasp_compiler::Domain;
 use gasp_runtime::graph::{ActionLayout, FeatureLayout, GraphConfig};
-use gasp_runtime::model::{
-    Checkpoint, CheckpointError, CheckpointMeta, CheckpointPart, InputWidths, Policy,
-};
+use gasp_runtime::model::{Checkpoint, InputWidths, Policy};
 use serde_json::json;
 
 use gasp_runtime::budget::Budget;
@@ -15,38 +13,13 @@ use gasp_runtime::budget::Budget;
 use super::CommandOutcome;
 use crate::cli::{GraphArgs, ModelCommand, ModelInfoArgs, ModelInitArgs};
 use gasp::files::{self, OutputFile};
+use gasp::learned::{checkpoint_error, checkpoint_paths, read, Model};
 use gasp::Error;
 
 pub fn run(cmd: ModelCommand, budget: Budget) -> Result<CommandOutcome, Error> {
     match cmd {
         ModelCommand::Init(args) => init(args, budget),
         ModelCommand::Info(args) => info(args, budget),
-    }
-}
-
-/// `(weights, description)` paths of the checkpoint named by `path`.
-pub fn checkpoint_paths(path: &Path) -> (PathBuf, PathBuf) {
-    let stem = match path.extension().and_then(|e| e.to_str()) {
-        Some("safetensors" | "json") => path.with_extension(""),
-        _ => path.to_path_buf(),
-    };
-    let with = |ext: &str| {
-        let mut s = stem.clone().into_os_string();
-        s.push(ext);
-        PathBuf::from(s)
-    };
-    (with(".safetensors"), with(".json"))
-}
-
-/// `e`, about the file of the checkpoint named by `path` that it is about.
-fn checkpoint_error(path: &Path, e: CheckpointError) -> Error {
-    let (weights, description) = checkpoint_paths(path);
-    Error::Checkpoint {
-        path: match e.part() {
-            CheckpointPart::Weights => weights,
-            CheckpointPart::Description => description,
-        },
-        source: e,
     }
 }
 
@@ -108,34 +81,6 @@ impl CheckpointOutput {
     }
 }
 
-pub fn read(path: &Path) -> Result<(Vec<u8>, String), Error> {
-    let (wpath, jpath) = checkpoint_paths(path);
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| Error::Io { path, source }
-    };
-    let weights = std::fs::read(&wpath).map_err(io(&wpath))?;
-    let json = std::fs::read_to_string(&jpath).map_err(io(&jpath))?;
-    Ok((weights, json))
-}
-
-/// The policy of the checkpoint at `path`, read as `weights` and `json`, checked against the
-/// domain file `domain`.
-pub fn policy(
-    path: &Path,
-    weights: &[u8],
-    json: &str,
-    domain: &Path,
-    budget: Budget,
-) -> Result<(Policy, FeatureLayout, ActionLayout), Error> {
-    let meta: CheckpointMeta =
-        serde_json::from_str(json).map_err(|e| checkpoint_error(path, e.into()))?;
-    let (_, layout, actions) = layouts(domain, meta.graph, budget)?;
-    let policy = Checkpoint::from_bytes(weights, json, &layout, &actions)
-        .map_err(|e| checkpoint_error(path, e))?;
-    Ok((policy, layout, actions))
-}
-
 /// Writes an untrained policy, refused before anything is allocated when the policy, the
 /// row-major copy of its weights and the weights file would not fit `budget`.
 fn init(args: ModelInitArgs, budget: Budget) -> Result<CommandOutcome, Error> {
@@ -184,9 +129,11 @@ fn info(args: ModelInfoArgs, budget: Budget) -> Result<CommandOutcome, Error> {
         "tensors": summary.tensors.len(),
         "weights_bytes": weights.len(),
     });
-    if let Some(domain) = &args.domain {
-        policy(&args.checkpoint, &weights, &json, domain, budget)?;
-        out["fits_domain"] = json!(domain.display().to_string());
+    if let Some(path) = &args.domain {
+        let domain = files::load_domain(path, &budget)?;
+        let spatial = files::load_sidecar(path, &domain, &budget)?;
+        Model::from_bytes(&args.checkpoint, &weights, &json, &domain, spatial)?;
+        out["fits_domain"] = json!(path.display().to_string());
     }
     crate::report::print(&format!("{out}\n"))?;
     Ok(CommandOutcome::Success)

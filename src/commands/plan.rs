@@ -8,6 +8,8 @@ use gasp_runtime::search::Status;
 use serde_json::json;
 
 use gasp::engine;
+use gasp::learned::{self, LearnedConfig, LearnedSearch, Model};
+use gasp_runtime::search::{Limits, ShortenConfig};
 
 use super::CommandOutcome;
 use crate::cli::{PlanArgs, SearchKind};
@@ -18,29 +20,40 @@ use gasp::Error;
 /// What finds the plan.
 enum Planner {
     Search(gasp::engine::SearchConfig),
-    /// A policy checkpoint, followed greedily.
-    Policy(std::path::PathBuf),
+    /// A trained policy: a checkpoint's, or without one the checkpoint shipped for the domain.
+    Learned(LearnedConfig),
 }
 
 pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     let start = Instant::now();
-    let planner = match (args.search.search, &args.model) {
-        (SearchKind::Policy, Some(model)) => Planner::Policy(model.clone()),
-        (SearchKind::Policy, None) => {
+    let learned = match args.search.search {
+        SearchKind::Policy => Some(LearnedSearch::Policy),
+        SearchKind::GbfsGnn => Some(LearnedSearch::GbfsGnn),
+        _ => None,
+    };
+    let planner = match (learned, &args.model) {
+        (Some(search), _) => Planner::Learned(LearnedConfig {
+            search,
+            limits: Limits {
+                budget,
+                max_expansions: args.search.max_expansions,
+            },
+            shorten: ShortenConfig {
+                depth: args.search.shorten,
+                budget,
+                ..ShortenConfig::default()
+            },
+        }),
+        (None, Some(_)) => {
             return Err(Error::Usage(
-                "--search policy needs --model CKPT (a checkpoint of gasp model init)".into(),
+                "--model applies to --search policy and gbfs-gnn only".into(),
             ))
         }
-        (_, Some(_)) => {
-            return Err(Error::Usage(
-                "--model applies to --search policy only".into(),
-            ))
-        }
-        (_, None) => Planner::Search(super::search_config(&args.search, budget, false)?),
+        (None, None) => Planner::Search(super::search_config(&args.search, budget, false)?),
     };
     let search_name = match &planner {
         Planner::Search(config) => config.algorithm.name(),
-        Planner::Policy(_) => "policy",
+        Planner::Learned(config) => config.search.name(),
     };
     let output = args
         .output
@@ -72,9 +85,21 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     let domain = files::load_domain(&args.domain, &budget)?;
     let problem = files::load_problem(&domain, &args.problem, &budget)?;
     let parse_s = start.elapsed().as_secs_f64();
-    let report = match &planner {
-        Planner::Search(config) => engine::solve(&domain, &problem, config)?,
-        Planner::Policy(model) => super::policy::solve(&args, model, &domain, &problem, budget)?,
+    let (report, guide, model) = match &planner {
+        Planner::Search(config) => (engine::solve(&domain, &problem, config)?, None, None),
+        Planner::Learned(config) => {
+            let spatial = files::load_sidecar(&args.domain, &domain, &budget)?;
+            let model = Model::load(args.model.as_deref(), &domain, spatial)?;
+            if args.model.is_none() {
+                eprintln!(
+                    "using {}, the checkpoint shipped for domain `{}`",
+                    model.origin.display(),
+                    domain.name
+                );
+            }
+            let solved = learned::solve(&model, &domain, &problem, config)?;
+            (solved.report, Some(solved.guide), Some(model.origin))
+        }
     };
     let solved = report.status == Status::Solved;
     let s = &report.stats;
@@ -97,6 +122,9 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
         "ground_s": report.ground_s,
         "search_s": s.wall_s,
         "shorten_s": report.shorten_s,
+        "gnn_evaluations": guide.map(|g| g.gnn_evaluations),
+        "gnn_s": guide.map(|g| g.gnn_s),
+        "model": model.map(|m| m.display().to_string()),
         "wall_s": start.elapsed().as_secs_f64(),
         "peak_rss_mb": files::peak_rss_mb(),
     });

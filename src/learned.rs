@@ -1,0 +1,331 @@
+//! Planning with a trained policy, for `gasp plan`, `gasp eval` and `gasp demo`: reading a
+//! checkpoint against a domain (from a file, or the one shipped in `models/` for the
+//! domain), and solving a problem with it, greedily ([`LearnedSearch::Policy`]) or by
+//! GBFS-GNN ([`LearnedSearch::GbfsGnn`]), reported like any search.
+//!
+//! Rationale: the shipped checkpoints are compiled into the binary, so `gasp plan --search
+//! gbfs-gnn` works wherever the binary is, with no path to find; `models/README.md` holds the
+//! command that made each.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use gasp_compiler::{Domain, Problem};
+use gasp_runtime::budget::Budget;
+use gasp_runtime::graph::{ActionLayout, FeatureLayout, ProblemGraph, SpatialConfig};
+use gasp_runtime::model::{Checkpoint, CheckpointError, CheckpointMeta, CheckpointPart, Policy};
+use gasp_runtime::nn::Workspace;
+use gasp_runtime::rl::rollout::{rollout, Choice, Inputs, RolloutError};
+use gasp_runtime::rl::{Ending, EnvConfig, Environment, StepLimit};
+use gasp_runtime::search::{
+    self, gbfs_gnn, GbfsGnnConfig, GuideStats, Limits, PolicyGuide, ShortenConfig, Stats, Status,
+};
+use gasp_runtime::Task;
+
+use crate::engine::Report;
+use crate::phase::{in_phase, Phase};
+use crate::Error;
+
+/// `(weights, description)` paths of the checkpoint named by `path` (without extension, or
+/// ending in `.safetensors` or `.json`).
+pub fn checkpoint_paths(path: &Path) -> (PathBuf, PathBuf) {
+    let stem = match path.extension().and_then(|e| e.to_str()) {
+        Some("safetensors" | "json") => path.with_extension(""),
+        _ => path.to_path_buf(),
+    };
+    let with = |ext: &str| {
+        let mut s = stem.clone().into_os_string();
+        s.push(ext);
+        PathBuf::from(s)
+    };
+    (with(".safetensors"), with(".json"))
+}
+
+/// `e`, about the file of the checkpoint named by `path` that it is about.
+pub fn checkpoint_error(path: &Path, e: CheckpointError) -> Error {
+    let (weights, description) = checkpoint_paths(path);
+    Error::Checkpoint {
+        path: match e.part() {
+            CheckpointPart::Weights => weights,
+            CheckpointPart::Description => description,
+        },
+        source: e,
+    }
+}
+
+/// The weights and the description of the checkpoint named by `path`.
+pub fn read(path: &Path) -> Result<(Vec<u8>, String), Error> {
+    let (wpath, jpath) = checkpoint_paths(path);
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| Error::Io { path, source }
+    };
+    let weights = std::fs::read(&wpath).map_err(io(&wpath))?;
+    let json = std::fs::read_to_string(&jpath).map_err(io(&jpath))?;
+    Ok((weights, json))
+}
+
+/// A checkpoint shipped in `models/`, compiled in.
+pub struct Shipped {
+    /// The PDDL name of the domain it was trained on.
+    pub domain: &'static str,
+    /// Where it lives in the repository.
+    pub path: &'static str,
+    pub weights: &'static [u8],
+    pub json: &'static str,
+}
+
+macro_rules! shipped {
+    ($domain:literal, $dir:literal) => {
+        Shipped {
+            domain: $domain,
+            path: concat!("models/", $dir, "/model"),
+            weights: include_bytes!(concat!("../models/", $dir, "/model.safetensors")),
+            json: include_str!(concat!("../models/", $dir, "/model.json")),
+        }
+    };
+}
+
+/// The shipped checkpoints.
+pub const SHIPPED: &[Shipped] = &[
+    shipped!("droneworld_simple_dir", "droneworld_simple"),
+    shipped!("droneworld_scan", "droneworld_scan"),
+];
+
+/// The checkpoint shipped for the domain named `domain`, if any.
+pub fn shipped(domain: &str) -> Option<&'static Shipped> {
+    SHIPPED.iter().find(|s| s.domain == domain)
+}
+
+/// A policy read from a checkpoint, with the layouts it reads and the domain's sidecar.
+pub struct Model {
+    /// The checkpoint's path (a shipped one's path in the repository).
+    pub origin: PathBuf,
+    pub policy: Policy,
+    pub layout: FeatureLayout,
+    pub actions: ActionLayout,
+    pub spatial: Option<SpatialConfig>,
+}
+
+impl Model {
+    /// The checkpoint `weights` and `json` (named `origin` in errors) checked against
+    /// `domain` and its sidecar: a checkpoint of another domain or layout is refused naming
+    /// the first difference.
+    pub fn from_bytes(
+        origin: &Path,
+        weights: &[u8],
+        json: &str,
+        domain: &Domain,
+        spatial: Option<SpatialConfig>,
+    ) -> Result<Model, Error> {
+        let meta: CheckpointMeta =
+            serde_json::from_str(json).map_err(|e| checkpoint_error(origin, e.into()))?;
+        let layout = crate::engine::feature_layout(domain, spatial.clone(), meta.graph);
+        let actions = ActionLayout::new(domain);
+        let policy = Checkpoint::from_bytes(weights, json, &layout, &actions)
+            .map_err(|e| checkpoint_error(origin, e))?;
+        Ok(Model {
+            origin: origin.to_path_buf(),
+            policy,
+            layout,
+            actions,
+            spatial,
+        })
+    }
+
+    /// The checkpoint at `path`, or without one the checkpoint shipped for `domain` (an
+    /// error naming the domain if there is none).
+    pub fn load(
+        path: Option<&Path>,
+        domain: &Domain,
+        spatial: Option<SpatialConfig>,
+    ) -> Result<Model, Error> {
+        match path {
+            Some(path) => {
+                let (weights, json) = read(path)?;
+                Model::from_bytes(path, &weights, &json, domain, spatial)
+            }
+            None => {
+                let shipped = shipped(&domain.name).ok_or_else(|| {
+                    Error::Usage(format!(
+                        "no checkpoint is shipped for domain `{}` (models/ has {}); give one \
+                         with --model CKPT",
+                        domain.name,
+                        SHIPPED
+                            .iter()
+                            .map(|s| format!("`{}`", s.domain))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ))
+                })?;
+                Model::from_bytes(
+                    Path::new(shipped.path),
+                    shipped.weights,
+                    shipped.json,
+                    domain,
+                    spatial,
+                )
+            }
+        }
+    }
+}
+
+/// How a policy plans.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LearnedSearch {
+    /// Its most probable action into a state not yet visited, at most a step limit of steps
+    /// ([`Choice::Fresh`]).
+    Policy,
+    /// GBFS-GNN ([`gbfs_gnn`]).
+    GbfsGnn,
+}
+
+impl LearnedSearch {
+    pub fn name(self) -> &'static str {
+        match self {
+            LearnedSearch::Policy => "policy",
+            LearnedSearch::GbfsGnn => "gbfs-gnn",
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct LearnedConfig {
+    pub search: LearnedSearch,
+    /// The budget, and for GBFS-GNN the most expansions; for the policy the most steps
+    /// (default: the training environment's step limit).
+    pub limits: Limits,
+    /// GBFS-GNN's plan is shortened as a classical greedy search's is.
+    pub shorten: ShortenConfig,
+}
+
+/// What a policy run reports beside the search's [`Report`].
+pub struct LearnedReport {
+    pub report: Report,
+    pub guide: GuideStats,
+}
+
+/// Solves `problem` with `model`.
+pub fn solve(
+    model: &Model,
+    domain: &Domain,
+    problem: &Problem,
+    config: &LearnedConfig,
+) -> Result<LearnedReport, Error> {
+    let budget: Budget = config.limits.budget;
+    let t = Instant::now();
+    let task = in_phase(Phase::Grounding, || {
+        Task::ground_within(domain, problem, &budget)
+    })?;
+    let graph = ProblemGraph::new(&model.layout, domain, problem)?;
+    let ground_s = t.elapsed().as_secs_f64();
+    let inputs = Inputs {
+        task: &task,
+        layout: &model.layout,
+        actions: &model.actions,
+        graph: &graph,
+    };
+    let (status, plan, mut stats, guide) = match config.search {
+        LearnedSearch::Policy => greedy(model, &inputs, problem, config)?,
+        LearnedSearch::GbfsGnn => {
+            let mut guide = PolicyGuide {
+                policy: &model.policy,
+                inputs: &inputs,
+                workspace: Workspace::new(),
+            };
+            let gbfs = GbfsGnnConfig {
+                limits: config.limits,
+            };
+            let (outcome, guided) =
+                in_phase(Phase::Searching, || gbfs_gnn(&task, &mut guide, &gbfs))?;
+            (outcome.status, outcome.plan, outcome.stats, guided)
+        }
+    };
+    let found_length = plan.as_ref().map(Vec::len);
+    let t = Instant::now();
+    let plan = plan.map(|p| match config.search {
+        LearnedSearch::GbfsGnn => in_phase(Phase::Shortening, || {
+            search::shorten(&task, &p, &config.shorten)
+        }),
+        LearnedSearch::Policy => p,
+    });
+    stats.plan_length = plan.as_ref().map(Vec::len);
+    Ok(LearnedReport {
+        report: Report {
+            engine: "interpreted",
+            fallback: None,
+            status,
+            plan: plan.map(|p| p.into_iter().map(|a| task.action_text(a)).collect()),
+            found_length,
+            stats,
+            ground_s,
+            shorten_s: t.elapsed().as_secs_f64(),
+            state_words: task.state_words(),
+        },
+        guide,
+    })
+}
+
+type Solved = (
+    Status,
+    Option<Vec<gasp_runtime::ActionId>>,
+    Stats,
+    GuideStats,
+);
+
+/// The greedy policy's episode, as a search's result: a step is an expansion and a network
+/// evaluation.
+fn greedy(
+    model: &Model,
+    inputs: &Inputs<'_>,
+    problem: &Problem,
+    config: &LearnedConfig,
+) -> Result<Solved, Error> {
+    let mut env_config = EnvConfig::default();
+    if let Some(steps) = config.limits.max_expansions {
+        env_config.step_limit = StepLimit {
+            per_size: 0.0,
+            min: usize::try_from(steps).unwrap_or(usize::MAX),
+        };
+    }
+    let env = Environment::new(inputs.task, problem, model.spatial.as_ref(), env_config)?;
+    let t = Instant::now();
+    let played = in_phase(Phase::Searching, || {
+        rollout(
+            &model.policy,
+            inputs,
+            &env,
+            Choice::Fresh,
+            &config.limits.budget,
+        )
+    });
+    let wall_s = t.elapsed().as_secs_f64();
+    let (status, steps) = match played {
+        Ok(trajectory) => (
+            match trajectory.ending {
+                Ending::Goal => Status::Solved,
+                Ending::DeadEnd => Status::Unsolvable,
+                Ending::StepLimit => Status::NodeLimit,
+            },
+            trajectory.steps,
+        ),
+        Err(RolloutError::Budget { exhausted, .. }) => (Status::from(exhausted), Vec::new()),
+        Err(e) => return Err(e.into()),
+    };
+    let plan = (status == Status::Solved)
+        .then(|| steps.iter().map(|s| s.actions[s.taken]).collect::<Vec<_>>());
+    let stats = Stats {
+        expanded: steps.len() as u64,
+        generated: steps.iter().map(|s| s.actions.len() as u64).sum(),
+        evaluated: steps.len() as u64,
+        states: steps.len() as u64 + 1,
+        plan_length: None,
+        wall_s,
+        search_bytes: 0,
+    };
+    let guide = GuideStats {
+        gnn_evaluations: steps.len() as u64,
+        gnn_s: wall_s,
+    };
+    Ok((status, plan, stats, guide))
+}
