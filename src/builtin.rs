@@ -9,7 +9,7 @@ use crate::error::Error;
 use crate::generators::droneworld::DroneDomain;
 
 /// `(path, PDDL text, sidecar text)` of a built-in domain.
-fn texts(domain: DroneDomain) -> (&'static str, &'static str, &'static str) {
+pub fn texts(domain: DroneDomain) -> (&'static str, &'static str, &'static str) {
     match domain {
         DroneDomain::Simple => (
             "domains/droneworld_simple.pddl",

@@ -125,6 +125,10 @@ pub enum Command {
     Model(ModelCommand),
     /// Draw the curves of training runs: one figure per metric, one curve per run.
     Plot(PlotArgs),
+    /// Evaluate a trained policy (GBFS-GNN and greedy) against gbfs-ff and breadth-first
+    /// search (and Fast Downward's lama-first when `fast-downward` is on PATH) on unseen
+    /// generated problems: a table, CSV files and success-rate plots in the output directory.
+    Eval(EvalArgs),
     /// Train a policy by PPO with the size curriculum: a run directory with the resolved
     /// config, per-iteration metrics, checkpoints and the final model. Resumable.
     #[command(allow_negative_numbers = true)]
@@ -316,6 +320,42 @@ pub struct PlanArgs {
     /// Print timings and sizes of each phase on standard error.
     #[arg(short, long)]
     pub verbose: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct EvalArgs {
+    /// The problems' domain (built in).
+    #[arg(long, value_enum)]
+    pub domain: GenerateDomain,
+    /// Sizes, comma-separated: grid sides, or numbers of blocks for blocksworld.
+    #[arg(long, value_delimiter = ',', required = true, value_name = "W,W,...")]
+    pub widths: Vec<usize>,
+    /// Problems a size.
+    #[arg(long, default_value_t = 20)]
+    pub n: usize,
+    /// droneworld_scan's targets: K, or A..B (problem k has A + k mod (B - A + 1)).
+    #[arg(long, value_parser = count_or_range, value_name = "K|A..B")]
+    pub targets: Option<Range>,
+    /// Fraction of the remaining cells that are obstacles.
+    #[arg(long, default_value_t = 0.1)]
+    pub obstacles: f64,
+    /// Each planner's time limit on each problem (the global --time-limit bounds the whole
+    /// evaluation).
+    #[arg(long, value_parser = seconds, default_value = "30", value_name = "SECONDS")]
+    pub run_time_limit: Seconds,
+    /// The policy checkpoint; default: the one shipped in models/ for the domain.
+    #[arg(long, value_name = "CKPT")]
+    pub model: Option<PathBuf>,
+    /// Where the problems, the CSV files and the plots go.
+    #[arg(long, short = 'o', value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+fn count_or_range(s: &str) -> Result<Range, String> {
+    match s.trim().parse::<usize>() {
+        Ok(k) => Ok(Range(k, k)),
+        Err(_) => range(s),
+    }
 }
 
 #[derive(Args, Debug)]

@@ -14,6 +14,7 @@
 pub mod builtin;
 pub mod engine;
 pub mod error;
+pub mod eval;
 pub mod files;
 pub mod generators;
 pub mod learned;

@@ -3,6 +3,7 @@
 mod bench;
 mod compile;
 mod demo;
+mod eval;
 mod generate;
 mod inspect;
 mod learn_bench;
@@ -74,6 +75,7 @@ pub fn run(cli: Cli) -> Result<CommandOutcome, Error> {
         Command::Model(cmd) => model::run(cmd, budget),
         Command::Train(args) => train::run(args, budget),
         Command::Plot(args) => plot::run(args, budget),
+        Command::Eval(args) => eval::run(args, budget),
     }
 }
 

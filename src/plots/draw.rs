@@ -48,10 +48,23 @@ fn register_font() -> Result<(), PlotError> {
     }
 }
 
-/// One run's points of a metric.
-struct Curve<'a> {
-    label: &'a str,
-    points: Vec<(f64, f64)>,
+/// One curve's points and its legend.
+pub struct Curve<'a> {
+    pub label: &'a str,
+    pub points: Vec<(f64, f64)>,
+}
+
+/// What a figure says around its curves.
+pub struct Frame<'a> {
+    pub title: &'a str,
+    pub x: &'a str,
+    pub y: &'a str,
+    /// The vertical range, else the curves' own.
+    pub y_range: Option<(f64, f64)>,
+    /// Mark every point, not only a curve's single one.
+    pub dots: bool,
+    /// The file name the figure is written to (for errors).
+    pub name: &'a str,
 }
 
 /// The figure of `metric` for `runs`, encoded as `format`.
@@ -61,13 +74,10 @@ pub(super) fn figure(
     x: XAxis,
     format: Format,
 ) -> Result<Vec<u8>, PlotError> {
-    register_font()?;
-    let mut xs = Vec::new();
     let curves: Vec<Curve> = runs
         .iter()
         .map(|run| {
             let positions = x.positions(&run.iterations);
-            xs.extend_from_slice(&positions);
             let points = positions
                 .iter()
                 .zip(&run.iterations)
@@ -79,13 +89,28 @@ pub(super) fn figure(
             }
         })
         .collect();
+    let frame = Frame {
+        title: metric.title(),
+        x: x.description(),
+        y: metric.y_description(),
+        y_range: metric.fixed_range(),
+        dots: metric.is_eval(),
+        name: metric.field(),
+    };
+    lines(&frame, &curves, format)
+}
+
+/// A figure of `curves` in `frame`, encoded as `format`.
+pub fn lines(frame: &Frame, curves: &[Curve], format: Format) -> Result<Vec<u8>, PlotError> {
+    register_font()?;
     let fail = |message: String| PlotError::Draw {
-        figure: metric.field().into(),
+        figure: frame.name.into(),
         message,
     };
-    let x_range = range(xs.iter().copied(), 0.02)
+    let xs = curves.iter().flat_map(|c| c.points.iter().map(|p| p.0));
+    let x_range = range(xs, 0.02)
         .ok_or_else(|| fail("the horizontal values are too large to draw".into()))?;
-    let y_range = match metric.fixed_range() {
+    let y_range = match frame.y_range {
         Some(fixed) => fixed,
         None => range(
             curves.iter().flat_map(|c| c.points.iter().map(|p| p.1)),
@@ -95,11 +120,10 @@ pub(super) fn figure(
     };
     let size = (WIDTH, CHART_HEIGHT + ROW * curves.len() as u32 + ROW);
     let chart = Chart {
-        metric,
-        x,
+        frame,
         x_range,
         y_range,
-        curves: &curves,
+        curves,
     };
     match format {
         Format::Svg => {
@@ -176,8 +200,7 @@ fn tick(v: &f64) -> String {
 }
 
 struct Chart<'a> {
-    metric: Metric,
-    x: XAxis,
+    frame: &'a Frame<'a>,
     x_range: (f64, f64),
     y_range: (f64, f64),
     curves: &'a [Curve<'a>],
@@ -190,7 +213,7 @@ impl Chart<'_> {
         root.fill(&WHITE)?;
         let (plot, legend) = root.split_vertically(CHART_HEIGHT);
         let mut chart = ChartBuilder::on(&plot)
-            .caption(self.metric.title(), (FONT, 26))
+            .caption(self.frame.title, (FONT, 26))
             .margin(16)
             .x_label_area_size(56)
             .y_label_area_size(80)
@@ -200,8 +223,8 @@ impl Chart<'_> {
             )?;
         chart
             .configure_mesh()
-            .x_desc(self.x.description())
-            .y_desc(self.metric.y_description())
+            .x_desc(self.frame.x)
+            .y_desc(self.frame.y)
             .x_label_formatter(&tick)
             .y_label_formatter(&tick)
             .label_style((FONT, 16))
@@ -210,7 +233,7 @@ impl Chart<'_> {
             .draw()?;
         for (i, curve) in self.curves.iter().enumerate() {
             let colour = COLOURS[i % COLOURS.len()];
-            let dots = self.metric.is_eval() || curve.points.len() == 1;
+            let dots = self.frame.dots || curve.points.len() == 1;
             chart.draw_series(
                 LineSeries::new(curve.points.iter().copied(), colour.stroke_width(2))
                     .point_size(if dots { 3 } else { 0 }),

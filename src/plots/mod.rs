@@ -16,7 +16,7 @@
 //! (the `dejavu` crate, through plotters' `ab_glyph`), never a system font: the figures render
 //! the same on a fresh machine without fontconfig or freetype.
 
-mod draw;
+pub mod draw;
 pub mod metrics;
 
 use std::path::{Component, Path, PathBuf};

@@ -1,0 +1,137 @@
+//! `gasp eval` end to end: bad input refused before anything is written (exit 2), and a small
+//! evaluation with the shipped checkpoint writing its problems, CSV files and plots, every
+//! planner on every problem, every solved plan accepted by `gasp validate`.
+
+mod common;
+
+use common::run::{gasp, p, refused};
+use tempfile::TempDir;
+
+#[test]
+fn bad_arguments_are_refused_before_anything_is_written() {
+    let dir = TempDir::new().unwrap();
+    let out = dir.path().join("out");
+    let base = ["eval", "--domain", "droneworld_simple", "--out", p(&out)];
+    for (extra, expected) in [
+        (
+            &["--widths", "25", "--n", "0"][..],
+            "error: --n must be between 1 and 10000, not 0",
+        ),
+        (
+            &["--widths", "25,1"][..],
+            "error: --widths: 1 is out of range; sizes must be between 2 and 3162",
+        ),
+        (
+            &["--widths", "25,x"][..],
+            "invalid value 'x' for '--widths <W,W,...>'",
+        ),
+        (
+            &["--widths", "25", "--targets", "2"][..],
+            "error: --targets applies to droneworld_scan only",
+        ),
+        (
+            &["--widths", "25", "--model", "/nonexistent/m"][..],
+            "/nonexistent/m.safetensors",
+        ),
+    ] {
+        let args: Vec<&str> = base.iter().chain(extra).copied().collect();
+        refused(&args, expected);
+        assert!(!out.exists(), "{args:?} wrote {}", out.display());
+    }
+    refused(
+        &[
+            "eval",
+            "--domain",
+            "blocksworld",
+            "--widths",
+            "4",
+            "--out",
+            p(&out),
+        ],
+        "error: no checkpoint is shipped for domain `blocks`",
+    );
+    refused(
+        &[
+            "eval",
+            "--domain",
+            "droneworld_scan",
+            "--widths",
+            "6",
+            "--targets",
+            "0",
+            "--out",
+            p(&out),
+        ],
+        "error: droneworld_scan needs at least one target",
+    );
+}
+
+#[test]
+fn an_evaluation_runs_every_planner_on_every_problem_and_validates_the_plans() {
+    let dir = TempDir::new().unwrap();
+    let out = dir.path().join("out");
+    let run = gasp(&[
+        "eval",
+        "--domain",
+        "droneworld_scan",
+        "--widths",
+        "6,8",
+        "--n",
+        "2",
+        "--targets",
+        "1..2",
+        "--out",
+        p(&out),
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    let table: Vec<&str> = run.stdout.lines().collect();
+    assert_eq!(table.len(), 1 + 2 * 4, "{run:?}");
+    assert!(table[0].starts_with("size  planner   solved"), "{run:?}");
+    let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    let lines: Vec<Vec<&str>> = runs
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(lines.len(), 4 * 4);
+    let domain = out.join("droneworld_scan.pddl");
+    for line in &lines {
+        let (planner, problem, solved) = (line[0], line[3], line[5]);
+        if planner == "bfs" {
+            assert_eq!(solved, "true", "{line:?}");
+        }
+        assert!(std::path::Path::new(problem).is_file(), "{line:?}");
+        if solved == "true" {
+            let plan = dir.path().join("plan");
+            let search = if planner == "policy" {
+                "policy"
+            } else {
+                planner
+            };
+            let planned = gasp(&[
+                "plan",
+                p(&domain),
+                problem,
+                "--search",
+                search,
+                "-o",
+                p(&plan),
+            ]);
+            assert_eq!(planned.code, 0, "{line:?}: {planned:?}");
+            let valid = gasp(&["validate", p(&domain), problem, p(&plan)]);
+            assert_eq!(valid.code, 0, "{valid:?}");
+            let length = std::fs::read_to_string(&plan)
+                .unwrap()
+                .lines()
+                .filter(|l| l.starts_with('('))
+                .count();
+            assert_eq!(line[8], length.to_string(), "{line:?}");
+        }
+    }
+    let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    assert_eq!(summary.lines().count(), 1 + 2 * 4);
+    for png in ["success-vs-time.png", "success-vs-expanded.png"] {
+        let bytes = std::fs::read(out.join(png)).unwrap();
+        assert_eq!(&bytes[1..4], b"PNG", "{png}");
+    }
+}
