@@ -98,8 +98,9 @@ fn memory(text: &str) -> Result<Memory, String> {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
-    /// The main job on a built-in default: generate a droneworld_scan problem, plan it,
-    /// validate the plan and draw the flight. No files needed.
+    /// The main job on a built-in default, no files needed: train a small policy on
+    /// droneworld_simple with the size curriculum (or `--quick`: take the shipped one) and
+    /// evaluate it against gbfs-ff and bfs on unseen larger grids.
     #[command(allow_negative_numbers = true)]
     Demo(DemoArgs),
     /// Solve a PDDL problem and print the plan in IPC format.
@@ -360,20 +361,26 @@ fn count_or_range(s: &str) -> Result<Range, String> {
 
 #[derive(Args, Debug)]
 pub struct DemoArgs {
-    /// Grid size (width = height).
-    #[arg(long, default_value_t = 25)]
-    pub width: usize,
-    /// Targets to scan.
-    #[arg(long, default_value_t = 3)]
-    pub targets: usize,
-    /// Fraction of the remaining cells that are obstacles.
-    #[arg(long, default_value_t = 0.1)]
-    pub obstacles: f64,
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Also print the plan in IPC format.
+    /// Use the checkpoint shipped in models/ instead of training one.
     #[arg(long)]
-    pub print_plan: bool,
+    pub quick: bool,
+    /// Training iterations (the fast preset's other settings, curriculum 5..15).
+    #[arg(long, default_value_t = 100, value_parser = whole::<1, ANY>)]
+    pub iterations: usize,
+    /// The evaluation's grid sides.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "25,50",
+        value_name = "W,W,..."
+    )]
+    pub widths: Vec<usize>,
+    /// Problems a size.
+    #[arg(long, default_value_t = 10)]
+    pub n: usize,
+    /// Where the training run and the evaluation go.
+    #[arg(long, short = 'o', default_value = "gasp-demo", value_name = "DIR")]
+    pub out: PathBuf,
 }
 
 #[derive(Args, Debug)]

@@ -135,3 +135,50 @@ fn an_evaluation_runs_every_planner_on_every_problem_and_validates_the_plans() {
         assert_eq!(&bytes[1..4], b"PNG", "{png}");
     }
 }
+
+/// `gasp demo` trains (here two iterations) and evaluates what it trained; `--quick` evaluates
+/// the shipped checkpoint and trains nothing.
+#[test]
+fn the_demo_trains_then_evaluates_and_quick_takes_the_shipped_checkpoint() {
+    let dir = TempDir::new().unwrap();
+    let out = dir.path().join("demo");
+    let args = [
+        "demo",
+        "--iterations",
+        "2",
+        "--n",
+        "1",
+        "--widths",
+        "8",
+        "-o",
+        p(&out),
+    ];
+    let run = gasp(&args);
+    assert_eq!(run.code, 0, "{run:?}");
+    assert!(out.join("train/model.safetensors").is_file(), "{run:?}");
+    assert!(
+        run.stderr
+            .contains(&format!("evaluating {}", p(&out.join("train/model")))),
+        "{run:?}"
+    );
+    assert_eq!(run.stdout.lines().count(), 1 + 4, "{run:?}");
+    let quick = dir.path().join("quick");
+    let run = gasp(&[
+        "demo",
+        "--quick",
+        "--n",
+        "1",
+        "--widths",
+        "8",
+        "-o",
+        p(&quick),
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    assert!(!quick.join("train").exists());
+    assert!(
+        run.stderr
+            .contains("evaluating models/droneworld_simple/model"),
+        "{run:?}"
+    );
+    assert!(quick.join("eval/summary.csv").is_file());
+}

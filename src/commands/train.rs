@@ -110,7 +110,7 @@ fn absolute(path: &Path) -> Result<String, Error> {
     Ok(full.to_string_lossy().into_owned())
 }
 
-fn train(run: &mut Run<'_>, dir: &Path, budget: Budget) -> Result<(), Error> {
+pub fn train(run: &mut Run<'_>, dir: &Path, budget: Budget) -> Result<(), Error> {
     let total = run.config().iterations as u64;
     let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
     bar.set_style(
