@@ -570,9 +570,9 @@ mod tests {
     use gasp_runtime::rl::rollout::Choice;
     use gasp_runtime::rl::{Ending, Preset};
 
-    /// Greedy episodes after a short training on 5x5 to 6x6 grids against a random walk (the
-    /// untrained policy, near uniform, sampled) on the same unseen 10x10 problems. Measured:
-    /// 5 of 20 for the random walk, 15 of 20 greedily.
+    /// Greedy episodes ([`Choice::Fresh`]) after a short training on 5x5 to 6x6 grids against
+    /// a random walk (the untrained policy, near uniform, sampled) on the same unseen 10x10
+    /// problems. Measured: 5 of 20 for the random walk, 20 of 20 greedily.
     #[test]
     fn a_short_training_beats_a_random_walk_greedily_on_larger_unseen_grids() {
         let mut config = TrainConfig::preset(Preset::Fast);

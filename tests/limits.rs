@@ -651,7 +651,7 @@ fn an_exhaustive_bench_that_did_not_finish_fails() {
         "bfs",
         "--exhaust",
         "--time-limit",
-        "0.3",
+        "1",
     ]);
     assert_eq!(run.code, 1, "{run:?}");
     assert!(run.stdout.contains("\"status\":\"time-limit\""), "{run:?}");
