@@ -4,6 +4,8 @@
 
 use std::path::PathBuf;
 
+use gasp_runtime::budget::Budget;
+
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     #[error(transparent)]
@@ -69,5 +71,22 @@ impl From<gasp_compiler::Error> for Error {
 impl From<gasp_runtime::budget::Exhausted> for Error {
     fn from(e: gasp_runtime::budget::Exhausted) -> Error {
         Error::Limit(format!("{e} while {}", crate::phase::current().doing()))
+    }
+}
+
+/// Refuses what `what` describes when its estimated peak of `needed` bytes, on top of the
+/// memory in use, would exceed the budget's limit.
+pub fn within_budget(
+    needed: u64,
+    budget: &Budget,
+    what: impl FnOnce() -> String,
+) -> Result<(), Error> {
+    match (budget.check_memory(needed), budget.max_bytes) {
+        (Err(_), Some(limit)) => Err(Error::Budget {
+            what: what(),
+            needed,
+            budget: limit,
+        }),
+        _ => Ok(()),
     }
 }

@@ -12,8 +12,10 @@ use std::time::Instant;
 
 use gasp_compiler::{Domain, Problem};
 use gasp_runtime::budget::Budget;
-use gasp_runtime::graph::{ActionLayout, FeatureLayout, ProblemGraph, SpatialConfig};
-use gasp_runtime::model::{Checkpoint, CheckpointError, CheckpointMeta, CheckpointPart, Policy};
+use gasp_runtime::graph::{ActionLayout, BatchSize, FeatureLayout, ProblemGraph, SpatialConfig};
+use gasp_runtime::model::{
+    Checkpoint, CheckpointError, CheckpointMeta, CheckpointPart, InputWidths, Policy,
+};
 use gasp_runtime::nn::Workspace;
 use gasp_runtime::rl::rollout::{rollout, Choice, Inputs, RolloutError};
 use gasp_runtime::rl::{Ending, EnvConfig, Environment, StepLimit};
@@ -23,6 +25,7 @@ use gasp_runtime::search::{
 use gasp_runtime::Task;
 
 use crate::engine::Report;
+use crate::error::within_budget;
 use crate::phase::{in_phase, Phase};
 use crate::Error;
 
@@ -218,6 +221,7 @@ pub fn solve(
         Task::ground_within(domain, problem, &budget)
     })?;
     let graph = ProblemGraph::new(&model.layout, domain, problem)?;
+    check_memory(model, &task, &graph, &budget)?;
     let ground_s = t.elapsed().as_secs_f64();
     let inputs = Inputs {
         task: &task,
@@ -263,6 +267,44 @@ pub fn solve(
             state_words: task.state_words(),
         },
         guide,
+    })
+}
+
+/// Refuses a problem whose network evaluation would not fit `budget`, before the search: one
+/// state's graph (the initial state's), its batch and the inference pass's workspace, with
+/// the headroom the search keeps for its tables' growth (half of what is in use then, see
+/// [`Budget::check_with_growth`]), so a problem that passes does not stop the search at its
+/// first expansion.
+fn check_memory(
+    model: &Model,
+    task: &Task,
+    graph: &ProblemGraph,
+    budget: &Budget,
+) -> Result<(), Error> {
+    let state = graph.encode(&model.layout, task.true_atoms(&task.init));
+    let mut applicable = Vec::new();
+    task.applicable(&task.init, &mut applicable);
+    let size = BatchSize {
+        graphs: 1,
+        nodes: state.nodes,
+        edges: state.edges(),
+        actions: applicable.len().max(1),
+    };
+    let widths = InputWidths::of(&model.layout, &model.actions);
+    let needed = size
+        .graph_bytes(&model.layout)
+        .saturating_add(size.batch_bytes(&model.layout, &model.actions))
+        .saturating_add(model.policy.config.forward_bytes(widths, size));
+    let used = Budget::used_bytes();
+    let headroom = used.saturating_add(needed) / 2;
+    within_budget(needed.saturating_add(headroom), budget, || {
+        format!(
+            "on top of the {:.3} GiB in use, evaluating the policy on a state of {} nodes and \
+             {} edges (its graph, batch and inference workspace, and the search's room to grow)",
+            used as f64 / f64::from(1u32 << 30),
+            size.nodes,
+            size.edges
+        )
     })
 }
 

@@ -599,3 +599,44 @@ fn the_shipped_checkpoints_solve_unseen_problems() {
         }
     }
 }
+
+/// A problem whose network evaluation would not fit the memory limit is refused before the
+/// search starts (exit 2, naming the state's size), for GBFS-GNN and the greedy policy alike.
+#[test]
+fn a_problem_too_large_for_the_network_within_the_memory_limit_is_refused_before_the_search() {
+    let dir = TempDir::new().unwrap();
+    let problem = dir.path().join("p.pddl");
+    let run = gasp(&[
+        "generate",
+        "--domain",
+        "droneworld_simple",
+        "--width",
+        "200",
+        "--seed",
+        "1",
+        "-o",
+        p(&problem),
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    let domain = simple();
+    for search in ["gbfs-gnn", "policy"] {
+        let run = refused(
+            &[
+                "plan",
+                p(&domain),
+                p(&problem),
+                "--search",
+                search,
+                "--max-memory",
+                "300M",
+            ],
+            "evaluating the policy on a state of 40001 nodes and ",
+        );
+        assert!(
+            run.stderr
+                .contains("more than the memory limit of 0.293 GiB allows"),
+            "{run:?}"
+        );
+        assert!(!run.stderr.contains("expanded"), "{run:?}");
+    }
+}

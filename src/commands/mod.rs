@@ -15,6 +15,7 @@ mod train;
 mod validate;
 
 use gasp::engine::{Algorithm, EngineChoice, SearchConfig};
+use gasp::error::within_budget;
 use gasp::phase::{set_phase, Phase};
 use gasp::Error;
 use gasp_runtime::budget::Budget;
@@ -22,23 +23,6 @@ use gasp_runtime::search::{Evaluation, Limits, ShortenConfig, TieBreak};
 
 use crate::cli::{Cli, Command, EngineArg, EvaluationArg, SearchArgs, SearchKind, TiesArg};
 use crate::limits::CommandLimits;
-
-/// Refuses what `what` describes when its estimated peak of `needed` bytes, on top of the
-/// memory in use, would exceed the budget's limit.
-pub fn within_budget(
-    needed: u64,
-    budget: &Budget,
-    what: impl FnOnce() -> String,
-) -> Result<(), Error> {
-    match (budget.check_memory(needed), budget.max_bytes) {
-        (Err(_), Some(limit)) => Err(Error::Budget {
-            what: what(),
-            needed,
-            budget: limit,
-        }),
-        _ => Ok(()),
-    }
-}
 
 /// How a command ended, as the process exit code.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
