@@ -167,6 +167,16 @@ pub struct ActionBatch {
 impl ActionBatch {
     /// `actions[g]` are the applicable actions of graph `g` of `batch`.
     pub fn new(layout: &ActionLayout, batch: &Batch, actions: &[&[ActionRef]]) -> ActionBatch {
+        ActionBatch::at(layout, &batch.node_offsets, actions)
+    }
+
+    /// The applicable actions of a batch of one graph.
+    pub fn single(layout: &ActionLayout, actions: &[ActionRef]) -> ActionBatch {
+        ActionBatch::at(layout, &[0], &[actions])
+    }
+
+    /// `actions[g]` are the applicable actions of the graph whose first node is `offsets[g]`.
+    fn at(layout: &ActionLayout, offsets: &[u32], actions: &[&[ActionRef]]) -> ActionBatch {
         let total: usize = actions.iter().map(|a| a.len()).sum();
         let mut state = Vec::with_capacity(total);
         let mut x = Vec::with_capacity(total * layout.width);
@@ -178,7 +188,7 @@ impl ActionBatch {
                 x.extend_from_slice(&layout.features[a.schema]);
                 for (k, &o) in a.args.iter().enumerate() {
                     args[k].0.push(id);
-                    args[k].1.push(batch.node_offsets[g] + o);
+                    args[k].1.push(offsets[g] + o);
                 }
             }
         }

@@ -169,6 +169,13 @@ impl ProblemGraph {
         self.base.nodes
     }
 
+    /// The state-independent part of every state's graph: its edges are the first edges of
+    /// every state's graph, in the same order, and a state's own edges follow them sorted by
+    /// (source, target).
+    pub fn base(&self) -> &Graph {
+        &self.base
+    }
+
     /// The graph of the state whose true fluent atoms are `atoms` (static atoms are ignored:
     /// they are already in).
     pub fn encode<'a>(

@@ -63,3 +63,31 @@ pub const BLOCKS_4: &str = "(define (problem towers) (:domain blocks)
   (:objects a b c d)
   (:init (handempty) (ontable a) (on b a) (clear b) (ontable c) (on d c) (clear d))
   (:goal (and (on a b) (on b c) (on c d))))";
+
+/// A `width x width` droneworld_simple grid without obstacles: the drone in the middle, the
+/// goal to reach the corner cell `p_0_0`.
+pub fn simple_grid(width: usize) -> String {
+    let cell = |x: usize, y: usize| format!("p_{x}_{y}");
+    let mut objects = String::new();
+    let mut init = format!("(at drone {})\n", cell(width / 2, width / 2));
+    for y in 0..width {
+        for x in 0..width {
+            objects.push_str(&cell(x, y));
+            objects.push(' ');
+            if y + 1 < width {
+                let (a, b) = (cell(x, y), cell(x, y + 1));
+                init.push_str(&format!("(north-of {b} {a}) (south-of {a} {b})\n"));
+            }
+            if x + 1 < width {
+                let (a, b) = (cell(x, y), cell(x + 1, y));
+                init.push_str(&format!("(east-of {b} {a}) (west-of {a} {b})\n"));
+            }
+        }
+    }
+    format!(
+        "(define (problem grid) (:domain droneworld_simple_dir)
+  (:objects drone - unit {objects}- position)
+  (:init {init})
+  (:goal (at drone p_0_0)))"
+    )
+}

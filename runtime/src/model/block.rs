@@ -133,50 +133,102 @@ impl Block {
         batch: &'a Batch,
         x: Latents<Value<'a>>,
         config: &ModelConfig,
-    ) -> Latents<Value<'a>> {
-        let act = config.activation;
-        let global = |index: &'a [u32]| self.reads_global.then_some((x.u, index));
-        let e = self.edge.0.infer(
+    ) -> Latents<Out> {
+        let e = self.infer_edges(
             pass,
             params,
-            &[Some(x.e)],
-            [
-                Some((x.v, &batch.src[..])),
-                Some((x.v, &batch.dst[..])),
-                global(&batch.edge_graph),
-            ],
-            act,
+            x.e,
+            x.v,
+            (&batch.src, &batch.dst),
+            (x.u, &batch.edge_graph),
+            config,
         );
-        let e = self.edge.1.infer(pass, params, e, act, false);
         let incoming = pass.segment_sum(e.into(), None, &batch.dst, batch.nodes);
         let outgoing = (config.node_messages == NodeMessages::Both)
             .then(|| pass.segment_sum(e.into(), None, &batch.src, batch.nodes));
-        let v = self.node.0.infer(
+        let messages = (incoming.into(), outgoing.map(Value::from));
+        let v = self.infer_nodes(
             pass,
             params,
-            &[Some(x.v), Some(incoming.into()), outgoing.map(Value::from)],
-            [global(&batch.node_graph)],
-            act,
+            x.v,
+            messages,
+            (x.u, &batch.node_graph),
+            config,
         );
-        let v = self.node.1.infer(pass, params, v, act, false);
         let mut aggregate = |x: Out, segment: &[u32]| match config.global_aggregation {
             Aggregation::Sum => pass.segment_sum(x.into(), None, segment, batch.graphs),
             Aggregation::Mean => pass.segment_mean(x.into(), segment, batch.graphs),
         };
         let edges = aggregate(e, &batch.edge_graph);
         let nodes = aggregate(v, &batch.node_graph);
-        let u = self.global.0.infer(
+        let u = self.infer_global(pass, params, x.u, (edges.into(), nodes.into()), config);
+        Latents { v, e, u }
+    }
+
+    /// The edge update of the edges whose endpoints in `v` are `ends` (sources, targets), `e`
+    /// their input latents, one column each; `u` the globals and each edge's graph, read when
+    /// the block reads the global.
+    pub fn infer_edges<'a>(
+        &self,
+        pass: &mut Pass<'_>,
+        params: &ParamStore,
+        e: Value<'a>,
+        v: Value<'a>,
+        (src, dst): (&'a [u32], &'a [u32]),
+        (u, graph): (Value<'a>, &'a [u32]),
+        config: &ModelConfig,
+    ) -> Out {
+        let act = config.activation;
+        let global = self.reads_global.then_some((u, graph));
+        let e = self.edge.0.infer(
             pass,
             params,
-            &[Some(x.u), Some(edges.into()), Some(nodes.into())],
-            [],
+            &[Some(e)],
+            [Some((v, src)), Some((v, dst)), global],
             act,
         );
-        let u = self.global.1.infer(pass, params, u, act, false);
-        Latents {
-            v: v.into(),
-            e: e.into(),
-            u: u.into(),
-        }
+        self.edge.1.infer(pass, params, e, act, false)
+    }
+
+    /// The node update of nodes of input latents `v` and summed `(incoming, outgoing)` edge
+    /// messages (the outgoing ones when the config reads them), one column each; `u` as in
+    /// [`Block::infer_edges`].
+    pub fn infer_nodes<'a>(
+        &self,
+        pass: &mut Pass<'_>,
+        params: &ParamStore,
+        v: Value<'a>,
+        (incoming, outgoing): (Value<'a>, Option<Value<'a>>),
+        (u, graph): (Value<'a>, &'a [u32]),
+        config: &ModelConfig,
+    ) -> Out {
+        let act = config.activation;
+        let global = self.reads_global.then_some((u, graph));
+        let v = self.node.0.infer(
+            pass,
+            params,
+            &[Some(v), Some(incoming), outgoing],
+            [global],
+            act,
+        );
+        self.node.1.infer(pass, params, v, act, false)
+    }
+
+    /// The global update of globals `u` from the aggregates of their graphs' updated
+    /// `(edges, nodes)`.
+    pub fn infer_global<'a>(
+        &self,
+        pass: &mut Pass<'_>,
+        params: &ParamStore,
+        u: Value<'a>,
+        (edges, nodes): (Value<'a>, Value<'a>),
+        config: &ModelConfig,
+    ) -> Out {
+        let act = config.activation;
+        let u = self
+            .global
+            .0
+            .infer(pass, params, &[Some(u), Some(edges), Some(nodes)], [], act);
+        self.global.1.infer(pass, params, u, act, false)
     }
 }

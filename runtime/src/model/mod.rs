@@ -41,11 +41,13 @@
 
 mod block;
 mod checkpoint;
+mod incremental;
 mod policy;
 
 pub use checkpoint::{
     Checkpoint, CheckpointError, CheckpointMeta, CheckpointPart, CheckpointSummary,
 };
+pub use incremental::{Fallbacks, Incremental, IncrementalStats};
 pub use policy::{Forward, Inferred, Policy};
 
 use crate::graph::{ActionLayout, BatchSize, FeatureLayout};

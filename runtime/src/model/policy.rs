@@ -5,16 +5,16 @@ use std::sync::Arc;
 use super::block::{Block, Identities, Latents};
 use super::{Builder, Dense, InputWidths, ModelConfig, Sink, Split, POLICY_GAIN, VALUE_GAIN};
 use crate::graph::{ActionBatch, ActionLayout, Batch, FeatureLayout};
-use crate::nn::infer::Value;
+use crate::nn::infer::{Out, Pass, Value};
 use crate::nn::{NnError, ParamStore, Tape, Var, Workspace};
 
 pub struct Policy {
     pub config: ModelConfig,
     pub params: ParamStore,
-    blocks: Vec<Block>,
+    pub(super) blocks: Vec<Block>,
     action: (Split, Dense),
     value: (Split, Dense),
-    widths: InputWidths,
+    pub(super) widths: InputWidths,
 }
 
 /// What one forward pass gives: per action (of the [`ActionBatch`]) its log-probability
@@ -151,36 +151,10 @@ impl Policy {
     ) -> Result<Inferred<'w>, NnError> {
         self.check_widths(batch, actions)?;
         check_batch(batch, actions, self.widths.constants)?;
-        let (params, act) = (&self.params, self.config.activation);
         let mut pass = workspace.pass();
-        let mut x = Latents {
-            v: Value::Input(&batch.node_x),
-            e: Value::Input(&batch.edge_x),
-            u: Value::Input(&batch.global_x),
-        };
-        for block in &self.blocks {
-            x = block.infer(&mut pass, params, batch, x, &self.config);
-        }
-        let k = self.widths.constants;
-        let constants = (k > 0)
-            .then(|| Value::from(pass.run_means(x.v, &batch.node_offsets[..batch.graphs], k)));
-        let (split, dense) = &self.action;
-        let mut acc = split.project(&mut pass, params, 0, Value::Input(&actions.x), None);
-        for (k, (which, nodes)) in actions.args.iter().enumerate() {
-            let placed = pass.segment_sum(x.v, Some(nodes), which, actions.actions);
-            acc = split.project(&mut pass, params, 1 + k, placed.into(), Some(acc));
-        }
-        let state = &actions.state[..];
-        let gathered = [Some((x.u, state)), constants.map(|k| (k, state))];
-        let first = 1 + actions.args.len();
-        let hidden = split.gather(&mut pass, params, acc, first, gathered, act);
-        let scores = dense.infer(&mut pass, params, hidden, act, true);
-        let log_probs = pass.segment_log_softmax(scores, state, batch.graphs);
-        let per_state = pass.segment_mean(hidden.into(), state, batch.graphs);
-        let (split, dense) = &self.value;
-        let parts = [Some(x.u), Some(per_state.into()), constants];
-        let hidden = split.infer(&mut pass, params, &parts, [], act);
-        let values = dense.infer(&mut pass, params, hidden, act, true);
+        let x = self.infer_blocks(&mut pass, batch, |_| ());
+        let starts = &batch.node_offsets[..batch.graphs];
+        let (log_probs, values) = self.infer_heads(&mut pass, x.v, x.u, starts, actions);
         let workspace = pass.finish();
         Ok(Inferred {
             log_probs: workspace.read(log_probs),
@@ -188,16 +162,85 @@ impl Policy {
         })
     }
 
+    /// The blocks of [`Policy::infer`] in `pass`: the last block's latents, each block's
+    /// given to `each` in turn.
+    pub(super) fn infer_blocks<'a>(
+        &self,
+        pass: &mut Pass<'_>,
+        batch: &'a Batch,
+        mut each: impl FnMut(Latents<Out>),
+    ) -> Latents<Value<'a>> {
+        let mut x = Latents {
+            v: Value::Input(&batch.node_x),
+            e: Value::Input(&batch.edge_x),
+            u: Value::Input(&batch.global_x),
+        };
+        for block in &self.blocks {
+            let y = block.infer(pass, &self.params, batch, x, &self.config);
+            each(y);
+            x = Latents {
+                v: y.v.into(),
+                e: y.e.into(),
+                u: y.u.into(),
+            };
+        }
+        x
+    }
+
+    /// The heads of [`Policy::infer`] in `pass`: the log-probabilities and the values of the
+    /// graphs whose first nodes are `starts`, from their last block's node latents `v` and
+    /// globals `u`.
+    pub(super) fn infer_heads<'a>(
+        &self,
+        pass: &mut Pass<'_>,
+        v: Value<'a>,
+        u: Value<'a>,
+        starts: &[u32],
+        actions: &'a ActionBatch,
+    ) -> (Out, Out) {
+        let (params, act) = (&self.params, self.config.activation);
+        let graphs = starts.len();
+        let k = self.widths.constants;
+        let constants = (k > 0).then(|| Value::from(pass.run_means(v, starts, k)));
+        let (split, dense) = &self.action;
+        let mut acc = split.project(pass, params, 0, Value::Input(&actions.x), None);
+        for (k, (which, nodes)) in actions.args.iter().enumerate() {
+            let placed = pass.segment_sum(v, Some(nodes), which, actions.actions);
+            acc = split.project(pass, params, 1 + k, placed.into(), Some(acc));
+        }
+        let state = &actions.state[..];
+        let gathered = [Some((u, state)), constants.map(|k| (k, state))];
+        let first = 1 + actions.args.len();
+        let hidden = split.gather(pass, params, acc, first, gathered, act);
+        let scores = dense.infer(pass, params, hidden, act, true);
+        let log_probs = pass.segment_log_softmax(scores, state, graphs);
+        let per_state = pass.segment_mean(hidden.into(), state, graphs);
+        let (split, dense) = &self.value;
+        let parts = [Some(u), Some(per_state.into()), constants];
+        let hidden = split.infer(pass, params, &parts, [], act);
+        let values = dense.infer(pass, params, hidden, act, true);
+        (log_probs, values)
+    }
+
     /// The batch's and the actions' feature widths are the ones this policy reads.
     fn check_widths(&self, batch: &Batch, actions: &ActionBatch) -> Result<(), NnError> {
-        let w = self.widths;
-        let found = (
+        let inputs = (
             batch.node_x.nrows(),
             batch.edge_x.nrows(),
             batch.global_x.nrows(),
-            actions.x.nrows(),
-            actions.args.len(),
         );
+        self.check_input_widths(inputs, actions)
+    }
+
+    /// The node, edge and global feature widths of `inputs` and the actions' are the ones
+    /// this policy reads.
+    pub(super) fn check_input_widths(
+        &self,
+        (node, edge, global): (usize, usize, usize),
+        actions: &ActionBatch,
+    ) -> Result<(), NnError> {
+        let w = self.widths;
+        let found = (node, edge, global, actions.x.nrows(), actions.args.len());
         let expected = (w.node, w.edge, w.global, w.action, w.arity);
         if found != expected {
             return Err(NnError::Shape {
@@ -232,7 +275,7 @@ impl Policy {
     }
 }
 
-fn missing_constants(graph: usize, nodes: usize, constants: usize) -> NnError {
+pub(super) fn missing_constants(graph: usize, nodes: usize, constants: usize) -> NnError {
     NnError::Argument {
         op: "policy input",
         detail: format!(
@@ -245,26 +288,6 @@ fn missing_constants(graph: usize, nodes: usize, constants: usize) -> NnError {
 /// the domain's `constants`: what the inference pass assumes (the tape's ops check each
 /// operand as they meet it).
 fn check_batch(batch: &Batch, actions: &ActionBatch, constants: usize) -> Result<(), NnError> {
-    let op = "policy input";
-    let count = |what: &str, found: usize, expected: usize| {
-        if found == expected {
-            Ok(())
-        } else {
-            Err(NnError::Shape {
-                op,
-                expected: format!("{expected} {what}"),
-                found: found.to_string(),
-            })
-        }
-    };
-    let index = |list: &[u32], bound: usize| match list.iter().find(|&&i| i as usize >= bound) {
-        Some(&i) => Err(NnError::Index {
-            op,
-            index: i as usize,
-            bound,
-        }),
-        None => Ok(()),
-    };
     let (graphs, nodes, edges) = (batch.graphs, batch.nodes, batch.edges);
     count("node feature columns", batch.node_x.ncols(), nodes)?;
     count("edge feature columns", batch.edge_x.ncols(), edges)?;
@@ -274,18 +297,11 @@ fn check_batch(batch: &Batch, actions: &ActionBatch, constants: usize) -> Result
     count("node graphs", batch.node_graph.len(), nodes)?;
     count("edge graphs", batch.edge_graph.len(), edges)?;
     count("node offsets", batch.node_offsets.len(), graphs + 1)?;
-    count("action feature columns", actions.x.ncols(), actions.actions)?;
-    count("action states", actions.state.len(), actions.actions)?;
     index(&batch.src, nodes)?;
     index(&batch.dst, nodes)?;
     index(&batch.node_graph, graphs)?;
     index(&batch.edge_graph, graphs)?;
-    index(&actions.state, graphs)?;
-    for (which, args) in &actions.args {
-        count("argument nodes", args.len(), which.len())?;
-        index(which, actions.actions)?;
-        index(args, nodes)?;
-    }
+    check_actions(actions, nodes, graphs)?;
     if constants > 0 {
         for (g, range) in batch.node_offsets.windows(2).enumerate() {
             let n = range[1].saturating_sub(range[0]) as usize;
@@ -295,7 +311,7 @@ fn check_batch(batch: &Batch, actions: &ActionBatch, constants: usize) -> Result
             let end = range[0] as usize + constants;
             if end > nodes {
                 return Err(NnError::Index {
-                    op,
+                    op: OP,
                     index: end - 1,
                     bound: nodes,
                 });
@@ -303,4 +319,48 @@ fn check_batch(batch: &Batch, actions: &ActionBatch, constants: usize) -> Result
         }
     }
     Ok(())
+}
+
+/// The actions' counts agree and their states and arguments lie within `graphs` and `nodes`.
+pub(super) fn check_actions(
+    actions: &ActionBatch,
+    nodes: usize,
+    graphs: usize,
+) -> Result<(), NnError> {
+    count("action feature columns", actions.x.ncols(), actions.actions)?;
+    count("action states", actions.state.len(), actions.actions)?;
+    index(&actions.state, graphs)?;
+    for (which, args) in &actions.args {
+        count("argument nodes", args.len(), which.len())?;
+        index(which, actions.actions)?;
+        index(args, nodes)?;
+    }
+    Ok(())
+}
+
+const OP: &str = "policy input";
+
+/// `found` is the `expected` count of `what`.
+pub(super) fn count(what: &str, found: usize, expected: usize) -> Result<(), NnError> {
+    if found == expected {
+        Ok(())
+    } else {
+        Err(NnError::Shape {
+            op: OP,
+            expected: format!("{expected} {what}"),
+            found: found.to_string(),
+        })
+    }
+}
+
+/// Every entry of `list` is below `bound`.
+pub(super) fn index(list: &[u32], bound: usize) -> Result<(), NnError> {
+    match list.iter().find(|&&i| i as usize >= bound) {
+        Some(&i) => Err(NnError::Index {
+            op: OP,
+            index: i as usize,
+            bound,
+        }),
+        None => Ok(()),
+    }
 }

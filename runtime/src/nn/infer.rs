@@ -127,6 +127,11 @@ impl<'w> Pass<'w> {
         self.ws
     }
 
+    /// The entries of `out`, an output of an earlier op of this pass, column by column.
+    pub(crate) fn read(&self, out: Out) -> &[f32] {
+        self.ws.read(out)
+    }
+
     fn value<'s>(&'s self, v: Value<'s>) -> &'s [f32] {
         match v {
             Value::Input(m) => m.as_slice(),
