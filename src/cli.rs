@@ -551,6 +551,15 @@ pub enum RolloutDomain {
 
 #[derive(Args, Debug)]
 pub struct BenchForwardArgs {
+    #[arg(long, value_enum, default_value = "droneworld_simple")]
+    pub domain: RolloutDomain,
+    /// Targets of a droneworld_scan problem.
+    #[arg(long, default_value_t = 1, value_parser = whole::<0, ANY>)]
+    pub targets: usize,
+    /// Steps of the walk whose states' successors are evaluated in full and incrementally
+    /// (0: none).
+    #[arg(long, default_value_t = 20, value_parser = whole::<0, ANY>)]
+    pub walk: usize,
     #[arg(long, value_enum, default_value = "sparse")]
     pub mode: GraphModeArg,
     #[arg(

@@ -9,8 +9,8 @@ use gasp_runtime::graph::{
     ActionBatch, ActionLayout, ActionRef, Batch, BatchSize, FeatureLayout, GraphConfig, GraphMode,
     ProblemGraph,
 };
-use gasp_runtime::model::{InputWidths, ModelConfig, Policy};
-use gasp_runtime::nn::{NnError, Tape, Workspace};
+use gasp_runtime::model::{Incremental, InputWidths, ModelConfig, Policy};
+use gasp_runtime::nn::{NnError, SplitMix64, Tape, Workspace};
 use gasp_runtime::rl::{chunk_ranges, gradient_with, Chunk, PpoConfig, PpoTargets};
 use gasp_runtime::Task;
 use serde_json::json;
@@ -18,7 +18,7 @@ use serde_json::json;
 use super::CommandOutcome;
 use gasp_runtime::budget::Budget;
 
-use crate::cli::{BenchForwardArgs, BenchMemoryArgs, GIB};
+use crate::cli::{BenchForwardArgs, BenchMemoryArgs, RolloutDomain, GIB};
 use gasp::files;
 use gasp::generators::droneworld::{self, generate, DroneDomain, DroneworldConfig};
 use gasp::Error;
@@ -63,20 +63,27 @@ fn sample(domain: &Domain, config: &DroneworldConfig) -> Result<Sample, Error> {
 /// Most moves applicable in a droneworld_simple state: one per direction.
 const MOVES: usize = 4;
 
-/// The size of a generated state of `config`, from the grid alone: its nodes are the drone
-/// and every cell; a full graph has an edge per ordered pair, a sparse one at most an edge
-/// per adjacency fact of the grid without obstacles plus the drone's position and its goal;
-/// and at most [`MOVES`] actions apply. Grids [`generate`] would refuse are refused here.
+/// The size of a generated state of `config`, from the grid alone: its nodes are the cells
+/// and the objects the domain adds (droneworld_simple's drone; droneworld_scan's drone,
+/// headings and targets); a full graph has an edge per ordered pair, a sparse one at most an
+/// edge per adjacency fact of the grid without obstacles plus the drone's position, its goal
+/// and each target's cell; and at most [`MOVES`] actions apply in droneworld_simple, a move,
+/// two turns and two scans per target in droneworld_scan. Grids [`generate`] would refuse
+/// are refused here.
 fn state_size(mode: GraphMode, config: &DroneworldConfig) -> Result<BatchSize, Error> {
     let cells = droneworld::validate(config)?;
     let (w, h) = (config.width, config.height);
+    let (objects, located, actions) = match config.domain {
+        DroneDomain::Simple => (1, 0, MOVES),
+        DroneDomain::Scan => (5 + config.targets, config.targets, 3 + 2 * config.targets),
+    };
     Ok(match mode {
-        GraphMode::Full => BatchSize::full(cells + 1, MOVES)?,
+        GraphMode::Full => BatchSize::full(cells + objects, actions)?,
         GraphMode::Sparse => BatchSize {
             graphs: 1,
-            nodes: cells + 1,
-            edges: 2 * (w * (h - 1) + h * (w - 1)) + 2,
-            actions: MOVES,
+            nodes: cells + objects,
+            edges: 2 * (w * (h - 1) + h * (w - 1)) + 2 + located,
+            actions,
         },
     })
 }
@@ -95,8 +102,8 @@ fn describe(mode: GraphMode, size: &BatchSize) -> String {
     )
 }
 
-fn layout(domain: &Domain, graph: GraphMode) -> Result<FeatureLayout, Error> {
-    let spatial = gasp::builtin::sidecar(DroneDomain::Simple, domain)?;
+fn layout(domain: &Domain, which: DroneDomain, graph: GraphMode) -> Result<FeatureLayout, Error> {
+    let spatial = gasp::builtin::sidecar(which, domain)?;
     Ok(gasp::engine::feature_layout(
         domain,
         Some(spatial),
@@ -127,7 +134,7 @@ const PAIR_BYTES: u64 = 16;
 pub fn memory(args: BenchMemoryArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     let setup = Instant::now();
     let domain = gasp::builtin::domain(DroneDomain::Simple)?;
-    let layout = layout(&domain, args.mode.mode())?;
+    let layout = layout(&domain, DroneDomain::Simple, args.mode.mode())?;
     let action_layout = ActionLayout::new(&domain);
     let config = args.model.config();
     let inputs = InputWidths::of(&layout, &action_layout);
@@ -288,13 +295,22 @@ fn graph_size(layout: &FeatureLayout, s: &Sample, pg: &ProblemGraph) -> (usize, 
 }
 
 /// One state's encoding, forward pass and inference pass, timed (the inference pass's
-/// median is of a warm workspace: the first repetition fills it); refused before anything is
-/// generated when its estimated peak does not fit `budget`: the policy, the problem's graph
-/// and the state's, their batch, the forward pass's tape and the inference pass's workspace
-/// (at most as large), the state taken at the size [`state_size`] bounds.
+/// median is of a warm workspace: the first repetition fills it); then the successors of the
+/// states of a random walk of `--walk` steps (every applicable action's, as a best-first
+/// search evaluates the children of the state it expands), each evaluated by an inference
+/// pass and, in a second run over the same states, by an [`Incremental`] evaluator moved from
+/// the state before it, timed per state and compared. Refused before anything is generated
+/// when its estimated peak does not fit `budget`: the policy, the problem's graph and the
+/// state's, their batch, the forward pass's tape and the inference pass's workspace (at most
+/// as large), and the incremental evaluator's latents, workspace and graph (as large again),
+/// the state taken at the size [`state_size`] bounds.
 pub fn forward(args: BenchForwardArgs, budget: Budget) -> Result<CommandOutcome, Error> {
-    let domain = gasp::builtin::domain(DroneDomain::Simple)?;
-    let layout = layout(&domain, args.mode.mode())?;
+    let which = match args.domain {
+        RolloutDomain::DroneworldSimple => DroneDomain::Simple,
+        RolloutDomain::DroneworldScan => DroneDomain::Scan,
+    };
+    let domain = gasp::builtin::domain(which)?;
+    let layout = layout(&domain, which, args.mode.mode())?;
     let action_layout = ActionLayout::new(&domain);
     let config = ModelConfig {
         hidden: args.hidden,
@@ -303,13 +319,20 @@ pub fn forward(args: BenchForwardArgs, budget: Budget) -> Result<CommandOutcome,
         ..ModelConfig::default()
     };
     let inputs = InputWidths::of(&layout, &action_layout);
-    let generated = problem(args.width, args.seed);
+    let generated = DroneworldConfig {
+        domain: which,
+        targets: match which {
+            DroneDomain::Simple => 0,
+            DroneDomain::Scan => args.targets,
+        },
+        ..problem(args.width, args.seed)
+    };
     let state = state_size(layout.config.mode, &generated)?;
     let estimated = config
         .parameter_bytes(inputs)?
-        .saturating_add(state.graph_bytes(&layout).saturating_mul(2))
+        .saturating_add(state.graph_bytes(&layout).saturating_mul(3))
         .saturating_add(state.batch_bytes(&layout, &action_layout))
-        .saturating_add(config.forward_bytes(inputs, state).saturating_mul(2));
+        .saturating_add(config.forward_bytes(inputs, state).saturating_mul(4));
     super::within_budget(estimated, &budget, || describe(layout.config.mode, &state))?;
     let s = sample(&domain, &generated)?;
     let policy = Policy::new(config, &layout, &action_layout)?;
@@ -340,11 +363,8 @@ pub fn forward(args: BenchForwardArgs, budget: Budget) -> Result<CommandOutcome,
         std::hint::black_box(out.log_probs);
         infer_ms.push(t.elapsed().as_secs_f64() * 1e3);
     }
-    let median = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    let line = json!({
+    let mut line = json!({
+        "domain": domain.name,
         "mode": layout.config.mode.name(),
         "width": args.width,
         "hidden": args.hidden,
@@ -357,11 +377,109 @@ pub fn forward(args: BenchForwardArgs, budget: Budget) -> Result<CommandOutcome,
         "encode_ms": median(&mut encode_ms),
         "forward_ms": median(&mut forward_ms),
         "infer_ms": median(&mut infer_ms),
-        "workspace_mb": workspace.bytes() as f64 / (1024.0 * 1024.0),
-        "peak_rss_mb": files::peak_rss_mb(),
+        "workspace_mb": workspace.bytes() as f64 / MIB,
     });
+    if args.walk > 0 {
+        let walk = walk(&domain, &s.problem, args.walk, args.seed);
+        let graph = |state: &[u64]| pg.encode(&layout, walk.task.true_atoms(state));
+        let refs = |state: &[u64]| {
+            let mut applicable = Vec::new();
+            walk.task.applicable(state, &mut applicable);
+            applicable
+                .iter()
+                .map(|&a| ActionRef::of_task(&walk.task, a))
+                .collect::<Vec<_>>()
+        };
+        let (mut encode_ms, mut full_ms, mut incremental_ms) = (Vec::new(), Vec::new(), Vec::new());
+        let mut expected = Vec::with_capacity(walk.states.len());
+        for state in &walk.states {
+            let refs = refs(state);
+            let t = Instant::now();
+            let g = graph(state);
+            encode_ms.push(t.elapsed().as_secs_f64() * 1e3);
+            let t = Instant::now();
+            let batch = Batch::new(&[&g], widths);
+            let actions = ActionBatch::new(&action_layout, &batch, &[refs.as_slice()]);
+            let out = policy.infer(&mut workspace, &batch, &actions)?;
+            expected.push([out.log_probs, out.values].concat());
+            full_ms.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        let mut incremental = Incremental::new(&policy, &pg);
+        let mut difference = 0f32;
+        for (state, expected) in walk.states.iter().zip(&expected) {
+            let refs = refs(state);
+            let g = graph(state);
+            let t = Instant::now();
+            let actions = ActionBatch::single(&action_layout, &refs);
+            let out = incremental.evaluate(g, &actions)?;
+            incremental_ms.push(t.elapsed().as_secs_f64() * 1e3);
+            for (a, b) in out.log_probs.iter().chain(out.values).zip(expected) {
+                difference = difference.max((a - b).abs() / a.abs().max(b.abs()).max(1.0));
+            }
+        }
+        let stats = incremental.stats();
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+        line["walk"] = json!({
+            "steps": args.walk,
+            "states": walk.states.len(),
+            "encode_ms": median(&mut encode_ms),
+            "full_ms": median(&mut full_ms),
+            "full_mean_ms": mean(&full_ms),
+            "incremental_ms": median(&mut incremental_ms),
+            "incremental_mean_ms": mean(&incremental_ms),
+            "fallbacks": {
+                "first": stats.fallbacks.first,
+                "global": stats.fallbacks.global,
+                "wide": stats.fallbacks.wide,
+            },
+            "recomputed_nodes": stats.nodes,
+            "recomputed_edges": stats.edges,
+            "max_relative_difference": difference,
+            "incremental_mb": incremental.bytes() as f64 / MIB,
+        });
+    }
+    line["peak_rss_mb"] = json!(files::peak_rss_mb());
     crate::report::print(&format!("{line}\n"))?;
     Ok(CommandOutcome::Success)
+}
+
+const MIB: f64 = (1u64 << 20) as f64;
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(0.0)
+}
+
+/// A problem's grounded task and the states a best-first search would evaluate along a walk:
+/// the successors of each state of the walk, each state of the walk one of its predecessor's
+/// successors, drawn from the stream of `seed`.
+struct Walk {
+    task: Task,
+    states: Vec<Vec<u64>>,
+}
+
+fn walk(domain: &Domain, problem: &Problem, steps: usize, seed: u64) -> Walk {
+    let task = Task::ground(domain, problem);
+    let mut rng = SplitMix64::new(seed);
+    let mut state = task.init.clone();
+    let mut states = Vec::new();
+    let mut applicable = Vec::new();
+    for _ in 0..steps {
+        applicable.clear();
+        task.applicable(&state, &mut applicable);
+        if applicable.is_empty() {
+            break;
+        }
+        let first = states.len();
+        for &a in &applicable {
+            let mut next = state.clone();
+            task.apply(&state, a, &mut next);
+            states.push(next);
+        }
+        let pick = rng.next_u64() % applicable.len() as u64;
+        state = states[first + pick as usize].clone();
+    }
+    Walk { task, states }
 }
 
 #[cfg(test)]
@@ -374,7 +492,7 @@ mod tests {
     fn state_sizes_bound_the_generated_states() {
         let domain = gasp::builtin::domain(DroneDomain::Simple).unwrap();
         for mode in [GraphMode::Sparse, GraphMode::Full] {
-            let layout = layout(&domain, mode).unwrap();
+            let layout = layout(&domain, DroneDomain::Simple, mode).unwrap();
             for (width, obstacles) in [(2, 0.0), (3, 0.0), (6, 0.0), (6, 0.1), (9, 0.3)] {
                 let config = DroneworldConfig {
                     obstacles,

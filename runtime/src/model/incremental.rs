@@ -60,7 +60,11 @@ pub struct Incremental<'p> {
     base_out: Incidence,
     nodes: usize,
     held: Option<Held>,
+    /// The passes' buffers; a full pass's are freed after it (they are the size of the
+    /// latents of every op of the network, several times the held latents).
     workspace: Workspace,
+    /// The outputs of the latest full pass.
+    outputs: Vec<f32>,
     sets: Sets,
     stats: IncrementalStats,
 }
@@ -212,6 +216,7 @@ impl<'p> Incremental<'p> {
             nodes: base.nodes,
             held: None,
             workspace: Workspace::new(),
+            outputs: Vec::new(),
             sets: Sets::default(),
             stats: IncrementalStats::default(),
         }
@@ -416,10 +421,13 @@ impl<'p> Incremental<'p> {
             })
             .collect();
         self.held = Some(Held { graph, blocks });
-        Ok(Inferred {
-            log_probs: workspace.read(log_probs),
-            values: workspace.read(values),
-        })
+        self.outputs.clear();
+        self.outputs.extend_from_slice(workspace.read(log_probs));
+        let actions = self.outputs.len();
+        self.outputs.extend_from_slice(workspace.read(values));
+        self.workspace = Workspace::new();
+        let (log_probs, values) = self.outputs.split_at(actions);
+        Ok(Inferred { log_probs, values })
     }
 
     /// `held` moved to `graph` by recomputing what `d` reaches; `graph` back when a block
