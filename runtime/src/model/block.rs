@@ -137,8 +137,7 @@ impl Block {
         let e = self.infer_edges(
             pass,
             params,
-            x.e,
-            x.v,
+            (x.e, x.v),
             (&batch.src, &batch.dst),
             (x.u, &batch.edge_graph),
             config,
@@ -165,15 +164,14 @@ impl Block {
         Latents { v, e, u }
     }
 
-    /// The edge update of the edges whose endpoints in `v` are `ends` (sources, targets), `e`
-    /// their input latents, one column each; `u` the globals and each edge's graph, read when
-    /// the block reads the global.
+    /// The edge update of the edges of input latents `e` (one column each) whose endpoints in
+    /// `v` are `ends` (sources, targets); `u` the globals and each edge's graph, read when the
+    /// block reads the global.
     pub fn infer_edges<'a>(
         &self,
         pass: &mut Pass<'_>,
         params: &ParamStore,
-        e: Value<'a>,
-        v: Value<'a>,
+        (e, v): (Value<'a>, Value<'a>),
         (src, dst): (&'a [u32], &'a [u32]),
         (u, graph): (Value<'a>, &'a [u32]),
         config: &ModelConfig,

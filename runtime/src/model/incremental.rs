@@ -20,26 +20,34 @@
 //! differ, by the rounding of the full pass's float32 sums, so the outputs are
 //! [`Policy::infer`]'s within float32 rounding.
 //!
-//! Invariant: the sums behind the means are kept in `f64`, in which the float32 latents add
-//! and subtract exactly enough that a chain of any length of incremental evaluations does
-//! not drift from the sums of the latents it holds.
+//! Invariant: the sums behind the means are kept in `f64` and updated by differences, so
+//! along a chain of incremental evaluations of any length they stay within `f64` rounding of
+//! the sums of the latents held (in float32 the roundings of the updates would pile up).
 //!
 //! A full pass replaces the incremental one (and is counted, see [`Fallbacks`]) for the first
 //! state, when the input global differs (the first block's every edge and node reads it), and
-//! when the items to recompute are more than half of a graph's: in droneworld_scan when the
-//! target slots are re-chosen or a target is scanned, every node's target features change.
+//! when a block would recompute more than half of a graph's nodes or edges: in droneworld_scan
+//! when the target slots are re-chosen or a target is scanned (every node's target features
+//! change), and in full mode after almost any change (every node is an edge away from every
+//! other).
 //!
 //! Rationale: one moving cache instead of one per state. A cache holds every block's latents
 //! of every item (at 100x100 and hidden 64 about 21 MB), too much to keep for each state a
-//! search generates, and a child evaluated from a copy of its parent's would pay the copy
-//! (milliseconds) instead of the difference. Evaluating a state moves the one cache to it, at
-//! the cost of the difference between the state it held and the new one, whatever their
-//! relation in the search: for a greedy best-first search that is a sibling, or the next
-//! state expanded, a few atoms away in the drone domains. A search holds one per thread.
+//! search generates, and a child evaluated from a copy of its parent's cache would pay the
+//! copy (milliseconds) on top of the difference. Evaluating a state moves the one cache to
+//! it, at the cost of the difference between the state it held and the new one, whatever
+//! their relation in the search: for a greedy best-first search the sibling evaluated before
+//! it, or the state it expanded, a few atoms away in the drone domains. A search holds one
+//! evaluator (per thread), and only the graphs it evaluates pass through it.
 //!
-//! Measured (`gasp bench forward --hidden 64`, a walk of 50 successors, the median state;
-//! one thread, the machine shared with other work): see [`crate::model`]'s module doc
-//! figures reproduced in `gasp bench forward`'s report.
+//! Measured (`gasp bench forward --width 100 --hidden 64 --repeats 5 --walk 50`, release
+//! build, one thread, two cores shared with other work at a load average of 6.5): every
+//! successor of the states of a 50-step random walk, 200 in droneworld_simple, took 32.9 ms by
+//! an inference pass and 0.30 ms incrementally (medians; a mean of 0.65 ms with the first
+//! state's full pass), its encoding 0.22 ms; with `--domain droneworld_scan --targets 4`, 149
+//! successors, 39.7 ms and 0.56 ms (a mean of 3.7 ms: six re-chosen target slots fell back to
+//! full passes), the encoding 2.4 ms. The evaluator held 22.5 MB and 27.7 MB; the outputs
+//! differed from the inference pass's by at most 9.2e-7 of their size.
 
 use crate::graph::{ActionBatch, Batch, Graph, ProblemGraph};
 use crate::nn::infer::Value;
@@ -49,7 +57,10 @@ use super::policy::{check_actions, count, index, missing_constants, Inferred, Po
 use super::{Aggregation, NodeMessages};
 
 /// Evaluates states of one problem under one policy, each from the latents of the state
-/// evaluated before it.
+/// evaluated before it. A search makes one per problem, `Incremental::new(&policy,
+/// &problem_graph)`, and evaluates each state it generates with
+/// `evaluate(problem_graph.encode(&layout, atoms), &ActionBatch::single(&actions, &refs))`,
+/// in any order; the evaluator keeps the latest state's latents only.
 pub struct Incremental<'p> {
     policy: &'p Policy,
     /// The problem's edges: the first of every state's graph.
@@ -275,13 +286,13 @@ impl<'p> Incremental<'p> {
         }
         let moved = match self.difference(&held.graph, &graph) {
             Some(d) => self.update(held, graph, &d),
-            None => Err(graph),
+            None => Err(Box::new(graph)),
         };
         match moved {
             Ok(held) => Ok(self.heads(held, actions)),
             Err(graph) => {
                 self.stats.fallbacks.wide += 1;
-                self.full(graph, actions)
+                self.full(*graph, actions)
             }
         }
     }
@@ -402,9 +413,7 @@ impl<'p> Incremental<'p> {
         let x = self
             .policy
             .infer_blocks(&mut pass, &batch, |x| outs.push(x));
-        let (log_probs, values) =
-            self.policy
-                .infer_heads(&mut pass, x.v.into(), x.u.into(), &[0], actions);
+        let (log_probs, values) = self.policy.infer_heads(&mut pass, x.v, x.u, &[0], actions);
         let workspace = pass.finish();
         let h = self.policy.config.hidden;
         let blocks = outs
@@ -432,7 +441,7 @@ impl<'p> Incremental<'p> {
 
     /// `held` moved to `graph` by recomputing what `d` reaches; `graph` back when a block
     /// would recompute more than half of its items.
-    fn update(&mut self, mut held: Held, graph: Graph, d: &Difference) -> Result<Held, Graph> {
+    fn update(&mut self, mut held: Held, graph: Graph, d: &Difference) -> Result<Held, Box<Graph>> {
         let policy = self.policy;
         let (h, config) = (policy.config.hidden, &policy.config);
         let b = self.base_src.len();
@@ -451,15 +460,14 @@ impl<'p> Incremental<'p> {
         for (k, block) in policy.blocks.iter().enumerate() {
             let (before, rest) = held.blocks.split_at_mut(k);
             let x = &mut rest[0];
-            let (v_in, e_in, u_in): ((&[f32], usize), (&[f32], usize), &Matrix) =
-                match before.last() {
-                    None => (
-                        (&graph.node_x, policy.widths.node),
-                        (&graph.edge_x, policy.widths.edge),
-                        &global_x,
-                    ),
-                    Some(p) => ((p.v.as_slice(), h), (p.e.as_slice(), h), &p.u),
-                };
+            let (v_in, e_in, u_in): (Items, Items, &Matrix) = match before.last() {
+                None => (
+                    (&graph.node_x, policy.widths.node),
+                    (&graph.edge_x, policy.widths.edge),
+                    &global_x,
+                ),
+                Some(p) => ((p.v.as_slice(), h), (p.e.as_slice(), h), &p.u),
+            };
             sets.edges.clear(edges);
             for &e in changed_edges.iter().chain(&d.added) {
                 sets.edges.insert(e);
@@ -485,7 +493,7 @@ impl<'p> Incremental<'p> {
                 }
             }
             if 2 * sets.edges.items.len() > edges {
-                return Err(graph);
+                return Err(Box::new(graph));
             }
             self.stats.edges += sets.edges.items.len();
             changed_edges.clear();
@@ -502,8 +510,7 @@ impl<'p> Incremental<'p> {
                 let out = block.infer_edges(
                     &mut pass,
                     &policy.params,
-                    Value::Input(&e_part),
-                    Value::Input(&v_part),
+                    (Value::Input(&e_part), Value::Input(&v_part)),
                     (&src, &dst),
                     (Value::Input(u_in), &graph_of),
                     config,
@@ -534,7 +541,7 @@ impl<'p> Incremental<'p> {
                 sets.nodes.insert(n);
             }
             if 2 * sets.nodes.items.len() > nodes {
-                return Err(graph);
+                return Err(Box::new(graph));
             }
             self.stats.nodes += sets.nodes.items.len();
             changed_nodes.clear();
@@ -641,8 +648,11 @@ fn own_by_end(ends: &[u32], b: usize) -> Vec<(u32, u32)> {
     by_end
 }
 
+/// Item-major values, one column per item, and their row count.
+type Items<'a> = (&'a [f32], usize);
+
 /// The columns `items` of the item-major `(values, rows)`, as a matrix.
-fn gather((values, rows): (&[f32], usize), items: &[u32]) -> Matrix {
+fn gather((values, rows): Items, items: &[u32]) -> Matrix {
     let mut out = Vec::with_capacity(rows * items.len());
     for &i in items {
         let i = i as usize;
@@ -699,7 +709,7 @@ fn relayout(x: &mut Latents, h: usize, b: usize, d: &Difference) {
                 let i = *i as usize - b;
                 data.extend_from_slice(&own[i * h..(i + 1) * h]);
             }
-            None => data.extend(std::iter::repeat(0.0).take(h)),
+            None => data.extend(std::iter::repeat_n(0.0, h)),
         }
     }
     let edges = b + d.kept.len();

@@ -24,7 +24,7 @@
 //! Rationale: only the first block's edge and node updates read the global. A later block's
 //! output for an item then depends only on the items within reach of it, so a successor can
 //! be evaluated by recomputing only the items within reach of what its action changed (what
-//! a fast GBFS-GNN needs); a global read by every item of block 2 would make every block-2
+//! a fast GBFS-GNN needs, [`Incremental`]); a global read by every item of block 2 would make every block-2
 //! output change with every move, the global being an aggregate of all of block 1's. The
 //! first block reads the input global (the nullary facts), which changes only when a nullary
 //! fact does. What is given up is a graph-wide summary at every item of block 2, which on a

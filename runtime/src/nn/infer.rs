@@ -14,7 +14,8 @@
 //! batch nor on what the workspace held: a product computes each column by the same
 //! arithmetic whatever the number of columns ([`super::kernels::product`], which the tape's
 //! forward products share), and a sum over a segment adds its items in their order. A state
-//! evaluated in a batch of many gives exactly what it gives alone.
+//! evaluated in a batch of many gives exactly what it gives alone, and a pass over some of a
+//! graph's items gives their latents of a pass over all ([`crate::model::Incremental`]).
 //!
 //! Rationale: a product that took matrixmultiply's kernel only above some item count (as
 //! nalgebra's does) would change a state's outputs in the last bits with the size of its
