@@ -374,6 +374,40 @@ fn a_bench_within_its_budget_reports_its_estimate() {
     assert!(line["estimated_gb"].as_f64().unwrap() > 0.0, "{line}");
 }
 
+/// `bench forward --walk` evaluates the successors along a walk in full and incrementally,
+/// in both drone domains: the same outputs within float32 rounding, one full pass for the
+/// first state, the times of both.
+#[test]
+fn bench_forward_walks_evaluate_incrementally_as_in_full() {
+    for domain in ["droneworld_simple", "droneworld_scan"] {
+        let run = gasp(&[
+            "bench",
+            "forward",
+            "--domain",
+            domain,
+            "--width",
+            "8",
+            "--hidden",
+            "8",
+            "--repeats",
+            "1",
+            "--walk",
+            "10",
+        ]);
+        assert_eq!(run.code, 0, "{run:?}");
+        let line: serde_json::Value = serde_json::from_str(run.stdout.trim()).unwrap();
+        let walk = &line["walk"];
+        assert!(walk["states"].as_u64().unwrap() >= 10, "{line}");
+        assert!(
+            walk["max_relative_difference"].as_f64().unwrap() < 1e-5,
+            "{line}"
+        );
+        assert_eq!(walk["fallbacks"]["first"], 1, "{line}");
+        assert!(walk["incremental_ms"].as_f64().unwrap() > 0.0, "{line}");
+        assert!(walk["full_ms"].as_f64().unwrap() > 0.0, "{line}");
+    }
+}
+
 /// `bench rollout` plays the same episodes whatever the thread count, and reports their
 /// steps and goals.
 #[test]

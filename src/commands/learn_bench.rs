@@ -486,34 +486,52 @@ fn walk(domain: &Domain, problem: &Problem, steps: usize, seed: u64) -> Walk {
 mod tests {
     use super::*;
 
-    /// A generated state without obstacles has exactly the size [`state_size`] gives, one
-    /// with obstacles at most that (and the same nodes); grids `generate` refuses are refused.
+    /// Generated states of both drone domains and both modes are within [`state_size`]
+    /// ([`bound_the_generated_states`]); grids `generate` refuses are refused.
     #[test]
     fn state_sizes_bound_the_generated_states() {
-        let domain = gasp::builtin::domain(DroneDomain::Simple).unwrap();
-        for mode in [GraphMode::Sparse, GraphMode::Full] {
-            let layout = layout(&domain, DroneDomain::Simple, mode).unwrap();
-            for (width, obstacles) in [(2, 0.0), (3, 0.0), (6, 0.0), (6, 0.1), (9, 0.3)] {
-                let config = DroneworldConfig {
-                    obstacles,
-                    ..problem(width, 7)
-                };
-                let bound = state_size(mode, &config).unwrap();
-                let s = sample(&domain, &config).unwrap();
-                let g = ProblemGraph::new(&layout, &domain, &s.problem)
-                    .unwrap()
-                    .encode(&layout, &s.atoms);
-                let case = format!("{mode:?} {width} {obstacles}");
-                assert_eq!(g.nodes, bound.nodes, "{case}");
-                if obstacles == 0.0 || mode == GraphMode::Full {
-                    assert_eq!(g.edges(), bound.edges, "{case}");
-                } else {
-                    assert!(g.edges() < bound.edges, "{case}");
-                }
-                assert!(s.actions.len() <= bound.actions, "{case}");
+        for (which, targets) in [(DroneDomain::Simple, 0), (DroneDomain::Scan, 2)] {
+            let domain = gasp::builtin::domain(which).unwrap();
+            for mode in [GraphMode::Sparse, GraphMode::Full] {
+                bound_the_generated_states(&domain, which, targets, mode);
             }
         }
         let e = state_size(GraphMode::Sparse, &problem(4000, 1)).unwrap_err();
         assert!(e.to_string().contains("exceeds the limit"), "{e}");
+    }
+
+    /// A generated state of `which` without obstacles has exactly the size [`state_size`]
+    /// gives, one with obstacles at most that (droneworld_simple's fewer edges: its obstacles
+    /// are in no adjacency fact), and the same nodes.
+    fn bound_the_generated_states(
+        domain: &Domain,
+        which: DroneDomain,
+        targets: usize,
+        mode: GraphMode,
+    ) {
+        let layout = layout(domain, which, mode).unwrap();
+        for (width, obstacles) in [(2, 0.0), (3, 0.0), (6, 0.0), (6, 0.1), (9, 0.3)] {
+            let config = DroneworldConfig {
+                obstacles,
+                domain: which,
+                targets,
+                ..problem(width, 7)
+            };
+            let bound = state_size(mode, &config).unwrap();
+            let s = sample(domain, &config).unwrap();
+            let g = ProblemGraph::new(&layout, domain, &s.problem)
+                .unwrap()
+                .encode(&layout, &s.atoms);
+            let case = format!("{which:?} {mode:?} {width} {obstacles}");
+            assert_eq!(g.nodes, bound.nodes, "{case}");
+            if obstacles == 0.0 || mode == GraphMode::Full {
+                assert_eq!(g.edges(), bound.edges, "{case}");
+            } else if which == DroneDomain::Simple {
+                assert!(g.edges() < bound.edges, "{case}");
+            } else {
+                assert!(g.edges() <= bound.edges, "{case}");
+            }
+            assert!(s.actions.len() <= bound.actions, "{case}");
+        }
     }
 }
