@@ -278,11 +278,11 @@ impl<'p> Incremental<'p> {
         self.stats.evaluations += 1;
         let Some(held) = self.held.take() else {
             self.stats.fallbacks.first += 1;
-            return self.full(graph, actions);
+            return Ok(self.full(graph, actions));
         };
         if held.graph.global_x != graph.global_x {
             self.stats.fallbacks.global += 1;
-            return self.full(graph, actions);
+            return Ok(self.full(graph, actions));
         }
         let moved = match self.difference(&held.graph, &graph) {
             Some(d) => self.update(held, graph, &d),
@@ -292,7 +292,7 @@ impl<'p> Incremental<'p> {
             Ok(held) => Ok(self.heads(held, actions)),
             Err(graph) => {
                 self.stats.fallbacks.wide += 1;
-                self.full(*graph, actions)
+                Ok(self.full(*graph, actions))
             }
         }
     }
@@ -405,7 +405,7 @@ impl<'p> Incremental<'p> {
     }
 
     /// A full pass over `graph`, whose latents the evaluator then holds.
-    fn full(&mut self, graph: Graph, actions: &ActionBatch) -> Result<Inferred<'_>, NnError> {
+    fn full(&mut self, graph: Graph, actions: &ActionBatch) -> Inferred<'_> {
         let w = self.policy.widths;
         let batch = Batch::new(&[&graph], (w.node, w.edge, w.global));
         let mut outs = Vec::with_capacity(self.policy.blocks.len());
@@ -436,7 +436,7 @@ impl<'p> Incremental<'p> {
         self.outputs.extend_from_slice(workspace.read(values));
         self.workspace = Workspace::new();
         let (log_probs, values) = self.outputs.split_at(actions);
-        Ok(Inferred { log_probs, values })
+        Inferred { log_probs, values }
     }
 
     /// `held` moved to `graph` by recomputing what `d` reaches; `graph` back when a block

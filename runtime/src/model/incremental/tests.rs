@@ -18,18 +18,27 @@ struct Problem {
 fn problem(pddl: &str, sidecar: &str, text: &str, mode: GraphMode) -> Problem {
     let domain = load_domain(&Source::new("d.pddl", pddl)).unwrap();
     let problem = load_problem(&domain, &Source::new("p.pddl", text)).unwrap();
-    let spatial = SpatialConfig::parse(&Source::new("d.toml", sidecar), &domain).unwrap();
+    let spatial = (!sidecar.is_empty())
+        .then(|| SpatialConfig::parse(&Source::new("d.toml", sidecar), &domain).unwrap());
     let config = GraphConfig {
         mode,
         goal_aware: true,
     };
-    let layout = FeatureLayout::new(&domain, None, Some(spatial), config);
+    let layout = FeatureLayout::new(&domain, None, spatial, config);
     Problem {
         task: Task::ground(&domain, &problem),
         actions: ActionLayout::new(&domain),
         graph: ProblemGraph::new(&layout, &domain, &problem).unwrap(),
         layout,
     }
+}
+
+/// droneworld_simple on a 7x7 grid, the goal a cell north of the drone's start (so a walk
+/// crosses it: the goal's edge is one of the problem's, the drone's position there a feature
+/// of it rather than an edge of its own).
+fn simple_problem(mode: GraphMode) -> Problem {
+    let text = simple_grid(7).replace("(at drone p_0_0))", "(at drone p_3_4))");
+    problem(SIMPLE, SIMPLE_SIDECAR, &text, mode)
 }
 
 /// droneworld_scan on a `width x width` grid with a second target in the corner `p_W-1_0`
@@ -97,15 +106,22 @@ fn config(seed: u64, hidden: usize) -> ModelConfig {
 }
 
 /// Walks `steps` random steps from the initial state (a scan whenever one scans a target
-/// not yet scanned, on odd seeds), evaluating every state incrementally and in full; the schemas of the actions
-/// taken.
-fn walk(p: &Problem, policy: &Policy, seed: u64, steps: usize) -> (Vec<String>, IncrementalStats) {
+/// not yet scanned, on odd seeds), evaluating every state incrementally and in full; the
+/// schemas of the actions taken, and the number of goal states visited.
+fn walk(
+    p: &Problem,
+    policy: &Policy,
+    seed: u64,
+    steps: usize,
+) -> (Vec<String>, IncrementalStats, usize) {
     let mut inc = Incremental::new(policy, &p.graph);
     let mut rng = SplitMix64::new(seed);
     let mut state = p.task.init.clone();
     let mut next = state.clone();
     let mut taken = Vec::new();
+    let mut goals = 0;
     for step in 0..steps {
+        goals += usize::from(p.task.is_goal(&state));
         let (graph, actions) = p.graph(&state);
         let expected = full(policy, p, &graph, &actions);
         let out = inc.evaluate(graph, &actions).unwrap();
@@ -127,11 +143,11 @@ fn walk(p: &Problem, policy: &Policy, seed: u64, steps: usize) -> (Vec<String>, 
         p.task.apply(&state, a, &mut next);
         std::mem::swap(&mut state, &mut next);
     }
-    (taken, inc.stats())
+    (taken, inc.stats(), goals)
 }
 
 /// Along random walks of both drone domains (droneworld_scan's with moves, turns and both
-/// targets scanned; droneworld_simple's in both graph modes), under untrained policies of
+/// targets scanned; droneworld_simple's in both graph modes, across its goal cell), under untrained policies of
 /// several seeds, widths and configurations, every incremental evaluation gives the full
 /// pass's log-probabilities and value within float32 rounding, most of them without a full
 /// pass in sparse mode (in full mode every node is an edge away from every other, so a
@@ -151,26 +167,22 @@ fn incremental_evaluation_is_the_full_one_along_random_walks() {
     ];
     let problems = [
         ("scan", scan_problem(7)),
-        (
-            "simple",
-            problem(SIMPLE, SIMPLE_SIDECAR, &simple_grid(7), GraphMode::Sparse),
-        ),
-        (
-            "simple full",
-            problem(SIMPLE, SIMPLE_SIDECAR, &simple_grid(5), GraphMode::Full),
-        ),
+        ("simple", simple_problem(GraphMode::Sparse)),
+        ("simple full", simple_problem(GraphMode::Full)),
     ];
     for (name, p) in &problems {
+        let mut goals_visited = 0;
         for c in configs {
             let policy = p.policy(c);
-            for seed in [1, 2] {
-                let (taken, stats) = walk(p, &policy, seed, 40);
+            for seed in [1, 2, 3, 4] {
+                let (taken, stats, goals) = walk(p, &policy, seed, 40);
                 let case = format!("{name} {c:?} seed {seed}: {stats:?}");
                 assert_eq!(stats.evaluations, 40, "{case}");
                 assert_eq!(stats.fallbacks.first, 1, "{case}");
                 if *name != "simple full" {
                     assert!(stats.fallbacks.total() <= 10, "{case}");
                 }
+                goals_visited += goals;
                 if *name == "scan" {
                     for kind in ["forward", "turn"] {
                         assert!(taken.iter().any(|s| s.contains(kind)), "{case} {kind}");
@@ -182,6 +194,9 @@ fn incremental_evaluation_is_the_full_one_along_random_walks() {
                     }
                 }
             }
+        }
+        if name.starts_with("simple") {
+            assert!(goals_visited > 0, "{name}");
         }
     }
 }
@@ -236,7 +251,8 @@ fn an_unchanged_state_recomputes_nothing() {
 }
 
 /// Graphs of another problem or of other widths and actions beyond the graph's nodes are
-/// refused as errors, and the evaluator still evaluates afterwards.
+/// refused as errors, and the evaluator still evaluates the next state incrementally from the
+/// state it held before them.
 #[test]
 fn inconsistent_inputs_are_refused() {
     let p = scan_problem(5);
@@ -244,6 +260,7 @@ fn inconsistent_inputs_are_refused() {
     let policy = p.policy(config(4, 16));
     let mut inc = Incremental::new(&policy, &p.graph);
     let (graph, actions) = p.graph(&p.task.init);
+    inc.evaluate(graph.clone(), &actions).unwrap();
     let (big, big_actions) = other.graph(&other.task.init);
     assert!(inc.evaluate(big, &big_actions).is_err());
     let mut narrow = graph.clone();
@@ -256,7 +273,24 @@ fn inconsistent_inputs_are_refused() {
     let (which, _) = beyond.args[0].clone();
     beyond.args[0] = (which.clone(), which.iter().map(|_| 10_000).collect());
     assert!(inc.evaluate(graph.clone(), &beyond).is_err());
+    let mut next = p.task.init.clone();
+    let a = p.applicable(&p.task.init)[0];
+    p.task.apply(&p.task.init, a, &mut next);
+    let (graph, actions) = p.graph(&next);
     let out = inc.evaluate(graph.clone(), &actions).unwrap();
     let found = [out.log_probs, out.values].concat();
     assert!(close(&found, &full(&policy, &p, &graph, &actions)));
+    assert_eq!(inc.stats().fallbacks.total(), 1);
+}
+
+/// Blocksworld's nullary `handempty` changes the input global, which every edge and node of
+/// the first block reads: such a state is evaluated by a full pass, counted, with the same
+/// outputs.
+#[test]
+fn a_changed_input_global_falls_back_to_a_full_pass() {
+    use crate::graph::fixtures::{BLOCKS, BLOCKS_4};
+    let p = problem(BLOCKS, "", BLOCKS_4, GraphMode::Sparse);
+    let policy = p.policy(config(6, 16));
+    let (_, stats, _) = walk(&p, &policy, 2, 20);
+    assert!(stats.fallbacks.global >= 5, "{stats:?}");
 }
