@@ -473,22 +473,8 @@ impl<'p> Incremental<'p> {
                 sets.edges.insert(e);
             }
             for &n in &changed_nodes {
-                for e in self
-                    .base_in
-                    .of_node(n)
-                    .iter()
-                    .copied()
-                    .chain(ends_at(&own_in, n))
-                {
-                    sets.edges.insert(e);
-                }
-                for e in self
-                    .base_out
-                    .of_node(n)
-                    .iter()
-                    .copied()
-                    .chain(ends_at(&own_out, n))
-                {
+                let incoming = edges_at(&self.base_in, &own_in, n);
+                for e in incoming.chain(edges_at(&self.base_out, &own_out, n)) {
                     sets.edges.insert(e);
                 }
             }
@@ -549,7 +535,7 @@ impl<'p> Incremental<'p> {
                 let mut messages = |incidence: &Incidence, own: &[(u32, u32)]| {
                     let (mut which, mut to) = (Vec::new(), Vec::new());
                     for (r, &n) in sets.nodes.items.iter().enumerate() {
-                        for e in incidence.of_node(n).iter().copied().chain(ends_at(own, n)) {
+                        for e in edges_at(incidence, own, n) {
                             which.push(e);
                             to.push(r as u32);
                         }
@@ -630,11 +616,17 @@ fn column(values: &[f32], rows: usize, i: usize) -> &[f32] {
     &values[i * rows..(i + 1) * rows]
 }
 
-/// The edges `(end, edge)` of `list` (sorted) whose end is `n`.
-fn ends_at(list: &[(u32, u32)], n: u32) -> impl Iterator<Item = u32> + '_ {
-    let start = list.partition_point(|&(m, _)| m < n);
-    let end = list.partition_point(|&(m, _)| m <= n);
-    list[start..end].iter().map(|&(_, e)| e)
+/// The edges of node `n` at one end, in edge order: the problem's (`base`), then the state's
+/// own (`own`, as `(end, edge)` sorted).
+fn edges_at<'a>(
+    base: &'a Incidence,
+    own: &'a [(u32, u32)],
+    n: u32,
+) -> impl Iterator<Item = u32> + 'a {
+    let start = own.partition_point(|&(m, _)| m < n);
+    let end = own.partition_point(|&(m, _)| m <= n);
+    let own = own[start..end].iter().map(|&(_, e)| e);
+    base.of_node(n).iter().copied().chain(own)
 }
 
 /// The own edges (from the `b`-th on) by their end in `ends`, as `(end, edge)` sorted.
