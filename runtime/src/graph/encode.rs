@@ -11,7 +11,7 @@ use std::collections::HashMap;
 
 use gasp_compiler::{excerpt, Domain, GroundAtom, ObjectId, Problem};
 
-use super::layout::{FeatureLayout, GraphMode, DESCRIPTORS, TARGET_FEATURES};
+use super::layout::{FeatureLayout, GraphMode, TARGET_FEATURES};
 use super::spatial::{towards, Grid, GridError};
 
 /// One state's graph. Features are item-major: node `i`'s features are
@@ -158,7 +158,7 @@ impl ProblemGraph {
                     None => x[2] = 1.0,
                 }
                 if layout.config.goal_aware {
-                    x[3..3 + DESCRIPTORS.len()].copy_from_slice(&towards(*c, goal));
+                    x[3..7].copy_from_slice(&towards(*c, goal));
                 }
             }
         }
@@ -246,7 +246,7 @@ impl ProblemGraph {
                     None => (1.0, None),
                     Some(cell) => (0.0, cell.and_then(|c| grid.coords[c])),
                 };
-                let at = base + 3 + DESCRIPTORS.len() + slot * TARGET_FEATURES;
+                let at = base + 7 + slot * TARGET_FEATURES;
                 for (i, c) in grid.coords.iter().enumerate() {
                     let x = &mut g.node_x[i * w + at..][..TARGET_FEATURES];
                     x[0] = done;

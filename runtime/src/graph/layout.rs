@@ -8,19 +8,11 @@
 //! - `s_i`: one column per domain type (the object is of that type), one per domain constant
 //!   (the object is that constant), the unary predicate columns (state, then goal), and, for
 //!   a spatial domain, `x`, `y` and `no-coordinates`;
-//! - `rel_i`, `dist_i`: the offset `(dx, dy)` to the goal cell, the distance, the angle and
-//!   the unit vector `(ux, uy)` towards it;
+//! - `rel_i`, `dist_i`: the offset `(dx, dy)` to the goal cell, the distance and the angle;
 //! - `tgt_i`: per target slot, `done` and the same four descriptors towards the target's
 //!   cell. The slots hold the targets whose goal atom does not hold yet, nearest the agent
 //!   first, re-chosen in every state ([`super::Grid::open_targets`]); a slot with no target
 //!   left for it reads done and zeros, so a problem may have any number of targets.
-//!
-//! Rationale: the unit vector is the paper's offset divided by the distance, so it does not
-//! shrink with the grid: the offsets are divided by the grid's side, and between neighbouring
-//! cells of a 100x100 grid they differ by 0.01 where the policy trained on 15x15 grids saw
-//! 0.067, but which way the goal lies reads the same at any size. (Before it was added, the
-//! greedy droneworld_simple policy trained up to 15x15 made plans 1.20x optimal at 25x25 and
-//! 2.43x at 100x100.)
 //!
 //! Edge features are the binary (and star) predicate columns; global features the nullary
 //! ones.
@@ -75,11 +67,8 @@ impl Default for GraphConfig {
 /// How the node feature of a domain constant's identity is named: `const:NAME`.
 pub const CONSTANT_PREFIX: &str = "const:";
 
-/// The spatial descriptors of a node towards a cell ([`super::spatial::towards`]).
-pub const DESCRIPTORS: [&str; 6] = ["dx", "dy", "distance", "angle", "ux", "uy"];
-
-/// Spatial node features per target slot: done and the descriptors.
-pub const TARGET_FEATURES: usize = 1 + DESCRIPTORS.len();
+/// Spatial node features per target slot: done, dx, dy, distance, angle.
+pub const TARGET_FEATURES: usize = 5;
 
 #[derive(Clone, Debug)]
 pub struct FeatureLayout {
@@ -162,10 +151,13 @@ impl FeatureLayout {
         if let Some(s) = &spatial {
             names[0].extend(["x", "y", "no-coordinates"].map(String::from));
             if config.goal_aware {
-                names[0].extend(DESCRIPTORS.map(|d| format!("goal:{d}")));
+                names[0].extend(
+                    ["goal:dx", "goal:dy", "goal:distance", "goal:angle"].map(String::from),
+                );
                 for t in 0..s.targets.as_ref().map_or(0, |t| t.slots) {
-                    names[0].push(format!("target{t}:done"));
-                    names[0].extend(DESCRIPTORS.map(|d| format!("target{t}:{d}")));
+                    for f in ["done", "dx", "dy", "distance", "angle"] {
+                        names[0].push(format!("target{t}:{f}"));
+                    }
                 }
             }
         }

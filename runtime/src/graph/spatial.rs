@@ -415,18 +415,15 @@ fn goal_arguments(problem: &Problem, predicate: PredicateId, position: usize) ->
     objects
 }
 
-/// The spatial descriptors of a node at `from` towards `to` ([`super::layout::DESCRIPTORS`]):
-/// the paper's offset `(dx, dy)`, Euclidean distance and angle in radians, and the unit vector
-/// `(dx, dy) / distance` (all zeros if either end has no coordinates, the unit vector zeros at
-/// distance 0).
-pub fn towards(from: Option<(f32, f32)>, to: Option<(f32, f32)>) -> [f32; 6] {
+/// The paper's spatial descriptors of a node at `from` towards `to`: the offset
+/// `(dx, dy)`, the Euclidean distance and the angle in radians (all zeros if either end has
+/// no coordinates).
+pub fn towards(from: Option<(f32, f32)>, to: Option<(f32, f32)>) -> [f32; 4] {
     match (from, to) {
         (Some((x, y)), Some((tx, ty))) => {
             let (dx, dy) = (tx - x, ty - y);
-            let d = (dx * dx + dy * dy).sqrt();
-            let (ux, uy) = if d > 0.0 { (dx / d, dy / d) } else { (0.0, 0.0) };
-            [dx, dy, d, dy.atan2(dx), ux, uy]
+            [dx, dy, (dx * dx + dy * dy).sqrt(), dy.atan2(dx)]
         }
-        _ => [0.0; 6],
+        _ => [0.0; 4],
     }
 }

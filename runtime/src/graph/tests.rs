@@ -1,4 +1,4 @@
-use std::f32::consts::{FRAC_1_SQRT_2, FRAC_PI_4};
+use std::f32::consts::FRAC_PI_4;
 use std::sync::Arc;
 
 use gasp_compiler::{load_domain, load_problem, Domain, Problem, Source};
@@ -75,9 +75,7 @@ fn droneworld_simple_layout_names_every_feature() {
             "goal:dx",
             "goal:dy",
             "goal:distance",
-            "goal:angle",
-            "goal:ux",
-            "goal:uy"
+            "goal:angle"
         ]
     );
     assert_eq!(
@@ -129,12 +127,7 @@ fn goal_aware_node_features_follow_the_direction_facts() {
             ("p_1_1", "goal:dy", -third),
             ("p_1_1", "goal:distance", 2f32.sqrt() * third),
             ("p_1_1", "goal:angle", -FRAC_PI_4),
-            ("p_1_1", "goal:ux", FRAC_1_SQRT_2),
-            ("p_1_1", "goal:uy", -FRAC_1_SQRT_2),
-            ("p_0_0", "goal:ux", 1.0),
-            ("p_0_0", "goal:uy", 0.0),
             ("p_2_0", "goal:distance", 0.0),
-            ("p_2_0", "goal:ux", 0.0),
             ("p_2_0", "no-coordinates", 0.0),
             ("p_2_1", "no-coordinates", 1.0),
             ("p_2_1", "goal:dx", 0.0),
@@ -212,7 +205,7 @@ const SCAN_3X1: &str = "(define (problem s) (:domain droneworld_scan)
 fn the_scanned_flag_leaves_a_target_out_of_the_slots() {
     let (d, p) = load(SCAN, SCAN_3X1);
     let l = layout(&d, Some(SCAN_SIDECAR), GraphConfig::default());
-    assert_eq!(l.node_width, 4 + 5 + 5 + 3 + 6 + 4 * 7);
+    assert_eq!(l.node_width, 4 + 5 + 5 + 3 + 4 + 4 * 5);
     assert_eq!(
         &l.feature_names()[0][4..10],
         [
@@ -468,10 +461,10 @@ fn a_batch_renumbers_nodes_and_segments_by_graph() {
     assert_eq!(b.src[12], g.src[0] + 7);
     assert_eq!(&b.node_graph[5..9], &[0, 0, 1, 1]);
     assert_eq!(b.edge_graph[11..13], [0, 1]);
-    assert_eq!(b.node_x.shape(), (12, 14));
+    assert_eq!(b.node_x.shape(), (10, 14));
     assert_eq!(
         b.node_x[(3, 8)],
-        g.node_x[12 + 3],
+        g.node_x[10 + 3],
         "column = node, row = feature"
     );
     let actions = ActionLayout::new(&d);
