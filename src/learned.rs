@@ -16,7 +16,6 @@ use gasp_runtime::graph::{ActionLayout, BatchSize, FeatureLayout, ProblemGraph, 
 use gasp_runtime::model::{
     Checkpoint, CheckpointError, CheckpointMeta, CheckpointPart, InputWidths, Policy,
 };
-use gasp_runtime::nn::Workspace;
 use gasp_runtime::rl::rollout::{rollout, Choice, Inputs, RolloutError};
 use gasp_runtime::rl::{Ending, EnvConfig, Environment, StepLimit};
 use gasp_runtime::search::{
@@ -232,11 +231,7 @@ pub fn solve(
     let (status, plan, mut stats, guide) = match config.search {
         LearnedSearch::Policy => greedy(model, &inputs, problem, config)?,
         LearnedSearch::GbfsGnn => {
-            let mut guide = PolicyGuide {
-                policy: &model.policy,
-                inputs: &inputs,
-                workspace: Workspace::new(),
-            };
+            let mut guide = PolicyGuide::new(&model.policy, &inputs);
             let gbfs = GbfsGnnConfig {
                 limits: config.limits,
             };

@@ -28,9 +28,9 @@ use std::time::Instant;
 use serde::Serialize;
 
 use super::{finish, Clock, Limits, Outcome, Parents, Status};
-use crate::graph::{ActionBatch, ActionRef, Batch};
-use crate::model::Policy;
-use crate::nn::{NnError, Workspace};
+use crate::graph::{ActionBatch, ActionRef};
+use crate::model::{Incremental, Policy};
+use crate::nn::NnError;
 use crate::rl::rollout::Inputs;
 use crate::state::{StateId, StateRegistry};
 use crate::task::{ActionId, Task};
@@ -41,14 +41,9 @@ pub trait Guide {
     type Error;
 
     /// `log pi(a|s)` for each of `actions` into `log_probs` (cleared first), and `V(s)`.
-    /// `id` is the state's id in the search's registry and `parent` the id of the state it
-    /// was generated from (`None` for the initial state), for a guide that evaluates a state
-    /// from what it kept of its parent.
     fn guide(
         &mut self,
         state: &[u64],
-        id: StateId,
-        parent: Option<StateId>,
         actions: &[ActionId],
         log_probs: &mut Vec<f32>,
     ) -> Result<f32, Self::Error>;
@@ -163,8 +158,7 @@ pub fn gbfs_gnn<G: Guide>(
                 continue;
             }
             let t = Instant::now();
-            let parent = parents.parent(id);
-            let value = guide.guide(&state, id, parent, &actions, &mut log_probs)?;
+            let value = guide.guide(&state, &actions, &mut log_probs)?;
             guided.gnn_s += t.elapsed().as_secs_f64();
             guided.gnn_evaluations += 1;
             stats.evaluated += 1;
@@ -197,11 +191,21 @@ pub fn gbfs_gnn<G: Guide>(
     ))
 }
 
-/// The guide of a trained [`Policy`]: one inference pass per state, in a reused workspace.
+/// The guide of a trained [`Policy`]: each state evaluated from the one evaluated before it
+/// by recomputing only what differs ([`Incremental`]; in GBFS-GNN the state before is the
+/// last one expanded, a few atoms away in the drone domains).
 pub struct PolicyGuide<'a> {
-    pub policy: &'a Policy,
     pub inputs: &'a Inputs<'a>,
-    pub workspace: Workspace,
+    pub evaluator: Incremental<'a>,
+}
+
+impl<'a> PolicyGuide<'a> {
+    pub fn new(policy: &'a Policy, inputs: &'a Inputs<'a>) -> PolicyGuide<'a> {
+        PolicyGuide {
+            inputs,
+            evaluator: Incremental::new(policy, inputs.graph),
+        }
+    }
 }
 
 impl Guide for PolicyGuide<'_> {
@@ -210,22 +214,18 @@ impl Guide for PolicyGuide<'_> {
     fn guide(
         &mut self,
         state: &[u64],
-        _id: StateId,
-        _parent: Option<StateId>,
         actions: &[ActionId],
         log_probs: &mut Vec<f32>,
     ) -> Result<f32, NnError> {
         let i = self.inputs;
         let graph = i.graph.encode(i.layout, i.task.true_atoms(state));
-        let batch = Batch::new(&[&graph], i.layout.widths());
         let refs: Vec<ActionRef> = actions
             .iter()
             .map(|&a| ActionRef::of_task(i.task, a))
             .collect();
-        let action_batch = ActionBatch::new(i.actions, &batch, &[refs.as_slice()]);
         let out = self
-            .policy
-            .infer(&mut self.workspace, &batch, &action_batch)?;
+            .evaluator
+            .evaluate(graph, &ActionBatch::single(i.actions, &refs))?;
         log_probs.clear();
         log_probs.extend_from_slice(out.log_probs);
         Ok(out.values[0])

@@ -216,14 +216,6 @@ impl<A: Copy> Parents<A> {
         self.of[i] = Some((parent, action));
     }
 
-    fn parent(&self, state: StateId) -> Option<StateId> {
-        self.of
-            .get(state as usize)
-            .copied()
-            .flatten()
-            .map(|(p, _)| p)
-    }
-
     fn plan_to(&self, mut state: StateId) -> Vec<A> {
         let mut plan = Vec::new();
         while let Some((parent, action)) = self.of[state as usize] {

@@ -59,7 +59,7 @@ fn goal_distances(task: &Task) -> HashMap<Vec<u64>, u32> {
 struct Oracle<'a> {
     task: &'a Task,
     distance: HashMap<Vec<u64>, u32>,
-    evaluated: Vec<StateId>,
+    evaluated: Vec<Vec<u64>>,
 }
 
 impl Guide for Oracle<'_> {
@@ -68,12 +68,10 @@ impl Guide for Oracle<'_> {
     fn guide(
         &mut self,
         state: &[u64],
-        id: StateId,
-        _parent: Option<StateId>,
         actions: &[ActionId],
         log_probs: &mut Vec<f32>,
     ) -> Result<f32, Self::Error> {
-        self.evaluated.push(id);
+        self.evaluated.push(state.to_vec());
         let mut next = vec![0; state.len()];
         let scores: Vec<f32> = actions
             .iter()
@@ -168,11 +166,7 @@ fn an_untrained_policy_guides_a_complete_search() {
         actions: &actions,
         graph: &graph,
     };
-    let mut guide = PolicyGuide {
-        policy: &policy,
-        inputs: &inputs,
-        workspace: Workspace::new(),
-    };
+    let mut guide = PolicyGuide::new(&policy, &inputs);
     let (outcome, guided) = gbfs_gnn(&task, &mut guide, &GbfsGnnConfig::default()).unwrap();
     assert_eq!(outcome.status, Status::Solved);
     assert!(valid(&task, outcome.plan.as_ref().unwrap()));
