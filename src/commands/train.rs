@@ -246,7 +246,7 @@ fn summary(run: &Run<'_>) -> String {
             if let (Some(size), Some(success), Some(reward)) = (size, success, reward) {
                 let length = length.map_or("none solved".into(), |l| format!("plan length {l:.1}"));
                 text.push_str(&format!(
-                    "eval        {size}x{size}: {:.0}% of {} solved greedily, mean reward {reward:.2}, \
+                    "eval        size {size}: {:.0}% of {} solved greedily, mean reward {reward:.2}, \
                      {length}\n",
                     success * 100.0,
                     c.eval.problems
