@@ -602,21 +602,22 @@ pub fn evaluate(
     Ok(records)
 }
 
+/// The file names of [`figures`], in its order.
+pub const FIGURES: [&str; 2] = ["success-vs-time.png", "success-vs-expanded.png"];
+
 /// The paper's Figs. 7-8: the success rate of each planner against the wall time and against
-/// the expanded states a solved problem took (both on log scales), as `(file name, PNG)`.
-pub fn figures(
-    records: &[RunRecord],
-    planners: &[Planner],
-) -> Result<Vec<(&'static str, Vec<u8>)>, Error> {
+/// the expanded states a solved problem took (both on log scales), as PNG files named
+/// [`FIGURES`].
+pub fn figures(records: &[RunRecord], planners: &[Planner]) -> Result<Vec<Vec<u8>>, Error> {
     let axes: [(&str, &str, &str, fn(&RunRecord) -> Option<f64>); 2] = [
         (
-            "success-vs-time.png",
+            FIGURES[0],
             "Success rate against wall time",
             "log10 of the wall time (s)",
             |r| Some(r.wall_s.max(1e-6).log10()),
         ),
         (
-            "success-vs-expanded.png",
+            FIGURES[1],
             "Success rate against expanded states",
             "log10 of the expanded states",
             |r| r.expanded.map(|e| (e.max(1) as f64).log10()),
@@ -639,7 +640,7 @@ pub fn figures(
             dots: false,
             name,
         };
-        out.push((name, lines(&frame, &curves, Format::Png)?));
+        out.push(lines(&frame, &curves, Format::Png)?);
     }
     Ok(out)
 }

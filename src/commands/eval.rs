@@ -7,7 +7,6 @@ use std::path::{Path, PathBuf};
 use gasp_compiler::Domain;
 use gasp_runtime::budget::Budget;
 use gasp_runtime::graph::SpatialConfig;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::CommandOutcome;
 use crate::cli::{EvalArgs, GenerateDomain};
@@ -136,15 +135,7 @@ fn with_progress(
     problems: &[eval::EvalProblem],
 ) -> Result<Vec<RunRecord>, Error> {
     let total = (problems.len() * planners.config.planners().len()) as u64;
-    let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{prefix} [{bar:24}] {pos}/{len} · {msg} · {elapsed} (ETA {eta})",
-        )
-        .map_err(|e| Error::Usage(format!("progress bar: {e}")))?
-        .progress_chars("=> "),
-    );
-    bar.set_prefix("evaluating");
+    let bar = super::progress_bar(total, "evaluating")?;
     let result = eval::evaluate(planners, problems, |r| {
         bar.set_message(format!(
             "size {} · {} {}",
@@ -167,7 +158,7 @@ struct Written {
     dir: PathBuf,
     runs: OutputFile,
     summary: OutputFile,
-    figures: Vec<(&'static str, OutputFile)>,
+    figures: Vec<OutputFile>,
 }
 
 impl Written {
@@ -181,9 +172,9 @@ impl Written {
             dir: dir.to_path_buf(),
             runs: file("runs.csv")?,
             summary: file("summary.csv")?,
-            figures: ["success-vs-time.png", "success-vs-expanded.png"]
-                .into_iter()
-                .map(|n| Ok((n, file(n)?)))
+            figures: eval::FIGURES
+                .iter()
+                .map(|n| file(n))
                 .collect::<Result<_, Error>>()?,
         })
     }
@@ -201,7 +192,7 @@ impl Written {
             (&self.runs, runs.as_bytes()),
             (&self.summary, summary.as_bytes()),
         ];
-        for ((_, out), (_, bytes)) in self.figures.iter().zip(&figures) {
+        for (out, bytes) in self.figures.iter().zip(&figures) {
             writes.push((out, bytes));
         }
         files::write_all(&writes)?;

@@ -20,9 +20,25 @@ use gasp::phase::{set_phase, Phase};
 use gasp::Error;
 use gasp_runtime::budget::Budget;
 use gasp_runtime::search::{Evaluation, Limits, ShortenConfig, TieBreak};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::cli::{Cli, Command, EngineArg, EvaluationArg, SearchArgs, SearchKind, TiesArg};
 use crate::limits::CommandLimits;
+
+/// A progress bar on standard error of `total` steps, named `prefix` (hidden when standard
+/// error is not a terminal).
+pub fn progress_bar(total: u64, prefix: &'static str) -> Result<ProgressBar, Error> {
+    let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{prefix} [{bar:24}] {pos}/{len} · {msg} · {elapsed} (ETA {eta})",
+        )
+        .map_err(|e| Error::Usage(format!("progress bar: {e}")))?
+        .progress_chars("=> "),
+    );
+    bar.set_prefix(prefix);
+    Ok(bar)
+}
 
 /// How a command ended, as the process exit code.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

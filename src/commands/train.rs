@@ -11,7 +11,6 @@ use gasp::Error;
 use gasp_runtime::budget::Budget;
 use gasp_runtime::rl::train::TrainError;
 use gasp_runtime::rl::{Preset, TrainConfig};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::CommandOutcome;
 use crate::cli::{PresetArg, TrainArgs};
@@ -112,15 +111,7 @@ fn absolute(path: &Path) -> Result<String, Error> {
 
 pub fn train(run: &mut Run<'_>, dir: &Path, budget: Budget) -> Result<(), Error> {
     let total = run.config().iterations as u64;
-    let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{prefix} [{bar:24}] {pos}/{len} · {msg} · {elapsed} (ETA {eta})",
-        )
-        .map_err(|e| Error::Usage(format!("progress bar: {e}")))?
-        .progress_chars("=> "),
-    );
-    bar.set_prefix("training");
+    let bar = super::progress_bar(total, "training")?;
     bar.set_position(run.iteration());
     bar.set_message(format!("size {}", run.size()));
     if run.done() {
