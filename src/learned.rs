@@ -92,6 +92,7 @@ macro_rules! shipped {
 pub const SHIPPED: &[Shipped] = &[
     shipped!("droneworld_simple_dir", "droneworld_simple"),
     shipped!("droneworld_scan", "droneworld_scan"),
+    shipped!("blocks", "blocksworld"),
 ];
 
 /// The checkpoint shipped for the domain named `domain`, if any.

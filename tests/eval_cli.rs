@@ -42,18 +42,6 @@ fn bad_arguments_are_refused_before_anything_is_written() {
         &[
             "eval",
             "--domain",
-            "blocksworld",
-            "--widths",
-            "4",
-            "--out",
-            p(&out),
-        ],
-        "error: no checkpoint is shipped for domain `blocks`",
-    );
-    refused(
-        &[
-            "eval",
-            "--domain",
             "droneworld_scan",
             "--widths",
             "6",

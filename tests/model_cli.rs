@@ -522,20 +522,8 @@ fn plan_with_a_policy_writes_a_valid_plan_or_none() {
         }
     }
     let problem = dir.path().join("p1.pddl");
-    let blocks = Path::new(env!("CARGO_MANIFEST_DIR")).join("domains/blocksworld.pddl");
-    let towers = dir.path().join("towers.pddl");
-    let run = gasp(&[
-        "generate",
-        "--domain",
-        "blocksworld",
-        "--blocks",
-        "3",
-        "--seed",
-        "1",
-        "-o",
-        p(&towers),
-    ]);
-    assert_eq!(run.code, 0, "{run:?}");
+    let gripper = common::shared().join("pddl/ipc/gripper/domain.pddl");
+    let balls = common::shared().join("pddl/ipc/gripper/prob01.pddl");
     let scan_model = dir.path().join("scan");
     let scan = Path::new(env!("CARGO_MANIFEST_DIR")).join("domains/droneworld_scan.pddl");
     assert_eq!(
@@ -553,9 +541,9 @@ fn plan_with_a_policy_writes_a_valid_plan_or_none() {
     );
     for (args, expected) in [
         (
-            vec!["plan", p(&blocks), p(&towers), "--search", "gbfs-gnn"],
-            "error: no checkpoint is shipped for domain `blocks` (models/ has \
-             `droneworld_simple_dir`, `droneworld_scan`); give one with --model CKPT",
+            vec!["plan", p(&gripper), p(&balls), "--search", "gbfs-gnn"],
+            "error: no checkpoint is shipped for domain `gripper-strips` (models/ has \
+             `droneworld_simple_dir`, `droneworld_scan`, `blocks`); give one with --model CKPT",
         ),
         (
             vec!["plan", p(&domain), p(&problem), "--model", p(&model)],
@@ -632,6 +620,37 @@ fn the_shipped_checkpoints_solve_unseen_problems() {
             }
         }
     }
+    let blocks = root.join("domains/blocksworld.pddl");
+    let towers = dir.path().join("towers.pddl");
+    let run = gasp(&[
+        "generate",
+        "--domain",
+        "blocksworld",
+        "--blocks",
+        "12",
+        "--seed",
+        "900001",
+        "-o",
+        p(&towers),
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    let plan = dir.path().join("towers.plan");
+    let run = gasp(&[
+        "plan",
+        p(&blocks),
+        p(&towers),
+        "--search",
+        "gbfs-gnn",
+        "-o",
+        p(&plan),
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    assert!(
+        run.stderr.starts_with("using models/blocksworld/model"),
+        "{run:?}"
+    );
+    let valid = gasp(&["validate", p(&blocks), p(&towers), p(&plan)]);
+    assert_eq!(valid.code, 0, "{valid:?}");
 }
 
 /// A problem whose network evaluation would not fit the memory limit is refused before the
