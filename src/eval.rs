@@ -24,8 +24,9 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use gasp_compiler::{load_problem, Domain, Source};
-use gasp_runtime::budget::Budget;
+use gasp_runtime::budget::{Budget, Exhausted};
 use gasp_runtime::plan::{format_plan, read_plan, validate};
+use gasp_runtime::rl::rollout::RolloutError;
 use gasp_runtime::search::{Limits, ShortenConfig, Status};
 
 use crate::engine::{self, Algorithm, EngineChoice, SearchConfig};
@@ -60,10 +61,19 @@ pub enum Planner {
 }
 
 impl Planner {
+    /// The learned search this planner is, if it is one.
+    pub fn learned(self) -> Option<LearnedSearch> {
+        match self {
+            Planner::GbfsGnn => Some(LearnedSearch::GbfsGnn),
+            Planner::Policy => Some(LearnedSearch::Policy),
+            _ => None,
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
-            Planner::GbfsGnn => "gbfs-gnn",
-            Planner::Policy => "policy",
+            Planner::GbfsGnn => LearnedSearch::GbfsGnn.name(),
+            Planner::Policy => LearnedSearch::Policy.name(),
             Planner::GbfsFf => "gbfs-ff",
             Planner::Bfs => "bfs",
             Planner::LamaFirst => "lama-first",
@@ -103,7 +113,9 @@ impl EvalConfig {
         planners
     }
 
-    fn check(&self) -> Result<(), Error> {
+    /// Refuses sizes and counts out of range, repeated sizes and a scan evaluation without
+    /// targets (usage errors).
+    pub fn check(&self) -> Result<(), Error> {
         let usage = |m: String| Err(Error::Usage(m));
         if self.n == 0 || self.n > MAX_PROBLEMS {
             return usage(format!(
@@ -118,6 +130,10 @@ impl EvalConfig {
             EvalDomain::Drones(_) => (2, (droneworld::MAX_CELLS as f64).sqrt() as usize),
             EvalDomain::Blocksworld => (1, blocksworld::MAX_BLOCKS),
         };
+        let repeated = (1..self.sizes.len()).find(|&i| self.sizes[..i].contains(&self.sizes[i]));
+        if let Some(i) = repeated {
+            return usage(format!("--widths: {} is given twice", self.sizes[i]));
+        }
         if let Some(&bad) = self.sizes.iter().find(|&&s| s < lo || s > hi) {
             return usage(format!(
                 "--widths: {bad} is out of range; sizes must be between {lo} and {hi}"
@@ -204,45 +220,18 @@ pub struct Planners<'a> {
 }
 
 impl Planners<'_> {
-    /// Runs `planner` on `problem`: a planner that fails (a time limit, no plan, a plan the
-    /// validator refuses) is a record, not an error; an error is the evaluation's own.
+    /// Runs `planner` on `problem`: a planner that fails (a time or memory limit in any of
+    /// its phases, no plan, a plan the validator refuses) is a record, not an error; an
+    /// error is the evaluation's own.
     pub fn run(&self, planner: Planner, problem: &EvalProblem) -> Result<RunRecord, Error> {
         let budget = self.run_budget();
         let start = Instant::now();
-        let (status, expanded, plan) = match planner {
-            Planner::LamaFirst => self.lama_first(problem, &budget)?,
-            _ => {
-                let parsed = load_problem(self.domain, &problem.text)?;
-                let report = match planner {
-                    Planner::GbfsGnn | Planner::Policy => {
-                        let search = match planner {
-                            Planner::GbfsGnn => LearnedSearch::GbfsGnn,
-                            _ => LearnedSearch::Policy,
-                        };
-                        let config = LearnedConfig {
-                            search,
-                            limits: Limits {
-                                budget,
-                                max_expansions: None,
-                            },
-                            shorten: ShortenConfig {
-                                budget,
-                                ..ShortenConfig::default()
-                            },
-                        };
-                        learned::solve(self.model, self.domain, &parsed, &config)?.report
-                    }
-                    _ => {
-                        let algorithm = match planner {
-                            Planner::Bfs => Algorithm::Bfs,
-                            _ => Algorithm::GbfsFf,
-                        };
-                        engine::solve(self.domain, &parsed, &classical(algorithm, budget))?
-                    }
-                };
-                let status = status_name(report.status);
-                (status, Some(report.stats.expanded), report.plan)
-            }
+        let (status, expanded, plan) = match self.attempt(planner, problem, budget) {
+            Ok(found) => found,
+            Err(e) => match limit_status(&e) {
+                Some(status) => (status.to_string(), None, None),
+                None => return Err(e),
+            },
         };
         let wall_s = start.elapsed().as_secs_f64();
         let valid = match &plan {
@@ -264,6 +253,46 @@ impl Planners<'_> {
             wall_s,
             plan_length: plan.filter(|_| valid).map(|p| p.len()),
         })
+    }
+
+    /// `planner`'s status, expanded states and plan on `problem` within `budget`.
+    fn attempt(
+        &self,
+        planner: Planner,
+        problem: &EvalProblem,
+        budget: Budget,
+    ) -> Result<(String, Option<u64>, Option<Vec<String>>), Error> {
+        if planner == Planner::LamaFirst {
+            return self.lama_first(problem, &budget);
+        }
+        budget.check()?;
+        let parsed = load_problem(self.domain, &problem.text)?;
+        let limits = Limits {
+            budget,
+            max_expansions: None,
+        };
+        let report = match planner.learned() {
+            Some(search) => {
+                let config = LearnedConfig {
+                    search,
+                    limits,
+                    shorten: ShortenConfig {
+                        budget,
+                        ..ShortenConfig::default()
+                    },
+                };
+                learned::solve(self.model, self.domain, &parsed, &config)?.report
+            }
+            None => {
+                let algorithm = match planner {
+                    Planner::Bfs => Algorithm::Bfs,
+                    _ => Algorithm::GbfsFf,
+                };
+                engine::solve(self.domain, &parsed, &classical(algorithm, budget))?
+            }
+        };
+        let status = status_name(report.status);
+        Ok((status, Some(report.stats.expanded), report.plan))
     }
 
     /// What is left of the evaluation's budget, at most the per-run time limit.
@@ -335,6 +364,23 @@ impl Planners<'_> {
             (None, code) => format!("exit-{}", code.map_or("signal".into(), |c| c.to_string())),
         };
         Ok((status, expanded, plan))
+    }
+}
+
+/// The status of a run that a limit stopped (in grounding, in the check of the network's
+/// memory, in the search), or `None` for an error that is not a limit.
+fn limit_status(e: &Error) -> Option<&'static str> {
+    let exhausted = |x: &Exhausted| match x {
+        Exhausted::Time => "time-limit",
+        Exhausted::Memory { .. } => "memory-limit",
+    };
+    match e {
+        Error::Ground(g) => Some(exhausted(&g.exhausted)),
+        Error::Budget { .. } => Some("memory-limit"),
+        Error::Rollout(RolloutError::Budget { exhausted: x, .. }) => Some(exhausted(x)),
+        Error::Limit(message) if message.starts_with("time limit") => Some("time-limit"),
+        Error::Limit(_) => Some("memory-limit"),
+        _ => None,
     }
 }
 
@@ -585,7 +631,8 @@ pub fn success_curve(
 }
 
 /// Every planner on every problem, one at a time (runs in parallel would share the cores and
-/// distort each other's times), `done` told of each record as it is made.
+/// distort each other's times), `done` told of each record as it is made. Once the whole
+/// evaluation's budget is spent, the runs left are recorded as `not-run`.
 pub fn evaluate(
     planners: &Planners,
     problems: &[EvalProblem],
@@ -594,7 +641,20 @@ pub fn evaluate(
     let mut records = Vec::new();
     for problem in problems {
         for planner in planners.config.planners() {
-            let record = planners.run(planner, problem)?;
+            let record = match planners.config.budget.check() {
+                Ok(()) => planners.run(planner, problem)?,
+                Err(_) => RunRecord {
+                    planner,
+                    size: problem.size,
+                    seed: problem.seed,
+                    problem: problem.path.display().to_string(),
+                    status: "not-run".into(),
+                    solved: false,
+                    expanded: None,
+                    wall_s: 0.0,
+                    plan_length: None,
+                },
+            };
             done(&record);
             records.push(record);
         }

@@ -38,6 +38,31 @@ fn bad_arguments_are_refused_before_anything_is_written() {
         refused(&args, expected);
         assert!(!out.exists(), "{args:?} wrote {}", out.display());
     }
+    for (args, expected) in [
+        (
+            &[
+                "eval",
+                "--domain",
+                "droneworld_simple",
+                "--widths",
+                "6,8,6",
+                "--out",
+                p(&out),
+            ][..],
+            "error: --widths: 6 is given twice",
+        ),
+        (
+            &["demo", "--n", "0", "-o", p(&out)][..],
+            "error: --n must be between 1 and 10000, not 0",
+        ),
+        (
+            &["demo", "--widths", "1", "-o", p(&out)][..],
+            "error: --widths: 1 is out of range",
+        ),
+    ] {
+        refused(args, expected);
+        assert!(!out.exists(), "{args:?} wrote {}", out.display());
+    }
     refused(
         &[
             "eval",
@@ -169,4 +194,60 @@ fn the_demo_trains_then_evaluates_and_quick_takes_the_shipped_checkpoint() {
         "{run:?}"
     );
     assert!(quick.join("eval/summary.csv").is_file());
+}
+
+/// A run stopped by its time limit in any phase is a record (`time-limit`), not the end of the
+/// evaluation; when the whole command's time limit runs out, the runs left are recorded as
+/// `not-run`, the files are still written and the command exits 2 saying so.
+#[test]
+fn limits_stop_runs_and_the_evaluation_keeps_what_it_did() {
+    let dir = TempDir::new().unwrap();
+    let out = dir.path().join("tiny");
+    let run = gasp(&[
+        "eval",
+        "--domain",
+        "droneworld_simple",
+        "--widths",
+        "40",
+        "--n",
+        "1",
+        "--run-time-limit",
+        "0.000001",
+        "--out",
+        p(&out),
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    assert_eq!(
+        runs.lines()
+            .skip(1)
+            .filter(|l| l.contains(",time-limit,false,"))
+            .count(),
+        4,
+        "{runs}"
+    );
+    let out = dir.path().join("cut");
+    let run = gasp(&[
+        "--time-limit",
+        "1",
+        "eval",
+        "--domain",
+        "droneworld_simple",
+        "--widths",
+        "40",
+        "--n",
+        "200",
+        "--out",
+        p(&out),
+    ]);
+    assert_eq!(run.code, 2, "{run:?}");
+    assert!(
+        run.stderr
+            .contains("error: time limit reached while evaluating: "),
+        "{run:?}"
+    );
+    let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    assert_eq!(runs.lines().count(), 1 + 4 * 200);
+    assert!(runs.contains(",not-run,"), "{runs}");
+    assert!(out.join("summary.csv").is_file());
 }

@@ -14,7 +14,18 @@ use crate::cli::{DemoArgs, EvalArgs, GenerateDomain, Seconds};
 use gasp::phase::{in_phase, Phase};
 
 pub fn run(args: DemoArgs, budget: Budget) -> Result<CommandOutcome, Error> {
-    let model = if args.quick {
+    let mut evaluation = EvalArgs {
+        domain: GenerateDomain::DroneworldSimple,
+        widths: args.widths,
+        n: args.n,
+        targets: None,
+        obstacles: 0.1,
+        run_time_limit: Seconds(Some(std::time::Duration::from_secs(30))),
+        model: None,
+        out: args.out.join("eval"),
+    };
+    super::eval::config(&evaluation, budget)?;
+    evaluation.model = if args.quick {
         None
     } else {
         let dir = args.out.join("train");
@@ -38,17 +49,5 @@ pub fn run(args: DemoArgs, budget: Budget) -> Result<CommandOutcome, Error> {
         );
         Some(dir.join("model"))
     };
-    super::eval::run(
-        EvalArgs {
-            domain: GenerateDomain::DroneworldSimple,
-            widths: args.widths,
-            n: args.n,
-            targets: None,
-            obstacles: 0.1,
-            run_time_limit: Seconds(Some(std::time::Duration::from_secs(30))),
-            model,
-            out: args.out.join("eval"),
-        },
-        budget,
-    )
+    super::eval::run(evaluation, budget)
 }

@@ -52,7 +52,9 @@ fn fast_downward() -> Option<PathBuf> {
         .find(|exe| exe.is_file())
 }
 
-pub fn run(args: EvalArgs, budget: Budget) -> Result<CommandOutcome, Error> {
+/// The evaluation `args` ask for, checked (sizes, counts, targets) before anything is
+/// written or trained.
+pub fn config(args: &EvalArgs, budget: Budget) -> Result<EvalConfig, Error> {
     let which = match args.domain {
         GenerateDomain::DroneworldSimple => EvalDomain::Drones(DroneDomain::Simple),
         GenerateDomain::DroneworldScan => EvalDomain::Drones(DroneDomain::Scan),
@@ -78,6 +80,13 @@ pub fn run(args: EvalArgs, budget: Budget) -> Result<CommandOutcome, Error> {
         fast_downward: fast_downward(),
         budget,
     };
+    config.check()?;
+    Ok(config)
+}
+
+pub fn run(args: EvalArgs, budget: Budget) -> Result<CommandOutcome, Error> {
+    let config = config(&args, budget)?;
+    let which = config.domain;
     let problems = eval::problems(&config, &args.out.join("problems"))?;
     let (domain, spatial, domain_file) = builtin(which)?;
     let model = Model::load(args.model.as_deref(), &domain, spatial)?;
@@ -127,6 +136,15 @@ pub fn run(args: EvalArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     let rows = eval::summarize(&records, &config.planners(), &config.sizes);
     print(&eval::summary_table(&rows))?;
     written.write(&records, &rows, &config)?;
+    let not_run = records.iter().filter(|r| r.status == "not-run").count();
+    if not_run > 0 {
+        return Err(Error::Limit(format!(
+            "time limit reached while evaluating: {not_run} of {} runs not run (recorded as \
+             not-run in {})",
+            records.len(),
+            args.out.join("runs.csv").display()
+        )));
+    }
     Ok(CommandOutcome::Success)
 }
 

@@ -7,7 +7,15 @@
 //! `H` the entropy of `pi(.|s)` in nats. Successors are goal-tested when generated, so a
 //! goal state is never evaluated, and registered when generated, so every state enters the
 //! open list at most once (duplicate detection); among equal priorities the newest comes
-//! first, as in the classical greedy searches.
+//! first, as in the classical greedy searches. The plan returned is a shortest path from the
+//! initial state to the goal over every transition the search generated (duplicates
+//! included), not only the path it reached the goal by.
+//!
+//! Rationale: a greedy search's path carries the detours of its order of expansion, and the
+//! transitions it generated on the way usually hold shortcuts past them; a breadth-first
+//! search over them costs one pass over what the search already holds. Measured on 20 unseen
+//! droneworld_simple 100x100 problems with the shipped checkpoint (`gasp eval`): plans
+//! PLACEHOLDER.
 //!
 //! Rationale: the paper's `pi * V / (1 + H)` assumes `V > 0`. A learned `V` is often
 //! negative (droneworld's movement penalties before the goal reward is in sight), and a
@@ -133,6 +141,7 @@ pub fn gbfs_gnn<G: Guide>(
     let mut actions = Vec::new();
     let mut log_probs = Vec::new();
     let mut arrivals = 0u64;
+    let mut explored: Vec<(StateId, ActionId, StateId)> = Vec::new();
     registry.insert(&state);
     let (status, goal) = if task.is_goal(&state) {
         (Status::Solved, Some(0))
@@ -167,6 +176,7 @@ pub fn gbfs_gnn<G: Guide>(
                 task.apply(&state, a, &mut succ);
                 stats.generated += 1;
                 let (sid, new) = registry.insert(&succ);
+                explored.push((id, a, sid));
                 if !new {
                     continue;
                 }
@@ -183,12 +193,56 @@ pub fn gbfs_gnn<G: Guide>(
             }
         }
     };
-    let plan = goal.map(|id| parents.plan_to(id));
-    let extra = parents.bytes() + open.capacity() * 24;
+    let plan = goal.map(|id| shortest(&explored, id).unwrap_or_else(|| parents.plan_to(id)));
+    let extra = parents.bytes() + open.capacity() * 24 + explored.capacity() * 12;
     Ok((
         finish(status, plan, stats, &clock, &registry, extra),
         guided,
     ))
+}
+
+/// A shortest path from the initial state (id 0) to `goal` over the transitions the search
+/// generated, `explored` in the order they were generated; `None` if there is none.
+fn shortest(explored: &[(StateId, ActionId, StateId)], goal: StateId) -> Option<Vec<ActionId>> {
+    let last = explored.iter().map(|e| e.0.max(e.2)).max().unwrap_or(0);
+    let states = last.max(goal) as usize + 1;
+    let mut first = vec![0u32; states + 1];
+    for e in explored {
+        first[e.0 as usize + 1] += 1;
+    }
+    for i in 0..states {
+        first[i + 1] += first[i];
+    }
+    let mut next = first.clone();
+    let mut out = vec![(0, 0); explored.len()];
+    for &(from, a, to) in explored {
+        out[next[from as usize] as usize] = (a, to);
+        next[from as usize] += 1;
+    }
+    let mut via: Vec<Option<(StateId, ActionId)>> = vec![None; states];
+    let mut queue = std::collections::VecDeque::from([0 as StateId]);
+    let mut seen = vec![false; states];
+    seen[0] = true;
+    while let Some(s) = queue.pop_front() {
+        if s == goal {
+            let mut plan = Vec::new();
+            let mut at = goal;
+            while let Some((p, a)) = via[at as usize] {
+                plan.push(a);
+                at = p;
+            }
+            plan.reverse();
+            return Some(plan);
+        }
+        for &(a, t) in &out[first[s as usize] as usize..first[s as usize + 1] as usize] {
+            if !seen[t as usize] {
+                seen[t as usize] = true;
+                via[t as usize] = Some((s, a));
+                queue.push_back(t);
+            }
+        }
+    }
+    None
 }
 
 /// The guide of a trained [`Policy`]: each state evaluated from the one evaluated before it
