@@ -329,9 +329,17 @@ impl Planners<'_> {
         let plan_file = problem.path.with_extension("lama.plan");
         let _ = std::fs::remove_file(&plan_file);
         let mut cmd = Command::new(exe);
+        if let Some(dir) = problem.path.parent() {
+            cmd.current_dir(dir);
+        }
         if let Some(left) = budget.remaining() {
             cmd.arg("--overall-time-limit")
-                .arg(format!("{}s", left.as_secs().max(1)));
+                .arg(format!("{}s", left.as_secs_f64().ceil().max(1.0)));
+        }
+        if let Some(bytes) = budget.max_bytes {
+            let used = Budget::used_bytes();
+            cmd.arg("--overall-memory-limit")
+                .arg(format!("{}M", (bytes.saturating_sub(used) >> 20).max(1)));
         }
         let out = cmd
             .arg("--plan-file")

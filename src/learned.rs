@@ -220,9 +220,9 @@ pub fn solve(
     let task = in_phase(Phase::Grounding, || {
         Task::ground_within(domain, problem, &budget)
     })?;
+    let ground_s = t.elapsed().as_secs_f64();
     let graph = ProblemGraph::new(&model.layout, domain, problem)?;
     check_memory(model, &task, &graph, &budget)?;
-    let ground_s = t.elapsed().as_secs_f64();
     let inputs = Inputs {
         task: &task,
         layout: &model.layout,
@@ -338,31 +338,35 @@ fn greedy(
         )
     });
     let wall_s = t.elapsed().as_secs_f64();
-    let (status, steps) = match played {
+    let (status, taken, steps) = match played {
         Ok(trajectory) => (
             match trajectory.ending {
                 Ending::Goal => Status::Solved,
-                Ending::DeadEnd => Status::Unsolvable,
+                Ending::DeadEnd if trajectory.steps.is_empty() => Status::Unsolvable,
+                Ending::DeadEnd => Status::DeadEnd,
                 Ending::StepLimit => Status::NodeLimit,
             },
+            trajectory.steps.len(),
             trajectory.steps,
         ),
-        Err(RolloutError::Budget { exhausted, .. }) => (Status::from(exhausted), Vec::new()),
+        Err(RolloutError::Budget { exhausted, steps }) => {
+            (Status::from(exhausted), steps, Vec::new())
+        }
         Err(e) => return Err(e.into()),
     };
     let plan = (status == Status::Solved)
         .then(|| steps.iter().map(|s| s.actions[s.taken]).collect::<Vec<_>>());
     let stats = Stats {
-        expanded: steps.len() as u64,
+        expanded: taken as u64,
         generated: steps.iter().map(|s| s.actions.len() as u64).sum(),
-        evaluated: steps.len() as u64,
-        states: steps.len() as u64 + 1,
+        evaluated: taken as u64,
+        states: taken as u64 + 1,
         plan_length: None,
         wall_s,
         search_bytes: 0,
     };
     let guide = GuideStats {
-        gnn_evaluations: steps.len() as u64,
+        gnn_evaluations: taken as u64,
         gnn_s: wall_s,
     };
     Ok((status, plan, stats, guide))

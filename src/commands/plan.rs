@@ -170,6 +170,7 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
             report.found_length.unwrap_or(0)
         ),
         Status::Unsolvable => "no plan exists (search space exhausted)".to_string(),
+        Status::DeadEnd => "no plan found: the policy reached a state with no action".to_string(),
         Status::TimeLimit => "no plan found: time limit reached".to_string(),
         Status::NodeLimit => "no plan found: expansion limit reached".to_string(),
         Status::MemoryLimit => "no plan found: memory limit reached".to_string(),

@@ -100,6 +100,9 @@ pub enum Status {
     Solved,
     /// The reachable space (pruned by the heuristic's dead ends) holds no goal state.
     Unsolvable,
+    /// A path-following planner (the greedy policy) reached a state with no action left to
+    /// take: that path failed, which says nothing of the problem.
+    DeadEnd,
     TimeLimit,
     NodeLimit,
     /// The memory in use reached the budget's limit.
