@@ -368,7 +368,8 @@ impl Grid {
         same.then(|| atom.args[*cell])
     }
 
-    /// The cells of the targets that are not `done`, nearest first from `agent`'s cell (Manhattan distance in cells; `cell_of` gives a target's cell), ties and targets
+    /// The cells of the targets that are not `done`, nearest first from `agent`'s cell
+    /// (Manhattan distance in cells; `cell_of` gives a target's cell), ties and targets
     /// without a distance in the order of `targets`.
     ///
     /// Rationale: a policy that reads the nearest open targets in fixed slots reads a mission
