@@ -56,6 +56,9 @@ pub trait Guide {
         actions: &[ActionId],
         log_probs: &mut Vec<f32>,
     ) -> Result<f32, Self::Error>;
+
+    /// Bytes the guide holds (counted in the search's `search_bytes`).
+    fn bytes(&self) -> usize;
 }
 
 #[derive(Clone, Copy, Debug, Default)]
@@ -195,7 +198,7 @@ pub fn gbfs_gnn<G: Guide>(
         }
     };
     let plan = goal.map(|id| shortest(&explored, id).unwrap_or_else(|| parents.plan_to(id)));
-    let extra = parents.bytes() + open.capacity() * 24 + explored.capacity() * 12;
+    let extra = parents.bytes() + open.capacity() * 24 + explored.capacity() * 12 + guide.bytes();
     Ok((
         finish(status, plan, stats, &clock, &registry, extra),
         guided,
@@ -284,6 +287,10 @@ impl Guide for PolicyGuide<'_> {
         log_probs.clear();
         log_probs.extend_from_slice(out.log_probs);
         Ok(out.values[0])
+    }
+
+    fn bytes(&self) -> usize {
+        self.evaluator.bytes()
     }
 }
 

@@ -86,6 +86,10 @@ impl Guide for Oracle<'_> {
         log_probs.extend(scores.iter().map(|s| s - log_sum));
         Ok(-1.0 - self.distance[state] as f32)
     }
+
+    fn bytes(&self) -> usize {
+        0
+    }
 }
 
 fn valid(task: &Task, plan: &[ActionId]) -> bool {
@@ -172,6 +176,7 @@ fn an_untrained_policy_guides_a_complete_search() {
     assert!(valid(&task, outcome.plan.as_ref().unwrap()));
     assert_eq!(guided.gnn_evaluations, outcome.stats.evaluated);
     assert!(outcome.stats.expanded <= outcome.stats.states);
+    assert!(guide.bytes() > 0 && outcome.stats.search_bytes > guide.bytes());
     let limited = GbfsGnnConfig {
         limits: Limits {
             max_expansions: Some(2),
