@@ -276,18 +276,21 @@ pub struct SearchArgs {
     #[arg(long, value_name = "N")]
     pub max_expansions: Option<u64>,
     /// Successor generator: the domain's compiled code if `domains/` has a domain of the same
-    /// structure (auto falls back to the interpreted grounder otherwise), or the grounder.
-    #[arg(long, value_enum, default_value = "auto")]
-    pub engine: EngineArg,
+    /// structure (auto falls back to the interpreted grounder otherwise), or the grounder
+    /// (classical searches; default auto).
+    #[arg(long, value_enum)]
+    pub engine: Option<EngineArg>,
     /// Shorten the plan found by local searches of this depth between its states (0: off).
     #[arg(long, value_name = "DEPTH", default_value_t = 3)]
     pub shorten: usize,
-    /// Greedy searches: evaluate a state when it is selected (lazy) or generated (eager).
-    #[arg(long, value_enum, default_value = "lazy")]
-    pub evaluation: EvaluationArg,
-    /// Greedy searches: among states of equal value expand the newest (lifo) or oldest (fifo).
-    #[arg(long, value_enum, default_value = "lifo")]
-    pub ties: TiesArg,
+    /// Classical greedy searches: evaluate a state when it is selected (lazy) or generated
+    /// (eager); default lazy.
+    #[arg(long, value_enum)]
+    pub evaluation: Option<EvaluationArg>,
+    /// Classical greedy searches: among states of equal value expand the newest (lifo) or
+    /// oldest (fifo); default lifo.
+    #[arg(long, value_enum)]
+    pub ties: Option<TiesArg>,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]

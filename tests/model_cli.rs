@@ -551,6 +551,30 @@ fn plan_with_a_policy_writes_a_valid_plan_or_none() {
         ),
         (
             vec![
+                "plan",
+                p(&domain),
+                p(&problem),
+                "--search",
+                "gbfs-gnn",
+                "--ties",
+                "fifo",
+            ],
+            "error: --engine, --evaluation and --ties apply to the classical searches only",
+        ),
+        (
+            vec![
+                "plan",
+                p(&domain),
+                p(&problem),
+                "--search",
+                "policy",
+                "--engine",
+                "compiled",
+            ],
+            "error: --engine, --evaluation and --ties apply to the classical searches only",
+        ),
+        (
+            vec![
                 "bench",
                 "search",
                 p(&domain),

@@ -103,7 +103,7 @@ pub fn search_config(
     }
     Ok(SearchConfig {
         algorithm,
-        engine: match args.engine {
+        engine: match args.engine.unwrap_or(EngineArg::Auto) {
             EngineArg::Auto => EngineChoice::Auto,
             EngineArg::Compiled => EngineChoice::Compiled,
             EngineArg::Interpreted => EngineChoice::Interpreted,
@@ -121,11 +121,11 @@ pub fn search_config(
             budget,
             ..ShortenConfig::default()
         },
-        evaluation: match args.evaluation {
+        evaluation: match args.evaluation.unwrap_or(EvaluationArg::Lazy) {
             EvaluationArg::Lazy => Evaluation::Lazy,
             EvaluationArg::Eager => Evaluation::Eager,
         },
-        ties: match args.ties {
+        ties: match args.ties.unwrap_or(TiesArg::Lifo) {
             TiesArg::Lifo => TieBreak::Lifo,
             TiesArg::Fifo => TieBreak::Fifo,
         },

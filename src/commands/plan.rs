@@ -31,6 +31,12 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
         SearchKind::GbfsGnn => Some(LearnedSearch::GbfsGnn),
         _ => None,
     };
+    let s = &args.search;
+    if learned.is_some() && (s.engine.is_some() || s.evaluation.is_some() || s.ties.is_some()) {
+        return Err(Error::Usage(
+            "--engine, --evaluation and --ties apply to the classical searches only".into(),
+        ));
+    }
     let planner = match (learned, &args.model) {
         (Some(search), _) => Planner::Learned(LearnedConfig {
             search,
