@@ -14,7 +14,7 @@
 //! Rationale: a greedy search's path carries the detours of its order of expansion, and the
 //! transitions it generated on the way usually hold shortcuts past them; a breadth-first
 //! search over them costs one pass over what the search already holds. Measured with the
-//! shipped checkpoints (`gasp eval --n 20`, mean plan length over optimal, both after the
+//! checkpoints shipped then (`gasp eval --n 20`, mean plan length over optimal, both after the
 //! local shortening): droneworld_simple 100x100 1.489 before, 1.440 after; droneworld_scan
 //! with 1-3 targets, 25x25 1.197 and 1.183, 50x50 1.445 and 1.375.
 //!
