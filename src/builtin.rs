@@ -36,11 +36,11 @@ pub fn sidecar(domain: DroneDomain, parsed: &Domain) -> Result<SpatialConfig, Er
     Ok(SpatialConfig::parse(&Source::new(path, toml), parsed)?)
 }
 
+/// The text of `domains/blocksworld.pddl`.
+pub const BLOCKSWORLD: &str = include_str!("../domains/blocksworld.pddl");
+
 /// `domains/blocksworld.pddl`, the built-in domain without a grid.
 pub fn blocksworld() -> Result<Domain, Error> {
-    let source = Source::new(
-        "domains/blocksworld.pddl",
-        include_str!("../domains/blocksworld.pddl"),
-    );
+    let source = Source::new("domains/blocksworld.pddl", BLOCKSWORLD);
     Ok(gasp_compiler::load_domain(&source)?)
 }

@@ -23,7 +23,7 @@ use std::process::Command;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use gasp_compiler::{load_problem, Domain, Source};
+use gasp_compiler::{load_problem, Domain, Problem, Source};
 use gasp_runtime::budget::{Budget, Exhausted};
 use gasp_runtime::plan::{format_plan, read_plan, validate};
 use gasp_runtime::rl::rollout::RolloutError;
@@ -210,6 +210,15 @@ pub fn problems(config: &EvalConfig, dir: &Path) -> Result<Vec<EvalProblem>, Err
     Ok(out)
 }
 
+/// What one planner did on one problem, and the problem as it parsed it (none for Fast
+/// Downward, which reads the file itself).
+struct Attempt {
+    status: String,
+    expanded: Option<u64>,
+    plan: Option<Vec<String>>,
+    parsed: Option<Problem>,
+}
+
 /// What a run needs besides its problem.
 pub struct Planners<'a> {
     pub domain: &'a Domain,
@@ -226,16 +235,26 @@ impl Planners<'_> {
     pub fn run(&self, planner: Planner, problem: &EvalProblem) -> Result<RunRecord, Error> {
         let budget = self.run_budget();
         let start = Instant::now();
-        let (status, expanded, plan) = match self.attempt(planner, problem, budget) {
+        let Attempt {
+            status,
+            expanded,
+            plan,
+            parsed,
+        } = match self.attempt(planner, problem, budget) {
             Ok(found) => found,
             Err(e) => match limit_status(&e) {
-                Some(status) => (status.to_string(), None, None),
+                Some(status) => Attempt {
+                    status: status.to_string(),
+                    expanded: None,
+                    plan: None,
+                    parsed: None,
+                },
                 None => return Err(e),
             },
         };
         let wall_s = start.elapsed().as_secs_f64();
         let valid = match &plan {
-            Some(steps) => self.valid(problem, &format_plan(steps))?,
+            Some(steps) => self.valid(problem, parsed.as_ref(), &format_plan(steps))?,
             None => false,
         };
         Ok(RunRecord {
@@ -261,9 +280,15 @@ impl Planners<'_> {
         planner: Planner,
         problem: &EvalProblem,
         budget: Budget,
-    ) -> Result<(String, Option<u64>, Option<Vec<String>>), Error> {
+    ) -> Result<Attempt, Error> {
         if planner == Planner::LamaFirst {
-            return self.lama_first(problem, &budget);
+            let (status, expanded, plan) = self.lama_first(problem, &budget)?;
+            return Ok(Attempt {
+                status,
+                expanded,
+                plan,
+                parsed: None,
+            });
         }
         budget.check()?;
         let parsed = load_problem(self.domain, &problem.text)?;
@@ -291,8 +316,12 @@ impl Planners<'_> {
                 engine::solve(self.domain, &parsed, &classical(algorithm, budget))?
             }
         };
-        let status = status_name(report.status);
-        Ok((status, Some(report.stats.expanded), report.plan))
+        Ok(Attempt {
+            status: status_name(report.status),
+            expanded: Some(report.stats.expanded),
+            plan: report.plan,
+            parsed: Some(parsed),
+        })
     }
 
     /// What is left of the evaluation's budget, at most the per-run time limit.
@@ -307,14 +336,27 @@ impl Planners<'_> {
         }
     }
 
-    /// The validator's verdict on the plan `text` for `problem`.
-    fn valid(&self, problem: &EvalProblem, text: &str) -> Result<bool, Error> {
-        let parsed = load_problem(self.domain, &problem.text)?;
+    /// The validator's verdict on the plan `text` for `problem` (`parsed` if the run parsed
+    /// it already).
+    fn valid(
+        &self,
+        problem: &EvalProblem,
+        parsed: Option<&Problem>,
+        text: &str,
+    ) -> Result<bool, Error> {
+        let own;
+        let parsed = match parsed {
+            Some(p) => p,
+            None => {
+                own = load_problem(self.domain, &problem.text)?;
+                &own
+            }
+        };
         let source = Source::new("plan", text.to_string());
-        let Ok(steps) = read_plan(self.domain, &parsed, &source) else {
+        let Ok(steps) = read_plan(self.domain, parsed, &source) else {
             return Ok(false);
         };
-        Ok(validate(self.domain, &parsed, &steps).is_valid())
+        Ok(validate(self.domain, parsed, &steps).is_valid())
     }
 
     /// Fast Downward's `lama-first` on `problem` (written to its path), within `budget`.

@@ -40,7 +40,7 @@ fn builtin_texts(which: EvalDomain) -> (&'static str, Option<&'static str>) {
             let (_, pddl, toml) = gasp::builtin::texts(d);
             (pddl, Some(toml))
         }
-        EvalDomain::Blocksworld => (include_str!("../../domains/blocksworld.pddl"), None),
+        EvalDomain::Blocksworld => (gasp::builtin::BLOCKSWORLD, None),
     }
 }
 
