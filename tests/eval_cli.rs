@@ -251,3 +251,60 @@ fn limits_stop_runs_and_the_evaluation_keeps_what_it_did() {
     assert!(runs.contains(",not-run,"), "{runs}");
     assert!(out.join("summary.csv").is_file());
 }
+
+/// With a `fast-downward` on PATH, lama-first is a column too: here a stand-in script that
+/// takes Fast Downward's arguments, plans with gasp's gbfs-ff, writes the plan file and prints
+/// Fast Downward's expansion line. Its plans go through the same validator.
+#[test]
+fn a_fast_downward_on_path_adds_the_lama_first_column() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = TempDir::new().unwrap();
+    let bin = dir.path().join("bin");
+    std::fs::create_dir(&bin).unwrap();
+    let script = bin.join("fast-downward");
+    std::fs::write(
+        &script,
+        format!(
+            "#!/bin/sh\n\
+             while [ $# -gt 2 ]; do\n\
+               case \"$1\" in --plan-file) plan=$2; shift 2;; --alias|--overall-time-limit|--overall-memory-limit) shift 2;; *) shift;; esac\n\
+             done\n\
+             {} plan \"$1\" \"$2\" -o \"$plan\" 2>/dev/null || exit 12\n\
+             echo '[t=0.01s, 1000 KB] Expanded 7 state(s).'\n",
+            common::run::GASP
+        ),
+    )
+    .unwrap();
+    std::fs::set_permissions(&script, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let out = dir.path().join("out");
+    let path = format!(
+        "{}:{}",
+        bin.display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    let run = std::process::Command::new(common::run::GASP)
+        .args([
+            "eval",
+            "--domain",
+            "droneworld_simple",
+            "--widths",
+            "8",
+            "--n",
+            "2",
+            "--out",
+            p(&out),
+        ])
+        .env("PATH", path)
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(0), "{run:?}");
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(stdout.contains("lama-first     2/2"), "{stdout}");
+    let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    let lama: Vec<&str> = runs
+        .lines()
+        .filter(|l| l.starts_with("lama-first,"))
+        .collect();
+    assert_eq!(lama.len(), 2, "{runs}");
+    assert!(lama.iter().all(|l| l.contains(",solved,true,7,")), "{runs}");
+}
