@@ -17,9 +17,9 @@ use gasp_runtime::model::{
     Checkpoint, CheckpointError, CheckpointMeta, CheckpointPart, InputWidths, Policy,
 };
 use gasp_runtime::rl::rollout::{rollout, Choice, Inputs, RolloutError};
-use gasp_runtime::rl::{Ending, EnvConfig, Environment, StepLimit};
+use gasp_runtime::rl::{Ending, EnvConfig, Environment, RewardConfig, StepLimit};
 use gasp_runtime::search::{
-    self, gbfs_gnn, GbfsGnnConfig, GuideStats, Limits, PolicyGuide, ShortenConfig, Stats, Status,
+    self, gbfs_gnn, Collected, GbfsGnnConfig, GuideStats, Limits, PolicyGuide, ShortenConfig, Stats, Status,
 };
 use gasp_runtime::Task;
 
@@ -108,6 +108,9 @@ pub struct Model {
     pub layout: FeatureLayout,
     pub actions: ActionLayout,
     pub spatial: Option<SpatialConfig>,
+    /// The rewards the policy was trained with (the paper's when the checkpoint does not
+    /// say, as for an untrained policy).
+    pub rewards: RewardConfig,
 }
 
 impl Model {
@@ -133,6 +136,7 @@ impl Model {
             layout,
             actions,
             spatial,
+            rewards: meta.rewards.unwrap_or_default(),
         })
     }
 
@@ -233,8 +237,13 @@ pub fn solve(
         LearnedSearch::Policy => greedy(model, &inputs, problem, config)?,
         LearnedSearch::GbfsGnn => {
             let mut guide = PolicyGuide::new(&model.policy, &inputs);
+            let env = Environment::new(&task, problem, model.spatial.as_ref(), EnvConfig::default())?;
             let gbfs = GbfsGnnConfig {
                 limits: config.limits,
+                collected: Collected {
+                    bonus: model.rewards.scan_bonus,
+                    fluents: env.targets().collect(),
+                },
             };
             let (outcome, guided) =
                 in_phase(Phase::Searching, || gbfs_gnn(&task, &mut guide, &gbfs))?;

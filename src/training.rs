@@ -512,6 +512,7 @@ impl<'a> Run<'a> {
             &self.trainer.policy,
             &self.subject.layout,
             &self.subject.actions,
+            Some(self.trainer.config.rewards),
         )
         .map_err(|source| Error::Checkpoint {
             path: weights.clone(),

@@ -72,7 +72,7 @@ impl CheckpointOutput {
         layout: &FeatureLayout,
         actions: &ActionLayout,
     ) -> Result<(), Error> {
-        let (weights, json) = Checkpoint::to_bytes(policy, layout, actions)
+        let (weights, json) = Checkpoint::to_bytes(policy, layout, actions, None)
             .map_err(|e| checkpoint_error(&self.path, e))?;
         files::write_all(&[
             (&self.weights, &weights[..]),

@@ -21,6 +21,7 @@ use serde::{Deserialize, Serialize};
 use super::{InputWidths, ModelConfig, ParamShape, Policy};
 use crate::graph::{ActionLayout, FeatureLayout, GraphConfig, CONSTANT_PREFIX};
 use crate::nn::Matrix;
+use crate::rl::RewardConfig;
 
 pub const FORMAT: &str = "gasp-policy/2";
 
@@ -33,6 +34,10 @@ pub struct CheckpointMeta {
     pub graph: GraphConfig,
     /// Feature names per scope: `node`, `edge`, `global`, `action`.
     pub features: BTreeMap<String, Vec<String>>,
+    /// The rewards of the training the value head predicts the return of (absent for an
+    /// untrained policy).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rewards: Option<RewardConfig>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -203,11 +208,12 @@ pub struct Checkpoint;
 
 impl Checkpoint {
     /// The weights (safetensors) and the description (JSON) of `policy`, which reads `layout`
-    /// and `actions`.
+    /// and `actions` and was trained with `rewards`.
     pub fn to_bytes(
         policy: &Policy,
         layout: &FeatureLayout,
         actions: &ActionLayout,
+        rewards: Option<RewardConfig>,
     ) -> Result<(Vec<u8>, String), CheckpointError> {
         let store = &policy.params;
         let data: Vec<(String, Vec<usize>, Vec<u8>)> = store
@@ -235,6 +241,7 @@ impl Checkpoint {
             model: policy.config,
             graph: layout.config,
             features: features(layout, actions),
+            rewards,
         };
         Ok((weights, serde_json::to_string_pretty(&meta)?))
     }

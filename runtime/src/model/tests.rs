@@ -266,7 +266,7 @@ fn checkpoints_round_trip_and_refuse_another_layout() {
     let s = states(&f, 3);
     let c = chunks(&f, &s, 3);
     let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
-    let (weights, json) = Checkpoint::to_bytes(&policy, &f.layout, &f.actions).unwrap();
+    let (weights, json) = Checkpoint::to_bytes(&policy, &f.layout, &f.actions, None).unwrap();
     let loaded = Checkpoint::from_bytes(&weights, &json, &f.layout, &f.actions).unwrap();
     let run = |p: &Policy| {
         let mut tape = Tape::new(&p.params);
@@ -312,7 +312,7 @@ fn checkpoints_round_trip_and_refuse_another_layout() {
     let mut bigger = small(Activation::Relu);
     bigger.hidden = 8;
     let wide = Policy::new(bigger, &f.layout, &f.actions).unwrap();
-    let (wide_weights, _) = Checkpoint::to_bytes(&wide, &f.layout, &f.actions).unwrap();
+    let (wide_weights, _) = Checkpoint::to_bytes(&wide, &f.layout, &f.actions, None).unwrap();
     assert!(err(&wide_weights, &json, &f.layout)
         .contains("tensor `block0.edge.w_edge`: expected F32 [6, 6], found F32 [8, 6]"));
 }
@@ -391,7 +391,7 @@ fn a_taken_action_of_another_state_is_refused() {
 fn checkpoints_with_bad_contents_are_refused() {
     let f = fixture(GraphConfig::default());
     let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
-    let (weights, json) = Checkpoint::to_bytes(&policy, &f.layout, &f.actions).unwrap();
+    let (weights, json) = Checkpoint::to_bytes(&policy, &f.layout, &f.actions, None).unwrap();
     let err = |weights: &[u8], json: &str| {
         Checkpoint::from_bytes(weights, json, &f.layout, &f.actions)
             .err()
@@ -410,7 +410,7 @@ fn checkpoints_with_bad_contents_are_refused() {
     let mut poisoned = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
     let id = poisoned.params.get("value.b_1").unwrap();
     poisoned.params.value_mut(id)[0] = f32::NAN;
-    let (bad, _) = Checkpoint::to_bytes(&poisoned, &f.layout, &f.actions).unwrap();
+    let (bad, _) = Checkpoint::to_bytes(&poisoned, &f.layout, &f.actions, None).unwrap();
     assert_eq!(
         err(&bad, &json),
         "tensor `value.b_1`: holds a NaN or an infinity"
@@ -421,7 +421,7 @@ fn checkpoints_with_bad_contents_are_refused() {
         .params
         .add("stray", crate::nn::Matrix::zeros(1, 1))
         .unwrap();
-    let (more, _) = Checkpoint::to_bytes(&extra, &f.layout, &f.actions).unwrap();
+    let (more, _) = Checkpoint::to_bytes(&extra, &f.layout, &f.actions, None).unwrap();
     assert_eq!(
         err(&more, &json),
         "tensor `stray`: is not a parameter of this model"
@@ -538,7 +538,7 @@ fn the_largest_model_is_measured_without_being_built() {
 fn a_checkpoint_is_checked_without_its_domain() {
     let f = fixture(GraphConfig::default());
     let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
-    let (weights, json) = Checkpoint::to_bytes(&policy, &f.layout, &f.actions).unwrap();
+    let (weights, json) = Checkpoint::to_bytes(&policy, &f.layout, &f.actions, None).unwrap();
     let summary = Checkpoint::inspect(&weights, &json).unwrap();
     assert_eq!(summary.meta.model, policy.config);
     assert_eq!(summary.tensors.len(), policy.params.len());
@@ -601,7 +601,7 @@ fn a_checkpoint_is_checked_without_its_domain() {
         .params
         .add("action.w_arg4", crate::nn::Matrix::zeros(6, 6))
         .unwrap();
-    let (more, _) = Checkpoint::to_bytes(&extra, &f.layout, &f.actions).unwrap();
+    let (more, _) = Checkpoint::to_bytes(&extra, &f.layout, &f.actions, None).unwrap();
     assert_eq!(
         err(&more, &json),
         (
@@ -612,7 +612,7 @@ fn a_checkpoint_is_checked_without_its_domain() {
     let mut poisoned = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
     let id = poisoned.params.get("block1.node.b_0").unwrap();
     poisoned.params.value_mut(id)[2] = f32::INFINITY;
-    let (bad, _) = Checkpoint::to_bytes(&poisoned, &f.layout, &f.actions).unwrap();
+    let (bad, _) = Checkpoint::to_bytes(&poisoned, &f.layout, &f.actions, None).unwrap();
     assert_eq!(
         err(&bad, &json).1,
         "tensor `block1.node.b_0`: holds a NaN or an infinity"

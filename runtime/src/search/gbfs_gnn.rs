@@ -2,9 +2,10 @@
 //! a learned policy and value. Expanding a state `s` asks the guide once for `pi(.|s)` and
 //! `V(s)`; the successor reached by action `a` enters the open list with priority
 //!
-//! `g(s, a) = pi(a|s) * softplus(V(s)) / (1 + H(pi(.|s)))`, highest first,
+//! `g(s, a) = pi(a|s) * softplus(V(s) + C(s)) / (1 + H(pi(.|s)))`, highest first,
 //!
-//! `H` the entropy of `pi(.|s)` in nats. Successors are goal-tested when generated, so a
+//! `H` the entropy of `pi(.|s)` in nats and `C(s)` the bonuses collected on the way to `s`
+//! ([`Collected`]). Successors are goal-tested when generated, so a
 //! goal state is never evaluated, and registered when generated, so every state enters the
 //! open list at most once (duplicate detection); among equal priorities the newest comes
 //! first, as in the classical greedy searches. The plan returned is a shortest path from the
@@ -26,6 +27,15 @@
 //! successors higher; where `V` is large it is `V` itself (within `e^-V`), the paper's
 //! formula.
 //!
+//! Rationale: `V(s)` is the return still to come, so it drops by a bonus the moment the bonus
+//! is paid: in droneworld_scan the state after a scan is worth a scan bonus less than the
+//! state before it, and a search ranking by `V` alone prefers every open state short of the
+//! scan to the states past it, which grows with the number of targets. `V(s) + C(s)`, the
+//! episode's estimated return through `s` without its movement penalties, does not drop
+//! when a target is scanned. Measured with the shipped droneworld_scan checkpoint (`gasp
+//! eval --targets 6 --widths 50 --n 4`): 0 of 4 solved in 20 s with `V`, 4 of 4 with `V + C`;
+//! with 1-3 targets at 50x50 (`--n 10`) the median expansions fell from 4,372 to 814.
+//!
 //! Rationale: actions that leave the state unchanged are not offered to the guide, as the
 //! training environment never offered them ([`Task::changes`]): the policy's distribution is
 //! over the actions it was trained to choose among.
@@ -41,8 +51,8 @@ use crate::graph::{ActionBatch, ActionRef};
 use crate::model::{Incremental, Policy};
 use crate::nn::NnError;
 use crate::rl::rollout::Inputs;
-use crate::state::{StateId, StateRegistry};
-use crate::task::{ActionId, Task};
+use crate::state::{bitset, StateId, StateRegistry};
+use crate::task::{ActionId, FluentId, Task};
 
 /// What guides the search: a policy and value over the changing applicable actions of a
 /// state.
@@ -61,9 +71,39 @@ pub trait Guide {
     fn bytes(&self) -> usize;
 }
 
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct GbfsGnnConfig {
     pub limits: Limits,
+    pub collected: Collected,
+}
+
+/// Rewards the training environment paid on the way to a state, which the value of that
+/// state no longer counts: `bonus` for each of `fluents` that holds there and did not in the
+/// initial state (droneworld_scan's scanned targets, [`crate::rl::Environment::targets`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Collected {
+    pub bonus: f32,
+    pub fluents: Vec<FluentId>,
+}
+
+impl Collected {
+    /// `self` without the fluents that hold in `init`: no path collects their bonus.
+    fn from(&self, init: &[u64]) -> Collected {
+        Collected {
+            bonus: self.bonus,
+            fluents: self
+                .fluents
+                .iter()
+                .copied()
+                .filter(|&f| !bitset::get(init, f))
+                .collect(),
+        }
+    }
+
+    fn at(&self, state: &[u64]) -> f32 {
+        let held = self.fluents.iter().filter(|&&f| bitset::get(state, f));
+        self.bonus * held.count() as f32
+    }
 }
 
 /// What the guide cost, beside the search's [`super::Stats`].
@@ -135,6 +175,7 @@ pub fn gbfs_gnn<G: Guide>(
     config: &GbfsGnnConfig,
 ) -> Result<(Outcome, GuideStats), G::Error> {
     let clock = Clock::new(config.limits);
+    let collected = config.collected.from(&task.init);
     let mut stats = super::Stats::default();
     let mut guided = GuideStats::default();
     let mut registry = StateRegistry::new(task.state_words(), task.fluents.len());
@@ -171,7 +212,7 @@ pub fn gbfs_gnn<G: Guide>(
                 continue;
             }
             let t = Instant::now();
-            let value = guide.guide(&state, &actions, &mut log_probs)?;
+            let value = guide.guide(&state, &actions, &mut log_probs)? + collected.at(&state);
             guided.gnn_s += t.elapsed().as_secs_f64();
             guided.gnn_evaluations += 1;
             stats.evaluated += 1;

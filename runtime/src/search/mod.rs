@@ -16,7 +16,7 @@ use serde::Serialize;
 
 pub use best_first::{astar, gbfs, Evaluation, GbfsConfig, TieBreak};
 pub use bfs::{bfs, BfsConfig};
-pub use gbfs_gnn::{gbfs_gnn, GbfsGnnConfig, Guide, GuideStats, PolicyGuide};
+pub use gbfs_gnn::{gbfs_gnn, Collected, GbfsGnnConfig, Guide, GuideStats, PolicyGuide};
 pub use shorten::{shorten, ShortenConfig};
 
 use crate::budget::{Budget, Exhausted};

@@ -55,11 +55,26 @@ fn goal_distances(task: &Task) -> HashMap<Vec<u64>, u32> {
 }
 
 /// A guide that knows the goal distances: `pi(a|s)` proportional to `exp(-d(s'))` and
-/// `V(s) = -1 - d(s)`, negative everywhere.
+/// `V(s) = -1 - d(s)`, negative everywhere, plus `bonus` while `pending` does not hold (a
+/// reward still to come, as droneworld_scan's value counts a target not yet scanned).
 struct Oracle<'a> {
     task: &'a Task,
     distance: HashMap<Vec<u64>, u32>,
     evaluated: Vec<Vec<u64>>,
+    bonus: f32,
+    pending: Option<FluentId>,
+}
+
+impl<'a> Oracle<'a> {
+    fn new(task: &'a Task) -> Oracle<'a> {
+        Oracle {
+            task,
+            distance: goal_distances(task),
+            evaluated: Vec::new(),
+            bonus: 0.0,
+            pending: None,
+        }
+    }
 }
 
 impl Guide for Oracle<'_> {
@@ -84,7 +99,11 @@ impl Guide for Oracle<'_> {
         let log_sum = scores.iter().map(|s| (s - max).exp()).sum::<f32>().ln() + max;
         log_probs.clear();
         log_probs.extend(scores.iter().map(|s| s - log_sum));
-        Ok(-1.0 - self.distance[state] as f32)
+        let to_come = match self.pending {
+            Some(f) if !bitset::get(state, f) => self.bonus,
+            _ => 0.0,
+        };
+        Ok(-1.0 - self.distance[state] as f32 + to_come)
     }
 
     fn bytes(&self) -> usize {
@@ -131,13 +150,8 @@ fn with_a_negative_value_the_most_probable_successor_comes_first() {
 fn a_perfect_guide_with_negative_values_walks_straight_to_the_goal() {
     for width in [3, 4, 5] {
         let (_, _, task) = scan_task(width);
-        let distance = goal_distances(&task);
-        let optimal = distance[&task.init] as usize;
-        let mut oracle = Oracle {
-            task: &task,
-            distance,
-            evaluated: Vec::new(),
-        };
+        let mut oracle = Oracle::new(&task);
+        let optimal = oracle.distance[&task.init] as usize;
         let (outcome, guided) = gbfs_gnn(&task, &mut oracle, &GbfsGnnConfig::default()).unwrap();
         assert_eq!(outcome.status, Status::Solved);
         let plan = outcome.plan.unwrap();
@@ -147,6 +161,41 @@ fn a_perfect_guide_with_negative_values_walks_straight_to_the_goal() {
         assert_eq!(guided.gnn_evaluations as usize, optimal);
         assert_eq!(oracle.evaluated.len(), optimal);
     }
+}
+
+/// A value that counts a bonus still to come drops when it is paid; with the bonus added
+/// back ([`Collected`]) the search walks an optimal plan straight to the goal; without it
+/// the search turns back to the states short of the scan (89 expansions for a plan of 15).
+#[test]
+fn collected_bonuses_keep_the_search_going_past_a_scan() {
+    let (domain, _, task) = scan_task(5);
+    let scanned = task
+        .fluents
+        .iter()
+        .position(|a| domain.predicates[a.predicate].name == "scanned")
+        .unwrap() as FluentId;
+    let walk = |collected: Collected| {
+        let mut oracle = Oracle::new(&task);
+        oracle.bonus = 10.0;
+        oracle.pending = Some(scanned);
+        let optimal = oracle.distance[&task.init] as u64;
+        let config = GbfsGnnConfig {
+            collected,
+            ..GbfsGnnConfig::default()
+        };
+        let (outcome, _) = gbfs_gnn(&task, &mut oracle, &config).unwrap();
+        assert_eq!(outcome.status, Status::Solved);
+        let plan = outcome.plan.unwrap();
+        assert!(valid(&task, &plan));
+        (outcome.stats.expanded, plan.len() as u64, optimal)
+    };
+    let (expanded, length, optimal) = walk(Collected {
+        bonus: 10.0,
+        fluents: vec![scanned],
+    });
+    assert_eq!((expanded, length), (optimal, optimal));
+    let (expanded, _, optimal) = walk(Collected::default());
+    assert!(expanded > 2 * optimal, "{expanded} expanded, {optimal} optimal");
 }
 
 /// An untrained policy still finds a valid plan (the space is finite and duplicates are
@@ -182,6 +231,7 @@ fn an_untrained_policy_guides_a_complete_search() {
             max_expansions: Some(2),
             ..Limits::default()
         },
+        ..GbfsGnnConfig::default()
     };
     let (stopped, _) = gbfs_gnn(&task, &mut guide, &limited).unwrap();
     assert_eq!(stopped.status, Status::NodeLimit);
