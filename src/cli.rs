@@ -260,7 +260,8 @@ pub enum SearchKind {
     GbfsFf,
     /// Follow a trained policy's most probable action into a state not yet visited (`plan`
     /// only; `--model`, else the checkpoint shipped for the domain), at most
-    /// `--max-expansions` steps (default: 8 per unit of the grid's side).
+    /// `--max-expansions` steps (default: the training environment's step limit, 8 per unit
+    /// of the grid's side, once for each target and once for the goal).
     Policy,
     /// GBFS-GNN: greedy best-first search guided by a trained policy and value (`plan` only;
     /// `--model`, else the checkpoint shipped for the domain).

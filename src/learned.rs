@@ -200,7 +200,8 @@ impl LearnedSearch {
 pub struct LearnedConfig {
     pub search: LearnedSearch,
     /// The budget, and for GBFS-GNN the most expansions; for the policy the most steps
-    /// (default: the training environment's step limit).
+    /// (default: the training environment's step limit once for each target and once for
+    /// the goal).
     pub limits: Limits,
     /// GBFS-GNN's plan is shortened as a classical greedy search's is.
     pub shorten: ShortenConfig,
@@ -328,14 +329,22 @@ fn greedy(
     problem: &Problem,
     config: &LearnedConfig,
 ) -> Result<Solved, Error> {
-    let mut env_config = EnvConfig::default();
-    if let Some(steps) = config.limits.max_expansions {
-        env_config.step_limit = StepLimit {
+    let spatial = model.spatial.as_ref();
+    let steps = match config.limits.max_expansions {
+        Some(steps) => usize::try_from(steps).unwrap_or(usize::MAX),
+        None => {
+            let env = Environment::new(inputs.task, problem, spatial, EnvConfig::default())?;
+            env.step_limit().saturating_mul(1 + env.targets().count())
+        }
+    };
+    let env_config = EnvConfig {
+        step_limit: StepLimit {
             per_size: 0.0,
-            min: usize::try_from(steps).unwrap_or(usize::MAX),
-        };
-    }
-    let env = Environment::new(inputs.task, problem, model.spatial.as_ref(), env_config)?;
+            min: steps,
+        },
+        ..EnvConfig::default()
+    };
+    let env = Environment::new(inputs.task, problem, spatial, env_config)?;
     let t = Instant::now();
     let played = in_phase(Phase::Searching, || {
         rollout(
