@@ -225,6 +225,10 @@ pub struct GraphArgs {
     /// Leave out the goal channels and goal-aware spatial features (the paper's ablation).
     #[arg(long)]
     pub no_goal_features: bool,
+    /// Measure offsets to the goal and the targets in cells, capped at this many, instead of
+    /// dividing them by the grid's side.
+    #[arg(long, value_name = "CELLS", value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub horizon: Option<u32>,
 }
 
 #[derive(Args, Debug)]

@@ -19,7 +19,8 @@ use gasp_runtime::model::{
 use gasp_runtime::rl::rollout::{rollout, Choice, Inputs, RolloutError};
 use gasp_runtime::rl::{Ending, EnvConfig, Environment, RewardConfig, StepLimit};
 use gasp_runtime::search::{
-    self, gbfs_gnn, Collected, GbfsGnnConfig, GuideStats, Limits, PolicyGuide, ShortenConfig, Stats, Status,
+    self, gbfs_gnn, Collected, GbfsGnnConfig, GuideStats, Limits, PolicyGuide, ShortenConfig,
+    Stats, Status,
 };
 use gasp_runtime::Task;
 
@@ -238,7 +239,8 @@ pub fn solve(
         LearnedSearch::Policy => greedy(model, &inputs, problem, config)?,
         LearnedSearch::GbfsGnn => {
             let mut guide = PolicyGuide::new(&model.policy, &inputs);
-            let env = Environment::new(&task, problem, model.spatial.as_ref(), EnvConfig::default())?;
+            let env =
+                Environment::new(&task, problem, model.spatial.as_ref(), EnvConfig::default())?;
             let gbfs = GbfsGnnConfig {
                 limits: config.limits,
                 collected: Collected {

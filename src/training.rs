@@ -147,8 +147,11 @@ impl Subject {
                 )));
             }
         }
-        let layout =
-            crate::engine::feature_layout(&domain, spatial.clone(), GraphConfig::default());
+        let graph = GraphConfig {
+            horizon: config.model.horizon,
+            ..GraphConfig::default()
+        };
+        let layout = crate::engine::feature_layout(&domain, spatial.clone(), graph);
         let actions = ActionLayout::new(&domain);
         Ok(Subject {
             domain,

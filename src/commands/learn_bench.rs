@@ -109,7 +109,7 @@ fn layout(domain: &Domain, which: DroneDomain, graph: GraphMode) -> Result<Featu
         Some(spatial),
         GraphConfig {
             mode: graph,
-            goal_aware: true,
+            ..GraphConfig::default()
         },
     ))
 }

@@ -27,6 +27,7 @@ pub fn graph_config(args: &GraphArgs) -> GraphConfig {
     GraphConfig {
         mode: args.mode.mode(),
         goal_aware: !args.no_goal_features,
+        horizon: args.horizon,
     }
 }
 

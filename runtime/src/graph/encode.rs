@@ -12,7 +12,7 @@ use std::collections::HashMap;
 use gasp_compiler::{excerpt, Domain, GroundAtom, ObjectId, Problem};
 
 use super::layout::{FeatureLayout, GraphMode, TARGET_FEATURES};
-use super::spatial::{towards, Grid, GridError};
+use super::spatial::{Grid, GridError};
 
 /// One state's graph. Features are item-major: node `i`'s features are
 /// `node_x[i * node_width..][..node_width]`, and likewise for edges.
@@ -148,6 +148,7 @@ impl ProblemGraph {
         if let (Some(grid), Some(base)) = (&graph.grid, layout.spatial_base()) {
             let w = layout.node_width;
             let goal = grid.goal_cell.and_then(|c| grid.coords[c]);
+            let offsets = grid.offsets(layout.config.horizon);
             for (i, c) in grid.coords.iter().enumerate() {
                 let x = &mut graph.base.node_x[i * w + base..];
                 match c {
@@ -158,7 +159,7 @@ impl ProblemGraph {
                     None => x[2] = 1.0,
                 }
                 if layout.config.goal_aware {
-                    x[3..7].copy_from_slice(&towards(*c, goal));
+                    x[3..7].copy_from_slice(&offsets.towards(*c, goal));
                 }
             }
         }
@@ -241,6 +242,7 @@ impl ProblemGraph {
                 },
             );
             let w = layout.node_width;
+            let offsets = grid.offsets(layout.config.horizon);
             for slot in 0..t.slots {
                 let (done, cell) = match open.get(slot) {
                     None => (1.0, None),
@@ -250,7 +252,7 @@ impl ProblemGraph {
                 for (i, c) in grid.coords.iter().enumerate() {
                     let x = &mut g.node_x[i * w + at..][..TARGET_FEATURES];
                     x[0] = done;
-                    x[1..].copy_from_slice(&towards(*c, cell));
+                    x[1..].copy_from_slice(&offsets.towards(*c, cell));
                 }
             }
         }

@@ -8,7 +8,8 @@
 //! - `s_i`: one column per domain type (the object is of that type), one per domain constant
 //!   (the object is that constant), the unary predicate columns (state, then goal), and, for
 //!   a spatial domain, `x`, `y` and `no-coordinates`;
-//! - `rel_i`, `dist_i`: the offset `(dx, dy)` to the goal cell, the distance and the angle;
+//! - `rel_i`, `dist_i`: the offset `(dx, dy)` to the goal cell, the distance and the angle
+//!   (scaled by the grid's side, or in cells up to a horizon: [`super::Offsets`]);
 //! - `tgt_i`: per target slot, `done` and the same four descriptors towards the target's
 //!   cell. The slots hold the targets whose goal atom does not hold yet, nearest the agent
 //!   first, re-chosen in every state ([`super::Grid::open_targets`]); a slot with no target
@@ -53,6 +54,10 @@ pub struct GraphConfig {
     pub mode: GraphMode,
     /// Goal channels and the goal-aware spatial features (the paper's ablation turns them off).
     pub goal_aware: bool,
+    /// Offsets and distances to the goal and the targets measured in cells and capped at this
+    /// many, instead of the paper's division by the grid's side (see [`super::Offsets`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub horizon: Option<u32>,
 }
 
 impl Default for GraphConfig {
@@ -60,6 +65,7 @@ impl Default for GraphConfig {
         GraphConfig {
             mode: GraphMode::Sparse,
             goal_aware: true,
+            horizon: None,
         }
     }
 }

@@ -14,7 +14,7 @@ pub use batch::{ActionBatch, ActionLayout, ActionRef, Batch};
 pub use encode::{Graph, GraphError, ProblemGraph};
 pub use layout::{FeatureLayout, GraphConfig, GraphMode, CONSTANT_PREFIX};
 pub use size::BatchSize;
-pub use spatial::{Grid, GridError, SpatialConfig};
+pub use spatial::{Grid, GridError, Offsets, SpatialConfig};
 
 #[cfg(test)]
 pub(crate) mod fixtures;

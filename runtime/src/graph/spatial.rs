@@ -358,6 +358,14 @@ impl Grid {
 }
 
 impl Grid {
+    /// The offsets between this grid's cells, capped at `horizon` cells if given.
+    pub fn offsets(&self, horizon: Option<u32>) -> Offsets {
+        Offsets {
+            side: self.side as f32,
+            horizon: horizon.map(|h| h as f32),
+        }
+    }
+
     /// The agent's cell if `atom` places it: it agrees with the goal atom that names the goal
     /// cell on every argument but the cell.
     pub fn agent_cell(&self, atom: &GroundAtom) -> Option<ObjectId> {
@@ -416,15 +424,40 @@ fn goal_arguments(problem: &Problem, predicate: PredicateId, position: usize) ->
     objects
 }
 
-/// The paper's spatial descriptors of a node at `from` towards `to`: the offset
-/// `(dx, dy)`, the Euclidean distance and the angle in radians (all zeros if either end has
-/// no coordinates).
-pub fn towards(from: Option<(f32, f32)>, to: Option<(f32, f32)>) -> [f32; 4] {
-    match (from, to) {
-        (Some((x, y)), Some((tx, ty))) => {
-            let (dx, dy) = (tx - x, ty - y);
-            [dx, dy, (dx * dx + dy * dy).sqrt(), dy.atan2(dx)]
+/// How the offsets between cells are scaled.
+///
+/// Rationale: the paper divides offsets by the grid's side `W`, so one cell is `1/W`: at
+/// 100x100 the last steps to the goal read offsets seven times smaller than the smallest a
+/// policy trained up to 15x15 ever saw. With a horizon `H`, an offset is counted in cells and
+/// capped at `H` on each axis, then divided by `H` (the distance likewise, capped at `H`), so
+/// the neighbourhood of the goal reads the same at every size and a far goal reads as "at
+/// least `H` away, in this direction" (the angle is always the true one).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Offsets {
+    /// The grid's side in cells, by which coordinates are scaled.
+    pub side: f32,
+    pub horizon: Option<f32>,
+}
+
+impl Offsets {
+    /// The paper's spatial descriptors of a node at `from` towards `to` (coordinates scaled
+    /// by the side): the offset `(dx, dy)`, the Euclidean distance and the angle in radians
+    /// (all zeros if either end has no coordinates).
+    pub fn towards(&self, from: Option<(f32, f32)>, to: Option<(f32, f32)>) -> [f32; 4] {
+        let (Some((x, y)), Some((tx, ty))) = (from, to) else {
+            return [0.0; 4];
+        };
+        let (dx, dy) = (tx - x, ty - y);
+        let angle = dy.atan2(dx);
+        match self.horizon {
+            None => [dx, dy, (dx * dx + dy * dy).sqrt(), angle],
+            Some(h) => {
+                let cells = |d: f32| (d * self.side).round();
+                let (cx, cy) = (cells(dx), cells(dy));
+                let capped = |d: f32| d.clamp(-h, h) / h;
+                let distance = (cx * cx + cy * cy).sqrt().min(h) / h;
+                [capped(cx), capped(cy), distance, angle]
+            }
         }
-        _ => [0.0; 4],
     }
 }

@@ -139,6 +139,47 @@ fn goal_aware_node_features_follow_the_direction_facts() {
     );
 }
 
+/// With a horizon, goal offsets count cells up to the horizon whatever the grid's side: the
+/// cells near the goal read the same at 10x10 and at 40x40, and far ones read the horizon.
+#[test]
+fn a_horizon_measures_goal_offsets_in_cells() {
+    let with = |horizon| GraphConfig {
+        horizon,
+        ..GraphConfig::default()
+    };
+    let angle = |dx: f32, dy: f32| dy.atan2(dx);
+    for width in [10, 40] {
+        let (d, p) = load(SIMPLE, &super::fixtures::simple_grid(width));
+        let l = layout(&d, Some(SIMPLE_SIDECAR), with(Some(4)));
+        let g = initial(&l, &d, &p);
+        let far = format!("p_{}_1", width - 1);
+        let w = width as f32;
+        check_nodes(
+            &l,
+            &p,
+            &g,
+            &[
+                ("p_1_0", "goal:dx", -0.25),
+                ("p_1_0", "goal:dy", 0.0),
+                ("p_1_0", "goal:distance", 0.25),
+                ("p_1_0", "goal:angle", std::f32::consts::PI),
+                ("p_3_2", "goal:dx", -0.75),
+                ("p_3_2", "goal:dy", -0.5),
+                ("p_3_2", "goal:distance", 13f32.sqrt() / 4.0),
+                ("p_3_2", "goal:angle", angle(-3.0, -2.0)),
+                (far.as_str(), "goal:dx", -1.0),
+                (far.as_str(), "goal:dy", -0.25),
+                (far.as_str(), "goal:distance", 1.0),
+                (far.as_str(), "goal:angle", angle(1.0 - w, -1.0)),
+                ("p_0_0", "goal:distance", 0.0),
+            ],
+        );
+        let paper = layout(&d, Some(SIMPLE_SIDECAR), with(None));
+        let g = initial(&paper, &d, &p);
+        check_nodes(&paper, &p, &g, &[("p_1_0", "goal:dx", -1.0 / w)]);
+    }
+}
+
 #[test]
 fn sparse_edges_are_the_facts_and_full_edges_every_pair() {
     let (d, p) = load(SIMPLE, SIMPLE_3X2);
@@ -164,6 +205,7 @@ fn sparse_edges_are_the_facts_and_full_edges_every_pair() {
         GraphConfig {
             mode: GraphMode::Full,
             goal_aware: true,
+            horizon: None,
         },
     );
     let fg = initial(&full, &d, &p);
@@ -560,6 +602,7 @@ fn a_full_graph_beyond_32_bit_edge_ids_is_refused() {
         GraphConfig {
             mode: GraphMode::Full,
             goal_aware: true,
+            horizon: None,
         },
     );
     assert_eq!(
@@ -589,7 +632,15 @@ fn graph_sizes_and_bytes_are_known_before_building() {
     let (d, p) = load(SIMPLE, SIMPLE_3X2);
     for goal_aware in [true, false] {
         for mode in [GraphMode::Full, GraphMode::Sparse] {
-            let l = layout(&d, Some(SIMPLE_SIDECAR), GraphConfig { mode, goal_aware });
+            let l = layout(
+                &d,
+                Some(SIMPLE_SIDECAR),
+                GraphConfig {
+                    mode,
+                    goal_aware,
+                    horizon: None,
+                },
+            );
             let g = initial(&l, &d, &p);
             let size = match mode {
                 GraphMode::Full => BatchSize::full(p.objects.len(), 0).unwrap(),

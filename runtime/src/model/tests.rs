@@ -294,6 +294,7 @@ fn checkpoints_round_trip_and_refuse_another_layout() {
         GraphConfig {
             mode: GraphMode::Full,
             goal_aware: true,
+            horizon: None,
         },
     );
     assert!(err(&weights, &json, &full).contains("trained on GraphConfig { mode: Sparse"));
@@ -442,6 +443,7 @@ fn layouts() -> Vec<(FeatureLayout, ActionLayout)> {
             let config = GraphConfig {
                 mode: GraphMode::Sparse,
                 goal_aware,
+                horizon: None,
             };
             out.push((
                 FeatureLayout::new(&domain, None, spatial, config),
@@ -661,6 +663,7 @@ fn batch_and_forward_bytes_are_the_allocated_ones() {
         let f = fixture(GraphConfig {
             mode,
             goal_aware: true,
+            horizon: None,
         });
         let widths = InputWidths::of(&f.layout, &f.actions);
         let s = states(&f, 3);

@@ -145,6 +145,9 @@ pub struct ModelSection {
     pub mlp_layers: usize,
     /// Seed of the initial weights.
     pub seed: u64,
+    /// Goal and target offsets in cells capped at this many ([`crate::graph::Offsets`]);
+    /// without it, the paper's division by the grid's side.
+    pub horizon: Option<u32>,
 }
 
 impl Default for ModelSection {
@@ -155,6 +158,7 @@ impl Default for ModelSection {
             blocks: m.blocks,
             mlp_layers: m.mlp_layers,
             seed: m.seed,
+            horizon: None,
         }
     }
 }
@@ -361,6 +365,9 @@ impl TrainConfig {
         ];
         if let Some((key, v)) = finite.iter().find(|(_, v)| !v.is_finite()) {
             return Err(format!("{key} must be a finite number, got {v}"));
+        }
+        if self.model.horizon == Some(0) {
+            return Err("model.horizon must be at least 1 cell".into());
         }
         self.model().validate().map_err(|e| e.to_string())?;
         self.schedule().map_err(|e| e.to_string())?;

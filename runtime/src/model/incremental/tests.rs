@@ -23,6 +23,7 @@ fn problem(pddl: &str, sidecar: &str, text: &str, mode: GraphMode) -> Problem {
     let config = GraphConfig {
         mode,
         goal_aware: true,
+        horizon: None,
     };
     let layout = FeatureLayout::new(&domain, None, spatial, config);
     Problem {

@@ -195,7 +195,10 @@ fn collected_bonuses_keep_the_search_going_past_a_scan() {
     });
     assert_eq!((expanded, length), (optimal, optimal));
     let (expanded, _, optimal) = walk(Collected::default());
-    assert!(expanded > 2 * optimal, "{expanded} expanded, {optimal} optimal");
+    assert!(
+        expanded > 2 * optimal,
+        "{expanded} expanded, {optimal} optimal"
+    );
 }
 
 /// An untrained policy still finds a valid plan (the space is finite and duplicates are
