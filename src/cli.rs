@@ -288,6 +288,10 @@ pub struct SearchArgs {
     /// Shorten the plan found by local searches of this depth between its states (0: off).
     #[arg(long, value_name = "DEPTH", default_value_t = 3)]
     pub shorten: usize,
+    /// GBFS-GNN: improve the plan by plan neighbourhood graph search, the neighbourhood
+    /// growing up to this many states (0: off; default 100000).
+    #[arg(long, value_name = "STATES")]
+    pub neighbourhood: Option<usize>,
     /// Classical greedy searches: evaluate a state when it is selected (lazy) or generated
     /// (eager); default lazy.
     #[arg(long, value_enum)]

@@ -27,7 +27,7 @@ use gasp_compiler::{load_problem, Domain, Problem, Source};
 use gasp_runtime::budget::{Budget, Exhausted};
 use gasp_runtime::plan::{format_plan, read_plan, validate};
 use gasp_runtime::rl::rollout::RolloutError;
-use gasp_runtime::search::{Limits, ShortenConfig, Status};
+use gasp_runtime::search::{Limits, NeighbourhoodConfig, ShortenConfig, Status};
 
 use crate::engine::{self, Algorithm, EngineChoice, SearchConfig};
 use crate::error::Error;
@@ -304,6 +304,10 @@ impl Planners<'_> {
                     shorten: ShortenConfig {
                         budget,
                         ..ShortenConfig::default()
+                    },
+                    neighbourhood: NeighbourhoodConfig {
+                        budget,
+                        ..NeighbourhoodConfig::default()
                     },
                 };
                 learned::solve(self.model, self.domain, &parsed, &config)?.report

@@ -19,8 +19,8 @@ use gasp_runtime::model::{
 use gasp_runtime::rl::rollout::{rollout, Choice, Inputs, RolloutError};
 use gasp_runtime::rl::{Ending, EnvConfig, Environment, RewardConfig, StepLimit};
 use gasp_runtime::search::{
-    self, gbfs_gnn, Collected, GbfsGnnConfig, GuideStats, Limits, PolicyGuide, ShortenConfig,
-    Stats, Status,
+    self, gbfs_gnn, Collected, GbfsGnnConfig, GuideStats, Limits, NeighbourhoodConfig, PolicyGuide,
+    ShortenConfig, Stats, Status,
 };
 use gasp_runtime::Task;
 
@@ -204,8 +204,10 @@ pub struct LearnedConfig {
     /// (default: the training environment's step limit once for each target and once for
     /// the goal).
     pub limits: Limits,
-    /// GBFS-GNN's plan is shortened as a classical greedy search's is.
+    /// GBFS-GNN's plan is shortened as a classical greedy search's is, then improved by
+    /// plan neighbourhood graph search.
     pub shorten: ShortenConfig,
+    pub neighbourhood: NeighbourhoodConfig,
 }
 
 /// What a policy run reports beside the search's [`Report`].
@@ -257,7 +259,8 @@ pub fn solve(
     let t = Instant::now();
     let plan = plan.map(|p| match config.search {
         LearnedSearch::GbfsGnn => in_phase(Phase::Shortening, || {
-            search::shorten(&task, &p, &config.shorten)
+            let shorter = search::shorten(&task, &p, &config.shorten);
+            search::improve(&task, &shorter, &config.neighbourhood)
         }),
         LearnedSearch::Policy => p,
     });

@@ -584,6 +584,22 @@ fn plan_with_a_policy_writes_a_valid_plan_or_none() {
             ],
             "error: --search policy and gbfs-gnn run in gasp plan",
         ),
+        (
+            vec![
+                "plan",
+                p(&domain),
+                p(&problem),
+                "--search",
+                "policy",
+                "--neighbourhood",
+                "10",
+            ],
+            "error: --neighbourhood applies to --search gbfs-gnn only",
+        ),
+        (
+            vec!["plan", p(&domain), p(&problem), "--neighbourhood", "10"],
+            "error: --neighbourhood applies to --search gbfs-gnn only",
+        ),
     ] {
         let run = refused(&args, expected);
         assert_eq!(run.stderr.lines().next(), Some(expected), "{run:?}");

@@ -96,6 +96,9 @@ pub fn search_config(
             ))
         }
     };
+    if args.neighbourhood.is_some() {
+        return Err(neighbourhood_applies());
+    }
     if exhaust && algorithm != Algorithm::Bfs {
         return Err(Error::Usage(
             "--exhaust applies to --search bfs only".into(),
@@ -131,4 +134,9 @@ pub fn search_config(
         },
         exhaust,
     })
+}
+
+/// `--neighbourhood` given to a search other than GBFS-GNN.
+pub fn neighbourhood_applies() -> Error {
+    Error::Usage("--neighbourhood applies to --search gbfs-gnn only".into())
 }

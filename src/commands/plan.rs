@@ -9,7 +9,7 @@ use serde_json::json;
 
 use gasp::engine;
 use gasp::learned::{self, LearnedConfig, LearnedSearch, Model};
-use gasp_runtime::search::{Limits, ShortenConfig};
+use gasp_runtime::search::{Limits, NeighbourhoodConfig, ShortenConfig};
 
 use super::CommandOutcome;
 use crate::cli::{PlanArgs, SearchKind};
@@ -37,6 +37,9 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
             "--engine, --evaluation and --ties apply to the classical searches only".into(),
         ));
     }
+    if s.neighbourhood.is_some() && learned == Some(LearnedSearch::Policy) {
+        return Err(super::neighbourhood_applies());
+    }
     let planner = match (learned, &args.model) {
         (Some(search), _) => Planner::Learned(LearnedConfig {
             search,
@@ -48,6 +51,12 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
                 depth: args.search.shorten,
                 budget,
                 ..ShortenConfig::default()
+            },
+            neighbourhood: NeighbourhoodConfig {
+                budget,
+                max_states: s
+                    .neighbourhood
+                    .unwrap_or(NeighbourhoodConfig::default().max_states),
             },
         }),
         (None, Some(_)) => {

@@ -46,6 +46,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use super::neighbourhood::shortest_path;
 use super::{finish, Clock, Limits, Outcome, Parents, Status};
 use crate::graph::{ActionBatch, ActionRef};
 use crate::model::{Incremental, Policy};
@@ -238,56 +239,15 @@ pub fn gbfs_gnn<G: Guide>(
             }
         }
     };
-    let plan = goal.map(|id| shortest(&explored, id).unwrap_or_else(|| parents.plan_to(id)));
+    let plan = goal.map(|id| {
+        shortest_path(&explored, registry.count(), |s| s == id)
+            .unwrap_or_else(|| parents.plan_to(id))
+    });
     let extra = parents.bytes() + open.capacity() * 24 + explored.capacity() * 12 + guide.bytes();
     Ok((
         finish(status, plan, stats, &clock, &registry, extra),
         guided,
     ))
-}
-
-/// A shortest path from the initial state (id 0) to `goal` over the transitions the search
-/// generated, `explored` in the order they were generated; `None` if there is none.
-fn shortest(explored: &[(StateId, ActionId, StateId)], goal: StateId) -> Option<Vec<ActionId>> {
-    let last = explored.iter().map(|e| e.0.max(e.2)).max().unwrap_or(0);
-    let states = last.max(goal) as usize + 1;
-    let mut first = vec![0u32; states + 1];
-    for e in explored {
-        first[e.0 as usize + 1] += 1;
-    }
-    for i in 0..states {
-        first[i + 1] += first[i];
-    }
-    let mut next = first.clone();
-    let mut out = vec![(0, 0); explored.len()];
-    for &(from, a, to) in explored {
-        out[next[from as usize] as usize] = (a, to);
-        next[from as usize] += 1;
-    }
-    let mut via: Vec<Option<(StateId, ActionId)>> = vec![None; states];
-    let mut queue = std::collections::VecDeque::from([0 as StateId]);
-    let mut seen = vec![false; states];
-    seen[0] = true;
-    while let Some(s) = queue.pop_front() {
-        if s == goal {
-            let mut plan = Vec::new();
-            let mut at = goal;
-            while let Some((p, a)) = via[at as usize] {
-                plan.push(a);
-                at = p;
-            }
-            plan.reverse();
-            return Some(plan);
-        }
-        for &(a, t) in &out[first[s as usize] as usize..first[s as usize + 1] as usize] {
-            if !seen[t as usize] {
-                seen[t as usize] = true;
-                via[t as usize] = Some((s, a));
-                queue.push_back(t);
-            }
-        }
-    }
-    None
 }
 
 /// The guide of a trained [`Policy`]: each state evaluated from the one evaluated before it

@@ -8,6 +8,7 @@
 mod best_first;
 mod bfs;
 pub mod gbfs_gnn;
+pub mod neighbourhood;
 mod shorten;
 
 use std::time::Instant;
@@ -17,6 +18,7 @@ use serde::Serialize;
 pub use best_first::{astar, gbfs, Evaluation, GbfsConfig, TieBreak};
 pub use bfs::{bfs, BfsConfig};
 pub use gbfs_gnn::{gbfs_gnn, Collected, GbfsGnnConfig, Guide, GuideStats, PolicyGuide};
+pub use neighbourhood::{improve, NeighbourhoodConfig};
 pub use shorten::{shorten, ShortenConfig};
 
 use crate::budget::{Budget, Exhausted};

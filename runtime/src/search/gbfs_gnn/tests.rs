@@ -241,25 +241,3 @@ fn an_untrained_policy_guides_a_complete_search() {
     assert_eq!(stopped.stats.expanded, 2);
     assert!(stopped.plan.is_none());
 }
-
-/// The plan is a shortest path over the generated transitions: past the detour the search
-/// took (0 -> 1 -> 2 -> 3 -> 4, with 0 -> 5 -> 4 generated too), and none to a state the
-/// transitions do not reach.
-#[test]
-fn the_plan_is_the_shortest_path_over_the_generated_transitions() {
-    let explored = [
-        (0, 10, 1),
-        (0, 11, 5),
-        (1, 12, 2),
-        (2, 13, 3),
-        (5, 14, 4),
-        (3, 15, 4),
-        (1, 16, 0),
-    ];
-    assert_eq!(shortest(&explored, 4), Some(vec![11, 14]));
-    assert_eq!(shortest(&explored, 3), Some(vec![10, 12, 13]));
-    assert_eq!(shortest(&explored, 0), Some(vec![]));
-    assert_eq!(shortest(&explored[..4], 4), None);
-    assert_eq!(shortest(&[], 0), Some(vec![]));
-    assert_eq!(shortest(&[], 2), None);
-}
