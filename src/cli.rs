@@ -292,6 +292,10 @@ pub struct SearchArgs {
     /// growing up to this many states (0: off; default 100000).
     #[arg(long, value_name = "STATES")]
     pub neighbourhood: Option<usize>,
+    /// GBFS-GNN without its greedy descent (the paper's search: the priorities alone choose
+    /// every expansion).
+    #[arg(long)]
+    pub no_descent: bool,
     /// Classical greedy searches: evaluate a state when it is selected (lazy) or generated
     /// (eager); default lazy.
     #[arg(long, value_enum)]

@@ -309,6 +309,7 @@ impl Planners<'_> {
                         budget,
                         ..NeighbourhoodConfig::default()
                     },
+                    descent: true,
                 };
                 learned::solve(self.model, self.domain, &parsed, &config)?.report
             }

@@ -208,6 +208,8 @@ pub struct LearnedConfig {
     /// plan neighbourhood graph search.
     pub shorten: ShortenConfig,
     pub neighbourhood: NeighbourhoodConfig,
+    /// GBFS-GNN's greedy descent ([`GbfsGnnConfig::descent`]).
+    pub descent: bool,
 }
 
 /// What a policy run reports beside the search's [`Report`].
@@ -249,6 +251,7 @@ pub fn solve(
                     bonus: model.rewards.scan_bonus,
                     fluents: env.targets().collect(),
                 },
+                descent: config.descent,
             };
             let (outcome, guided) =
                 in_phase(Phase::Searching, || gbfs_gnn(&task, &mut guide, &gbfs))?;

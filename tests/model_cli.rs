@@ -594,11 +594,11 @@ fn plan_with_a_policy_writes_a_valid_plan_or_none() {
                 "--neighbourhood",
                 "10",
             ],
-            "error: --neighbourhood applies to --search gbfs-gnn only",
+            "error: --neighbourhood and --no-descent apply to --search gbfs-gnn only",
         ),
         (
-            vec!["plan", p(&domain), p(&problem), "--neighbourhood", "10"],
-            "error: --neighbourhood applies to --search gbfs-gnn only",
+            vec!["plan", p(&domain), p(&problem), "--no-descent"],
+            "error: --neighbourhood and --no-descent apply to --search gbfs-gnn only",
         ),
     ] {
         let run = refused(&args, expected);

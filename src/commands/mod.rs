@@ -96,8 +96,8 @@ pub fn search_config(
             ))
         }
     };
-    if args.neighbourhood.is_some() {
-        return Err(neighbourhood_applies());
+    if args.neighbourhood.is_some() || args.no_descent {
+        return Err(gbfs_gnn_only());
     }
     if exhaust && algorithm != Algorithm::Bfs {
         return Err(Error::Usage(
@@ -136,7 +136,7 @@ pub fn search_config(
     })
 }
 
-/// `--neighbourhood` given to a search other than GBFS-GNN.
-pub fn neighbourhood_applies() -> Error {
-    Error::Usage("--neighbourhood applies to --search gbfs-gnn only".into())
+/// `--neighbourhood` or `--no-descent` given to a search other than GBFS-GNN.
+pub fn gbfs_gnn_only() -> Error {
+    Error::Usage("--neighbourhood and --no-descent apply to --search gbfs-gnn only".into())
 }

@@ -37,8 +37,8 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
             "--engine, --evaluation and --ties apply to the classical searches only".into(),
         ));
     }
-    if s.neighbourhood.is_some() && learned == Some(LearnedSearch::Policy) {
-        return Err(super::neighbourhood_applies());
+    if (s.neighbourhood.is_some() || s.no_descent) && learned == Some(LearnedSearch::Policy) {
+        return Err(super::gbfs_gnn_only());
     }
     let planner = match (learned, &args.model) {
         (Some(search), _) => Planner::Learned(LearnedConfig {
@@ -58,6 +58,7 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
                     .neighbourhood
                     .unwrap_or(NeighbourhoodConfig::default().max_states),
             },
+            descent: !s.no_descent,
         }),
         (None, Some(_)) => {
             return Err(Error::Usage(

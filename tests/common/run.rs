@@ -41,12 +41,25 @@ impl std::fmt::Debug for Run {
     }
 }
 
-/// Runs gasp with `stdout` as its standard output (a pipe when `None`).
+/// This process's PATH without the directories that hold a `fast-downward`, so that what
+/// gasp runs does not depend on whether the machine has one (the test that wants one
+/// provides a stand-in).
+fn without_fast_downward() -> std::ffi::OsString {
+    let path = std::env::var_os("PATH").unwrap_or_default();
+    let kept: Vec<_> = std::env::split_paths(&path)
+        .filter(|dir| !dir.join("fast-downward").exists())
+        .collect();
+    std::env::join_paths(kept).unwrap_or_default()
+}
+
+/// Runs gasp with `stdout` as its standard output (a pipe when `None`), without a
+/// `fast-downward` on its PATH.
 pub fn gasp_to<S: AsRef<std::ffi::OsStr>>(args: &[S], stdout: Option<std::fs::File>) -> Run {
     let started = Instant::now();
     let piped = stdout.is_none();
     let mut child = Command::new(GASP)
         .args(args)
+        .env("PATH", without_fast_downward())
         .env("NO_COLOR", "1")
         .env_remove("RUST_BACKTRACE")
         .stdout(stdout.map_or(Stdio::piped(), Stdio::from))

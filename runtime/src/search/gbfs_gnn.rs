@@ -5,7 +5,9 @@
 //! `g(s, a) = pi(a|s) * softplus(V(s) + C(s)) / (1 + H(pi(.|s)))`, highest first,
 //!
 //! `H` the entropy of `pi(.|s)` in nats and `C(s)` the bonuses collected on the way to `s`
-//! ([`Collected`]). Successors are goal-tested when generated, so a
+//! ([`Collected`]). With greedy descent (the default) the most probable new successor of
+//! the state just expanded is expanded next, whatever its priority; the priorities choose
+//! where the search resumes when an expanded state has no new successor. Successors are goal-tested when generated, so a
 //! goal state is never evaluated, and registered when generated, so every state enters the
 //! open list at most once (duplicate detection); among equal priorities the newest comes
 //! first, as in the classical greedy searches. The plan returned is a shortest path from the
@@ -35,6 +37,17 @@
 //! when a target is scanned. Measured with the shipped droneworld_scan checkpoint (`gasp
 //! eval --targets 6 --widths 50 --n 4`): 0 of 4 solved in 20 s with `V`, 4 of 4 with `V + C`;
 //! with 1-3 targets at 50x50 (`--n 10`) the median expansions fell from 4,372 to 814.
+//!
+//! Rationale: the priorities of successors of different states compare the policy's
+//! confidence in different places, not progress: where a policy trained on small grids is
+//! unsure of its way (its most probable move at 30% on a 100x100 grid, the right one), every
+//! open state where it is surer ranks first, and the search floods the grid although the
+//! greedy policy walks straight to the goal. Greedy descent follows the policy while it
+//! reaches new states and falls back on the priorities where it cannot. Measured with the
+//! shipped checkpoints (`gasp eval --n 20`, median and mean expansions): droneworld_simple
+//! 100x100 264 and 1,143 without descent (two problems over 7,800), 98 and 120 with it;
+//! droneworld_scan 50x50 with 1-3 targets 778 and 1,148 without, 902 and 1,056 with; every
+//! plan of both optimal after the improvement ([`super::neighbourhood`]).
 //!
 //! Rationale: actions that leave the state unchanged are not offered to the guide, as the
 //! training environment never offered them ([`Task::changes`]): the policy's distribution is
@@ -72,10 +85,23 @@ pub trait Guide {
     fn bytes(&self) -> usize;
 }
 
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct GbfsGnnConfig {
     pub limits: Limits,
     pub collected: Collected,
+    /// Expand the most probable new successor of the state just expanded next (greedy
+    /// descent); the priorities order the rest. Off: the paper's GBFS-GNN.
+    pub descent: bool,
+}
+
+impl Default for GbfsGnnConfig {
+    fn default() -> GbfsGnnConfig {
+        GbfsGnnConfig {
+            limits: Limits::default(),
+            collected: Collected::default(),
+            descent: true,
+        }
+    }
 }
 
 /// Rewards the training environment paid on the way to a state, which the value of that
@@ -197,8 +223,9 @@ pub fn gbfs_gnn<G: Guide>(
             order: 0,
             state: 0,
         });
+        let mut descent: Option<StateId> = None;
         'search: loop {
-            let Some(Entry { state: id, .. }) = open.pop() else {
+            let Some(id) = descent.take().or_else(|| open.pop().map(|e| e.state)) else {
                 break (Status::Unsolvable, None);
             };
             if let Some(limit) = clock.exceeded(stats.expanded) {
@@ -218,6 +245,7 @@ pub fn gbfs_gnn<G: Guide>(
             guided.gnn_evaluations += 1;
             stats.evaluated += 1;
             let h = entropy(&log_probs);
+            let mut most_probable: Option<(f32, Entry)> = None;
             for (&a, &log_prob) in actions.iter().zip(&log_probs) {
                 task.apply(&state, a, &mut succ);
                 stats.generated += 1;
@@ -231,12 +259,21 @@ pub fn gbfs_gnn<G: Guide>(
                     break 'search (Status::Solved, Some(sid));
                 }
                 arrivals += 1;
-                open.push(Entry {
+                let entry = Entry {
                     priority: priority(log_prob, value, h),
                     order: arrivals,
                     state: sid,
-                });
+                };
+                match &mut most_probable {
+                    Some((best, kept)) if config.descent && log_prob > *best => {
+                        *best = log_prob;
+                        open.push(std::mem::replace(kept, entry));
+                    }
+                    None if config.descent => most_probable = Some((log_prob, entry)),
+                    _ => open.push(entry),
+                }
             }
+            descent = most_probable.map(|(_, entry)| entry.state);
         }
     };
     let plan = goal.map(|id| {

@@ -63,6 +63,10 @@ struct Oracle<'a> {
     evaluated: Vec<Vec<u64>>,
     bonus: f32,
     pending: Option<FluentId>,
+    /// `pi(a|s)` proportional to `exp(-d(s') / temperature)`.
+    temperature: f32,
+    /// `V(s) = d(s)` instead: higher the further from the goal.
+    misleading: bool,
 }
 
 impl<'a> Oracle<'a> {
@@ -73,6 +77,8 @@ impl<'a> Oracle<'a> {
             evaluated: Vec::new(),
             bonus: 0.0,
             pending: None,
+            temperature: 1.0,
+            misleading: false,
         }
     }
 }
@@ -92,7 +98,7 @@ impl Guide for Oracle<'_> {
             .iter()
             .map(|&a| {
                 self.task.apply(state, a, &mut next);
-                -(self.distance[&next] as f32)
+                -(self.distance[&next] as f32) / self.temperature
             })
             .collect();
         let max = scores.iter().copied().fold(f32::NEG_INFINITY, f32::max);
@@ -103,6 +109,9 @@ impl Guide for Oracle<'_> {
             Some(f) if !bitset::get(state, f) => self.bonus,
             _ => 0.0,
         };
+        if self.misleading {
+            return Ok(self.distance[state] as f32);
+        }
         Ok(-1.0 - self.distance[state] as f32 + to_come)
     }
 
@@ -164,8 +173,8 @@ fn a_perfect_guide_with_negative_values_walks_straight_to_the_goal() {
 }
 
 /// A value that counts a bonus still to come drops when it is paid; with the bonus added
-/// back ([`Collected`]) the search walks an optimal plan straight to the goal; without it
-/// the search turns back to the states short of the scan (89 expansions for a plan of 15).
+/// back ([`Collected`]) the priorities alone (no descent) walk an optimal plan straight to
+/// the goal; without it the search turns back to the states short of the scan (89 expansions for a plan of 15).
 #[test]
 fn collected_bonuses_keep_the_search_going_past_a_scan() {
     let (domain, _, task) = scan_task(5);
@@ -181,6 +190,7 @@ fn collected_bonuses_keep_the_search_going_past_a_scan() {
         let optimal = oracle.distance[&task.init] as u64;
         let config = GbfsGnnConfig {
             collected,
+            descent: false,
             ..GbfsGnnConfig::default()
         };
         let (outcome, _) = gbfs_gnn(&task, &mut oracle, &config).unwrap();
@@ -195,6 +205,35 @@ fn collected_bonuses_keep_the_search_going_past_a_scan() {
     });
     assert_eq!((expanded, length), (optimal, optimal));
     let (expanded, _, optimal) = walk(Collected::default());
+    assert!(
+        expanded > 2 * optimal,
+        "{expanded} expanded, {optimal} optimal"
+    );
+}
+
+/// A policy unsure of its way (nearly uniform, its most probable action still the right one)
+/// and a value that grows away from the goal: the priorities alone take the search to the
+/// far states first; greedy descent walks the policy's way straight to the goal.
+#[test]
+fn greedy_descent_follows_an_unsure_policy_past_a_misleading_value() {
+    let (_, _, task) = scan_task(5);
+    let walk = |descent: bool| {
+        let mut oracle = Oracle::new(&task);
+        oracle.temperature = 50.0;
+        oracle.misleading = true;
+        let optimal = oracle.distance[&task.init] as u64;
+        let config = GbfsGnnConfig {
+            descent,
+            ..GbfsGnnConfig::default()
+        };
+        let (outcome, _) = gbfs_gnn(&task, &mut oracle, &config).unwrap();
+        assert_eq!(outcome.status, Status::Solved);
+        assert!(valid(&task, outcome.plan.as_ref().unwrap()));
+        (outcome.stats.expanded, optimal)
+    };
+    let (expanded, optimal) = walk(true);
+    assert_eq!(expanded, optimal);
+    let (expanded, optimal) = walk(false);
     assert!(
         expanded > 2 * optimal,
         "{expanded} expanded, {optimal} optimal"
