@@ -431,7 +431,11 @@ fn goal_arguments(problem: &Problem, predicate: PredicateId, position: usize) ->
 /// policy trained up to 15x15 ever saw. With a horizon `H`, an offset is counted in cells and
 /// capped at `H` on each axis, then divided by `H` (the distance likewise, capped at `H`), so
 /// the neighbourhood of the goal reads the same at every size and a far goal reads as "at
-/// least `H` away, in this direction" (the angle is always the true one).
+/// least `H` away, in this direction" (the angle is always the true one). It is not the
+/// default: trained the same way (600 fast iterations, curriculum 5..15), droneworld_simple
+/// with `H = 8` solved 16/20 and 8/20 greedily at 50x50 and 100x100 where the paper's scaling
+/// solved 20/20 and 18/20, and GBFS-GNN's plans before improvement were 1.124x and 1.296x
+/// optimal against 1.062x and 1.193x (`gasp eval --n 20`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Offsets {
     /// The grid's side in cells, by which coordinates are scaled.
