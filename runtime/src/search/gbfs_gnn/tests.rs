@@ -172,9 +172,23 @@ fn a_perfect_guide_with_negative_values_walks_straight_to_the_goal() {
     }
 }
 
+/// GBFS-GNN on `task` guided by the oracle as `guide` sets it: (expanded, plan length, optimal
+/// length), the plan checked valid.
+fn walk(task: &Task, guide: impl FnOnce(&mut Oracle), config: GbfsGnnConfig) -> (u64, u64, u64) {
+    let mut oracle = Oracle::new(task);
+    guide(&mut oracle);
+    let optimal = oracle.distance[&task.init] as u64;
+    let (outcome, _) = gbfs_gnn(task, &mut oracle, &config).unwrap();
+    assert_eq!(outcome.status, Status::Solved);
+    let plan = outcome.plan.unwrap();
+    assert!(valid(task, &plan));
+    (outcome.stats.expanded, plan.len() as u64, optimal)
+}
+
 /// A value that counts a bonus still to come drops when it is paid; with the bonus added
 /// back ([`Collected`]) the priorities alone (no descent) walk an optimal plan straight to
-/// the goal; without it the search turns back to the states short of the scan (89 expansions for a plan of 15).
+/// the goal; without it the search turns back to the states short of the scan (89
+/// expansions for a plan of 15).
 #[test]
 fn collected_bonuses_keep_the_search_going_past_a_scan() {
     let (domain, _, task) = scan_task(5);
@@ -183,28 +197,22 @@ fn collected_bonuses_keep_the_search_going_past_a_scan() {
         .iter()
         .position(|a| domain.predicates[a.predicate].name == "scanned")
         .unwrap() as FluentId;
-    let walk = |collected: Collected| {
-        let mut oracle = Oracle::new(&task);
-        oracle.bonus = 10.0;
-        oracle.pending = Some(scanned);
-        let optimal = oracle.distance[&task.init] as u64;
-        let config = GbfsGnnConfig {
-            collected,
-            descent: false,
-            ..GbfsGnnConfig::default()
-        };
-        let (outcome, _) = gbfs_gnn(&task, &mut oracle, &config).unwrap();
-        assert_eq!(outcome.status, Status::Solved);
-        let plan = outcome.plan.unwrap();
-        assert!(valid(&task, &plan));
-        (outcome.stats.expanded, plan.len() as u64, optimal)
+    let pending = |o: &mut Oracle| {
+        o.bonus = 10.0;
+        o.pending = Some(scanned);
     };
-    let (expanded, length, optimal) = walk(Collected {
+    let priorities = |collected| GbfsGnnConfig {
+        collected,
+        descent: false,
+        ..GbfsGnnConfig::default()
+    };
+    let collected = Collected {
         bonus: 10.0,
         fluents: vec![scanned],
-    });
+    };
+    let (expanded, length, optimal) = walk(&task, pending, priorities(collected));
     assert_eq!((expanded, length), (optimal, optimal));
-    let (expanded, _, optimal) = walk(Collected::default());
+    let (expanded, _, optimal) = walk(&task, pending, priorities(Collected::default()));
     assert!(
         expanded > 2 * optimal,
         "{expanded} expanded, {optimal} optimal"
@@ -217,23 +225,17 @@ fn collected_bonuses_keep_the_search_going_past_a_scan() {
 #[test]
 fn greedy_descent_follows_an_unsure_policy_past_a_misleading_value() {
     let (_, _, task) = scan_task(5);
-    let walk = |descent: bool| {
-        let mut oracle = Oracle::new(&task);
-        oracle.temperature = 50.0;
-        oracle.misleading = true;
-        let optimal = oracle.distance[&task.init] as u64;
-        let config = GbfsGnnConfig {
-            descent,
-            ..GbfsGnnConfig::default()
-        };
-        let (outcome, _) = gbfs_gnn(&task, &mut oracle, &config).unwrap();
-        assert_eq!(outcome.status, Status::Solved);
-        assert!(valid(&task, outcome.plan.as_ref().unwrap()));
-        (outcome.stats.expanded, optimal)
+    let unsure = |o: &mut Oracle| {
+        o.temperature = 50.0;
+        o.misleading = true;
     };
-    let (expanded, optimal) = walk(true);
+    let descent = |descent| GbfsGnnConfig {
+        descent,
+        ..GbfsGnnConfig::default()
+    };
+    let (expanded, _, optimal) = walk(&task, unsure, descent(true));
     assert_eq!(expanded, optimal);
-    let (expanded, optimal) = walk(false);
+    let (expanded, _, optimal) = walk(&task, unsure, descent(false));
     assert!(
         expanded > 2 * optimal,
         "{expanded} expanded, {optimal} optimal"
