@@ -7,10 +7,10 @@
 //! `H` the entropy of `pi(.|s)` in nats and `C(s)` the bonuses collected on the way to `s`
 //! ([`Collected`]). With greedy descent (the default) the most probable new successor of
 //! the state just expanded is expanded next, whatever its priority; the priorities choose
-//! where the search resumes when an expanded state has no new successor. Successors are goal-tested when generated, so a
-//! goal state is never evaluated, and registered when generated, so every state enters the
-//! open list at most once (duplicate detection); among equal priorities the newest comes
-//! first, as in the classical greedy searches. The plan returned is a shortest path from the
+//! where the search resumes when an expanded state has no new successor. Successors are
+//! goal-tested when generated, so a goal state is never evaluated, and registered when
+//! generated, so every state enters the open list at most once (duplicate detection); among
+//! equal priorities the newest comes first, as in the classical greedy searches. The plan returned is a shortest path from the
 //! initial state to the goal over every transition the search generated (duplicates
 //! included), not only the path it reached the goal by.
 //!
@@ -35,8 +35,9 @@
 //! scan to the states past it, which grows with the number of targets. `V(s) + C(s)`, the
 //! episode's estimated return through `s` without its movement penalties, does not drop
 //! when a target is scanned. Measured with the shipped droneworld_scan checkpoint (`gasp
-//! eval --targets 6 --widths 50 --n 4`): 0 of 4 solved in 20 s with `V`, 4 of 4 with `V + C`;
-//! with 1-3 targets at 50x50 (`--n 10`) the median expansions fell from 4,372 to 814.
+//! eval --targets 6 --widths 50 --n 4`, before greedy descent): 0 of 4 solved in 20 s with
+//! `V`, 4 of 4 with `V + C`; with 1-3 targets at 50x50 (`--n 10`) the median expansions fell
+//! from 4,372 to 814.
 //!
 //! Rationale: the priorities of successors of different states compare the policy's
 //! confidence in different places, not progress: where a policy trained on small grids is
@@ -115,7 +116,7 @@ pub struct Collected {
 
 impl Collected {
     /// `self` without the fluents that hold in `init`: no path collects their bonus.
-    fn from(&self, init: &[u64]) -> Collected {
+    fn unpaid_in(&self, init: &[u64]) -> Collected {
         Collected {
             bonus: self.bonus,
             fluents: self
@@ -202,7 +203,7 @@ pub fn gbfs_gnn<G: Guide>(
     config: &GbfsGnnConfig,
 ) -> Result<(Outcome, GuideStats), G::Error> {
     let clock = Clock::new(config.limits);
-    let collected = config.collected.from(&task.init);
+    let collected = config.collected.unpaid_in(&task.init);
     let mut stats = super::Stats::default();
     let mut guided = GuideStats::default();
     let mut registry = StateRegistry::new(task.state_words(), task.fluents.len());
