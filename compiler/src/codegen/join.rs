@@ -88,7 +88,7 @@ impl<'a> SchemaCode<'a> {
                 quote!(#v)
             }
             Term::Object(o) => {
-                let o = proc_macro2::Literal::u32_unsuffixed(o as u32);
+                let o = self.plan.object(o as u32);
                 quote!(#o)
             }
         }
@@ -146,14 +146,11 @@ impl<'a> SchemaCode<'a> {
                 }
             }
             Literal::Atom { atom, positive } => {
-                let p = num(atom.predicate);
+                let p = self.plan.predicate(atom.predicate);
                 let args = self.args(atom);
                 let holds = match (self.storage(atom), self.plan.constant_atom(atom)) {
                     (PredicateStorage::Static, _) => quote!(inst.holds_static(#p, #args)),
-                    (_, Some(k)) => {
-                        let k = num(k);
-                        quote!(inst.holds_constant(state, #k))
-                    }
+                    (_, Some(k)) => quote!(inst.holds_constant(state, #k)),
                     (PredicateStorage::Bits, None) => quote!(inst.test(state, #p, #args)),
                     (PredicateStorage::Group(_), None) => quote!(inst.holds(state, #p, #args)),
                 };
@@ -193,7 +190,7 @@ impl<'a> SchemaCode<'a> {
                     lets.extend(quote!(let #v: u32 = #value;));
                     let arg_set = &self.domain.predicates[atom.predicate].params[pos];
                     if !self.domain.fits(arg_set, &self.schema.params[p].types) {
-                        let set = num(self.plan.type_set(&self.schema.params[p].types));
+                        let set = self.plan.type_set(&self.schema.params[p].types);
                         conds.push(quote!(inst.member(#set, #v)));
                     }
                     self.bound[p] = true;
@@ -317,7 +314,7 @@ impl<'a> SchemaCode<'a> {
             }
             Step::ForParam(p) => {
                 let v = var(self.schema, p);
-                let set = num(self.plan.type_set(&self.schema.params[p].types));
+                let set = self.plan.type_set(&self.schema.params[p].types);
                 self.bound[p] = true;
                 let rest = self.body();
                 self.bound[p] = false;
@@ -325,7 +322,7 @@ impl<'a> SchemaCode<'a> {
             }
             Step::ReadGroup(i) => {
                 let atom = self.positive_atom(i);
-                let p = num(atom.predicate);
+                let p = self.plan.predicate(atom.predicate);
                 let counted: Vec<usize> = (0..atom.args.len())
                     .filter(|pos| !self.fixed(atom).contains(pos))
                     .collect();
@@ -337,10 +334,7 @@ impl<'a> SchemaCode<'a> {
                     Span::call_site(),
                 );
                 let read = match self.plan.constant_slot(atom) {
-                    Some(k) => {
-                        let k = num(k);
-                        quote!(inst.read_constant(state, #k))
-                    }
+                    Some(k) => quote!(inst.read_constant(state, #k)),
                     None => {
                         let fixed_args = self.fixed_args(atom);
                         quote!(inst.read(state, #p, #fixed_args))
@@ -357,7 +351,7 @@ impl<'a> SchemaCode<'a> {
             }
             Step::StaticRows(i, key) => {
                 let atom = self.positive_atom(i);
-                let p = num(atom.predicate);
+                let p = self.plan.predicate(atom.predicate);
                 let key_value = self.term(&atom.args[key]);
                 let others: Vec<usize> = (0..atom.args.len()).filter(|&pos| pos != key).collect();
                 let rest = self.bound_body(i, atom, &others, &|pos| {
@@ -369,7 +363,7 @@ impl<'a> SchemaCode<'a> {
             }
             Step::Frozen(i) => {
                 let atom = self.positive_atom(i);
-                let p = num(atom.predicate);
+                let p = self.plan.predicate(atom.predicate);
                 let args = self.fixed_args(atom);
                 let fixed = self.fixed(atom).to_vec();
                 let index = |pos: usize| {
@@ -380,9 +374,9 @@ impl<'a> SchemaCode<'a> {
                 };
                 let mut branches = TokenStream::new();
                 for tuple in self.plan.moving[atom.predicate].clone().unwrap_or_default() {
-                    let k = num(self.plan.slot_of(atom.predicate, &tuple));
+                    let k = self.plan.slot_of(atom.predicate, &tuple);
                     let rest = self.bound_body(i, atom, &fixed, &|pos| {
-                        let o = proc_macro2::Literal::u32_unsuffixed(tuple[index(pos)]);
+                        let o = self.plan.object(tuple[index(pos)]);
                         quote!(#o)
                     });
                     branches.extend(quote!(if inst.read_constant(state, #k) == value { #rest }));
@@ -398,7 +392,7 @@ impl<'a> SchemaCode<'a> {
             }
             Step::BitsScan(i) => {
                 let atom = self.positive_atom(i);
-                let p = num(atom.predicate);
+                let p = self.plan.predicate(atom.predicate);
                 let all: Vec<usize> = (0..atom.args.len()).collect();
                 let rest = self.bound_body(i, atom, &all, &|pos| {
                     let pos = num(pos);
@@ -408,7 +402,7 @@ impl<'a> SchemaCode<'a> {
             }
             Step::StaticAll(i) => {
                 let atom = self.positive_atom(i);
-                let p = num(atom.predicate);
+                let p = self.plan.predicate(atom.predicate);
                 let all: Vec<usize> = (0..atom.args.len()).collect();
                 let rest = self.bound_body(i, atom, &all, &|pos| {
                     let pos = num(pos);
@@ -455,7 +449,7 @@ impl<'a> SchemaCode<'a> {
         let mut ops = TokenStream::new();
         for atom in &self.schema.delete {
             if *self.storage(atom) == PredicateStorage::Bits {
-                let p = num(atom.predicate);
+                let p = self.plan.predicate(atom.predicate);
                 let args = self.args(atom);
                 ops.extend(
                     quote!(if let Some(bit) = inst.bit(#p, #args) { bitset::clear(scratch, bit); }),
@@ -463,20 +457,17 @@ impl<'a> SchemaCode<'a> {
             }
         }
         for atom in &self.schema.add {
-            let p = num(atom.predicate);
+            let p = self.plan.predicate(atom.predicate);
             let args = self.args(atom);
             ops.extend(match self.storage(atom) {
                 PredicateStorage::Group(_) => match self.plan.constant_slot(atom) {
-                    Some(k) => {
-                        let k = num(k);
-                        quote!(inst.write_constant(scratch, #k, #p, #args);)
-                    }
+                    Some(k) => quote!(inst.write_constant(scratch, #k, #p, #args);),
                     None => quote!(inst.write(scratch, #p, #args);),
                 },
                 _ => quote!(if let Some(bit) = inst.bit(#p, #args) { bitset::set(scratch, bit); }),
             });
         }
-        let s = num(self.index);
+        let s = &self.plan.names.schemas[self.index];
         let params = (0..self.schema.params.len()).map(|p| var(self.schema, p));
         quote! {
             scratch.copy_from_slice(state);

@@ -1,7 +1,8 @@
 //! The domain compiler's code generator: a checked [`Domain`] becomes one Rust module with
 //! its constant tables (`SPEC`: types, type sets, predicates with their storage, schemas, the
 //! feature layout), one specialized successor function per schema (see [`join`]) and a unit
-//! struct implementing `gasp_runtime::compiled::CompiledDomain`.
+//! struct implementing `gasp_runtime::compiled::CompiledDomain`. Every index into `SPEC` the
+//! code uses, and every domain constant, is a named `pub const` (see [`names`]).
 //!
 //! The output names runtime types but this crate does not depend on the runtime; it is
 //! formatted with prettyplease and headed `// @generated`. Like prost-build, this is a plain
@@ -12,6 +13,7 @@
 //! candidate with the most fixed positions chosen; every other fluent atom is one bit.
 
 mod join;
+mod names;
 
 use proc_macro2::{Ident, Span, TokenStream};
 use quote::quote;
@@ -20,6 +22,7 @@ use crate::analysis::fingerprint::fingerprint;
 use crate::analysis::invariants::exactly_one_candidates;
 use crate::analysis::layout::{columns, width, Scope};
 use crate::semantic::{Domain, TypeId};
+use names::Names;
 
 #[derive(Clone, Debug, PartialEq, Eq)]
 enum PredicateStorage {
@@ -41,6 +44,7 @@ struct Plan<'d> {
     /// Per predicate: for a group predicate whose effects all have constants at the fixed
     /// positions, those constant tuples (the only groups that change).
     moving: Vec<Option<Vec<Vec<u32>>>>,
+    names: Names,
 }
 
 impl<'d> Plan<'d> {
@@ -152,6 +156,7 @@ impl<'d> Plan<'d> {
                 }
             }
         }
+        let names = Names::new(domain, &type_sets, &constant_slots, &constant_atoms);
         Plan {
             domain,
             storage,
@@ -159,41 +164,63 @@ impl<'d> Plan<'d> {
             constant_atoms,
             constant_slots,
             moving,
+            names,
         }
     }
 
-    /// The index of the constant group field of `predicate` with fixed objects `objects`.
-    fn slot_of(&self, predicate: usize, objects: &[u32]) -> usize {
-        self.constant_slots
+    /// The constant group field of `predicate` with fixed objects `objects`.
+    fn slot_of(&self, predicate: usize, objects: &[u32]) -> &Ident {
+        let k = self
+            .constant_slots
             .iter()
             .position(|(p, o)| *p == predicate && o == objects)
-            .expect("moving tuples have constant slots")
+            .expect("moving tuples have constant slots");
+        &self.names.groups[k]
     }
 
-    /// The index of the constant group field `atom` reads or writes, if its fixed arguments
-    /// are constants.
-    fn constant_slot(&self, atom: &crate::semantic::Atom) -> Option<usize> {
+    /// The constant group field `atom` reads or writes, if its fixed arguments are constants.
+    fn constant_slot(&self, atom: &crate::semantic::Atom) -> Option<&Ident> {
         let key = slot_key(&self.storage, atom)?;
-        self.constant_slots.iter().position(|k| *k == key)
+        let k = self.constant_slots.iter().position(|k| *k == key)?;
+        Some(&self.names.groups[k])
     }
 
-    /// The index of a constant fluent atom in `constant_atoms`.
-    fn constant_atom(&self, atom: &crate::semantic::Atom) -> Option<usize> {
-        self.constant_atoms.iter().position(|(p, args)| {
+    /// `atom` as one of `constant_atoms`, if it is one.
+    fn constant_atom(&self, atom: &crate::semantic::Atom) -> Option<&Ident> {
+        let k = self.constant_atoms.iter().position(|(p, args)| {
             *p == atom.predicate
                 && args.len() == atom.args.len()
                 && args
                     .iter()
                     .zip(&atom.args)
                     .all(|(&a, t)| *t == crate::semantic::Term::Object(a as usize))
-        })
+        })?;
+        Some(&self.names.atoms[k])
     }
 
-    fn type_set(&self, set: &[TypeId]) -> usize {
-        self.type_sets
+    fn type_set(&self, set: &[TypeId]) -> &Ident {
+        let k = self
+            .type_sets
             .iter()
             .position(|s| s == set)
-            .expect("every argument's type set is collected")
+            .expect("every argument's type set is collected");
+        &self.names.type_sets[k]
+    }
+
+    /// The fixed positions of a group predicate `p`; none for others.
+    fn fixed(&self, p: usize) -> &[usize] {
+        match &self.storage[p] {
+            PredicateStorage::Group(fixed) => fixed,
+            _ => &[],
+        }
+    }
+
+    fn predicate(&self, p: usize) -> &Ident {
+        &self.names.predicates[p]
+    }
+
+    fn object(&self, o: u32) -> &Ident {
+        &self.names.objects[o as usize]
     }
 }
 
@@ -264,19 +291,106 @@ pub fn compile_domain(domain: &Domain, origin: &str) -> String {
     )
 }
 
+/// The `pub const` of every index `plan`'s code uses (see [`names`]), each documented with
+/// what it names.
+fn index_constants(plan: &Plan<'_>) -> TokenStream {
+    let domain = plan.domain;
+    let names = &plan.names;
+    let n = proc_macro2::Literal::usize_unsuffixed;
+    let atom = |p: usize, positions: &[usize], objects: &[u32]| {
+        let mut args = vec!["_"; domain.predicates[p].arity()];
+        for (&pos, &o) in positions.iter().zip(objects) {
+            args[pos] = domain.constants[o as usize].name.as_str();
+        }
+        std::iter::once(domain.predicates[p].name.as_str())
+            .chain(args)
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    let mut out = TokenStream::new();
+    let mut table = |idents: &[Ident], docs: Vec<String>| {
+        for (i, (ident, doc)) in idents.iter().zip(docs).enumerate() {
+            let i = n(i);
+            out.extend(quote!(#[doc = #doc] pub const #ident: usize = #i;));
+        }
+    };
+    table(
+        &names.predicates,
+        domain
+            .predicates
+            .iter()
+            .map(|p| format!(" Predicate `{}`: its index in `SPEC.predicates`.", p.name))
+            .collect(),
+    );
+    table(
+        &names.schemas,
+        domain
+            .schemas
+            .iter()
+            .map(|s| format!(" Schema `{}`: its index in `SPEC.schemas`.", s.name))
+            .collect(),
+    );
+    table(
+        &names.type_sets,
+        plan.type_sets
+            .iter()
+            .map(|s| {
+                format!(
+                    " Type set {}: its index in `SPEC.type_sets`.",
+                    domain.type_name(s)
+                )
+            })
+            .collect(),
+    );
+    table(
+        &names.groups,
+        plan.constant_slots
+            .iter()
+            .map(|(p, objects)| {
+                format!(
+                    " The group `({})` (one packed field): its index in `SPEC.constant_slots`.",
+                    atom(*p, plan.fixed(*p), objects)
+                )
+            })
+            .collect(),
+    );
+    table(
+        &names.atoms,
+        plan.constant_atoms
+            .iter()
+            .map(|(p, objects)| {
+                format!(
+                    " Atom `({})`: its index in `SPEC.constant_atoms`.",
+                    atom(*p, &(0..objects.len()).collect::<Vec<_>>(), objects)
+                )
+            })
+            .collect(),
+    );
+    for (o, (ident, c)) in names.objects.iter().zip(&domain.constants).enumerate() {
+        let o = proc_macro2::Literal::u32_unsuffixed(o as u32);
+        let doc = format!(" Constant `{}`: its object id.", c.name);
+        out.extend(quote!(#[doc = #doc] pub const #ident: u32 = #o;));
+    }
+    out
+}
+
 fn module(plan: &Plan<'_>) -> TokenStream {
     let domain = plan.domain;
     let name = &domain.name;
     let fp = fingerprint(domain);
     let types = domain.types.iter().map(|t| &t.name);
     let n = proc_macro2::Literal::usize_unsuffixed;
+    let objects = |objects: &[u32]| {
+        let objects = objects.iter().map(|&o| plan.object(o));
+        quote!(&[#(#objects),*])
+    };
     let type_sets = plan.type_sets.iter().map(|s| {
         let s = s.iter().map(|&t| n(t));
         quote!(&[#(#s),*])
     });
     let predicates = domain.predicates.iter().zip(&plan.storage).enumerate().map(|(p_index, (p, storage))| {
             let pname = &p.name;
-            let args = p.params.iter().map(|s| n(plan.type_set(s)));
+            let args = p.params.iter().map(|s| plan.type_set(s));
             let storage = match storage {
                 PredicateStorage::Static => quote!(Storage::Static),
                 PredicateStorage::Bits => quote!(Storage::Bits),
@@ -288,10 +402,7 @@ fn module(plan: &Plan<'_>) -> TokenStream {
             let moving = match &plan.moving[p_index] {
                 None => quote!(None),
                 Some(tuples) => {
-                    let tuples = tuples.iter().map(|t| {
-                        let t = t.iter().map(|&o| proc_macro2::Literal::u32_unsuffixed(o));
-                        quote!(&[#(#t),*])
-                    });
+                    let tuples = tuples.iter().map(|t| objects(t));
                     quote!(Some(&[#(#tuples),*]))
                 }
             };
@@ -299,23 +410,18 @@ fn module(plan: &Plan<'_>) -> TokenStream {
         });
     let schemas = domain.schemas.iter().map(|s| {
         let sname = &s.name;
-        let params = s.params.iter().map(|p| n(plan.type_set(&p.types)));
+        let params = s.params.iter().map(|p| plan.type_set(&p.types));
         quote!(SchemaSpec { name: #sname, params: &[#(#params),*] })
     });
     let constant_atoms = plan.constant_atoms.iter().map(|(p, args)| {
-        let p = n(*p);
-        let args = args
-            .iter()
-            .map(|&a| proc_macro2::Literal::u32_unsuffixed(a));
-        quote!((#p, &[#(#args),*]))
+        let (p, args) = (plan.predicate(*p), objects(args));
+        quote!((#p, #args))
     });
-    let constant_slots = plan.constant_slots.iter().map(|(p, objects)| {
-        let p = n(*p);
-        let objects = objects
-            .iter()
-            .map(|&a| proc_macro2::Literal::u32_unsuffixed(a));
-        quote!((#p, &[#(#objects),*]))
+    let constant_slots = plan.constant_slots.iter().map(|(p, fixed)| {
+        let (p, fixed) = (plan.predicate(*p), objects(fixed));
+        quote!((#p, #fixed))
     });
+    let constants = index_constants(plan);
     let cols = columns(domain, &domain.static_predicates());
     let (global_width, node_width, edge_width) = (
         width(&cols, Scope::Global),
@@ -328,7 +434,7 @@ fn module(plan: &Plan<'_>) -> TokenStream {
             Scope::Node => quote!(Scope::Node),
             Scope::Edge => quote!(Scope::Edge),
         };
-        let (p, goal, source, target) = (n(c.predicate), c.goal, n(c.source), n(c.target));
+        let (p, goal, source, target) = (plan.predicate(c.predicate), c.goal, n(c.source), n(c.target));
         quote!(Column { predicate: #p, scope: #scope, goal: #goal, source: #source, target: #target })
     });
     let functions: Vec<TokenStream> = (0..domain.schemas.len())
@@ -345,6 +451,8 @@ fn module(plan: &Plan<'_>) -> TokenStream {
         use gasp_runtime::compiled::{Column, CompiledDomain, DomainSpec, Instance, PredicateSpec, SchemaSpec, Scope, Storage};
         #[allow(unused_imports)]
         use gasp_runtime::state::bitset;
+
+        #constants
 
         /// Types, predicates (with how their atoms are stored), schemas and the feature layout.
         pub static SPEC: DomainSpec = DomainSpec {
