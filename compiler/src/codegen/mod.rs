@@ -6,7 +6,8 @@
 //!
 //! The output names runtime types but this crate does not depend on the runtime; it is
 //! formatted with prettyplease and headed `// @generated`. Like prost-build, this is a plain
-//! library: `generated/build.rs` calls [`compile_domain`] for every file in `domains/`.
+//! library: `generated/build.rs` calls [`compile_domain`] for every file in `domains/`, and
+//! [`registry`] for the module that lists them.
 //!
 //! Storage: static predicates become per-problem index tables; a fluent predicate with an
 //! exactly-one invariant ([`exactly_one_candidates`]) is packed as one integer per group, the
@@ -14,6 +15,9 @@
 
 mod join;
 mod names;
+mod registry;
+
+pub use registry::{module_name, registry, RegistryError};
 
 use proc_macro2::{Ident, Span, TokenStream};
 use quote::quote;
@@ -493,14 +497,58 @@ fn module(plan: &Plan<'_>) -> TokenStream {
 
 #[cfg(test)]
 mod tests {
-    use super::compile_domain;
-    use crate::{load_domain, Source};
+    use super::{compile_domain, module_name, registry, RegistryError};
+    use crate::{load_domain, Domain, Source};
 
-    fn compiled(file: &str) -> String {
+    fn load(file: &str) -> Domain {
         let path = format!("{}/../domains/{file}", env!("CARGO_MANIFEST_DIR"));
         let text = std::fs::read_to_string(&path).unwrap();
-        let domain = load_domain(&Source::new(path, text)).unwrap();
-        compile_domain(&domain, &format!("domains/{file}"))
+        load_domain(&Source::new(path, text)).unwrap()
+    }
+
+    fn compiled(file: &str) -> String {
+        compile_domain(&load(file), &format!("domains/{file}"))
+    }
+
+    #[test]
+    fn registry_of_two_domains() {
+        let (gripper, logistics) = (load("gripper.pddl"), load("logistics.pddl"));
+        let source = registry(&[
+            ("domains/gripper.pddl", &gripper),
+            ("domains/logistics.pddl", &logistics),
+        ])
+        .unwrap();
+        syn::parse_file(&source).expect("generated code parses");
+        insta::assert_snapshot!(source);
+    }
+
+    #[test]
+    fn registry_rejects_a_shared_domain_or_module_name() {
+        let gripper = load("gripper.pddl");
+        assert_eq!(
+            registry(&[("a/gripper.pddl", &gripper), ("b/g.pddl", &gripper)]),
+            Err(RegistryError::SameDomain {
+                first: "a/gripper.pddl".into(),
+                second: "b/g.pddl".into(),
+                name: gripper.name.clone(),
+            })
+        );
+        let logistics = load("logistics.pddl");
+        assert_eq!(
+            registry(&[("a/x-y.pddl", &gripper), ("b/x_y.pddl", &logistics)]),
+            Err(RegistryError::SameModule {
+                first: "a/x-y.pddl".into(),
+                second: "b/x_y.pddl".into(),
+                module: "x_y".into(),
+            })
+        );
+    }
+
+    #[test]
+    fn module_names_are_identifiers() {
+        assert_eq!(module_name("domains/Drone-World.pddl"), "drone_world");
+        assert_eq!(module_name("domains/8puzzle.pddl"), "d_8puzzle");
+        assert_eq!(module_name("domains/type.pddl"), "d_type");
     }
 
     #[test]
