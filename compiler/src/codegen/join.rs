@@ -124,10 +124,7 @@ impl<'a> SchemaCode<'a> {
     }
 
     fn fixed(&self, atom: &Atom) -> &[usize] {
-        match self.storage(atom) {
-            PredicateStorage::Group(fixed) => fixed,
-            _ => &[],
-        }
+        self.plan.fixed(atom.predicate)
     }
 
     /// The condition of a literal whose arguments are all bound.
