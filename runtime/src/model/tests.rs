@@ -260,13 +260,31 @@ fn a_batch_of_another_width_is_refused() {
     );
 }
 
+/// A checkpoint records the training's rewards (none for an untrained policy), gives back the
+/// same policy, and is refused by another layout.
 #[test]
 fn checkpoints_round_trip_and_refuse_another_layout() {
     let f = fixture(GraphConfig::default());
     let s = states(&f, 3);
     let c = chunks(&f, &s, 3);
     let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
-    let (weights, json) = Checkpoint::to_bytes(&policy, &f.layout, &f.actions, None).unwrap();
+    let rewards = crate::rl::RewardConfig {
+        scan_bonus: 1.5,
+        ..crate::rl::RewardConfig::default()
+    };
+    let (weights, json) =
+        Checkpoint::to_bytes(&policy, &f.layout, &f.actions, Some(rewards)).unwrap();
+    let summary = Checkpoint::inspect(&weights, &json).unwrap();
+    assert_eq!(summary.meta.rewards, Some(rewards));
+    let (_, untrained) = Checkpoint::to_bytes(&policy, &f.layout, &f.actions, None).unwrap();
+    assert!(!untrained.contains("rewards"));
+    assert_eq!(
+        Checkpoint::inspect(&weights, &untrained)
+            .unwrap()
+            .meta
+            .rewards,
+        None
+    );
     let loaded = Checkpoint::from_bytes(&weights, &json, &f.layout, &f.actions).unwrap();
     let run = |p: &Policy| {
         let mut tape = Tape::new(&p.params);

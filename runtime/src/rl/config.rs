@@ -492,6 +492,10 @@ mod tests {
             assert_eq!(c.validate(), Err(expected.to_string()), "{text}");
         };
         check("episodes = 0", "episodes must be at least 1");
+        check(
+            "[model]\nhorizon = 0",
+            "model.horizon must be at least 1 cell",
+        );
         check("[ppo]\ngamma = 1.5", "ppo.gamma must be in [0, 1], got 1.5");
         check(
             "[ppo]\nlearning_rate = 0.0",
