@@ -364,7 +364,9 @@ impl Planners<'_> {
         Ok(validate(self.domain, parsed, &steps).is_valid())
     }
 
-    /// Fast Downward's `lama-first` on `problem` (written to its path), within `budget`.
+    /// Fast Downward's `lama-first` on `problem` (written to its path), within `budget`. It
+    /// runs in the problem's directory (for its `output.sas`), so every path it is given is
+    /// absolute.
     fn lama_first(
         &self,
         problem: &EvalProblem,
@@ -373,7 +375,15 @@ impl Planners<'_> {
         let Some(exe) = &self.config.fast_downward else {
             return Ok(("not-run".into(), None, None));
         };
-        let plan_file = problem.path.with_extension("lama.plan");
+        let absolute = |path: &Path| {
+            std::path::absolute(path).map_err(|source| Error::Io {
+                path: path.to_path_buf(),
+                source,
+            })
+        };
+        let problem_file = absolute(&problem.path)?;
+        let domain_file = absolute(self.domain_path)?;
+        let plan_file = problem_file.with_extension("lama.plan");
         let _ = std::fs::remove_file(&plan_file);
         let mut cmd = Command::new(exe);
         if let Some(dir) = problem.path.parent() {
@@ -392,8 +402,8 @@ impl Planners<'_> {
             .arg("--plan-file")
             .arg(&plan_file)
             .args(["--alias", "lama-first"])
-            .arg(self.domain_path)
-            .arg(&problem.path)
+            .arg(&domain_file)
+            .arg(&problem_file)
             .output()
             .map_err(|source| Error::Io {
                 path: exe.clone(),

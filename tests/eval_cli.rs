@@ -254,7 +254,8 @@ fn limits_stop_runs_and_the_evaluation_keeps_what_it_did() {
 
 /// With a `fast-downward` on PATH, lama-first is a column too: here a stand-in script that
 /// takes Fast Downward's arguments, plans with gasp's gbfs-ff, writes the plan file and prints
-/// Fast Downward's expansion line. Its plans go through the same validator.
+/// Fast Downward's expansion line. Its plans go through the same validator. The output
+/// directory is relative, as in `gasp demo`: Fast Downward runs in the problems' directory.
 #[test]
 fn a_fast_downward_on_path_adds_the_lama_first_column() {
     use std::os::unix::fs::PermissionsExt;
@@ -292,8 +293,9 @@ fn a_fast_downward_on_path_adds_the_lama_first_column() {
             "--n",
             "2",
             "--out",
-            p(&out),
+            "out",
         ])
+        .current_dir(dir.path())
         .env("PATH", path)
         .output()
         .unwrap();
