@@ -678,6 +678,9 @@ pub enum EngineArg {
     Compiled,
     /// The grounded task, interpreted.
     Interpreted,
+    /// The grounded task, interpreted, testing every ground action in every state: the
+    /// baseline of the interpreted engine's index of actions, for benchmarks.
+    Unindexed,
 }
 
 #[derive(Args, Debug)]

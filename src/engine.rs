@@ -10,8 +10,8 @@ use gasp_compiler::{Domain, Problem};
 use gasp_runtime::compiled::{CompiledDomain, CompiledTask, FluentView, Instance, Visitor};
 use gasp_runtime::heuristics::{Heuristic, Relaxation, RelaxedHeuristic};
 use gasp_runtime::search::{
-    self, BfsConfig, Evaluation, GbfsConfig, Limits, Outcome, SearchTask, ShortenConfig, Stats,
-    Status, TieBreak,
+    self, BfsConfig, Evaluation, EveryAction, GbfsConfig, Limits, Outcome, SearchTask,
+    ShortenConfig, Stats, Status, TieBreak,
 };
 use gasp_runtime::Task;
 
@@ -57,6 +57,9 @@ pub enum EngineChoice {
     Compiled,
     /// The grounded task, interpreted.
     Interpreted,
+    /// The grounded task, interpreted, testing every ground action in every state
+    /// ([`gasp_runtime::search::EveryAction`]).
+    Unindexed,
 }
 
 /// A validated search configuration: the algorithm, its limits and what follows it.
@@ -195,14 +198,26 @@ fn interpreted(
     let t = Instant::now();
     let task = ground(domain, problem, config)?;
     let ground_s = t.elapsed().as_secs_f64();
-    let outcome = search(&task, |kind| RelaxedHeuristic::new(&task, kind), config);
+    let h = |kind| RelaxedHeuristic::new(&task, kind);
+    let unindexed = config.engine == EngineChoice::Unindexed;
     let run = Run {
-        engine: "interpreted",
+        engine: if unindexed {
+            "unindexed"
+        } else {
+            "interpreted"
+        },
         fallback,
         config,
         ground_s,
     };
-    Ok(run.report(&task, outcome, |a| task.action_text(a)))
+    let text = |a| task.action_text(a);
+    Ok(if unindexed {
+        let every = EveryAction(&task);
+        let outcome = search(&every, h, config);
+        run.report(&every, outcome, text)
+    } else {
+        run.report(&task, search(&task, h, config), text)
+    })
 }
 
 struct Compiled<'a> {
@@ -273,7 +288,10 @@ pub fn compiled_match(
 }
 
 pub fn solve(domain: &Domain, problem: &Problem, config: &SearchConfig) -> Result<Report, Error> {
-    if config.engine == EngineChoice::Interpreted {
+    if matches!(
+        config.engine,
+        EngineChoice::Interpreted | EngineChoice::Unindexed
+    ) {
         return interpreted(domain, problem, config, None);
     }
     let reason = match compiled_match(domain) {

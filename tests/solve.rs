@@ -12,7 +12,9 @@ use gasp_compiler::{Domain, GroundAtom, Literal, Problem, Term};
 use gasp_runtime::budget::Budget;
 use gasp_runtime::heuristics::{Relaxation, RelaxedHeuristic};
 use gasp_runtime::plan::{validate, Step};
-use gasp_runtime::search::{self, BfsConfig, GbfsConfig, Limits, Outcome, Status, TieBreak};
+use gasp_runtime::search::{
+    self, BfsConfig, EveryAction, GbfsConfig, Limits, Outcome, Status, TieBreak,
+};
 use gasp_runtime::Task;
 
 /// `(dir, problem file, naive_ground_bound)` of the `ipc/` problems in the MANIFEST.
@@ -280,12 +282,13 @@ fn breadth_first_and_astar_hmax_agree_on_optimal_plan_lengths() {
         let (domain, problem) = loaded(&dir.join("domain.pddl"), &dir.join(file));
         let task = Task::ground(&domain, &problem);
         let bfs = search::bfs(&task, &BfsConfig::default());
+        let unindexed = search::bfs(&EveryAction(&task), &BfsConfig::default());
         let astar = search::astar(
             &task,
             &mut RelaxedHeuristic::new(&task, Relaxation::Max),
             Limits::default(),
         );
-        for outcome in [&bfs, &astar] {
+        for outcome in [&bfs, &unindexed, &astar] {
             assert_valid(file, &domain, &problem, &task, outcome);
             assert_eq!(outcome.stats.plan_length, Some(optimal), "{file}");
         }

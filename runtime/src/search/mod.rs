@@ -87,6 +87,41 @@ impl SearchTask for Task {
     }
 }
 
+/// A grounded task whose successor generator tests every ground action in every state: the
+/// baseline that [`Task::applicable`]'s per-fluent index of actions is measured against
+/// (`gasp bench search --engine unindexed`). Actions come in the task's order.
+pub struct EveryAction<'a>(pub &'a Task);
+
+impl SearchTask for EveryAction<'_> {
+    type Action = ActionId;
+
+    fn state_len(&self) -> usize {
+        self.0.state_len()
+    }
+
+    fn state_bits(&self) -> usize {
+        self.0.state_bits()
+    }
+
+    fn initial_state(&self) -> Vec<u64> {
+        self.0.initial_state()
+    }
+
+    fn is_goal(&self, state: &[u64]) -> bool {
+        self.0.is_goal(state)
+    }
+
+    fn applicable(&self, state: &[u64], out: &mut Vec<ActionId>) {
+        out.extend(
+            (0..self.0.actions.len() as ActionId).filter(|&a| self.0.is_applicable(state, a)),
+        );
+    }
+
+    fn apply(&self, state: &[u64], a: ActionId, out: &mut [u64]) {
+        self.0.apply(state, a, out)
+    }
+}
+
 /// When a search stops without a result: its share of the command's [`Budget`] and an
 /// expansion limit of its own.
 #[derive(Clone, Copy, Debug, Default)]
@@ -252,5 +287,39 @@ fn finish<A>(
         status,
         plan,
         stats,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use gasp_compiler::{load_domain, load_problem, Source};
+
+    use super::*;
+    use crate::graph::fixtures::{scan_grid, BLOCKS, BLOCKS_4, SCAN};
+
+    /// Along a walk that takes the `k`-th applicable action in step `k`, testing every action
+    /// finds the actions the index finds, in every state.
+    #[test]
+    fn every_action_agrees_with_the_index() {
+        for (domain, problem) in [(SCAN, scan_grid(4)), (BLOCKS, BLOCKS_4.to_string())] {
+            let d = load_domain(&Source::new("d.pddl", domain)).unwrap();
+            let p = load_problem(&d, &Source::new("p.pddl", problem)).unwrap();
+            let task = Task::ground(&d, &p);
+            let every = EveryAction(&task);
+            let mut state = task.init.clone();
+            let mut next = vec![0; state.len()];
+            for k in 0..40 {
+                let (mut indexed, mut all) = (Vec::new(), Vec::new());
+                task.applicable(&state, &mut indexed);
+                every.applicable(&state, &mut all);
+                indexed.sort_unstable();
+                assert_eq!(indexed, all, "{} step {k}", d.name);
+                if all.is_empty() {
+                    break;
+                }
+                task.apply(&state, all[k % all.len()], &mut next);
+                state.clone_from(&next);
+            }
+        }
     }
 }
