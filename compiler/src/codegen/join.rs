@@ -13,6 +13,7 @@
 use proc_macro2::{Ident, Span, TokenStream};
 use quote::{format_ident, quote};
 
+use super::names::snake;
 use super::{Plan, PredicateStorage};
 use crate::semantic::{Atom, Domain, Literal, Schema, Term};
 
@@ -30,19 +31,6 @@ pub(super) struct SchemaCode<'a> {
     schema: &'a Schema,
     bound: Vec<bool>,
     uses: Vec<Use>,
-}
-
-/// A PDDL name as a Rust identifier fragment.
-fn snake(name: &str) -> String {
-    name.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() {
-                c.to_ascii_lowercase()
-            } else {
-                '_'
-            }
-        })
-        .collect()
 }
 
 fn num(n: usize) -> proc_macro2::Literal {

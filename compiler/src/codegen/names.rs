@@ -33,17 +33,23 @@ pub(super) struct Names {
     pub(super) objects: Vec<Ident>,
 }
 
-/// A PDDL name in SCREAMING_SNAKE_CASE.
-fn screaming(name: &str) -> String {
+/// A PDDL name as a Rust identifier fragment: ASCII letters lower-cased, digits kept, every
+/// other character `_`.
+pub(super) fn snake(name: &str) -> String {
     name.chars()
         .map(|c| {
             if c.is_ascii_alphanumeric() {
-                c.to_ascii_uppercase()
+                c.to_ascii_lowercase()
             } else {
                 '_'
             }
         })
         .collect()
+}
+
+/// A PDDL name in SCREAMING_SNAKE_CASE.
+fn screaming(name: &str) -> String {
+    snake(name).to_ascii_uppercase()
 }
 
 struct Namer {

@@ -33,16 +33,7 @@ pub fn module_name(origin: &str) -> String {
         .file_stem()
         .and_then(|s| s.to_str())
         .unwrap_or_default();
-    let name: String = stem
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() {
-                c.to_ascii_lowercase()
-            } else {
-                '_'
-            }
-        })
-        .collect();
+    let name = super::names::snake(stem);
     if syn::parse_str::<Ident>(&name).is_ok() {
         name
     } else {
