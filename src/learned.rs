@@ -16,8 +16,9 @@ use gasp_runtime::graph::{ActionLayout, BatchSize, FeatureLayout, ProblemGraph, 
 use gasp_runtime::model::{
     Checkpoint, CheckpointError, CheckpointMeta, CheckpointPart, InputWidths, Policy,
 };
+use gasp_runtime::rl::env::target_fluents;
 use gasp_runtime::rl::rollout::{rollout, Choice, Inputs, RolloutError};
-use gasp_runtime::rl::{Ending, EnvConfig, Environment, RewardConfig, StepLimit};
+use gasp_runtime::rl::{Ending, EnvConfig, Environment, RewardConfig};
 use gasp_runtime::search::{
     self, gbfs_gnn, Collected, GbfsGnnConfig, GuideStats, Limits, NeighbourhoodConfig, PolicyGuide,
     ShortenConfig, Stats, Status,
@@ -243,13 +244,11 @@ pub fn solve(
         LearnedSearch::Policy => greedy(model, &inputs, problem, config)?,
         LearnedSearch::GbfsGnn => {
             let mut guide = PolicyGuide::new(&model.policy, &inputs);
-            let env =
-                Environment::new(&task, problem, model.spatial.as_ref(), EnvConfig::default())?;
             let gbfs = GbfsGnnConfig {
                 limits: config.limits,
                 collected: Collected {
                     bonus: model.rewards.scan_bonus,
-                    fluents: env.targets().collect(),
+                    fluents: target_fluents(&task, problem, model.spatial.as_ref()),
                 },
                 descent: config.descent,
             };
@@ -337,22 +336,17 @@ fn greedy(
     problem: &Problem,
     config: &LearnedConfig,
 ) -> Result<Solved, Error> {
-    let spatial = model.spatial.as_ref();
+    let env = Environment::new(
+        inputs.task,
+        problem,
+        model.spatial.as_ref(),
+        EnvConfig::default(),
+    )?;
     let steps = match config.limits.max_expansions {
         Some(steps) => usize::try_from(steps).unwrap_or(usize::MAX),
-        None => {
-            let env = Environment::new(inputs.task, problem, spatial, EnvConfig::default())?;
-            env.step_limit().saturating_mul(1 + env.targets().count())
-        }
+        None => env.step_limit().saturating_mul(1 + env.targets().count()),
     };
-    let env_config = EnvConfig {
-        step_limit: StepLimit {
-            per_size: 0.0,
-            min: steps,
-        },
-        ..EnvConfig::default()
-    };
-    let env = Environment::new(inputs.task, problem, spatial, env_config)?;
+    let env = env.with_step_limit(steps);
     let t = Instant::now();
     let played = in_phase(Phase::Searching, || {
         rollout(

@@ -618,6 +618,44 @@ fn plan_with_a_policy_writes_a_valid_plan_or_none() {
     );
 }
 
+/// The greedy policy's default step limit is the training environment's (8 steps a cell of
+/// the side) once for each target and once for the goal: on a 3x3 droneworld_scan mission
+/// with 2 targets whose goal cell cannot be reached, 8 x 3 x 3 = 72 steps.
+#[test]
+fn the_policy_takes_as_many_steps_again_for_each_target() {
+    let dir = TempDir::new().unwrap();
+    let problem = dir.path().join("p.pddl");
+    let run = gasp(&[
+        "generate",
+        "--domain",
+        "droneworld_scan",
+        "--width",
+        "3",
+        "--targets",
+        "2",
+        "--seed",
+        "1",
+        "-o",
+        p(&problem),
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    let text = std::fs::read_to_string(&problem).unwrap();
+    let unreachable = text.replace("(at drone p_0_1))))", "(at drone p_0_0))))");
+    assert_ne!(
+        unreachable, text,
+        "the goal cell p_0_1 moved to the unsafe p_0_0"
+    );
+    std::fs::write(&problem, unreachable).unwrap();
+    let domain = Path::new(env!("CARGO_MANIFEST_DIR")).join("domains/droneworld_scan.pddl");
+    let run = gasp(&["plan", p(&domain), p(&problem), "--search", "policy"]);
+    assert_eq!(run.code, 1, "{run:?}");
+    assert!(
+        run.stderr
+            .contains("policy: no plan found: expansion limit reached; 72 expanded"),
+        "{run:?}"
+    );
+}
+
 /// The checkpoints shipped in models/ load without `--model` and solve unseen problems larger
 /// than their training grids, by GBFS-GNN and by the greedy policy; every plan validates.
 #[test]

@@ -132,6 +132,25 @@ pub struct Transition {
     pub ending: Option<Ending>,
 }
 
+/// The fluents of the targets' goal atoms (a target is done when its fluent holds): none
+/// without a sidecar that names targets.
+pub fn target_fluents(
+    task: &Task,
+    problem: &Problem,
+    spatial: Option<&SpatialConfig>,
+) -> Vec<FluentId> {
+    let Some(targets) = spatial.and_then(|s| s.targets.as_ref()) else {
+        return Vec::new();
+    };
+    problem
+        .goal
+        .iter()
+        .filter(|l| l.positive && l.atom.predicate == targets.predicate)
+        .filter_map(|l| task.fluents.iter().position(|a| *a == l.atom))
+        .map(|f| f as FluentId)
+        .collect()
+}
+
 impl<'a> Environment<'a> {
     /// `task` grounded from `problem`; `spatial` is the domain's grid sidecar, if it has one.
     pub fn new(
@@ -153,17 +172,10 @@ impl<'a> Environment<'a> {
                     agent_cell[f] = grid.agent_cell(atom);
                 }
             }
-            if let Some(targets) = &spatial.targets {
-                for lit in problem.goal.iter().filter(|l| l.positive) {
-                    if lit.atom.predicate != targets.predicate {
-                        continue;
-                    }
-                    if let Some(f) = task.fluents.iter().position(|a| *a == lit.atom) {
-                        target[f] = true;
-                    }
-                }
-            }
             coords = grid.coords;
+        }
+        for f in target_fluents(task, problem, spatial) {
+            target[f as usize] = true;
         }
         Ok(Environment {
             task,
@@ -178,6 +190,14 @@ impl<'a> Environment<'a> {
     /// The most steps of an episode.
     pub fn step_limit(&self) -> usize {
         self.limit
+    }
+
+    /// `self` with episodes of at most `steps` steps.
+    pub fn with_step_limit(self, steps: usize) -> Environment<'a> {
+        Environment {
+            limit: steps,
+            ..self
+        }
     }
 
     pub fn reset(&self) -> Episode {

@@ -89,6 +89,15 @@ fn an_inapplicable_action_is_an_error_and_the_step_limit_ends_an_episode() {
         24,
         "8 steps a cell of the side"
     );
+    let two = Environment::new(&task, &p, Some(&spatial), EnvConfig::default())
+        .unwrap()
+        .with_step_limit(2);
+    assert_eq!(two.step_limit(), 2);
+    let mut episode = two.reset();
+    for expected in [None, Some(Ending::StepLimit)] {
+        let a = episode.actions[0];
+        assert_eq!(two.step(&mut episode, a).unwrap().ending, expected);
+    }
 }
 
 #[test]
@@ -96,6 +105,11 @@ fn scanning_a_target_pays_the_bonus_and_every_move_its_penalty() {
     let (_, p, task, spatial) = load(SCAN, &scan_grid(4), SCAN_SIDECAR);
     let env = Environment::new(&task, &p, Some(&spatial), EnvConfig::default()).unwrap();
     assert_eq!(env.targets().count(), 1);
+    assert_eq!(
+        env.targets().collect::<Vec<_>>(),
+        target_fluents(&task, &p, Some(&spatial))
+    );
+    assert!(target_fluents(&task, &p, None).is_empty());
     let plan = bfs(&task, &BfsConfig::default()).plan.unwrap();
     let moves = plan
         .iter()
