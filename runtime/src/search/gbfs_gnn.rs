@@ -265,13 +265,15 @@ pub fn gbfs_gnn<G: Guide>(
                     order: arrivals,
                     state: sid,
                 };
-                match &mut most_probable {
-                    Some((best, kept)) if config.descent && log_prob > *best => {
-                        *best = log_prob;
-                        open.push(std::mem::replace(kept, entry));
+                let most = most_probable
+                    .as_ref()
+                    .is_none_or(|(best, _)| log_prob > *best);
+                if config.descent && most {
+                    if let Some((_, kept)) = most_probable.replace((log_prob, entry)) {
+                        open.push(kept);
                     }
-                    None if config.descent => most_probable = Some((log_prob, entry)),
-                    _ => open.push(entry),
+                } else {
+                    open.push(entry);
                 }
             }
             descent = most_probable.map(|(_, entry)| entry.state);

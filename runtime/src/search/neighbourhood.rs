@@ -77,6 +77,9 @@ fn neighbourhood<T: SearchTask>(
     radius: usize,
     config: &NeighbourhoodConfig,
 ) -> Option<Round<T::Action>> {
+    if config.budget.check().is_err() {
+        return None;
+    }
     let mut registry = StateRegistry::new(task.state_len(), task.state_bits());
     let mut state = task.initial_state();
     let mut next = vec![0u64; task.state_len()];

@@ -99,8 +99,7 @@ fn a_budget_that_ran_out_keeps_the_plan() {
         },
         ..states(100_000)
     };
-    let plan = improve(&task, &detour, &spent);
-    assert!(reaches_goal(&task, &plan) && plan.len() <= detour.len());
+    assert_eq!(improve(&task, &detour, &spent), detour);
 }
 
 /// The shortest path over the transitions: past the detour 0 -> 1 -> 2 -> 3 -> 4 by
