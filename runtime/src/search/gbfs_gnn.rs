@@ -41,9 +41,11 @@
 //!
 //! Rationale: the priorities of successors of different states compare the policy's
 //! confidence in different places, not progress: where a policy trained on small grids is
-//! unsure of its way (its most probable move at 30% on a 100x100 grid, the right one), every
-//! open state where it is surer ranks first, and the search floods the grid although the
-//! greedy policy walks straight to the goal. Greedy descent follows the policy while it
+//! unsure of its way (on 100x100 grids its most probable move is mostly the right one at
+//! under 40%: a descent only through moves of at least 40% left the median expansions at
+//! 264), every open state where it is surer ranks first, and the search floods the grid
+//! although the greedy policy walks to the goal (one problem: 8,126 expansions for a plan of
+//! 37, which the greedy policy walked in 43 steps). Greedy descent follows the policy while it
 //! reaches new states and falls back on the priorities where it cannot. Measured with the
 //! shipped checkpoints (`gasp eval --n 20`, median and mean expansions): droneworld_simple
 //! 100x100 264 and 1,143 without descent (two problems over 7,800), 98 and 120 with it;
