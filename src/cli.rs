@@ -676,10 +676,15 @@ pub enum EngineArg {
     /// The domain's compiled code; an error if there is none or the problem breaks its
     /// state packing.
     Compiled,
-    /// The grounded task, interpreted.
+    /// The grounded task, interpreted, on packed states: each proved mutex group one
+    /// small integer, every other fluent one bit.
     Interpreted,
-    /// The grounded task, interpreted, testing every ground action in every state: the
-    /// baseline of the interpreted engine's index of actions, for benchmarks.
+    /// The grounded task, interpreted, on states of one bit per fluent: the baseline of the
+    /// interpreted engine's state packing, for benchmarks.
+    Unpacked,
+    /// The grounded task, interpreted on states of one bit per fluent, testing every ground
+    /// action in every state: the baseline of the interpreted engine's index of actions, for
+    /// benchmarks.
     Unindexed,
 }
 

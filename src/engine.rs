@@ -5,6 +5,8 @@
 
 use std::time::Instant;
 
+use serde::Serialize;
+
 use gasp_compiler::analysis::fingerprint::fingerprint;
 use gasp_compiler::{Domain, Problem};
 use gasp_runtime::compiled::{CompiledDomain, CompiledTask, FluentView, Instance, Visitor};
@@ -13,6 +15,7 @@ use gasp_runtime::search::{
     self, BfsConfig, Evaluation, EveryAction, GbfsConfig, Limits, Outcome, SearchTask,
     ShortenConfig, Stats, Status, TieBreak,
 };
+use gasp_runtime::task::{Packed, Unpacking};
 use gasp_runtime::Task;
 
 use crate::error::Error;
@@ -55,10 +58,12 @@ pub enum EngineChoice {
     /// The domain's compiled code; an error if there is none or the problem breaks its
     /// state packing.
     Compiled,
-    /// The grounded task, interpreted.
+    /// The grounded task, interpreted, on packed states ([`Packed`]).
     Interpreted,
-    /// The grounded task, interpreted, testing every ground action in every state
-    /// ([`gasp_runtime::search::EveryAction`]).
+    /// The grounded task, interpreted, on states of one bit per fluent.
+    Unpacked,
+    /// The grounded task on states of one bit per fluent, testing every ground action in
+    /// every state ([`gasp_runtime::search::EveryAction`]).
     Unindexed,
 }
 
@@ -135,6 +140,8 @@ pub struct Report {
     pub engine: &'static str,
     /// Why the interpreted engine ran when the compiled one was allowed.
     pub fallback: Option<String>,
+    /// The interpreted engine's packed state layout.
+    pub packing: Option<PackingReport>,
     pub status: Status,
     /// The plan's steps as IPC text lines, after shortening.
     pub plan: Option<Vec<String>>,
@@ -146,10 +153,61 @@ pub struct Report {
     pub state_words: usize,
 }
 
+/// How the interpreted engine packed its states.
+#[derive(Clone, Debug, Serialize)]
+pub struct PackingReport {
+    /// Fields, one per packed mutex group.
+    pub fields: usize,
+    /// Fluents stored in fields rather than as bits.
+    pub packed_fluents: usize,
+    pub fluents: usize,
+    /// Significant bits of a state.
+    pub bits: usize,
+    /// Mutex candidates that the initial state breaks, whose atoms stay bits, and why.
+    pub unpacked: Vec<String>,
+}
+
+impl PackingReport {
+    fn new(packed: &Packed<'_>) -> PackingReport {
+        let task = packed.task;
+        let p = &packed.packing;
+        PackingReport {
+            fields: p.fields(),
+            packed_fluents: p.packed_fluents(),
+            fluents: task.num_fluents(),
+            bits: p.bits(),
+            unpacked: p
+                .unpacked()
+                .iter()
+                .map(|b| {
+                    let predicate = &task.names.predicates[b.candidate.predicate];
+                    let by = if b.candidate.fixed.is_empty() {
+                        "as one group".to_string()
+                    } else {
+                        let positions: Vec<String> = b
+                            .candidate
+                            .fixed
+                            .iter()
+                            .map(|i| (i + 1).to_string())
+                            .collect();
+                        format!("grouped by argument {}", positions.join(", "))
+                    };
+                    format!(
+                        "`{predicate}` {by} is not an invariant: :init holds {} and {}",
+                        task.atom_text(&b.atoms[0]),
+                        task.atom_text(&b.atoms[1])
+                    )
+                })
+                .collect(),
+        }
+    }
+}
+
 /// Shortens the plan found and names its steps: the engine-independent [`Report`].
 struct Run<'a> {
     engine: &'static str,
     fallback: Option<String>,
+    packing: Option<PackingReport>,
     config: &'a SearchConfig,
     ground_s: f64,
 }
@@ -172,6 +230,7 @@ impl Run<'_> {
         Report {
             engine: self.engine,
             fallback: self.fallback,
+            packing: self.packing,
             status: outcome.status,
             plan: outcome.plan.map(|p| p.into_iter().map(&text).collect()),
             found_length,
@@ -199,24 +258,33 @@ fn interpreted(
     let task = ground(domain, problem, config)?;
     let ground_s = t.elapsed().as_secs_f64();
     let h = |kind| RelaxedHeuristic::new(&task, kind);
-    let unindexed = config.engine == EngineChoice::Unindexed;
-    let run = Run {
-        engine: if unindexed {
-            "unindexed"
-        } else {
-            "interpreted"
-        },
-        fallback,
+    let text = |a| task.action_text(a);
+    let run = |engine, packing| Run {
+        engine,
+        fallback: fallback.clone(),
+        packing,
         config,
         ground_s,
     };
-    let text = |a| task.action_text(a);
-    Ok(if unindexed {
-        let every = EveryAction(&task);
-        let outcome = search(&every, h, config);
-        run.report(&every, outcome, text)
-    } else {
-        run.report(&task, search(&task, h, config), text)
+    Ok(match config.engine {
+        EngineChoice::Unindexed => {
+            let every = EveryAction(&task);
+            let outcome = search(&every, h, config);
+            run("unindexed", None).report(&every, outcome, text)
+        }
+        EngineChoice::Unpacked => {
+            run("unpacked", None).report(&task, search(&task, h, config), text)
+        }
+        EngineChoice::Auto | EngineChoice::Compiled | EngineChoice::Interpreted => {
+            let packed = in_phase(Phase::Grounding, || Packed::new(&task));
+            let ground_s = t.elapsed().as_secs_f64();
+            let outcome = search(&packed, |kind| Unpacking::new(h(kind), &packed), config);
+            Run {
+                ground_s,
+                ..run("interpreted", Some(PackingReport::new(&packed)))
+            }
+            .report(&packed, outcome, text)
+        }
     })
 }
 
@@ -258,6 +326,7 @@ impl Visitor for Compiled<'_> {
         let run = Run {
             engine: "compiled",
             fallback: None,
+            packing: None,
             config: self.config,
             ground_s,
         };
@@ -290,7 +359,7 @@ pub fn compiled_match(
 pub fn solve(domain: &Domain, problem: &Problem, config: &SearchConfig) -> Result<Report, Error> {
     if matches!(
         config.engine,
-        EngineChoice::Interpreted | EngineChoice::Unindexed
+        EngineChoice::Interpreted | EngineChoice::Unpacked | EngineChoice::Unindexed
     ) {
         return interpreted(domain, problem, config, None);
     }

@@ -269,8 +269,9 @@ pub fn solve(
     stats.plan_length = plan.as_ref().map(Vec::len);
     Ok(LearnedReport {
         report: Report {
-            engine: "interpreted",
+            engine: "unpacked",
             fallback: None,
+            packing: None,
             status,
             plan: plan.map(|p| p.into_iter().map(|a| task.action_text(a)).collect()),
             found_length,

@@ -297,3 +297,72 @@ fn compiled_feature_layouts_equal_run_time_ones() {
     }
     assert_eq!(seen, gasp_generated::DOMAINS.len());
 }
+
+/// On random walks through every corpus problem, the interpreted engine on packed states
+/// ([`Packed`]) has the applicable actions, successors and goal tests of the task on fluent
+/// bitsets: each packed state unpacks to the bitset state the same actions reach.
+#[test]
+fn packed_successors_equal_unpacked_ones_on_every_corpus_problem() {
+    use gasp_runtime::task::Packed;
+    let mut compared = 0;
+    let mut packed_problems = 0;
+    let mut problems = 0;
+    for dir in corpus_dirs("ipc") {
+        let domain = load::domain(&dir.domain).unwrap();
+        for path in &dir.problems {
+            let name = path.display().to_string();
+            let problem = load::problem(&domain, path).unwrap();
+            let task = Task::ground(&domain, &problem);
+            let packed = Packed::new(&task);
+            problems += 1;
+            packed_problems += usize::from(packed.packing.fields() > 0);
+            assert!(packed.state_len() <= task.state_len(), "{name}");
+            let mut rng = Rng(fingerprint(&domain) ^ problem.objects.len() as u64);
+            let mut bits = vec![0; task.state_len()];
+            for _walk in 0..6 {
+                let mut ours = packed.initial_state();
+                let mut theirs = task.initial_state();
+                for _step in 0..30 {
+                    packed.packing.unpack(&ours, &mut bits);
+                    assert_eq!(bits, theirs, "{name}: states differ");
+                    assert_eq!(
+                        packed.is_goal(&ours),
+                        SearchTask::is_goal(&task, &theirs),
+                        "{name}: goal tests differ"
+                    );
+                    let mut expected = Vec::new();
+                    let mut scratch = vec![0; task.state_len()];
+                    task.for_each_successor(&theirs, &mut scratch, |a, s| {
+                        expected.push((a, s.to_vec()))
+                    });
+                    let mut found = Vec::new();
+                    let mut scratch = vec![0; packed.state_len()];
+                    packed.for_each_successor(&ours, &mut scratch, |a, s| {
+                        let mut unpacked = vec![0; task.state_len()];
+                        packed.packing.unpack(s, &mut unpacked);
+                        found.push((a, unpacked))
+                    });
+                    expected.sort();
+                    found.sort();
+                    assert_eq!(found, expected, "{name}: successor sets differ");
+                    compared += 1;
+                    if found.is_empty() {
+                        break;
+                    }
+                    let a = found[rng.below(found.len())].0;
+                    let mut next = vec![0; ours.len()];
+                    packed.apply(&ours, a, &mut next);
+                    ours = next;
+                    let mut next = vec![0; theirs.len()];
+                    task.apply(&theirs, a, &mut next);
+                    theirs = next;
+                }
+            }
+        }
+    }
+    assert!(compared > 5000, "{compared} states compared");
+    assert!(
+        packed_problems * 10 > problems * 7,
+        "{packed_problems} of {problems} problems have a packed field"
+    );
+}

@@ -402,24 +402,41 @@ fn grounding_a_cross_product_stops_at_the_limits_with_the_estimate() {
     }
 }
 
+/// Breadth-first search of droneworld_scan 100x100 with 4 targets on states of one bit per
+/// fluent (1,128 bytes) runs out of 150 MiB; on the interpreted engine's packed states (8
+/// bytes) the same search fits and solves the problem.
 #[test]
 fn a_search_stops_at_the_memory_limit_and_the_process_stays_below_it() {
     let dir = TempDir::new().unwrap();
     let (d, pr) = scan_100(&dir, "4");
     let stats = dir.path().join("stats.json");
-    let run = gasp(&[
-        "plan",
-        p(&d),
-        p(&pr),
-        "--search",
-        "bfs",
-        "--engine",
-        "interpreted",
-        "--max-memory",
-        "150M",
-        "--stats-json",
-        p(&stats),
-    ]);
+    let plan = |engine: &str| {
+        gasp(&[
+            "plan",
+            p(&d),
+            p(&pr),
+            "--search",
+            "bfs",
+            "--engine",
+            engine,
+            "--max-memory",
+            "150M",
+            "--stats-json",
+            p(&stats),
+            "-o",
+            p(&dir.path().join("plan")),
+        ])
+    };
+    let packed = plan("interpreted");
+    assert_eq!(packed.code, 0, "{packed:?}");
+    let read = || -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap()
+    };
+    assert_eq!(
+        (read()["state_bytes"].as_u64(), read()["status"].as_str()),
+        (Some(8), Some("solved"))
+    );
+    let run = plan("unpacked");
     assert_eq!(run.code, 1, "{run:?}");
     assert!(
         run.stderr
@@ -427,9 +444,7 @@ fn a_search_stops_at_the_memory_limit_and_the_process_stays_below_it() {
         "{run:?}"
     );
     assert!(run.peak_rss <= 150 << 20, "{run:?}");
-    let stats: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
-    assert_eq!(stats["status"], "memory-limit");
+    assert_eq!(read()["status"], "memory-limit");
 }
 
 #[test]

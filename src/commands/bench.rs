@@ -33,6 +33,7 @@ fn search(args: BenchSearchArgs, budget: Budget) -> Result<CommandOutcome, Error
     let line = json!({
         "engine": report.engine,
         "engine_fallback": report.fallback,
+        "packing": report.packing,
         "search": config.algorithm.name(),
         "exhaust": args.exhaust,
         "problem": problem.name,

@@ -110,6 +110,7 @@ pub fn search_config(
             EngineArg::Auto => EngineChoice::Auto,
             EngineArg::Compiled => EngineChoice::Compiled,
             EngineArg::Interpreted => EngineChoice::Interpreted,
+            EngineArg::Unpacked => EngineChoice::Unpacked,
             EngineArg::Unindexed => EngineChoice::Unindexed,
         },
         limits: Limits {

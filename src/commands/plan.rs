@@ -125,6 +125,7 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
         "search": search_name,
         "engine": report.engine,
         "engine_fallback": report.fallback,
+        "packing": report.packing,
         "domain": domain.name,
         "problem": problem.name,
         "expanded": s.expanded,
@@ -167,8 +168,18 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
             .as_deref()
             .map(|w| format!(" ({w})"))
             .unwrap_or_default();
+        let packing = report
+            .packing
+            .as_ref()
+            .map(|p| {
+                format!(
+                    " ({} of {} fluents in {} fields, {} bits)",
+                    p.packed_fluents, p.fluents, p.fields, p.bits
+                )
+            })
+            .unwrap_or_default();
         eprintln!(
-            "engine {}{why}; parsed in {parse_s:.3} s; {} in {:.3} s; states of {} bytes",
+            "engine {}{why}; parsed in {parse_s:.3} s; {} in {:.3} s; states of {} bytes{packing}",
             report.engine,
             if report.engine == "compiled" {
                 "instantiated"
@@ -178,6 +189,9 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
             report.ground_s,
             report.state_words * 8
         );
+        for reason in report.packing.iter().flat_map(|p| &p.unpacked) {
+            eprintln!("unpacked: {reason}");
+        }
     }
     let status = match report.status {
         Status::Solved => format!(

@@ -26,7 +26,7 @@ use gasp_compiler::{Domain, GroundAtom, Literal, Problem, Schema, Term};
 use hashbrown::HashTable;
 use rustc_hash::{FxHashMap, FxHashSet, FxHasher};
 
-use super::{Actions, Csr, Names, Task};
+use super::{Actions, BrokenMutex, Csr, Names, Task};
 use crate::budget::{bytes_text, Budget, Exhausted};
 use crate::state::bitset;
 
@@ -433,7 +433,7 @@ pub fn ground(domain: &Domain, problem: &Problem, budget: &Budget) -> Result<Tas
             delta.push(id);
         }
     }
-    let mutexes = holding_mutexes(domain, problem);
+    let (mutexes, broken) = holding_mutexes(domain, problem);
     let prepared: Vec<Prepared<'_>> = domain
         .schemas
         .iter()
@@ -498,7 +498,7 @@ pub fn ground(domain: &Domain, problem: &Problem, budget: &Budget) -> Result<Tas
             .map_or(0, |a| out.found.row(a)[0] as usize);
         return Err(stopped(problem, &prepared[last], e, &out));
     }
-    Ok(finish(domain, problem, ctx, out.found, mutexes))
+    Ok(finish(domain, problem, ctx, out.found, mutexes, broken))
 }
 
 /// Bytes a ground action of `schema` takes in the task's tables (schema id, arguments,
@@ -543,22 +543,33 @@ fn stopped(
     }
 }
 
-/// The domain's balanced mutex candidates whose groups hold at most one atom initially.
-fn holding_mutexes(domain: &Domain, problem: &Problem) -> Vec<MutexCandidate> {
-    balanced_candidates(domain)
-        .into_iter()
-        .filter(|m| {
-            let mut groups = FxHashSet::default();
-            problem
-                .init
-                .iter()
-                .filter(|a| a.predicate == m.predicate)
-                .all(|a| {
-                    let group: Vec<usize> = m.fixed.iter().map(|&i| a.args[i]).collect();
-                    groups.insert(group)
-                })
-        })
-        .collect()
+/// The domain's balanced mutex candidates whose groups hold at most one atom initially, and
+/// those the initial state breaks, each with two of its initial atoms in one group.
+fn holding_mutexes(domain: &Domain, problem: &Problem) -> (Vec<MutexCandidate>, Vec<BrokenMutex>) {
+    let mut holding = Vec::new();
+    let mut broken = Vec::new();
+    for m in balanced_candidates(domain) {
+        let mut groups: FxHashMap<Vec<usize>, &GroundAtom> = FxHashMap::default();
+        let clash = problem
+            .init
+            .iter()
+            .filter(|a| a.predicate == m.predicate)
+            .find_map(|a| {
+                let group: Vec<usize> = m.fixed.iter().map(|&i| a.args[i]).collect();
+                match groups.insert(group, a) {
+                    Some(first) if first != a => Some([first.clone(), a.clone()]),
+                    _ => None,
+                }
+            });
+        match clash {
+            None => holding.push(m),
+            Some(atoms) => broken.push(BrokenMutex {
+                candidate: m,
+                atoms,
+            }),
+        }
+    }
+    (holding, broken)
 }
 
 fn atom_key(atom: &GroundAtom) -> Vec<u32> {
@@ -574,6 +585,7 @@ fn finish(
     ctx: Context<'_>,
     found: Csr,
     mutexes: Vec<MutexCandidate>,
+    broken_mutexes: Vec<BrokenMutex>,
 ) -> Task {
     let Context {
         atoms,
@@ -706,6 +718,7 @@ fn finish(
         goal_neg,
         goal_unreachable,
         mutexes,
+        broken_mutexes,
         watch: Csr::new(),
         unwatched: Vec::new(),
     };

@@ -10,12 +10,14 @@
 
 mod csr;
 pub mod ground;
+pub mod packed;
 
 use gasp_compiler::analysis::invariants::MutexCandidate;
 use gasp_compiler::{Domain, GroundAtom, Problem};
 
 pub use csr::Csr;
 pub use ground::GroundError;
+pub use packed::{Packed, Packing, Unpacking};
 
 use crate::budget::Budget;
 use crate::state::bitset;
@@ -31,6 +33,14 @@ pub struct Names {
     pub objects: Vec<String>,
     pub predicates: Vec<String>,
     pub schemas: Vec<String>,
+}
+
+/// A balanced mutex candidate that is not an invariant of the task: its initial state holds
+/// two atoms of one group.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct BrokenMutex {
+    pub candidate: MutexCandidate,
+    pub atoms: [GroundAtom; 2],
 }
 
 /// The ground actions of a task, each list in a [`Csr`] indexed by [`ActionId`].
@@ -72,6 +82,8 @@ pub struct Task {
     pub goal_unreachable: bool,
     /// Mutex invariants (at most one true atom per group) that hold in this task.
     pub mutexes: Vec<MutexCandidate>,
+    /// Balanced candidates whose groups the initial state breaks (they are not invariants).
+    pub broken_mutexes: Vec<BrokenMutex>,
     /// Actions indexed by one of their positive preconditions (see [`Task::applicable`]).
     watch: Csr,
     /// Actions without positive fluent preconditions.
@@ -183,6 +195,17 @@ impl Task {
         for &o in self.actions.args.row(a as usize) {
             s.push(' ');
             s.push_str(&self.names.objects[o as usize]);
+        }
+        s.push(')');
+        s
+    }
+
+    /// `(predicate arg ...)` in lower case.
+    pub fn atom_text(&self, atom: &GroundAtom) -> String {
+        let mut s = format!("({}", self.names.predicates[atom.predicate]);
+        for &o in &atom.args {
+            s.push(' ');
+            s.push_str(&self.names.objects[o]);
         }
         s.push(')');
         s
