@@ -11,6 +11,7 @@
 mod csr;
 pub mod ground;
 pub mod packed;
+mod successor_tree;
 
 use gasp_compiler::analysis::invariants::MutexCandidate;
 use gasp_compiler::{Domain, GroundAtom, Problem};

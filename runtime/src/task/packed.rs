@@ -16,6 +16,17 @@
 //! unconditional clear when the action requires the atom, is dropped when the action adds
 //! another atom of the group, and is otherwise a clear conditional on the field holding it.
 //!
+//! Successors come from a decision tree over the fields ([`SuccessorTree`]) for the actions
+//! that require a field's value, and from the per-fluent index of the grounded task (an
+//! action watched on its rarest single-bit precondition) for the others.
+//!
+//! Rationale: the tree reads a field once for all the actions that test it, and a per-bit
+//! index visits only the bits that are set; a tree over single bits walks a long chain of
+//! don't-care nodes instead. Breadth-first search, 200,000-300,000 expansions (2 cores, load
+//! 2-4): tpp p23 (169 fields) 66k expansions/s with the index alone, 198k with the tree;
+//! rovers p21, logistics00 12-0, driverlog p15 and gripper prob15 within the noise of
+//! either. The tree over bits as well took logistics to 0.67x and driverlog to 0.6x.
+//!
 //! Rationale: groups overlap (`(at ?u ?p)` is balanced both per unit and per cell), so they
 //! are chosen greedily, largest first, each taking the fluents no chosen field holds yet
 //! (Fast Downward's choice of mutex groups for its variables).
@@ -23,6 +34,7 @@
 //! Rationale: a balanced candidate that the initial state breaks is not an invariant, and
 //! its atoms stay bits; [`Packing::unpacked`] names it, with the two initial atoms that break it.
 
+use super::successor_tree::SuccessorTree;
 use super::{ActionId, BrokenMutex, Csr, FluentId, Task};
 use crate::heuristics::Heuristic;
 use crate::search::SearchTask;
@@ -82,6 +94,10 @@ pub struct Packing {
     /// The fluents no action adds or deletes: true in the initial state, hence in every
     /// state, and given no bits.
     constant: Vec<FluentId>,
+    /// The state's variables, fields then single bits: `(word, shift, unshifted mask)`.
+    vars: Vec<(u32, u32, u64)>,
+    /// Per fluent: its variable and the value that means it holds (`u32::MAX` if constant).
+    condition: Vec<(u32, u64)>,
     bits: usize,
     unpacked: Vec<BrokenMutex>,
 }
@@ -178,6 +194,21 @@ impl Packing {
                 singles.push((word, shift, f as FluentId));
             }
         }
+        let mut vars: Vec<(u32, u32, u64)> = fields
+            .iter()
+            .map(|f| (f.word, f.shift, f.width_mask))
+            .collect();
+        let mut condition = vec![(u32::MAX, 0); n];
+        for (i, field) in fields.iter().enumerate() {
+            let members = &field_fluents[field.base as usize..];
+            for (v, &f) in members.iter().take(chosen[i].len()).enumerate() {
+                condition[f as usize] = (i as u32, v as u64 + 1);
+            }
+        }
+        for &(word, shift, f) in &singles {
+            condition[f as usize] = (vars.len() as u32, 1);
+            vars.push((word, shift, 1));
+        }
         let words = bitset::words_for(next).max(1);
         let mut single_masks = vec![0; words];
         let mut single_fluent = vec![FluentId::MAX; words * 64];
@@ -216,6 +247,8 @@ impl Packing {
             single_masks,
             single_fluent,
             constant,
+            vars,
+            condition,
             bits: next,
             unpacked,
         }
@@ -272,6 +305,20 @@ impl Packing {
         self.place[f as usize] == Test::ALWAYS
     }
 
+    /// The variable of fluent `f` and the value it has when `f` holds; `None` if `f` is
+    /// constant. Variables are the fields, then the single bits.
+    pub fn condition(&self, f: FluentId) -> Option<(u32, u64)> {
+        let c = self.condition[f as usize];
+        (c.0 != u32::MAX).then_some(c)
+    }
+
+    /// The value of variable `var` in packed `state`.
+    #[inline]
+    pub fn value(&self, state: &[u64], var: u32) -> u64 {
+        let (word, shift, mask) = self.vars[var as usize];
+        (state[word as usize] >> shift) & mask
+    }
+
     /// Calls `f` with every fluent true in packed `state` that some action changes: fields
     /// first, then single bits.
     #[inline]
@@ -282,6 +329,12 @@ impl Packing {
                 f(self.field_fluents[(field.base as u64 + v - 1) as usize]);
             }
         }
+        self.for_each_true_single(state, f);
+    }
+
+    /// Calls `f` with every fluent true in packed `state` that is a single bit.
+    #[inline]
+    fn for_each_true_single(&self, state: &[u64], mut f: impl FnMut(FluentId)) {
         for (w, &mask) in self.single_masks.iter().enumerate() {
             let mut rest = state[w] & mask;
             while rest != 0 {
@@ -333,7 +386,9 @@ pub struct Packed<'t> {
     tests: Vec<Test>,
     goal: Vec<Test>,
     goal_neg: Vec<Test>,
-    /// Actions indexed by their rarest positive precondition that some action changes.
+    /// The actions with a precondition on a field, by the values of their fields.
+    tree: SuccessorTree,
+    /// The other actions, each watched on its rarest single-bit positive precondition.
     watch: Csr,
     /// Actions whose positive preconditions no action changes.
     unwatched: Vec<ActionId>,
@@ -396,7 +451,9 @@ impl<'t> Packed<'t> {
                 occurrences[f as usize] += 1;
             }
         }
-        let mut pairs = Vec::with_capacity(actions.len());
+        let fields = packing.fields() as u32;
+        let mut conditions = Vec::new();
+        let mut pairs = Vec::new();
         let mut unwatched = Vec::new();
         for a in 0..actions.len() {
             let [pos, neg, cdel, _] = programs[a];
@@ -406,9 +463,19 @@ impl<'t> Packed<'t> {
             {
                 continue;
             }
-            match actions
-                .pre_pos
-                .row(a)
+            let pre = actions.pre_pos.row(a);
+            let mut on_fields: Vec<(u32, u64)> = pre
+                .iter()
+                .filter_map(|&f| packing.condition(f))
+                .filter(|&(var, _)| var < fields)
+                .collect();
+            if !on_fields.is_empty() {
+                on_fields.sort_unstable();
+                on_fields.dedup();
+                conditions.push((a as ActionId, on_fields));
+                continue;
+            }
+            match pre
                 .iter()
                 .filter(|&&f| !packing.is_constant(f))
                 .min_by_key(|&&f| (occurrences[f as usize], f))
@@ -417,6 +484,7 @@ impl<'t> Packed<'t> {
                 None => unwatched.push(a as ActionId),
             }
         }
+        let tree = SuccessorTree::new(&conditions);
         let watch = Csr::from_pairs(task.num_fluents(), &pairs);
         let (goal, goal_neg) = if task.goal_unreachable {
             (vec![Test::NEVER], Vec::new())
@@ -437,6 +505,7 @@ impl<'t> Packed<'t> {
             tests,
             goal,
             goal_neg,
+            tree,
             watch,
             unwatched,
         }
@@ -455,16 +524,19 @@ impl<'t> Packed<'t> {
 
     #[inline]
     fn for_each_applicable(&self, state: &[u64], mut f: impl FnMut(ActionId)) {
-        for &a in &self.unwatched {
+        let mut test = |a| {
             if self.is_applicable(state, a) {
                 f(a);
             }
+        };
+        for &a in &self.unwatched {
+            test(a);
         }
-        self.packing.for_each_true(state, |fluent| {
+        self.tree
+            .for_each(&|var| self.packing.value(state, var), &mut test);
+        self.packing.for_each_true_single(state, |fluent| {
             for &a in self.watch.row(fluent as usize) {
-                if self.is_applicable(state, a) {
-                    f(a);
-                }
+                test(a);
             }
         });
     }
