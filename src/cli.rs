@@ -462,6 +462,11 @@ pub enum BenchCommand {
     /// Time parsing, grounding and one search; print one JSON line.
     #[command(allow_negative_numbers = true)]
     Search(BenchSearchArgs),
+    /// Time loading a problem (the syntax tree, the checked model) and preparing it for each
+    /// engine (grounding, compiled instantiation); print one JSON line with the least time of
+    /// each phase over the repeats and the parsing throughput in MB/s.
+    #[command(allow_negative_numbers = true)]
+    Load(BenchLoadArgs),
     /// Forward + backward passes of the PPO loss on a batch of generated droneworld_simple
     /// states, in chunks as training cuts them; print one JSON line with the graph sizes,
     /// peak memory, the time of a pass and the states per second.
@@ -681,6 +686,15 @@ pub enum EngineArg {
     /// The grounded task, interpreted, testing every ground action in every state: the
     /// baseline of the interpreted engine's index of actions, for benchmarks.
     Unindexed,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchLoadArgs {
+    pub domain: PathBuf,
+    pub problem: PathBuf,
+    /// Times each phase is run; the least time is printed.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..))]
+    pub repeat: u32,
 }
 
 #[derive(Args, Debug)]

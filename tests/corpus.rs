@@ -61,6 +61,34 @@ fn every_unsupported_domain_is_rejected_naming_its_feature() {
     }
 }
 
+/// Every problem of the corpus gives the same syntax tree (or error) on the fast path as with
+/// the precise grammar alone.
+#[test]
+fn the_fast_path_reads_every_corpus_problem_as_the_precise_grammar_does() {
+    use gasp_compiler::syntax::{parse_problem_with, Path};
+    let mut parsed = 0;
+    let mut problems = 0;
+    for part in ["ipc", "ipc-unsupported"] {
+        for dir in corpus_dirs(part) {
+            for p in &dir.problems {
+                let source = load::source(p);
+                let precise = parse_problem_with(&source, Path::Precise);
+                match (&precise, &parse_problem_with(&source, Path::Fast)) {
+                    (Ok(a), Ok(b)) => assert_eq!(a, b, "{p:?}"),
+                    (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{p:?}"),
+                    (a, b) => panic!("{p:?}: precise {:?}, fast {:?}", a.is_ok(), b.is_ok()),
+                }
+                problems += 1;
+                parsed += usize::from(part == "ipc" && precise.is_ok());
+            }
+        }
+    }
+    assert!(
+        problems > 94 && parsed == 94,
+        "{problems} problems, {parsed} of ipc/ parsed"
+    );
+}
+
 /// Problems of the unsupported domains that use numeric fluents or quantified goals are
 /// rejected on their own, naming the feature; the STRIPS-only ones parse.
 #[test]

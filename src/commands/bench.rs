@@ -2,20 +2,24 @@
 
 use std::time::Instant;
 
+use gasp_compiler::syntax;
 use gasp_runtime::budget::Budget;
+use gasp_runtime::compiled::Instance;
 use gasp_runtime::search::Status;
+use gasp_runtime::Task;
 use serde_json::json;
 
 use gasp::engine;
 
 use super::CommandOutcome;
-use crate::cli::{BenchCommand, BenchSearchArgs};
+use crate::cli::{BenchCommand, BenchLoadArgs, BenchSearchArgs};
 use gasp::files;
 use gasp::Error;
 
 pub fn run(cmd: BenchCommand, budget: Budget) -> Result<CommandOutcome, Error> {
     match cmd {
         BenchCommand::Search(args) => search(args, budget),
+        BenchCommand::Load(args) => load(args, budget),
         BenchCommand::Memory(args) => super::learn_bench::memory(args, budget),
         BenchCommand::Forward(args) => super::learn_bench::forward(args, budget),
         BenchCommand::Rollout(args) => super::rollout_bench::run(args, budget),
@@ -58,4 +62,62 @@ fn search(args: BenchSearchArgs, budget: Budget) -> Result<CommandOutcome, Error
             CommandOutcome::Failure
         },
     )
+}
+
+/// The least wall time of `repeat` runs of `f`, and the last result.
+fn least<T>(repeat: u32, mut f: impl FnMut() -> Result<T, Error>) -> Result<(f64, T), Error> {
+    let mut best = f64::INFINITY;
+    let mut last = None;
+    for _ in 0..repeat {
+        let t = Instant::now();
+        let value = f()?;
+        best = best.min(t.elapsed().as_secs_f64());
+        last = Some(value);
+    }
+    Ok((best, last.expect("at least one repeat")))
+}
+
+/// `gasp bench load`: the phases between a problem file and a search, each timed alone.
+fn load(args: BenchLoadArgs, budget: Budget) -> Result<CommandOutcome, Error> {
+    let domain = files::load_domain(&args.domain, &budget)?;
+    let source = files::read_source(&args.problem, &budget)?;
+    let bytes = source.text().len() as f64;
+    let n = args.repeat;
+    let (syntax_s, ast) = least(n, || Ok(syntax::parse_problem(&source)?))?;
+    let (precise_s, _) = least(n, || {
+        Ok(syntax::parse_problem_with(&source, syntax::Path::Precise)?)
+    })?;
+    let (semantic_s, problem) = least(n, || {
+        Ok(gasp_compiler::check_problem(&domain, &source, &ast)?)
+    })?;
+    let (ground_s, _) = least(n, || Ok(Task::ground_within(&domain, &problem, &budget)?))?;
+    // `None` with the reason when the compiled engine does not apply.
+    let (instantiate_s, compiled_error) = match engine::compiled_match(&domain) {
+        Ok(spec) => match least(n, || Ok(Instance::new(spec, &domain, &problem)))? {
+            (s, Ok(_)) => (Some(s), None),
+            (_, Err(e)) => (None, Some(e.to_string())),
+        },
+        Err(reason) => (None, Some(reason)),
+    };
+    let load_s = syntax_s + semantic_s;
+    let mb_s = |s: f64| bytes / 1e6 / s.max(1e-9);
+    let line = json!({
+        "problem": problem.name,
+        "bytes": bytes,
+        "repeat": n,
+        "syntax_s": syntax_s,
+        "syntax_mb_s": mb_s(syntax_s),
+        "precise_syntax_s": precise_s,
+        "precise_syntax_mb_s": mb_s(precise_s),
+        "semantic_s": semantic_s,
+        "load_s": load_s,
+        "load_mb_s": mb_s(load_s),
+        "ground_s": ground_s,
+        "instantiate_s": instantiate_s,
+        "compiled_error": compiled_error,
+        "interpreted_load_ground_s": load_s + ground_s,
+        "compiled_load_instantiate_s": instantiate_s.map(|i| load_s + i),
+    });
+    crate::report::print(&format!("{line}\n"))?;
+    Ok(CommandOutcome::Success)
 }

@@ -1,8 +1,12 @@
 //! Name resolution and type checking: syntax tree -> checked model.
+//!
+//! Names are resolved through [`SymIndex`]es, tables indexed by a name's [`ast::Sym`]: a
+//! problem's tens of thousands of :init arguments are looked up without hashing a string.
 
+use std::hash::BuildHasher;
 use std::sync::Arc;
 
-use rustc_hash::FxHashMap;
+use hashbrown::HashTable;
 
 use super::*;
 use crate::diagnostics::{excerpt, Error, ErrorKind, Source, Span};
@@ -10,8 +14,12 @@ use crate::syntax::ast;
 
 type Result<T> = std::result::Result<T, Error>;
 
+/// What each name of a file denotes in one namespace (types, objects, ...), by its number.
+type SymIndex = Vec<Option<usize>>;
+
 struct Checker<'a> {
     source: &'a Arc<Source>,
+    symbols: &'a ast::Symbols,
 }
 
 impl Checker<'_> {
@@ -19,10 +27,30 @@ impl Checker<'_> {
         Error::new(kind, self.source.clone(), span, label)
     }
 
+    fn text(&self, name: &ast::Name) -> &str {
+        self.symbols.text(name.sym)
+    }
+
+    /// An index of every name of the file, none yet denoting anything.
+    fn index(&self) -> SymIndex {
+        vec![None; self.symbols.len()]
+    }
+
+    /// `index` with the file's names among `names` (in order) denoting their position.
+    fn index_of<'n>(&self, names: impl Iterator<Item = &'n str>) -> SymIndex {
+        let mut index = self.index();
+        for (i, name) in names.enumerate() {
+            if let Some(sym) = self.symbols.get(name) {
+                index[sym.0 as usize] = Some(i);
+            }
+        }
+        index
+    }
+
     fn unknown_type(&self, name: &ast::Name) -> Error {
         self.error(
             ErrorKind::UnknownType {
-                name: name.text.clone(),
+                name: self.text(name).into(),
             },
             name.span,
             "not declared in :types",
@@ -30,19 +58,18 @@ impl Checker<'_> {
     }
 }
 
+fn lookup(index: &SymIndex, name: &ast::Name) -> Option<usize> {
+    index[name.sym.0 as usize]
+}
+
 struct TypeTable {
     types: Vec<Type>,
-    index: FxHashMap<String, TypeId>,
+    index: SymIndex,
 }
 
 impl TypeTable {
     fn resolve_set(&self, ck: &Checker<'_>, spec: &Option<ast::TypeSpec>) -> Result<TypeSet> {
-        let lookup = |n: &ast::Name| {
-            self.index
-                .get(&n.text)
-                .copied()
-                .ok_or_else(|| ck.unknown_type(n))
-        };
+        let lookup = |n: &ast::Name| lookup(&self.index, n).ok_or_else(|| ck.unknown_type(n));
         match spec {
             None => Ok(vec![OBJECT_TYPE]),
             Some(ast::TypeSpec::Single(n)) => Ok(vec![lookup(n)?]),
@@ -57,20 +84,23 @@ impl TypeTable {
 }
 
 pub(super) fn domain(source: &Arc<Source>, ast: &ast::DomainAst) -> Result<Domain> {
-    let ck = Checker { source };
+    let ck = Checker {
+        source,
+        symbols: &ast.symbols,
+    };
     let table = types(&ck, &ast.types)?;
     let subtype = subtype_matrix(&ck, &table.types)?;
     let mut domain = Domain {
-        name: ast.name.text.clone(),
+        name: ck.text(&ast.name).into(),
         source: source.clone(),
-        requirements: ast.requirements.iter().map(|r| r.text.clone()).collect(),
+        requirements: ast.requirements.iter().map(|r| ck.text(r).into()).collect(),
         types: table.types.clone(),
         subtype,
         constants: Vec::new(),
         predicates: Vec::new(),
         schemas: Vec::new(),
     };
-    let mut constant_index = FxHashMap::default();
+    let mut constant_index = ck.index();
     for c in &ast.constants {
         let types = table.resolve_set(&ck, &c.ty)?;
         declare(
@@ -81,12 +111,12 @@ pub(super) fn domain(source: &Arc<Source>, ast: &ast::DomainAst) -> Result<Domai
             "constant",
         )?;
         domain.constants.push(Object {
-            name: c.name.text.clone(),
+            name: ck.text(&c.name).into(),
             types,
             span: c.name.span,
         });
     }
-    let mut predicate_index = FxHashMap::default();
+    let mut predicate_index = ck.index();
     for p in &ast.predicates {
         declare(
             &ck,
@@ -101,12 +131,12 @@ pub(super) fn domain(source: &Arc<Source>, ast: &ast::DomainAst) -> Result<Domai
             .map(|param| table.resolve_set(&ck, &param.ty))
             .collect::<Result<_>>()?;
         domain.predicates.push(Predicate {
-            name: p.name.text.clone(),
+            name: ck.text(&p.name).into(),
             params,
             span: p.name.span,
         });
     }
-    let mut schema_index = FxHashMap::default();
+    let mut schema_index = ck.index();
     for a in &ast.actions {
         declare(
             &ck,
@@ -115,12 +145,12 @@ pub(super) fn domain(source: &Arc<Source>, ast: &ast::DomainAst) -> Result<Domai
             domain.schemas.len(),
             "action",
         )?;
-        let mut param_index = FxHashMap::default();
+        let mut param_index = ck.index();
         let mut params = Vec::new();
         for (i, p) in a.params.iter().enumerate() {
             declare(&ck, &mut param_index, &p.name, i, "parameter")?;
             params.push(Param {
-                name: p.name.text.clone(),
+                name: ck.text(&p.name).into(),
                 types: table.resolve_set(&ck, &p.ty)?,
             });
         }
@@ -145,7 +175,7 @@ pub(super) fn domain(source: &Arc<Source>, ast: &ast::DomainAst) -> Result<Domai
         }
         let text = source.text()[a.span.start..a.span.end].to_string();
         domain.schemas.push(Schema {
-            name: a.name.text.clone(),
+            name: ck.text(&a.name).into(),
             params,
             precondition,
             add,
@@ -159,15 +189,15 @@ pub(super) fn domain(source: &Arc<Source>, ast: &ast::DomainAst) -> Result<Domai
 
 fn declare(
     ck: &Checker<'_>,
-    index: &mut FxHashMap<String, usize>,
+    index: &mut SymIndex,
     name: &ast::Name,
     id: usize,
     what: &'static str,
 ) -> Result<()> {
-    if index.insert(name.text.clone(), id).is_some() {
+    if index[name.sym.0 as usize].replace(id).is_some() {
         let shown = match what {
-            "parameter" => format!("?{}", name.text),
-            _ => name.text.clone(),
+            "parameter" => format!("?{}", ck.text(name)),
+            _ => ck.text(name).into(),
         };
         return Err(ck.error(
             ErrorKind::Duplicate { what, name: shown },
@@ -187,19 +217,18 @@ fn types(ck: &Checker<'_>, decls: &[ast::TypedName]) -> Result<TypeTable> {
             parents: Vec::new(),
             span: Span::default(),
         }],
-        index: FxHashMap::default(),
+        index: ck.index_of(["object"].into_iter()),
     };
-    table.index.insert("object".into(), OBJECT_TYPE);
     let intern = |table: &mut TypeTable, n: &ast::Name| -> TypeId {
-        if let Some(&id) = table.index.get(&n.text) {
+        if let Some(id) = lookup(&table.index, n) {
             return id;
         }
         table.types.push(Type {
-            name: n.text.clone(),
+            name: ck.text(n).into(),
             parents: Vec::new(),
             span: n.span,
         });
-        table.index.insert(n.text.clone(), table.types.len() - 1);
+        table.index[n.sym.0 as usize] = Some(table.types.len() - 1);
         table.types.len() - 1
     };
     for d in decls {
@@ -214,7 +243,7 @@ fn types(ck: &Checker<'_>, decls: &[ast::TypedName]) -> Result<TypeTable> {
             if parent == child && child != OBJECT_TYPE {
                 return Err(ck.error(
                     ErrorKind::CyclicType {
-                        name: p.text.clone(),
+                        name: ck.text(p).into(),
                     },
                     p.span,
                     "a type cannot be its own parent",
@@ -262,30 +291,30 @@ fn subtype_matrix(ck: &Checker<'_>, types: &[Type]) -> Result<Vec<Vec<bool>>> {
 
 struct Scope<'a> {
     domain: &'a Domain,
-    predicate_index: &'a FxHashMap<String, PredicateId>,
-    constant_index: &'a FxHashMap<String, ObjectId>,
-    param_index: &'a FxHashMap<String, usize>,
+    predicate_index: &'a SymIndex,
+    constant_index: &'a SymIndex,
+    param_index: &'a SymIndex,
     params: &'a [Param],
 }
 
 impl Scope<'_> {
     fn term(&self, ck: &Checker<'_>, term: &ast::Term) -> Result<(Term, TypeSet)> {
         match term {
-            ast::Term::Variable(n) => match self.param_index.get(&n.text) {
-                Some(&i) => Ok((Term::Param(i), self.params[i].types.clone())),
+            ast::Term::Variable(n) => match lookup(self.param_index, n) {
+                Some(i) => Ok((Term::Param(i), self.params[i].types.clone())),
                 None => Err(ck.error(
                     ErrorKind::UndeclaredVariable {
-                        name: n.text.clone(),
+                        name: ck.text(n).into(),
                     },
                     n.span,
                     "not a parameter of this action",
                 )),
             },
-            ast::Term::Constant(n) => match self.constant_index.get(&n.text) {
-                Some(&i) => Ok((Term::Object(i), self.domain.constants[i].types.clone())),
+            ast::Term::Constant(n) => match lookup(self.constant_index, n) {
+                Some(i) => Ok((Term::Object(i), self.domain.constants[i].types.clone())),
                 None => Err(ck.error(
                     ErrorKind::UnknownObject {
-                        name: n.text.clone(),
+                        name: ck.text(n).into(),
                     },
                     n.span,
                     "not declared in the domain's :constants",
@@ -309,8 +338,8 @@ impl Scope<'_> {
             };
             if !ok {
                 let what = match arg {
-                    ast::Term::Variable(n) => format!("parameter `?{}`", excerpt(&n.text)),
-                    ast::Term::Constant(n) => format!("constant `{}`", excerpt(&n.text)),
+                    ast::Term::Variable(n) => format!("parameter `?{}`", excerpt(ck.text(n))),
+                    ast::Term::Constant(n) => format!("constant `{}`", excerpt(ck.text(n))),
                 };
                 return Err(ck.error(
                     ErrorKind::WrongType {
@@ -371,13 +400,13 @@ impl Scope<'_> {
 fn resolve_predicate(
     ck: &Checker<'_>,
     domain: &Domain,
-    index: &FxHashMap<String, PredicateId>,
+    index: &SymIndex,
     atom: &ast::Atom,
 ) -> Result<PredicateId> {
-    let Some(&predicate) = index.get(&atom.predicate.text) else {
+    let Some(predicate) = lookup(index, &atom.predicate) else {
         return Err(ck.error(
             ErrorKind::UnknownPredicate {
-                name: atom.predicate.text.clone(),
+                name: ck.text(&atom.predicate).into(),
             },
             atom.predicate.span,
             "not declared in the domain's :predicates",
@@ -387,7 +416,7 @@ fn resolve_predicate(
     if atom.args.len() != expected {
         return Err(ck.error(
             ErrorKind::WrongArity {
-                name: atom.predicate.text.clone(),
+                name: ck.text(&atom.predicate).into(),
                 expected,
                 found: atom.args.len(),
             },
@@ -403,35 +432,31 @@ pub(super) fn problem(
     source: &Arc<Source>,
     ast: &ast::ProblemAst,
 ) -> Result<Problem> {
-    let ck = Checker { source };
-    if ast.domain.text != domain.name {
+    let ck = Checker {
+        source,
+        symbols: &ast.symbols,
+    };
+    if ck.text(&ast.domain) != domain.name {
         return Err(ck.error(
             ErrorKind::DomainMismatch {
                 expected: domain.name.clone(),
-                found: ast.domain.text.clone(),
+                found: ck.text(&ast.domain).into(),
             },
             ast.domain.span,
             format!("expected `{}`", excerpt(&domain.name)),
         ));
     }
     let table = TypeTable {
-        index: domain
-            .types
-            .iter()
-            .enumerate()
-            .map(|(i, t)| (t.name.clone(), i))
-            .collect(),
-        types: domain.types.clone(),
+        index: ck.index_of(domain.types.iter().map(|t| t.name.as_str())),
+        types: Vec::new(),
     };
     let mut objects = domain.constants.clone();
-    let mut object_index: FxHashMap<String, ObjectId> = objects
-        .iter()
-        .enumerate()
-        .map(|(i, o)| (o.name.clone(), i))
-        .collect();
+    let mut object_index = ck.index_of(objects.iter().map(|o| o.name.as_str()));
+    objects.reserve(ast.objects.len());
     for o in &ast.objects {
         let types = table.resolve_set(&ck, &o.ty)?;
-        if let Some(&existing) = object_index.get(&o.name.text) {
+        let slot = &mut object_index[o.name.sym.0 as usize];
+        if let Some(existing) = *slot {
             let what = if existing < domain.constants.len() {
                 "object (already a domain constant)"
             } else {
@@ -440,25 +465,20 @@ pub(super) fn problem(
             return Err(ck.error(
                 ErrorKind::Duplicate {
                     what,
-                    name: o.name.text.clone(),
+                    name: ck.text(&o.name).into(),
                 },
                 o.name.span,
                 "declared twice",
             ));
         }
-        object_index.insert(o.name.text.clone(), objects.len());
+        *slot = Some(objects.len());
         objects.push(Object {
-            name: o.name.text.clone(),
+            name: ck.text(&o.name).into(),
             types,
             span: o.name.span,
         });
     }
-    let predicate_index: FxHashMap<String, PredicateId> = domain
-        .predicates
-        .iter()
-        .enumerate()
-        .map(|(i, p)| (p.name.clone(), i))
-        .collect();
+    let predicate_index = ck.index_of(domain.predicates.iter().map(|p| p.name.as_str()));
     let ground = |atom: &ast::Atom, section: &str| -> Result<GroundAtom> {
         let predicate = resolve_predicate(&ck, domain, &predicate_index, atom)?;
         let mut args = Vec::with_capacity(atom.args.len());
@@ -468,17 +488,17 @@ pub(super) fn problem(
                 ast::Term::Variable(n) => {
                     return Err(ck.error(
                         ErrorKind::Malformed {
-                            message: format!("variable `?{}` in {section}", excerpt(&n.text)),
+                            message: format!("variable `?{}` in {section}", excerpt(ck.text(n))),
                         },
                         n.span,
                         format!("{section} atoms are ground: expected an object"),
                     ))
                 }
             };
-            let Some(&obj) = object_index.get(&n.text) else {
+            let Some(obj) = lookup(&object_index, n) else {
                 return Err(ck.error(
                     ErrorKind::UnknownObject {
-                        name: n.text.clone(),
+                        name: ck.text(n).into(),
                     },
                     n.span,
                     "not declared in :objects or the domain's :constants",
@@ -487,7 +507,7 @@ pub(super) fn problem(
             if !domain.is_of(&objects[obj].types, expected) {
                 return Err(ck.error(
                     ErrorKind::WrongType {
-                        what: format!("object `{}`", excerpt(&n.text)),
+                        what: format!("object `{}`", excerpt(ck.text(n))),
                         found: domain.type_name(&objects[obj].types),
                         expected: domain.type_name(expected),
                     },
@@ -499,11 +519,17 @@ pub(super) fn problem(
         }
         Ok(GroundAtom { predicate, args })
     };
-    let mut init = Vec::with_capacity(ast.init.len());
-    let mut seen = rustc_hash::FxHashSet::default();
+    let mut init: Vec<GroundAtom> = Vec::with_capacity(ast.init.len());
+    // The atoms of `init`, by position: a repeated atom is recognised without a copy of it.
+    let mut seen = HashTable::<u32>::with_capacity(ast.init.len());
+    let hasher = rustc_hash::FxBuildHasher;
     for atom in &ast.init {
         let g = ground(atom, ":init")?;
-        if seen.insert(g.clone()) {
+        let hash = hasher.hash_one(&g);
+        if seen.find(hash, |&i| init[i as usize] == g).is_none() {
+            seen.insert_unique(hash, init.len() as u32, |&i| {
+                hasher.hash_one(&init[i as usize])
+            });
             init.push(g);
         }
     }
@@ -532,20 +558,18 @@ pub(super) fn problem(
                 }),
                 ast::Condition::Equal { left, right, span } => {
                     let resolve = |t: &ast::Term| match t {
-                        ast::Term::Constant(n) => {
-                            object_index.get(&n.text).copied().ok_or_else(|| {
-                                ck.error(
-                                    ErrorKind::UnknownObject {
-                                        name: n.text.clone(),
-                                    },
-                                    n.span,
-                                    "not declared in :objects or the domain's :constants",
-                                )
-                            })
-                        }
+                        ast::Term::Constant(n) => lookup(&object_index, n).ok_or_else(|| {
+                            ck.error(
+                                ErrorKind::UnknownObject {
+                                    name: ck.text(n).into(),
+                                },
+                                n.span,
+                                "not declared in :objects or the domain's :constants",
+                            )
+                        }),
                         ast::Term::Variable(n) => Err(ck.error(
                             ErrorKind::Malformed {
-                                message: format!("variable `?{}` in :goal", excerpt(&n.text)),
+                                message: format!("variable `?{}` in :goal", excerpt(ck.text(n))),
                             },
                             *span,
                             ":goal literals are ground: expected an object",
@@ -559,7 +583,7 @@ pub(super) fn problem(
         }
     }
     Ok(Problem {
-        name: ast.name.text.clone(),
+        name: ck.text(&ast.name).into(),
         source: source.clone(),
         objects,
         init,

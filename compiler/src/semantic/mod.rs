@@ -192,7 +192,16 @@ pub fn load_domain(source: &Arc<Source>) -> Result<Domain, Error> {
 /// Parses and checks a problem file against its domain.
 pub fn load_problem(domain: &Domain, source: &Arc<Source>) -> Result<Problem, Error> {
     let ast = syntax::parse_problem(source)?;
-    check::problem(domain, source, &ast)
+    check_problem(domain, source, &ast)
+}
+
+/// Checks the syntax tree of a problem file (`source`) against its domain.
+pub fn check_problem(
+    domain: &Domain,
+    source: &Arc<Source>,
+    ast: &syntax::ProblemAst,
+) -> Result<Problem, Error> {
+    check::problem(domain, source, ast)
 }
 
 #[cfg(test)]

@@ -1,11 +1,71 @@
 //! The syntax tree of a domain or problem file, as written: names lower-cased, every node
 //! with its span. Nothing is resolved here; `semantic` turns it into the checked model.
+//!
+//! Names are interned: each distinct name of a file is stored once in its [`Symbols`], and a
+//! [`Name`] holds its number, so a syntax tree holds no string per token.
+//!
+//! Rationale: a `String` per name was a sixth of loading droneworld_simple 100x100 (130,000
+//! names, 10,000 distinct); numbers also let `semantic` resolve names by indexing a table.
+
+use rustc_hash::FxHashMap;
 
 use crate::diagnostics::Span;
 
-#[derive(Clone, Debug, PartialEq, Eq)]
+/// A name's number in its file's [`Symbols`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Sym(pub u32);
+
+/// The distinct names of one file, lower-cased, numbered in order of first occurrence.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Symbols {
+    texts: Vec<Box<str>>,
+    ids: FxHashMap<Box<str>, Sym>,
+    /// Scratch space for lower-casing a name that has upper-case letters.
+    lower: String,
+}
+
+impl Symbols {
+    /// The number of `text` lower-cased, numbering it if it is new.
+    pub fn intern(&mut self, text: &str) -> Sym {
+        let text = if text.bytes().any(|b| b.is_ascii_uppercase()) {
+            self.lower.clear();
+            self.lower.push_str(text);
+            self.lower.make_ascii_lowercase();
+            self.lower.as_str()
+        } else {
+            text
+        };
+        if let Some(&sym) = self.ids.get(text) {
+            return sym;
+        }
+        let sym = Sym(self.texts.len() as u32);
+        self.texts.push(text.into());
+        self.ids.insert(text.into(), sym);
+        sym
+    }
+
+    /// The number of `text` (lower-case), if the file has that name.
+    pub fn get(&self, text: &str) -> Option<Sym> {
+        self.ids.get(text).copied()
+    }
+
+    pub fn text(&self, sym: Sym) -> &str {
+        &self.texts[sym.0 as usize]
+    }
+
+    /// How many distinct names: every [`Sym`] of the file is below it.
+    pub fn len(&self) -> usize {
+        self.texts.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.texts.is_empty()
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Name {
-    pub text: String,
+    pub sym: Sym,
     pub span: Span,
 }
 
@@ -76,6 +136,7 @@ pub struct ActionDecl {
 
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct DomainAst {
+    pub symbols: Symbols,
     pub name: Name,
     pub requirements: Vec<Name>,
     pub types: Vec<TypedName>,
@@ -86,12 +147,20 @@ pub struct DomainAst {
 
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ProblemAst {
+    pub symbols: Symbols,
     pub name: Name,
     pub domain: Name,
     pub requirements: Vec<Name>,
     pub objects: Vec<TypedName>,
     pub init: Vec<Atom>,
     pub goal: Option<Condition>,
+}
+
+/// A plan file: its steps and their names.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Plan {
+    pub symbols: Symbols,
+    pub steps: Vec<PlanStep>,
 }
 
 /// One step of a plan file: `(name arg ...)`.

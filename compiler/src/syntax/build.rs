@@ -1,5 +1,12 @@
 //! pest pairs -> [`ast`](super::ast). Unsupported constructs become errors here.
+//!
+//! The atomic rules of the fast path (`atom_fast`, `typed_names_fast`) yield one pair for a
+//! whole atom or list; their text, which the grammar has checked, is split by [`words`].
+//!
+//! Invariant: a file read by `problem_file_fast` gives the syntax tree `problem_file` gives,
+//! names interned in the same order (tested on the corpus).
 
+use std::cell::RefCell;
 use std::sync::Arc;
 
 use pest::iterators::Pair;
@@ -12,7 +19,8 @@ pub(super) struct Builder<'s> {
     source: &'s Arc<Source>,
     /// An unsupported requirement, reported only if the content itself uses nothing
     /// unsupported (the construct is the more precise diagnostic).
-    unsupported_requirement: std::cell::RefCell<Option<Error>>,
+    unsupported_requirement: RefCell<Option<Error>>,
+    symbols: RefCell<Symbols>,
 }
 
 type Result<T> = std::result::Result<T, Error>;
@@ -27,6 +35,7 @@ impl<'s> Builder<'s> {
         Builder {
             source,
             unsupported_requirement: Default::default(),
+            symbols: Default::default(),
         }
     }
 
@@ -35,10 +44,21 @@ impl<'s> Builder<'s> {
     }
 
     fn name(&self, pair: Pair<'_, Rule>) -> Name {
-        let span = span_of(&pair);
-        let text = pair.as_str();
-        let text = text.strip_prefix('?').unwrap_or(text).to_ascii_lowercase();
-        Name { text, span }
+        self.name_at(pair.as_span().start(), pair.as_str())
+    }
+
+    /// The name (or variable, whose `?` is dropped) `text` at offset `start`.
+    fn name_at(&self, start: usize, text: &str) -> Name {
+        let span = Span::new(start, start + text.len());
+        let text = text.strip_prefix('?').unwrap_or(text);
+        Name {
+            sym: self.symbols.borrow_mut().intern(text),
+            span,
+        }
+    }
+
+    fn text(&self, name: Name) -> String {
+        self.symbols.borrow().text(name.sym).to_string()
     }
 
     pub(super) fn domain(&self, file: Pair<'_, Rule>) -> Result<DomainAst> {
@@ -47,6 +67,7 @@ impl<'s> Builder<'s> {
         let _domain = items.next();
         let name = self.name(items.next().expect("domain name"));
         let mut ast = DomainAst {
+            symbols: Symbols::default(),
             name,
             requirements: Vec::new(),
             types: Vec::new(),
@@ -83,6 +104,7 @@ impl<'s> Builder<'s> {
                 _ => unreachable!("domain item {:?}", item.as_rule()),
             }
         }
+        ast.symbols = self.symbols.take();
         self.finish(ast)
     }
 
@@ -94,6 +116,7 @@ impl<'s> Builder<'s> {
         let _domain_kw = items.next();
         let domain = self.name(items.next().expect("domain name"));
         let mut ast = ProblemAst {
+            symbols: Symbols::default(),
             name,
             domain,
             requirements: Vec::new(),
@@ -113,6 +136,15 @@ impl<'s> Builder<'s> {
                 Rule::objects => ast
                     .objects
                     .extend(self.typed_names(inner_of(item, Rule::typed_names))),
+                Rule::objects_fast => {
+                    let list = inner_of(item, Rule::typed_names_fast);
+                    self.typed_names_fast(list, &mut ast.objects);
+                }
+                Rule::init_fast => {
+                    for el in item.into_inner().filter(|p| p.as_rule() == Rule::atom_fast) {
+                        ast.init.push(self.atom_fast(el));
+                    }
+                }
                 Rule::init => {
                     for el in item.into_inner() {
                         match el.as_rule() {
@@ -181,6 +213,7 @@ impl<'s> Builder<'s> {
                 )
                 .with_help("the empty goal is written `(:goal (and))`"));
         }
+        ast.symbols = self.symbols.take();
         self.finish(ast)
     }
 
@@ -191,8 +224,9 @@ impl<'s> Builder<'s> {
         }
     }
 
-    pub(super) fn plan(&self, file: Pair<'_, Rule>) -> Vec<PlanStep> {
-        file.into_inner()
+    pub(super) fn plan(&self, file: Pair<'_, Rule>) -> Plan {
+        let steps = file
+            .into_inner()
             .filter(|p| p.as_rule() == Rule::plan_step)
             .map(|step| {
                 let span = span_of(&step);
@@ -204,7 +238,11 @@ impl<'s> Builder<'s> {
                     span,
                 }
             })
-            .collect()
+            .collect();
+        Plan {
+            symbols: self.symbols.take(),
+            steps,
+        }
     }
 
     fn requirements(&self, item: Pair<'_, Rule>) -> Result<Vec<Name>> {
@@ -214,7 +252,8 @@ impl<'s> Builder<'s> {
             .filter(|p| p.as_rule() == Rule::requirement)
         {
             let name = self.name(req);
-            match name.text.as_str() {
+            let text = self.text(name);
+            match text.as_str() {
                 ":strips" | ":typing" | ":negative-preconditions" | ":equality" => out.push(name),
                 ":adl"
                 | ":conditional-effects"
@@ -237,7 +276,7 @@ impl<'s> Builder<'s> {
                     first.get_or_insert_with(|| {
                         self.error(
                             ErrorKind::Unsupported {
-                                feature: format!("requirement `{}`", name.text),
+                                feature: format!("requirement `{text}`"),
                             },
                             name.span,
                             "GASP supports :strips, :typing, :negative-preconditions and :equality",
@@ -247,9 +286,7 @@ impl<'s> Builder<'s> {
                 _ => {
                     return Err(self
                         .error(
-                            ErrorKind::UnknownRequirement {
-                                name: name.text.clone(),
-                            },
+                            ErrorKind::UnknownRequirement { name: text },
                             name.span,
                             "not a PDDL requirement",
                         )
@@ -323,6 +360,42 @@ impl<'s> Builder<'s> {
             }
         }
         out
+    }
+
+    /// The text of `typed_names_fast` (checked by `fast_lists_valid`): the groups of
+    /// [`Builder::typed_names`], split by hand.
+    fn typed_names_fast(&self, list: Pair<'_, Rule>, out: &mut Vec<TypedName>) {
+        let mut group = out.len();
+        let mut words = words(list.as_str(), list.as_span().start());
+        while let Some((at, word)) = words.next() {
+            if word != "-" {
+                out.push(TypedName {
+                    name: self.name_at(at, word),
+                    ty: None,
+                });
+                continue;
+            }
+            let (at, name) = words.next().expect("a type follows `-`");
+            let ty = TypeSpec::Single(self.name_at(at, name));
+            for typed in &mut out[group..] {
+                typed.ty = Some(ty.clone());
+            }
+            group = out.len();
+        }
+    }
+
+    /// An `atom_fast` (checked by `fast_lists_valid`): a ground atom, split by hand.
+    fn atom_fast(&self, pair: Pair<'_, Rule>) -> Atom {
+        let span = span_of(&pair);
+        let mut names = words(pair.as_str(), span.start)
+            .filter(|&(_, w)| w != "(" && w != ")")
+            .map(|(at, w)| self.name_at(at, w));
+        let predicate = names.next().expect("an atom has a predicate");
+        Atom {
+            predicate,
+            args: names.map(Term::Constant).collect(),
+            span,
+        }
     }
 
     fn type_spec(&self, spec: Pair<'_, Rule>) -> TypeSpec {
@@ -489,6 +562,31 @@ impl<'s> Builder<'s> {
         }
         Ok(())
     }
+}
+
+/// The words of `text` (names, `-`, `(` and `)`) with their offsets (`text` starts at
+/// `base`), white space skipped.
+fn words(text: &str, base: usize) -> impl Iterator<Item = (usize, &str)> {
+    let bytes = text.as_bytes();
+    let mut pos = 0;
+    std::iter::from_fn(move || {
+        pos = super::skip_blank(text, pos);
+        let start = pos;
+        match bytes.get(pos)? {
+            b'(' | b')' => pos += 1,
+            _ => {
+                while pos < bytes.len()
+                    && !matches!(
+                        bytes[pos],
+                        b' ' | b'\t' | b'\r' | b'\n' | 0x0c | b'(' | b')'
+                    )
+                {
+                    pos += 1;
+                }
+            }
+        }
+        Some((base + start, &text[start..pos]))
+    })
 }
 
 fn inner_of(pair: Pair<'_, Rule>, rule: Rule) -> Pair<'_, Rule> {

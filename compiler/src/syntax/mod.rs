@@ -7,6 +7,14 @@
 //!
 //! Rationale: the nesting guard runs before pest because pest's parser is recursive descent;
 //! a file of ten million `(` would otherwise overflow the stack instead of being reported.
+//!
+//! Rationale: a problem is first parsed with `problem_file_fast`, whose `:objects` and `:init`
+//! are atomic rules that pest runs as memchr searches for the next parenthesis, one token per
+//! atom; [`fast_lists_valid`] then checks the words inside. Only if either fails is the file
+//! parsed with `problem_file`, whose errors say precisely where and what was expected: a
+//! well-formed file pays for the fast path only, a bad one is parsed twice. pest alone on
+//! droneworld_simple 100x100 (1 MB): 84 ms with `problem_file`, 5.5 ms with the fast rules
+//! (one measurement on a loaded machine; `gasp bench load` prints both).
 
 pub mod ast;
 mod build;
@@ -31,11 +39,37 @@ pub fn parse_domain(source: &Arc<Source>) -> Result<DomainAst, Error> {
 }
 
 pub fn parse_problem(source: &Arc<Source>) -> Result<ProblemAst, Error> {
-    let pair = parse_rule(source, Rule::problem_file)?;
+    parse_problem_with(source, Path::Fast)
+}
+
+/// Which grammar [`parse_problem_with`] starts with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Path {
+    /// `problem_file_fast`, then `problem_file` if it fails.
+    Fast,
+    /// `problem_file` only.
+    Precise,
+}
+
+/// [`parse_problem`], choosing the grammar: the precise one alone gives the same syntax tree
+/// and errors, more slowly (for tests and benchmarks).
+pub fn parse_problem_with(source: &Arc<Source>, path: Path) -> Result<ProblemAst, Error> {
+    let unclosed = check_nesting(source)?;
+    if path == Path::Fast {
+        if let Ok(mut pairs) = PddlParser::parse(Rule::problem_file_fast, source.text()) {
+            let pair = pairs
+                .next()
+                .expect("a successful parse yields its top rule");
+            if fast_lists_valid(pair.clone()) {
+                return build::Builder::new(source).problem(pair);
+            }
+        }
+    }
+    let pair = parse_checked(source, Rule::problem_file, &unclosed)?;
     build::Builder::new(source).problem(pair)
 }
 
-pub fn parse_plan(source: &Arc<Source>) -> Result<Vec<PlanStep>, Error> {
+pub fn parse_plan(source: &Arc<Source>) -> Result<Plan, Error> {
     let pair = parse_rule(source, Rule::plan_file)?;
     Ok(build::Builder::new(source).plan(pair))
 }
@@ -45,11 +79,76 @@ fn parse_rule<'s>(
     rule: Rule,
 ) -> Result<pest::iterators::Pair<'s, Rule>, Error> {
     let unclosed = check_nesting(source)?;
+    parse_checked(source, rule, &unclosed)
+}
+
+/// Parses `source` (whose nesting is checked: `unclosed` are the `(` left open) as `rule`.
+fn parse_checked<'s>(
+    source: &'s Arc<Source>,
+    rule: Rule,
+    unclosed: &[usize],
+) -> Result<pest::iterators::Pair<'s, Rule>, Error> {
     let mut pairs = PddlParser::parse(rule, source.text())
-        .map_err(|e| syntax_error(source, e, rule, &unclosed))?;
+        .map_err(|e| syntax_error(source, e, rule, unclosed))?;
     Ok(pairs
         .next()
         .expect("a successful parse yields its top rule"))
+}
+
+/// Whether every atom and typed list that `problem_file_fast` took whole is one that
+/// `problem_file` reads with the same structure: an atom is a predicate other than `not`
+/// followed by names, a list is groups `NAME+ - TYPE` then names; words are names separated by
+/// white space.
+fn fast_lists_valid(file: pest::iterators::Pair<'_, Rule>) -> bool {
+    file.into_inner().all(|section| match section.as_rule() {
+        Rule::init_fast => section
+            .into_inner()
+            .filter(|p| p.as_rule() == Rule::atom_fast)
+            .all(|atom| {
+                let text = atom.as_str();
+                let mut names = words(&text[1..text.len() - 1]);
+                names
+                    .next()
+                    .is_some_and(|p| is_name(p) && !p.eq_ignore_ascii_case("not"))
+                    && names.all(is_name)
+            }),
+        Rule::objects_fast => section
+            .into_inner()
+            .filter(|p| p.as_rule() == Rule::typed_names_fast)
+            .all(|list| {
+                let mut group = 0;
+                let mut words = words(list.as_str());
+                while let Some(word) = words.next() {
+                    if word == "-" {
+                        if group == 0 || !words.next().is_some_and(is_name) {
+                            return false;
+                        }
+                        group = 0;
+                    } else if is_name(word) {
+                        group += 1;
+                    } else {
+                        return false;
+                    }
+                }
+                true
+            }),
+        _ => true,
+    })
+}
+
+/// The words of `text` separated by the grammar's white space.
+fn words(text: &str) -> impl Iterator<Item = &str> {
+    text.split(WHITESPACE_CHARS).filter(|w| !w.is_empty())
+}
+
+/// The white space of the grammar (`WHITESPACE`).
+const WHITESPACE_CHARS: [char; 5] = [' ', '\t', '\r', '\n', '\u{0C}'];
+
+/// `text` is a `name` of the grammar.
+fn is_name(text: &str) -> bool {
+    let mut bytes = text.bytes();
+    bytes.next().is_some_and(|b| b.is_ascii_alphabetic())
+        && bytes.all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_')
 }
 
 /// Checks the nesting limit; returns the offsets of the `(` left unclosed, outermost first.
@@ -280,6 +379,129 @@ fn describe(rule: Rule) -> &'static str {
         Rule::init_element | Rule::init_not => "an atom `(predicate arg ...)`",
         Rule::domain_section | Rule::problem_section => "a section such as `(:action ...)`",
         Rule::sexpr | Rule::sexpr_atom => "an s-expression",
-        Rule::WHITESPACE | Rule::COMMENT | Rule::name_char => "white space",
+        Rule::WHITESPACE | Rule::COMMENT | Rule::name_char | Rule::blank => "white space",
+        Rule::problem_file_fast => "a problem `(define (problem NAME) ...)`",
+        Rule::problem_section_fast | Rule::objects_fast | Rule::init_fast => {
+            "a section such as `(:action ...)`"
+        }
+        Rule::typed_names_fast => "a typed list",
+        Rule::atom_fast => "an atom `(predicate arg ...)`",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fast path and the precise grammar agree on `problem`: the same syntax tree
+    /// (names interned in the same order) or the same error; `fast` says whether the fast path
+    /// itself accepts it.
+    fn agree(problem: &str, fast: bool) {
+        let source = Source::new("p.pddl", problem);
+        let precise = parse_problem_with(&source, Path::Precise);
+        let quick = parse_problem_with(&source, Path::Fast);
+        match (&precise, &quick) {
+            (Ok(a), Ok(b)) => assert_eq!(a, b, "{problem}"),
+            (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{problem}"),
+            _ => panic!("{problem}: precise {precise:?}, fast {quick:?}"),
+        }
+        let accepted = PddlParser::parse(Rule::problem_file_fast, problem)
+            .ok()
+            .and_then(|mut pairs| pairs.next())
+            .is_some_and(fast_lists_valid);
+        assert_eq!(accepted, fast, "whether the fast path takes {problem}");
+    }
+
+    fn problem(objects: &str, init: &str) -> String {
+        format!(
+            "(define (problem p) (:domain d)\n  (:objects {objects})\n  (:init {init})\n  \
+             (:goal (and)))"
+        )
+    }
+
+    #[test]
+    fn the_fast_path_gives_the_precise_grammars_tree_or_steps_aside() {
+        let cases = [
+            // Taken by the fast path.
+            ("a b - cell r - unit", "(at r a) (adj a b)", true),
+            ("A B - Cell", "(AT r A)\t(adj\u{0C}a\r\nb)", true),
+            ("a-b c_d - t-1 e", "(p a-b) (q)", true),
+            ("", "", true),
+            ("a", "(p a);; a comment between atoms\n(p a)", true),
+            ("a - t", "(nothing a)(p a)", true),
+            // Left to the precise grammar: a variable, `not`, numbers, comments inside
+            // lists, `-` next to a name, a dash without names, `either`, bad characters.
+            ("a", "(p ?x)", false),
+            ("a", "(not (p a))", false),
+            ("a", "(NOT a)", false),
+            ("a", "(= (f a) 1)", false),
+            ("a", "(at 5 (p a))", false),
+            ("a", "(p a ; comment\n)", false),
+            ("a ; comment\n b", "(p a)", false),
+            ("a -t", "(p a)", false),
+            ("- t", "(p a)", false),
+            ("a - t - u", "(p a)", false),
+            ("a - (either t u)", "(p a)", false),
+            ("a.b", "(p a)", false),
+            ("a", "(p a.b)", false),
+            ("a", "(p a\u{0B}b)", false),
+            ("a", "(p bä)", false),
+            ("a", "()", false),
+            ("a", "(p a", false),
+        ];
+        for (objects, init, fast) in cases {
+            agree(&problem(objects, init), fast);
+        }
+    }
+
+    #[test]
+    fn sections_outside_the_fast_path_leave_it_to_the_precise_grammar() {
+        let goal = "(define (problem p) (:domain d) (:objects a) (:init (p a)) (:goal (p a)))";
+        agree(goal, true);
+        for other in [
+            "(define (problem p) (:domain d) (:init (p a)) (:metric minimize (total-cost)))",
+            "(define (problem p) (:domain d) (:init (p a)) (:weird))",
+            "(define (problem p) (:domain d) (:init (p a)) (:goal (p a)) (:goal (p a)))",
+            "(define (problem p) (:domain d) (:init (p a)))",
+        ] {
+            agree(
+                other,
+                !other.contains("(:metric") && !other.contains("(:weird"),
+            );
+        }
+    }
+
+    #[test]
+    fn interned_names_are_lower_case_and_numbered_once() {
+        let source = Source::new("p.pddl", problem("a B - t", "(P A b) (p b a)"));
+        let ast = parse_problem(&source).unwrap();
+        let sym = |t: &Term| match t {
+            Term::Constant(n) | Term::Variable(n) => n.sym,
+        };
+        let (a, b) = (ast.objects[0].name.sym, ast.objects[1].name.sym);
+        let init: Vec<_> = ast
+            .init
+            .iter()
+            .map(|atom| {
+                (
+                    atom.predicate.sym,
+                    atom.args.iter().map(sym).collect::<Vec<_>>(),
+                )
+            })
+            .collect();
+        assert_eq!(
+            init,
+            [(ast.name.sym, vec![a, b]), (ast.name.sym, vec![b, a])]
+        );
+        let texts: Vec<_> = (0..ast.symbols.len() as u32)
+            .map(|i| ast.symbols.text(Sym(i)))
+            .collect();
+        assert_eq!(texts, ["p", "d", "a", "b", "t"]);
+        assert_eq!(ast.symbols.get("b"), Some(b));
+        assert_eq!(
+            ast.symbols.get("B"),
+            None,
+            "lookups are by the lower-cased name"
+        );
     }
 }

@@ -64,11 +64,13 @@ pub fn read_plan(
         .collect();
     let err = |kind, span, label: String| Error::new(kind, source.clone(), span, label);
     let mut steps = Vec::new();
-    for raw in syntax::parse_plan(source)? {
-        let Some(&schema) = schemas.get(raw.action.text.as_str()) else {
+    let plan = syntax::parse_plan(source)?;
+    let text = |name: &syntax::Name| plan.symbols.text(name.sym);
+    for raw in &plan.steps {
+        let Some(&schema) = schemas.get(text(&raw.action)) else {
             return Err(err(
                 ErrorKind::UnknownAction {
-                    name: raw.action.text.clone(),
+                    name: text(&raw.action).into(),
                 },
                 raw.action.span,
                 format!("domain `{}` has no such action", excerpt(&domain.name)),
@@ -78,7 +80,7 @@ pub fn read_plan(
         if raw.args.len() != params.len() {
             return Err(err(
                 ErrorKind::WrongArity {
-                    name: raw.action.text.clone(),
+                    name: text(&raw.action).into(),
                     expected: params.len(),
                     found: raw.args.len(),
                 },
@@ -88,10 +90,10 @@ pub fn read_plan(
         }
         let mut args = Vec::with_capacity(params.len());
         for (name, param) in raw.args.iter().zip(params) {
-            let Some(&obj) = objects.get(name.text.as_str()) else {
+            let Some(&obj) = objects.get(text(name)) else {
                 return Err(err(
                     ErrorKind::UnknownObject {
-                        name: name.text.clone(),
+                        name: text(name).into(),
                     },
                     name.span,
                     "not an object of the problem".into(),
@@ -100,7 +102,7 @@ pub fn read_plan(
             if !domain.is_of(&problem.objects[obj].types, &param.types) {
                 return Err(err(
                     ErrorKind::WrongType {
-                        what: format!("object `{}`", excerpt(&name.text)),
+                        what: format!("object `{}`", excerpt(text(name))),
                         found: domain.type_name(&problem.objects[obj].types),
                         expected: domain.type_name(&param.types),
                     },

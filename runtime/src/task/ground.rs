@@ -24,7 +24,7 @@
 use gasp_compiler::analysis::invariants::{balanced_candidates, MutexCandidate};
 use gasp_compiler::{Domain, GroundAtom, Literal, Problem, Schema, Term};
 use hashbrown::HashTable;
-use rustc_hash::{FxHashMap, FxHashSet, FxHasher};
+use rustc_hash::{FxHashSet, FxHasher};
 
 use super::{Actions, Csr, Names, Task};
 use crate::budget::{bytes_text, Budget, Exhausted};
@@ -74,10 +74,15 @@ fn format_count(n: f64) -> String {
     }
 }
 
-/// Atoms reached so far, numbered; `key` is `[predicate, args...]`.
+/// Atoms reached so far, numbered; atom `i`'s key `[predicate, args...]` is `keys.row(i)`.
+///
+/// Rationale: the keys live end to end in one [`Csr`] and the hash table holds only ids, so
+/// reaching an atom allocates nothing of its own; a `Box<[u32]>` per atom (twice: map key and
+/// list) was a third of grounding droneworld_simple 100x100, mostly in malloc and free.
 struct AtomTable {
-    ids: FxHashMap<Box<[u32]>, u32>,
-    keys: Vec<Box<[u32]>>,
+    keys: Csr,
+    /// Atom ids, by the hash of their keys.
+    ids: HashTable<u32>,
     /// `index[predicate][position][object]`: atoms with that object at that position.
     index: Vec<Vec<Vec<Vec<u32>>>>,
     by_predicate: Vec<Vec<u32>>,
@@ -86,8 +91,8 @@ struct AtomTable {
 impl AtomTable {
     fn new(domain: &Domain, objects: usize) -> AtomTable {
         AtomTable {
-            ids: FxHashMap::default(),
-            keys: Vec::new(),
+            keys: Csr::new(),
+            ids: HashTable::new(),
             index: domain
                 .predicates
                 .iter()
@@ -97,13 +102,35 @@ impl AtomTable {
         }
     }
 
+    fn len(&self) -> usize {
+        self.keys.len()
+    }
+
+    fn key(&self, id: u32) -> &[u32] {
+        self.keys.row(id as usize)
+    }
+
+    fn id(&self, key: &[u32]) -> Option<u32> {
+        self.ids
+            .find(row_hash(key), |&i| self.keys.row(i as usize) == key)
+            .copied()
+    }
+
     fn insert(&mut self, key: &[u32]) -> Option<u32> {
-        if self.ids.contains_key(key) {
+        let hash = row_hash(key);
+        let keys = &self.keys;
+        if self
+            .ids
+            .find(hash, |&i| keys.row(i as usize) == key)
+            .is_some()
+        {
             return None;
         }
         let id = self.keys.len() as u32;
-        self.ids.insert(key.into(), id);
-        self.keys.push(key.into());
+        self.keys.push_row(key.iter().copied());
+        let keys = &self.keys;
+        self.ids
+            .insert_unique(hash, id, |&i| row_hash(keys.row(i as usize)));
         let p = key[0] as usize;
         for (pos, &obj) in key[1..].iter().enumerate() {
             self.index[p][pos][obj as usize].push(id);
@@ -205,7 +232,6 @@ struct Context<'a> {
     budget: &'a Budget,
     atoms: AtomTable,
     static_predicates: Vec<bool>,
-    init_static: FxHashSet<Box<[u32]>>,
 }
 
 /// What a round writes.
@@ -219,7 +245,8 @@ struct Output {
     seen_actions: HashTable<u32>,
     /// Ground actions found: rows `[schema, args...]`.
     found: Csr,
-    pending_atoms: Vec<Box<[u32]>>,
+    /// Keys of atoms added this round that were not reached before (possibly repeated).
+    pending_atoms: Csr,
     /// Parameters bound so far, in binding order (undone by truncation).
     trail: Vec<usize>,
     key: Vec<u32>,
@@ -297,7 +324,7 @@ impl Context<'_> {
         binding: &mut [u32],
         trail: &mut Vec<usize>,
     ) -> bool {
-        let key = &self.atoms.keys[id as usize];
+        let key = self.atoms.key(id);
         for (t, &obj) in atom.args.iter().zip(&key[1..]) {
             match *t {
                 Term::Object(o) if o as u32 != obj => return false,
@@ -378,7 +405,7 @@ impl Context<'_> {
                 positive: false,
             } if self.static_predicates[atom.predicate] => {
                 instantiate(atom, binding, &mut key);
-                !self.init_static.contains(&key[..])
+                self.atoms.id(&key).is_none()
             }
             _ => true,
         });
@@ -399,8 +426,8 @@ impl Context<'_> {
                 seen_actions.insert_unique(hash, id, |&i| row_hash(found.row(i as usize)));
                 for add in &prep.schema.add {
                     instantiate(add, binding, &mut key);
-                    if !self.atoms.ids.contains_key(&key[..]) {
-                        out.pending_atoms.push(key[..].into());
+                    if self.atoms.id(&key).is_none() {
+                        out.pending_atoms.push_row(key.iter().copied());
                     }
                 }
             }
@@ -417,18 +444,16 @@ pub fn ground(domain: &Domain, problem: &Problem, budget: &Budget) -> Result<Tas
         budget,
         atoms: AtomTable::new(domain, problem.objects.len()),
         static_predicates,
-        init_static: FxHashSet::default(),
     };
     let mut out = Output {
         found: Csr::new(),
+        pending_atoms: Csr::new(),
         ..Output::default()
     };
     let mut delta = Vec::with_capacity(problem.init.len());
+    let mut key = Vec::new();
     for atom in &problem.init {
-        let key = atom_key(atom);
-        if ctx.static_predicates[atom.predicate] {
-            ctx.init_static.insert(key.clone().into());
-        }
+        atom_key(atom, &mut key);
         if let Some(id) = ctx.atoms.insert(&key) {
             delta.push(id);
         }
@@ -456,7 +481,7 @@ pub fn ground(domain: &Domain, problem: &Problem, budget: &Budget) -> Result<Tas
     }
     loop {
         for &id in &delta {
-            let predicate = ctx.atoms.keys[id as usize][0] as usize;
+            let predicate = ctx.atoms.key(id)[0] as usize;
             for prep in &prepared {
                 for (seed, atom) in prep.positive.iter().enumerate() {
                     if atom.predicate != predicate {
@@ -478,8 +503,9 @@ pub fn ground(domain: &Domain, problem: &Problem, budget: &Budget) -> Result<Tas
             }
         }
         delta.clear();
-        for key in std::mem::take(&mut out.pending_atoms) {
-            if let Some(id) = ctx.atoms.insert(&key) {
+        let pending = std::mem::replace(&mut out.pending_atoms, Csr::new());
+        for key in (0..pending.len()).map(|i| pending.row(i)) {
+            if let Some(id) = ctx.atoms.insert(key) {
                 delta.push(id);
             }
         }
@@ -561,10 +587,11 @@ fn holding_mutexes(domain: &Domain, problem: &Problem) -> Vec<MutexCandidate> {
         .collect()
 }
 
-fn atom_key(atom: &GroundAtom) -> Vec<u32> {
-    std::iter::once(atom.predicate as u32)
-        .chain(atom.args.iter().map(|&a| a as u32))
-        .collect()
+/// `key` becomes `[predicate, args...]` of `atom`.
+fn atom_key(atom: &GroundAtom, key: &mut Vec<u32>) {
+    key.clear();
+    key.push(atom.predicate as u32);
+    key.extend(atom.args.iter().map(|&a| a as u32));
 }
 
 /// Numbers the fluent atoms and builds the action tables.
@@ -578,12 +605,13 @@ fn finish(
     let Context {
         atoms,
         static_predicates,
-        init_static,
         ..
     } = ctx;
-    let mut fluent_of = vec![u32::MAX; atoms.keys.len()];
+    let mut fluent_of = vec![u32::MAX; atoms.len()];
     let mut fluents = Vec::new();
-    for (id, key) in atoms.keys.iter().enumerate() {
+    let mut static_atoms = 0;
+    for (id, key) in (0..atoms.len()).map(|i| (i, atoms.key(i as u32))) {
+        static_atoms += usize::from(static_predicates[key[0] as usize]);
         if !static_predicates[key[0] as usize] {
             fluent_of[id] = fluents.len() as u32;
             fluents.push(GroundAtom {
@@ -592,7 +620,7 @@ fn finish(
             });
         }
     }
-    let fluent = |key: &[u32]| atoms.ids.get(key).map(|&id| fluent_of[id as usize]);
+    let fluent = |key: &[u32]| atoms.id(key).map(|id| fluent_of[id as usize]);
     let mut actions = Actions {
         schema: Vec::with_capacity(found.len()),
         args: Csr::new(),
@@ -662,7 +690,8 @@ fn finish(
     }
     let mut init = vec![0u64; bitset::words_for(fluents.len())];
     for atom in &problem.init {
-        if let Some(f) = fluent(&atom_key(atom)) {
+        atom_key(atom, &mut key);
+        if let Some(f) = fluent(&key) {
             if f != u32::MAX {
                 bitset::set(&mut init, f);
             }
@@ -672,9 +701,9 @@ fn finish(
     let mut goal_neg = Vec::new();
     let mut goal_unreachable = problem.goal_contradiction;
     for lit in &problem.goal {
-        let key = atom_key(&lit.atom);
+        atom_key(&lit.atom, &mut key);
         if static_predicates[lit.atom.predicate] {
-            goal_unreachable |= init_static.contains(&key[..]) != lit.positive;
+            goal_unreachable |= atoms.id(&key).is_some() != lit.positive;
             continue;
         }
         match (fluent(&key), lit.positive) {
@@ -698,7 +727,7 @@ fn finish(
             schemas: domain.schemas.iter().map(|s| s.name.clone()).collect(),
         },
         fluents,
-        static_atoms: init_static.len(),
+        static_atoms,
         static_predicates,
         actions,
         init,
