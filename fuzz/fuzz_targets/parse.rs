@@ -32,7 +32,14 @@ fuzz_target!(|data: &[u8]| {
         }
         Err(err) => touch(&err),
     }
-    if let Err(err) = syntax::parse_problem(&source) {
+    // The fast path reads every input as the precise grammar alone does.
+    let fast = syntax::parse_problem_with(&source, syntax::Path::Fast);
+    match (&fast, &syntax::parse_problem_with(&source, syntax::Path::Precise)) {
+        (Ok(a), Ok(b)) => assert_eq!(a, b),
+        (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
+        (a, b) => panic!("fast {a:?}, precise {b:?}"),
+    }
+    if let Err(err) = fast {
         touch(&err);
     }
     if let Err(err) = syntax::parse_plan(&source) {

@@ -324,7 +324,7 @@ impl Scope<'_> {
     }
 
     fn atom(&self, ck: &Checker<'_>, atom: &ast::Atom) -> Result<Atom> {
-        let predicate = resolve_predicate(ck, self.domain, self.predicate_index, atom)?;
+        let predicate = resolve_predicate(ck, self.domain, self.predicate_index, atom.as_ref())?;
         let mut args = Vec::with_capacity(atom.args.len());
         for (arg, expected) in atom
             .args
@@ -401,7 +401,7 @@ fn resolve_predicate(
     ck: &Checker<'_>,
     domain: &Domain,
     index: &SymIndex,
-    atom: &ast::Atom,
+    atom: ast::AtomRef<'_>,
 ) -> Result<PredicateId> {
     let Some(predicate) = lookup(index, &atom.predicate) else {
         return Err(ck.error(
@@ -479,7 +479,7 @@ pub(super) fn problem(
         });
     }
     let predicate_index = ck.index_of(domain.predicates.iter().map(|p| p.name.as_str()));
-    let ground = |atom: &ast::Atom, section: &str| -> Result<GroundAtom> {
+    let ground = |atom: ast::AtomRef<'_>, section: &str| -> Result<GroundAtom> {
         let predicate = resolve_predicate(&ck, domain, &predicate_index, atom)?;
         let mut args = Vec::with_capacity(atom.args.len());
         for (arg, expected) in atom.args.iter().zip(&domain.predicates[predicate].params) {
@@ -523,7 +523,7 @@ pub(super) fn problem(
     // The atoms of `init`, by position: a repeated atom is recognised without a copy of it.
     let mut seen = HashTable::<u32>::with_capacity(ast.init.len());
     let hasher = rustc_hash::FxBuildHasher;
-    for atom in &ast.init {
+    for atom in ast.init.iter() {
         let g = ground(atom, ":init")?;
         let hash = hasher.hash_one(&g);
         if seen.find(hash, |&i| init[i as usize] == g).is_none() {
@@ -553,7 +553,7 @@ pub(super) fn problem(
                 }
                 ast::Condition::Not { inner, .. } => stack.push((inner, !positive)),
                 ast::Condition::Atom(atom) => goal.push(GoalLiteral {
-                    atom: ground(atom, ":goal")?,
+                    atom: ground(atom.as_ref(), ":goal")?,
                     positive,
                 }),
                 ast::Condition::Equal { left, right, span } => {

@@ -7,8 +7,6 @@
 //! Rationale: a `String` per name was a sixth of loading droneworld_simple 100x100 (130,000
 //! names, 10,000 distinct); numbers also let `semantic` resolve names by indexing a table.
 
-use rustc_hash::FxHashMap;
-
 use crate::diagnostics::Span;
 
 /// A name's number in its file's [`Symbols`].
@@ -19,7 +17,9 @@ pub struct Sym(pub u32);
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Symbols {
     texts: Vec<Box<str>>,
-    ids: FxHashMap<Box<str>, Sym>,
+    /// Rationale: hashed with foldhash (hashbrown's default), not FxHash: on the names of a
+    /// grid (`p_12_34`) FxHash's table probes compared strings several times a lookup.
+    ids: hashbrown::HashMap<Box<str>, Sym>,
     /// Scratch space for lower-casing a name that has upper-case letters.
     lower: String,
 }
@@ -104,6 +104,67 @@ pub struct Atom {
     pub span: Span,
 }
 
+impl Atom {
+    pub fn as_ref(&self) -> AtomRef<'_> {
+        AtomRef {
+            predicate: self.predicate,
+            args: &self.args,
+            span: self.span,
+        }
+    }
+}
+
+/// An atom borrowed from an [`Atom`] or an [`AtomList`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct AtomRef<'a> {
+    pub predicate: Name,
+    pub args: &'a [Term],
+    pub span: Span,
+}
+
+/// Atoms with their arguments end to end in one list (a problem's `:init`).
+///
+/// Rationale: an argument vector per atom was an allocation per atom and a third of the
+/// memory of a large problem's syntax tree (droneworld_simple 300x300: 360,000 atoms).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct AtomList {
+    /// Per atom: its predicate, its span and where its arguments end in `args`.
+    heads: Vec<(Name, Span, u32)>,
+    args: Vec<Term>,
+}
+
+impl AtomList {
+    pub fn push(&mut self, predicate: Name, args: impl IntoIterator<Item = Term>, span: Span) {
+        self.args.extend(args);
+        self.heads.push((predicate, span, self.args.len() as u32));
+    }
+
+    pub fn len(&self) -> usize {
+        self.heads.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.heads.is_empty()
+    }
+
+    pub fn get(&self, i: usize) -> AtomRef<'_> {
+        let (predicate, span, end) = self.heads[i];
+        let start = match i {
+            0 => 0,
+            _ => self.heads[i - 1].2,
+        };
+        AtomRef {
+            predicate,
+            args: &self.args[start as usize..end as usize],
+            span,
+        }
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = AtomRef<'_>> {
+        (0..self.len()).map(|i| self.get(i))
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Condition {
     And { parts: Vec<Condition>, span: Span },
@@ -152,7 +213,7 @@ pub struct ProblemAst {
     pub domain: Name,
     pub requirements: Vec<Name>,
     pub objects: Vec<TypedName>,
-    pub init: Vec<Atom>,
+    pub init: AtomList,
     pub goal: Option<Condition>,
 }
 

@@ -121,7 +121,7 @@ impl<'s> Builder<'s> {
             domain,
             requirements: Vec::new(),
             objects: Vec::new(),
-            init: Vec::new(),
+            init: AtomList::default(),
             goal: None,
         };
         let mut goal_seen = false;
@@ -142,13 +142,16 @@ impl<'s> Builder<'s> {
                 }
                 Rule::init_fast => {
                     for el in item.into_inner().filter(|p| p.as_rule() == Rule::atom_fast) {
-                        ast.init.push(self.atom_fast(el));
+                        self.atom_fast(el, &mut ast.init);
                     }
                 }
                 Rule::init => {
                     for el in item.into_inner() {
                         match el.as_rule() {
-                            Rule::atom => ast.init.push(self.atom(el)),
+                            Rule::atom => {
+                                let atom = self.atom(el);
+                                ast.init.push(atom.predicate, atom.args, atom.span);
+                            }
                             Rule::init_not => {
                                 return Err(self.error(
                                     ErrorKind::Malformed {
@@ -385,17 +388,13 @@ impl<'s> Builder<'s> {
     }
 
     /// An `atom_fast` (checked by `fast_lists_valid`): a ground atom, split by hand.
-    fn atom_fast(&self, pair: Pair<'_, Rule>) -> Atom {
+    fn atom_fast(&self, pair: Pair<'_, Rule>, out: &mut AtomList) {
         let span = span_of(&pair);
         let mut names = words(pair.as_str(), span.start)
             .filter(|&(_, w)| w != "(" && w != ")")
             .map(|(at, w)| self.name_at(at, w));
         let predicate = names.next().expect("an atom has a predicate");
-        Atom {
-            predicate,
-            args: names.map(Term::Constant).collect(),
-            span,
-        }
+        out.push(predicate, names.map(Term::Constant), span);
     }
 
     fn type_spec(&self, spec: Pair<'_, Rule>) -> TypeSpec {

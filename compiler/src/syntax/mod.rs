@@ -405,11 +405,18 @@ mod tests {
             (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{problem}"),
             _ => panic!("{problem}: precise {precise:?}, fast {quick:?}"),
         }
-        let accepted = PddlParser::parse(Rule::problem_file_fast, problem)
+        assert_eq!(
+            takes_fast_path(problem),
+            fast,
+            "whether the fast path takes {problem}"
+        );
+    }
+
+    fn takes_fast_path(problem: &str) -> bool {
+        PddlParser::parse(Rule::problem_file_fast, problem)
             .ok()
             .and_then(|mut pairs| pairs.next())
-            .is_some_and(fast_lists_valid);
-        assert_eq!(accepted, fast, "whether the fast path takes {problem}");
+            .is_some_and(fast_lists_valid)
     }
 
     fn problem(objects: &str, init: &str) -> String {
@@ -454,6 +461,42 @@ mod tests {
         }
     }
 
+    /// Both paths agree on every mutation of a problem: one to three characters, drawn from
+    /// those that make or break PDDL tokens, inserted at pseudo-random offsets.
+    #[test]
+    fn the_paths_agree_on_mutated_problems() {
+        let base = problem("a b - cell r - unit", "(at r a) (adj a b) (adj b a)");
+        let alphabet = [
+            '(', ')', ' ', '\n', ';', '-', '?', 'x', 'A', '5', '=', '.', '\u{0B}',
+        ];
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = |n: usize| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state % n as u64) as usize
+        };
+        let mut taken = 0;
+        for _ in 0..3000 {
+            let mut text = base.clone();
+            for _ in 0..1 + next(3) {
+                let at = next(text.len() + 1);
+                if text.is_char_boundary(at) {
+                    text.insert(at, alphabet[next(alphabet.len())]);
+                }
+            }
+            let source = Source::new("p.pddl", text.as_str());
+            let fast = parse_problem_with(&source, Path::Fast);
+            match (&fast, &parse_problem_with(&source, Path::Precise)) {
+                (Ok(a), Ok(b)) => assert_eq!(a, b, "{text}"),
+                (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{text}"),
+                (a, b) => panic!("{text}: fast {a:?}, precise {b:?}"),
+            }
+            taken += usize::from(takes_fast_path(&text));
+        }
+        assert!(taken > 100, "the fast path took only {taken} mutations");
+    }
+
     #[test]
     fn sections_outside_the_fast_path_leave_it_to_the_precise_grammar() {
         let goal = "(define (problem p) (:domain d) (:objects a) (:init (p a)) (:goal (p a)))";
@@ -489,6 +532,8 @@ mod tests {
                 )
             })
             .collect();
+        let second = source.text().find("(p b a)").unwrap();
+        assert_eq!(ast.init.get(1).span, Span::new(second, second + 7));
         assert_eq!(
             init,
             [(ast.name.sym, vec![a, b]), (ast.name.sym, vec![b, a])]

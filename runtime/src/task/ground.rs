@@ -74,6 +74,85 @@ fn format_count(n: f64) -> String {
     }
 }
 
+/// Lists of atom ids, one per object, each appended to in order: a chain through `entries`,
+/// so that no list has an allocation of its own.
+///
+/// Rationale: a `Vec` per (predicate, position, object) was 900,000 vectors on
+/// droneworld_simple 300x300, 45 MB for 360,000 atoms.
+struct Chains {
+    /// Per object: its first and its last entry (their index + 1; 0 for none), its length.
+    first: Vec<u32>,
+    last: Vec<u32>,
+    len: Vec<u32>,
+    /// `(atom, the next entry's index + 1 or 0)`.
+    entries: Vec<(u32, u32)>,
+}
+
+impl Chains {
+    fn new(objects: usize) -> Chains {
+        Chains {
+            first: vec![0; objects],
+            last: vec![0; objects],
+            len: vec![0; objects],
+            entries: Vec::new(),
+        }
+    }
+
+    fn push(&mut self, object: usize, atom: u32) {
+        self.entries.push((atom, 0));
+        let entry = self.entries.len() as u32;
+        match self.last[object] {
+            0 => self.first[object] = entry,
+            last => self.entries[last as usize - 1].1 = entry,
+        }
+        self.last[object] = entry;
+        self.len[object] += 1;
+    }
+
+    fn list(&self, object: usize) -> Candidates<'_> {
+        Candidates::Chain {
+            entries: &self.entries,
+            next: self.first[object],
+            len: self.len[object],
+        }
+    }
+}
+
+/// Atom ids to try, in the order they were reached.
+#[derive(Clone)]
+enum Candidates<'a> {
+    All(std::slice::Iter<'a, u32>),
+    Chain {
+        entries: &'a [(u32, u32)],
+        next: u32,
+        len: u32,
+    },
+}
+
+impl Candidates<'_> {
+    fn len(&self) -> usize {
+        match self {
+            Candidates::All(ids) => ids.len(),
+            Candidates::Chain { len, .. } => *len as usize,
+        }
+    }
+}
+
+impl Iterator for Candidates<'_> {
+    type Item = u32;
+
+    fn next(&mut self) -> Option<u32> {
+        match self {
+            Candidates::All(ids) => ids.next().copied(),
+            Candidates::Chain { entries, next, .. } => {
+                let (atom, following) = *entries.get((*next as usize).checked_sub(1)?)?;
+                *next = following;
+                Some(atom)
+            }
+        }
+    }
+}
+
 /// Atoms reached so far, numbered; atom `i`'s key `[predicate, args...]` is `keys.row(i)`.
 ///
 /// Rationale: the keys live end to end in one [`Csr`] and the hash table holds only ids, so
@@ -83,8 +162,8 @@ struct AtomTable {
     keys: Csr,
     /// Atom ids, by the hash of their keys.
     ids: HashTable<u32>,
-    /// `index[predicate][position][object]`: atoms with that object at that position.
-    index: Vec<Vec<Vec<Vec<u32>>>>,
+    /// `index[predicate][position]`: by object, the atoms with that object at that position.
+    index: Vec<Vec<Chains>>,
     by_predicate: Vec<Vec<u32>>,
 }
 
@@ -96,7 +175,7 @@ impl AtomTable {
             index: domain
                 .predicates
                 .iter()
-                .map(|p| vec![vec![Vec::new(); objects]; p.arity()])
+                .map(|p| (0..p.arity()).map(|_| Chains::new(objects)).collect())
                 .collect(),
             by_predicate: vec![Vec::new(); domain.predicates.len()],
         }
@@ -133,7 +212,7 @@ impl AtomTable {
             .insert_unique(hash, id, |&i| row_hash(keys.row(i as usize)));
         let p = key[0] as usize;
         for (pos, &obj) in key[1..].iter().enumerate() {
-            self.index[p][pos][obj as usize].push(id);
+            self.index[p][pos].push(obj as usize, id);
         }
         self.by_predicate[p].push(id);
         Some(id)
@@ -263,16 +342,16 @@ fn instantiate(atom: &gasp_compiler::Atom, binding: &[u32], key: &mut Vec<u32>) 
 
 impl Context<'_> {
     /// Candidates for `atom` under `binding`: the shortest index list over its bound positions.
-    fn candidates(&self, atom: &gasp_compiler::Atom, binding: &[u32]) -> &[u32] {
+    fn candidates(&self, atom: &gasp_compiler::Atom, binding: &[u32]) -> Candidates<'_> {
         let p = atom.predicate;
-        let mut best: &[u32] = &self.atoms.by_predicate[p];
+        let mut best = Candidates::All(self.atoms.by_predicate[p].iter());
         for (pos, t) in atom.args.iter().enumerate() {
             let obj = match *t {
                 Term::Object(o) => o as u32,
                 Term::Param(i) if binding[i] != UNBOUND => binding[i],
                 Term::Param(_) => continue,
             };
-            let list = &self.atoms.index[p][pos][obj as usize];
+            let list = self.atoms.index[p][pos].list(obj as usize);
             if list.len() < best.len() {
                 best = list;
             }
@@ -299,7 +378,7 @@ impl Context<'_> {
         };
         let atom = prep.positive[next];
         joined[next] = true;
-        for &id in candidates {
+        for id in candidates {
             if self.spent(prep, out) {
                 break;
             }
