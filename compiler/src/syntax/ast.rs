@@ -134,6 +134,13 @@ pub struct AtomList {
 }
 
 impl AtomList {
+    pub fn with_capacity(atoms: usize, args: usize) -> AtomList {
+        AtomList {
+            heads: Vec::with_capacity(atoms),
+            args: Vec::with_capacity(args),
+        }
+    }
+
     pub fn push(&mut self, predicate: Name, args: impl IntoIterator<Item = Term>, span: Span) {
         self.args.extend(args);
         self.heads.push((predicate, span, self.args.len() as u32));

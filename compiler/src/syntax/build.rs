@@ -21,6 +21,8 @@ pub(super) struct Builder<'s> {
     /// unsupported (the construct is the more precise diagnostic).
     unsupported_requirement: RefCell<Option<Error>>,
     symbols: RefCell<Symbols>,
+    /// The size of `:init` when it is known before building (the fast path).
+    init: super::InitSize,
 }
 
 type Result<T> = std::result::Result<T, Error>;
@@ -36,7 +38,16 @@ impl<'s> Builder<'s> {
             source,
             unsupported_requirement: Default::default(),
             symbols: Default::default(),
+            init: Default::default(),
         }
+    }
+
+    /// Allocates `:init` for `size` at once.
+    ///
+    /// Rationale: growing its lists by doubling touched twice their memory, and the page
+    /// faults of fresh memory were half of building the tree of droneworld_simple 300x300.
+    pub(super) fn with_init(self, size: super::InitSize) -> Builder<'s> {
+        Builder { init: size, ..self }
     }
 
     fn error(&self, kind: ErrorKind, span: Span, label: impl Into<String>) -> Error {
@@ -121,7 +132,7 @@ impl<'s> Builder<'s> {
             domain,
             requirements: Vec::new(),
             objects: Vec::new(),
-            init: AtomList::default(),
+            init: AtomList::with_capacity(self.init.atoms, self.init.args),
             goal: None,
         };
         let mut goal_seen = false;
@@ -365,7 +376,7 @@ impl<'s> Builder<'s> {
         out
     }
 
-    /// The text of `typed_names_fast` (checked by `fast_lists_valid`): the groups of
+    /// The text of `typed_names_fast` (checked by `fast_lists`): the groups of
     /// [`Builder::typed_names`], split by hand.
     fn typed_names_fast(&self, list: Pair<'_, Rule>, out: &mut Vec<TypedName>) {
         let mut group = out.len();
@@ -387,7 +398,7 @@ impl<'s> Builder<'s> {
         }
     }
 
-    /// An `atom_fast` (checked by `fast_lists_valid`): a ground atom, split by hand.
+    /// An `atom_fast` (checked by `fast_lists`): a ground atom, split by hand.
     fn atom_fast(&self, pair: Pair<'_, Rule>, out: &mut AtomList) {
         let span = span_of(&pair);
         let mut names = words(pair.as_str(), span.start)

@@ -10,11 +10,12 @@
 //!
 //! Rationale: a problem is first parsed with `problem_file_fast`, whose `:objects` and `:init`
 //! are atomic rules that pest runs as memchr searches for the next parenthesis, one token per
-//! atom; [`fast_lists_valid`] then checks the words inside. Only if either fails is the file
+//! atom; [`fast_lists`] then checks the words inside. Only if either fails is the file
 //! parsed with `problem_file`, whose errors say precisely where and what was expected: a
 //! well-formed file pays for the fast path only, a bad one is parsed twice. pest alone on
-//! droneworld_simple 100x100 (1 MB): 84 ms with `problem_file`, 5.5 ms with the fast rules
-//! (one measurement on a loaded machine; `gasp bench load` prints both).
+//! droneworld_simple 100x100 (1 MB), least of 15 in a standalone harness at load average 5 on
+//! 2 cores: 79 ms with `problem_file`, 5.5 ms with the fast rules; the whole tree, least of 10
+//! (`gasp bench load`, which prints both paths): 38-53 ms precise, 11-27 ms fast.
 
 pub mod ast;
 mod build;
@@ -60,8 +61,8 @@ pub fn parse_problem_with(source: &Arc<Source>, path: Path) -> Result<ProblemAst
             let pair = pairs
                 .next()
                 .expect("a successful parse yields its top rule");
-            if fast_lists_valid(pair.clone()) {
-                return build::Builder::new(source).problem(pair);
+            if let Some(init) = fast_lists(pair.clone()) {
+                return build::Builder::new(source).with_init(init).problem(pair);
             }
         }
     }
@@ -98,19 +99,24 @@ fn parse_checked<'s>(
 /// Whether every atom and typed list that `problem_file_fast` took whole is one that
 /// `problem_file` reads with the same structure: an atom is a predicate other than `not`
 /// followed by names, a list is groups `NAME+ - TYPE` then names; words are names separated by
-/// white space.
-fn fast_lists_valid(file: pest::iterators::Pair<'_, Rule>) -> bool {
-    file.into_inner().all(|section| match section.as_rule() {
+/// white space. If so, the size of `:init`, to allocate it once.
+fn fast_lists(file: pest::iterators::Pair<'_, Rule>) -> Option<InitSize> {
+    let mut size = InitSize::default();
+    let valid = file.into_inner().all(|section| match section.as_rule() {
         Rule::init_fast => section
             .into_inner()
             .filter(|p| p.as_rule() == Rule::atom_fast)
             .all(|atom| {
                 let text = atom.as_str();
                 let mut names = words(&text[1..text.len() - 1]);
+                size.atoms += 1;
                 names
                     .next()
                     .is_some_and(|p| is_name(p) && !p.eq_ignore_ascii_case("not"))
-                    && names.all(is_name)
+                    && names.all(|arg| {
+                        size.args += 1;
+                        is_name(arg)
+                    })
             }),
         Rule::objects_fast => section
             .into_inner()
@@ -133,7 +139,15 @@ fn fast_lists_valid(file: pest::iterators::Pair<'_, Rule>) -> bool {
                 true
             }),
         _ => true,
-    })
+    });
+    valid.then_some(size)
+}
+
+/// How many atoms a problem's `:init` has and how many arguments they have in all.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+struct InitSize {
+    atoms: usize,
+    args: usize,
 }
 
 /// The words of `text` separated by the grammar's white space.
@@ -416,7 +430,7 @@ mod tests {
         PddlParser::parse(Rule::problem_file_fast, problem)
             .ok()
             .and_then(|mut pairs| pairs.next())
-            .is_some_and(fast_lists_valid)
+            .is_some_and(|file| fast_lists(file).is_some())
     }
 
     fn problem(objects: &str, init: &str) -> String {

@@ -18,6 +18,16 @@ impl Csr {
         }
     }
 
+    /// No rows, with room for `rows` rows of `items` items in all.
+    pub fn with_capacity(rows: usize, items: usize) -> Csr {
+        let mut offsets = Vec::with_capacity(rows + 1);
+        offsets.push(0);
+        Csr {
+            offsets,
+            items: Vec::with_capacity(items),
+        }
+    }
+
     pub fn push_row(&mut self, row: impl IntoIterator<Item = u32>) {
         self.items.extend(row);
         self.offsets.push(self.items.len() as u32);
@@ -68,7 +78,7 @@ mod tests {
 
     #[test]
     fn rows_round_trip() {
-        let mut c = Csr::new();
+        let mut c = Csr::with_capacity(1, 1);
         c.push_row([1, 2]);
         c.push_row([]);
         c.push_row([7]);

@@ -89,12 +89,13 @@ struct Chains {
 }
 
 impl Chains {
-    fn new(objects: usize) -> Chains {
+    /// Empty lists for `objects` objects, with room for `entries` entries.
+    fn new(objects: usize, entries: usize) -> Chains {
         Chains {
             first: vec![0; objects],
             last: vec![0; objects],
             len: vec![0; objects],
-            entries: Vec::new(),
+            entries: Vec::with_capacity(entries),
         }
     }
 
@@ -168,16 +169,24 @@ struct AtomTable {
 }
 
 impl AtomTable {
-    fn new(domain: &Domain, objects: usize) -> AtomTable {
+    /// An empty table, with room for the atoms of `problem`'s initial state.
+    fn new(domain: &Domain, problem: &Problem) -> AtomTable {
+        let objects = problem.objects.len();
+        let mut initial = vec![0; domain.predicates.len()];
+        for atom in &problem.init {
+            initial[atom.predicate] += 1;
+        }
+        let args = problem.init.iter().map(|a| a.args.len()).sum::<usize>();
         AtomTable {
-            keys: Csr::new(),
-            ids: HashTable::new(),
+            keys: Csr::with_capacity(problem.init.len(), problem.init.len() + args),
+            ids: HashTable::with_capacity(problem.init.len()),
             index: domain
                 .predicates
                 .iter()
-                .map(|p| (0..p.arity()).map(|_| Chains::new(objects)).collect())
+                .zip(&initial)
+                .map(|(p, &n)| (0..p.arity()).map(|_| Chains::new(objects, n)).collect())
                 .collect(),
-            by_predicate: vec![Vec::new(); domain.predicates.len()],
+            by_predicate: initial.iter().map(|&n| Vec::with_capacity(n)).collect(),
         }
     }
 
@@ -521,7 +530,7 @@ pub fn ground(domain: &Domain, problem: &Problem, budget: &Budget) -> Result<Tas
     let mut ctx = Context {
         problem,
         budget,
-        atoms: AtomTable::new(domain, problem.objects.len()),
+        atoms: AtomTable::new(domain, problem),
         static_predicates,
     };
     let mut out = Output {
