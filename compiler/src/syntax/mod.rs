@@ -7,6 +7,15 @@
 //!
 //! Rationale: the nesting guard runs before pest because pest's parser is recursive descent;
 //! a file of ten million `(` would otherwise overflow the stack instead of being reported.
+//!
+//! Rationale: a problem is first parsed with `problem_file_fast`, whose `:objects` and `:init`
+//! are atomic rules that pest runs as memchr searches for the next parenthesis, one token per
+//! atom; [`fast_lists`] then checks the words inside. Only if either fails is the file
+//! parsed with `problem_file`, whose errors say precisely where and what was expected: a
+//! well-formed file pays for the fast path only, a bad one is parsed twice. pest alone on
+//! droneworld_simple 100x100 (1 MB), least of 15 in a standalone harness at load average 5 on
+//! 2 cores: 79 ms with `problem_file`, 5.5 ms with the fast rules; the whole tree, least of 10
+//! (`gasp bench load`, which prints both paths): 38-53 ms precise, 11-27 ms fast.
 
 pub mod ast;
 mod build;
@@ -31,11 +40,37 @@ pub fn parse_domain(source: &Arc<Source>) -> Result<DomainAst, Error> {
 }
 
 pub fn parse_problem(source: &Arc<Source>) -> Result<ProblemAst, Error> {
-    let pair = parse_rule(source, Rule::problem_file)?;
+    parse_problem_with(source, Path::Fast)
+}
+
+/// Which grammar [`parse_problem_with`] starts with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Path {
+    /// `problem_file_fast`, then `problem_file` if it fails.
+    Fast,
+    /// `problem_file` only.
+    Precise,
+}
+
+/// [`parse_problem`], choosing the grammar: the precise one alone gives the same syntax tree
+/// and errors, more slowly (for tests and benchmarks).
+pub fn parse_problem_with(source: &Arc<Source>, path: Path) -> Result<ProblemAst, Error> {
+    let unclosed = check_nesting(source)?;
+    if path == Path::Fast {
+        if let Ok(mut pairs) = PddlParser::parse(Rule::problem_file_fast, source.text()) {
+            let pair = pairs
+                .next()
+                .expect("a successful parse yields its top rule");
+            if let Some(init) = fast_lists(pair.clone()) {
+                return build::Builder::new(source).with_init(init).problem(pair);
+            }
+        }
+    }
+    let pair = parse_checked(source, Rule::problem_file, &unclosed)?;
     build::Builder::new(source).problem(pair)
 }
 
-pub fn parse_plan(source: &Arc<Source>) -> Result<Vec<PlanStep>, Error> {
+pub fn parse_plan(source: &Arc<Source>) -> Result<Plan, Error> {
     let pair = parse_rule(source, Rule::plan_file)?;
     Ok(build::Builder::new(source).plan(pair))
 }
@@ -45,11 +80,89 @@ fn parse_rule<'s>(
     rule: Rule,
 ) -> Result<pest::iterators::Pair<'s, Rule>, Error> {
     let unclosed = check_nesting(source)?;
+    parse_checked(source, rule, &unclosed)
+}
+
+/// Parses `source` (whose nesting is checked: `unclosed` are the `(` left open) as `rule`.
+fn parse_checked<'s>(
+    source: &'s Arc<Source>,
+    rule: Rule,
+    unclosed: &[usize],
+) -> Result<pest::iterators::Pair<'s, Rule>, Error> {
     let mut pairs = PddlParser::parse(rule, source.text())
-        .map_err(|e| syntax_error(source, e, rule, &unclosed))?;
+        .map_err(|e| syntax_error(source, e, rule, unclosed))?;
     Ok(pairs
         .next()
         .expect("a successful parse yields its top rule"))
+}
+
+/// Whether every atom and typed list that `problem_file_fast` took whole is one that
+/// `problem_file` reads with the same structure: an atom is a predicate other than `not`
+/// followed by names, a list is groups `NAME+ - TYPE` then names; words are names separated by
+/// white space. If so, the size of `:init`, to allocate it once.
+fn fast_lists(file: pest::iterators::Pair<'_, Rule>) -> Option<InitSize> {
+    let mut size = InitSize::default();
+    let valid = file.into_inner().all(|section| match section.as_rule() {
+        Rule::init_fast => section
+            .into_inner()
+            .filter(|p| p.as_rule() == Rule::atom_fast)
+            .all(|atom| {
+                let text = atom.as_str();
+                let mut names = words(&text[1..text.len() - 1]);
+                size.atoms += 1;
+                names
+                    .next()
+                    .is_some_and(|p| is_name(p) && !p.eq_ignore_ascii_case("not"))
+                    && names.all(|arg| {
+                        size.args += 1;
+                        is_name(arg)
+                    })
+            }),
+        Rule::objects_fast => section
+            .into_inner()
+            .filter(|p| p.as_rule() == Rule::typed_names_fast)
+            .all(|list| {
+                let mut group = 0;
+                let mut words = words(list.as_str());
+                while let Some(word) = words.next() {
+                    if word == "-" {
+                        if group == 0 || !words.next().is_some_and(is_name) {
+                            return false;
+                        }
+                        group = 0;
+                    } else if is_name(word) {
+                        group += 1;
+                    } else {
+                        return false;
+                    }
+                }
+                true
+            }),
+        _ => true,
+    });
+    valid.then_some(size)
+}
+
+/// How many atoms a problem's `:init` has and how many arguments they have in all.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+struct InitSize {
+    atoms: usize,
+    args: usize,
+}
+
+/// The words of `text` separated by the grammar's white space.
+fn words(text: &str) -> impl Iterator<Item = &str> {
+    text.split(WHITESPACE_CHARS).filter(|w| !w.is_empty())
+}
+
+/// The white space of the grammar (`WHITESPACE`).
+const WHITESPACE_CHARS: [char; 5] = [' ', '\t', '\r', '\n', '\u{0C}'];
+
+/// `text` is a `name` of the grammar.
+fn is_name(text: &str) -> bool {
+    let mut bytes = text.bytes();
+    bytes.next().is_some_and(|b| b.is_ascii_alphabetic())
+        && bytes.all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_')
 }
 
 /// Checks the nesting limit; returns the offsets of the `(` left unclosed, outermost first.
@@ -280,6 +393,174 @@ fn describe(rule: Rule) -> &'static str {
         Rule::init_element | Rule::init_not => "an atom `(predicate arg ...)`",
         Rule::domain_section | Rule::problem_section => "a section such as `(:action ...)`",
         Rule::sexpr | Rule::sexpr_atom => "an s-expression",
-        Rule::WHITESPACE | Rule::COMMENT | Rule::name_char => "white space",
+        Rule::WHITESPACE | Rule::COMMENT | Rule::name_char | Rule::blank => "white space",
+        Rule::problem_file_fast => "a problem `(define (problem NAME) ...)`",
+        Rule::problem_section_fast | Rule::objects_fast | Rule::init_fast => {
+            "a section such as `(:action ...)`"
+        }
+        Rule::typed_names_fast => "a typed list",
+        Rule::atom_fast => "an atom `(predicate arg ...)`",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fast path and the precise grammar agree on `problem`: the same syntax tree
+    /// (names interned in the same order) or the same error; `fast` says whether the fast path
+    /// itself accepts it.
+    fn agree(problem: &str, fast: bool) {
+        let source = Source::new("p.pddl", problem);
+        let precise = parse_problem_with(&source, Path::Precise);
+        let quick = parse_problem_with(&source, Path::Fast);
+        match (&precise, &quick) {
+            (Ok(a), Ok(b)) => assert_eq!(a, b, "{problem}"),
+            (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{problem}"),
+            _ => panic!("{problem}: precise {precise:?}, fast {quick:?}"),
+        }
+        assert_eq!(
+            takes_fast_path(problem),
+            fast,
+            "whether the fast path takes {problem}"
+        );
+    }
+
+    fn takes_fast_path(problem: &str) -> bool {
+        PddlParser::parse(Rule::problem_file_fast, problem)
+            .ok()
+            .and_then(|mut pairs| pairs.next())
+            .is_some_and(|file| fast_lists(file).is_some())
+    }
+
+    fn problem(objects: &str, init: &str) -> String {
+        format!(
+            "(define (problem p) (:domain d)\n  (:objects {objects})\n  (:init {init})\n  \
+             (:goal (and)))"
+        )
+    }
+
+    #[test]
+    fn the_fast_path_gives_the_precise_grammars_tree_or_steps_aside() {
+        let cases = [
+            // Taken by the fast path.
+            ("a b - cell r - unit", "(at r a) (adj a b)", true),
+            ("A B - Cell", "(AT r A)\t(adj\u{0C}a\r\nb)", true),
+            ("a-b c_d - t-1 e", "(p a-b) (q)", true),
+            ("", "", true),
+            ("a", "(p a);; a comment between atoms\n(p a)", true),
+            ("a - t", "(nothing a)(p a)", true),
+            // Left to the precise grammar: a variable, `not`, numbers, comments inside
+            // lists, `-` next to a name, a dash without names, `either`, bad characters.
+            ("a", "(p ?x)", false),
+            ("a", "(not (p a))", false),
+            ("a", "(NOT a)", false),
+            ("a", "(= (f a) 1)", false),
+            ("a", "(at 5 (p a))", false),
+            ("a", "(p a ; comment\n)", false),
+            ("a ; comment\n b", "(p a)", false),
+            ("a -t", "(p a)", false),
+            ("- t", "(p a)", false),
+            ("a - t - u", "(p a)", false),
+            ("a - (either t u)", "(p a)", false),
+            ("a.b", "(p a)", false),
+            ("a", "(p a.b)", false),
+            ("a", "(p a\u{0B}b)", false),
+            ("a", "(p bä)", false),
+            ("a", "()", false),
+            ("a", "(p a", false),
+        ];
+        for (objects, init, fast) in cases {
+            agree(&problem(objects, init), fast);
+        }
+    }
+
+    /// Both paths agree on every mutation of a problem: one to three characters, drawn from
+    /// those that make or break PDDL tokens, inserted at pseudo-random offsets.
+    #[test]
+    fn the_paths_agree_on_mutated_problems() {
+        let base = problem("a b - cell r - unit", "(at r a) (adj a b) (adj b a)");
+        let alphabet = [
+            '(', ')', ' ', '\n', ';', '-', '?', 'x', 'A', '5', '=', '.', '\u{0B}',
+        ];
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = |n: usize| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state % n as u64) as usize
+        };
+        let mut taken = 0;
+        for _ in 0..3000 {
+            let mut text = base.clone();
+            for _ in 0..1 + next(3) {
+                let at = next(text.len() + 1);
+                if text.is_char_boundary(at) {
+                    text.insert(at, alphabet[next(alphabet.len())]);
+                }
+            }
+            let source = Source::new("p.pddl", text.as_str());
+            let fast = parse_problem_with(&source, Path::Fast);
+            match (&fast, &parse_problem_with(&source, Path::Precise)) {
+                (Ok(a), Ok(b)) => assert_eq!(a, b, "{text}"),
+                (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{text}"),
+                (a, b) => panic!("{text}: fast {a:?}, precise {b:?}"),
+            }
+            taken += usize::from(takes_fast_path(&text));
+        }
+        assert!(taken > 100, "the fast path took only {taken} mutations");
+    }
+
+    #[test]
+    fn sections_outside_the_fast_path_leave_it_to_the_precise_grammar() {
+        let goal = "(define (problem p) (:domain d) (:objects a) (:init (p a)) (:goal (p a)))";
+        agree(goal, true);
+        for other in [
+            "(define (problem p) (:domain d) (:init (p a)) (:metric minimize (total-cost)))",
+            "(define (problem p) (:domain d) (:init (p a)) (:weird))",
+            "(define (problem p) (:domain d) (:init (p a)) (:goal (p a)) (:goal (p a)))",
+            "(define (problem p) (:domain d) (:init (p a)))",
+        ] {
+            agree(
+                other,
+                !other.contains("(:metric") && !other.contains("(:weird"),
+            );
+        }
+    }
+
+    #[test]
+    fn interned_names_are_lower_case_and_numbered_once() {
+        let source = Source::new("p.pddl", problem("a B - t", "(P A b) (p b a)"));
+        let ast = parse_problem(&source).unwrap();
+        let sym = |t: &Term| match t {
+            Term::Constant(n) | Term::Variable(n) => n.sym,
+        };
+        let (a, b) = (ast.objects[0].name.sym, ast.objects[1].name.sym);
+        let init: Vec<_> = ast
+            .init
+            .iter()
+            .map(|atom| {
+                (
+                    atom.predicate.sym,
+                    atom.args.iter().map(sym).collect::<Vec<_>>(),
+                )
+            })
+            .collect();
+        let second = source.text().find("(p b a)").unwrap();
+        assert_eq!(ast.init.get(1).span, Span::new(second, second + 7));
+        assert_eq!(
+            init,
+            [(ast.name.sym, vec![a, b]), (ast.name.sym, vec![b, a])]
+        );
+        let texts: Vec<_> = (0..ast.symbols.len() as u32)
+            .map(|i| ast.symbols.text(Sym(i)))
+            .collect();
+        assert_eq!(texts, ["p", "d", "a", "b", "t"]);
+        assert_eq!(ast.symbols.get("b"), Some(b));
+        assert_eq!(
+            ast.symbols.get("B"),
+            None,
+            "lookups are by the lower-cased name"
+        );
     }
 }

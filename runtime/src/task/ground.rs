@@ -24,7 +24,7 @@
 use gasp_compiler::analysis::invariants::{balanced_candidates, MutexCandidate};
 use gasp_compiler::{Domain, GroundAtom, Literal, Problem, Schema, Term};
 use hashbrown::HashTable;
-use rustc_hash::{FxHashMap, FxHashSet, FxHasher};
+use rustc_hash::{FxHashSet, FxHasher};
 
 use super::{Actions, BrokenMutex, Csr, Names, Task};
 use crate::budget::{bytes_text, Budget, Exhausted};
@@ -74,39 +74,154 @@ fn format_count(n: f64) -> String {
     }
 }
 
-/// Atoms reached so far, numbered; `key` is `[predicate, args...]`.
+/// Lists of atom ids, one per object, each appended to in order: a chain through `entries`,
+/// so that no list has an allocation of its own.
+///
+/// Rationale: a `Vec` per (predicate, position, object) was 900,000 vectors on
+/// droneworld_simple 300x300, 45 MB for 360,000 atoms.
+struct Chains {
+    /// Per object: its first and its last entry (their index + 1; 0 for none), its length.
+    first: Vec<u32>,
+    last: Vec<u32>,
+    len: Vec<u32>,
+    /// `(atom, the next entry's index + 1 or 0)`.
+    entries: Vec<(u32, u32)>,
+}
+
+impl Chains {
+    /// Empty lists for `objects` objects, with room for `entries` entries.
+    fn new(objects: usize, entries: usize) -> Chains {
+        Chains {
+            first: vec![0; objects],
+            last: vec![0; objects],
+            len: vec![0; objects],
+            entries: Vec::with_capacity(entries),
+        }
+    }
+
+    fn push(&mut self, object: usize, atom: u32) {
+        self.entries.push((atom, 0));
+        let entry = self.entries.len() as u32;
+        match self.last[object] {
+            0 => self.first[object] = entry,
+            last => self.entries[last as usize - 1].1 = entry,
+        }
+        self.last[object] = entry;
+        self.len[object] += 1;
+    }
+
+    fn list(&self, object: usize) -> Candidates<'_> {
+        Candidates::Chain {
+            entries: &self.entries,
+            next: self.first[object],
+            len: self.len[object],
+        }
+    }
+}
+
+/// Atom ids to try, in the order they were reached.
+#[derive(Clone)]
+enum Candidates<'a> {
+    All(std::slice::Iter<'a, u32>),
+    Chain {
+        entries: &'a [(u32, u32)],
+        next: u32,
+        len: u32,
+    },
+}
+
+impl Candidates<'_> {
+    fn len(&self) -> usize {
+        match self {
+            Candidates::All(ids) => ids.len(),
+            Candidates::Chain { len, .. } => *len as usize,
+        }
+    }
+}
+
+impl Iterator for Candidates<'_> {
+    type Item = u32;
+
+    fn next(&mut self) -> Option<u32> {
+        match self {
+            Candidates::All(ids) => ids.next().copied(),
+            Candidates::Chain { entries, next, .. } => {
+                let (atom, following) = *entries.get((*next as usize).checked_sub(1)?)?;
+                *next = following;
+                Some(atom)
+            }
+        }
+    }
+}
+
+/// Atoms reached so far, numbered; atom `i`'s key `[predicate, args...]` is `keys.row(i)`.
+///
+/// Rationale: the keys live end to end in one [`Csr`] and the hash table holds only ids, so
+/// reaching an atom allocates nothing of its own; a `Box<[u32]>` per atom (twice: map key and
+/// list) was a third of grounding droneworld_simple 100x100, mostly in malloc and free.
 struct AtomTable {
-    ids: FxHashMap<Box<[u32]>, u32>,
-    keys: Vec<Box<[u32]>>,
-    /// `index[predicate][position][object]`: atoms with that object at that position.
-    index: Vec<Vec<Vec<Vec<u32>>>>,
+    keys: Csr,
+    /// Atom ids, by the hash of their keys.
+    ids: HashTable<u32>,
+    /// `index[predicate][position]`: by object, the atoms with that object at that position.
+    index: Vec<Vec<Chains>>,
     by_predicate: Vec<Vec<u32>>,
 }
 
 impl AtomTable {
-    fn new(domain: &Domain, objects: usize) -> AtomTable {
+    /// An empty table, with room for the atoms of `problem`'s initial state.
+    fn new(domain: &Domain, problem: &Problem) -> AtomTable {
+        let objects = problem.objects.len();
+        let mut initial = vec![0; domain.predicates.len()];
+        for atom in &problem.init {
+            initial[atom.predicate] += 1;
+        }
+        let args = problem.init.iter().map(|a| a.args.len()).sum::<usize>();
         AtomTable {
-            ids: FxHashMap::default(),
-            keys: Vec::new(),
+            keys: Csr::with_capacity(problem.init.len(), problem.init.len() + args),
+            ids: HashTable::with_capacity(problem.init.len()),
             index: domain
                 .predicates
                 .iter()
-                .map(|p| vec![vec![Vec::new(); objects]; p.arity()])
+                .zip(&initial)
+                .map(|(p, &n)| (0..p.arity()).map(|_| Chains::new(objects, n)).collect())
                 .collect(),
-            by_predicate: vec![Vec::new(); domain.predicates.len()],
+            by_predicate: initial.iter().map(|&n| Vec::with_capacity(n)).collect(),
         }
     }
 
+    fn len(&self) -> usize {
+        self.keys.len()
+    }
+
+    fn key(&self, id: u32) -> &[u32] {
+        self.keys.row(id as usize)
+    }
+
+    fn id(&self, key: &[u32]) -> Option<u32> {
+        self.ids
+            .find(row_hash(key), |&i| self.keys.row(i as usize) == key)
+            .copied()
+    }
+
     fn insert(&mut self, key: &[u32]) -> Option<u32> {
-        if self.ids.contains_key(key) {
+        let hash = row_hash(key);
+        let keys = &self.keys;
+        if self
+            .ids
+            .find(hash, |&i| keys.row(i as usize) == key)
+            .is_some()
+        {
             return None;
         }
         let id = self.keys.len() as u32;
-        self.ids.insert(key.into(), id);
-        self.keys.push(key.into());
+        self.keys.push_row(key.iter().copied());
+        let keys = &self.keys;
+        self.ids
+            .insert_unique(hash, id, |&i| row_hash(keys.row(i as usize)));
         let p = key[0] as usize;
         for (pos, &obj) in key[1..].iter().enumerate() {
-            self.index[p][pos][obj as usize].push(id);
+            self.index[p][pos].push(obj as usize, id);
         }
         self.by_predicate[p].push(id);
         Some(id)
@@ -205,7 +320,6 @@ struct Context<'a> {
     budget: &'a Budget,
     atoms: AtomTable,
     static_predicates: Vec<bool>,
-    init_static: FxHashSet<Box<[u32]>>,
 }
 
 /// What a round writes.
@@ -219,7 +333,8 @@ struct Output {
     seen_actions: HashTable<u32>,
     /// Ground actions found: rows `[schema, args...]`.
     found: Csr,
-    pending_atoms: Vec<Box<[u32]>>,
+    /// Keys of atoms added this round that were not reached before (possibly repeated).
+    pending_atoms: Csr,
     /// Parameters bound so far, in binding order (undone by truncation).
     trail: Vec<usize>,
     key: Vec<u32>,
@@ -236,16 +351,16 @@ fn instantiate(atom: &gasp_compiler::Atom, binding: &[u32], key: &mut Vec<u32>) 
 
 impl Context<'_> {
     /// Candidates for `atom` under `binding`: the shortest index list over its bound positions.
-    fn candidates(&self, atom: &gasp_compiler::Atom, binding: &[u32]) -> &[u32] {
+    fn candidates(&self, atom: &gasp_compiler::Atom, binding: &[u32]) -> Candidates<'_> {
         let p = atom.predicate;
-        let mut best: &[u32] = &self.atoms.by_predicate[p];
+        let mut best = Candidates::All(self.atoms.by_predicate[p].iter());
         for (pos, t) in atom.args.iter().enumerate() {
             let obj = match *t {
                 Term::Object(o) => o as u32,
                 Term::Param(i) if binding[i] != UNBOUND => binding[i],
                 Term::Param(_) => continue,
             };
-            let list = &self.atoms.index[p][pos][obj as usize];
+            let list = self.atoms.index[p][pos].list(obj as usize);
             if list.len() < best.len() {
                 best = list;
             }
@@ -272,7 +387,7 @@ impl Context<'_> {
         };
         let atom = prep.positive[next];
         joined[next] = true;
-        for &id in candidates {
+        for id in candidates {
             if self.spent(prep, out) {
                 break;
             }
@@ -297,7 +412,7 @@ impl Context<'_> {
         binding: &mut [u32],
         trail: &mut Vec<usize>,
     ) -> bool {
-        let key = &self.atoms.keys[id as usize];
+        let key = self.atoms.key(id);
         for (t, &obj) in atom.args.iter().zip(&key[1..]) {
             match *t {
                 Term::Object(o) if o as u32 != obj => return false,
@@ -378,7 +493,7 @@ impl Context<'_> {
                 positive: false,
             } if self.static_predicates[atom.predicate] => {
                 instantiate(atom, binding, &mut key);
-                !self.init_static.contains(&key[..])
+                self.atoms.id(&key).is_none()
             }
             _ => true,
         });
@@ -399,8 +514,8 @@ impl Context<'_> {
                 seen_actions.insert_unique(hash, id, |&i| row_hash(found.row(i as usize)));
                 for add in &prep.schema.add {
                     instantiate(add, binding, &mut key);
-                    if !self.atoms.ids.contains_key(&key[..]) {
-                        out.pending_atoms.push(key[..].into());
+                    if self.atoms.id(&key).is_none() {
+                        out.pending_atoms.push_row(key.iter().copied());
                     }
                 }
             }
@@ -415,20 +530,18 @@ pub fn ground(domain: &Domain, problem: &Problem, budget: &Budget) -> Result<Tas
     let mut ctx = Context {
         problem,
         budget,
-        atoms: AtomTable::new(domain, problem.objects.len()),
+        atoms: AtomTable::new(domain, problem),
         static_predicates,
-        init_static: FxHashSet::default(),
     };
     let mut out = Output {
         found: Csr::new(),
+        pending_atoms: Csr::new(),
         ..Output::default()
     };
     let mut delta = Vec::with_capacity(problem.init.len());
+    let mut key = Vec::new();
     for atom in &problem.init {
-        let key = atom_key(atom);
-        if ctx.static_predicates[atom.predicate] {
-            ctx.init_static.insert(key.clone().into());
-        }
+        atom_key(atom, &mut key);
         if let Some(id) = ctx.atoms.insert(&key) {
             delta.push(id);
         }
@@ -456,7 +569,7 @@ pub fn ground(domain: &Domain, problem: &Problem, budget: &Budget) -> Result<Tas
     }
     loop {
         for &id in &delta {
-            let predicate = ctx.atoms.keys[id as usize][0] as usize;
+            let predicate = ctx.atoms.key(id)[0] as usize;
             for prep in &prepared {
                 for (seed, atom) in prep.positive.iter().enumerate() {
                     if atom.predicate != predicate {
@@ -478,8 +591,9 @@ pub fn ground(domain: &Domain, problem: &Problem, budget: &Budget) -> Result<Tas
             }
         }
         delta.clear();
-        for key in std::mem::take(&mut out.pending_atoms) {
-            if let Some(id) = ctx.atoms.insert(&key) {
+        let pending = std::mem::replace(&mut out.pending_atoms, Csr::new());
+        for key in (0..pending.len()).map(|i| pending.row(i)) {
+            if let Some(id) = ctx.atoms.insert(key) {
                 delta.push(id);
             }
         }
@@ -572,10 +686,11 @@ fn holding_mutexes(domain: &Domain, problem: &Problem) -> (Vec<MutexCandidate>, 
     (holding, broken)
 }
 
-fn atom_key(atom: &GroundAtom) -> Vec<u32> {
-    std::iter::once(atom.predicate as u32)
-        .chain(atom.args.iter().map(|&a| a as u32))
-        .collect()
+/// `key` becomes `[predicate, args...]` of `atom`.
+fn atom_key(atom: &GroundAtom, key: &mut Vec<u32>) {
+    key.clear();
+    key.push(atom.predicate as u32);
+    key.extend(atom.args.iter().map(|&a| a as u32));
 }
 
 /// Numbers the fluent atoms and builds the action tables.
@@ -590,12 +705,13 @@ fn finish(
     let Context {
         atoms,
         static_predicates,
-        init_static,
         ..
     } = ctx;
-    let mut fluent_of = vec![u32::MAX; atoms.keys.len()];
+    let mut fluent_of = vec![u32::MAX; atoms.len()];
     let mut fluents = Vec::new();
-    for (id, key) in atoms.keys.iter().enumerate() {
+    let mut static_atoms = 0;
+    for (id, key) in (0..atoms.len()).map(|i| (i, atoms.key(i as u32))) {
+        static_atoms += usize::from(static_predicates[key[0] as usize]);
         if !static_predicates[key[0] as usize] {
             fluent_of[id] = fluents.len() as u32;
             fluents.push(GroundAtom {
@@ -604,7 +720,7 @@ fn finish(
             });
         }
     }
-    let fluent = |key: &[u32]| atoms.ids.get(key).map(|&id| fluent_of[id as usize]);
+    let fluent = |key: &[u32]| atoms.id(key).map(|id| fluent_of[id as usize]);
     let mut actions = Actions {
         schema: Vec::with_capacity(found.len()),
         args: Csr::new(),
@@ -674,7 +790,8 @@ fn finish(
     }
     let mut init = vec![0u64; bitset::words_for(fluents.len())];
     for atom in &problem.init {
-        if let Some(f) = fluent(&atom_key(atom)) {
+        atom_key(atom, &mut key);
+        if let Some(f) = fluent(&key) {
             if f != u32::MAX {
                 bitset::set(&mut init, f);
             }
@@ -684,9 +801,9 @@ fn finish(
     let mut goal_neg = Vec::new();
     let mut goal_unreachable = problem.goal_contradiction;
     for lit in &problem.goal {
-        let key = atom_key(&lit.atom);
+        atom_key(&lit.atom, &mut key);
         if static_predicates[lit.atom.predicate] {
-            goal_unreachable |= init_static.contains(&key[..]) != lit.positive;
+            goal_unreachable |= atoms.id(&key).is_some() != lit.positive;
             continue;
         }
         match (fluent(&key), lit.positive) {
@@ -710,7 +827,7 @@ fn finish(
             schemas: domain.schemas.iter().map(|s| s.name.clone()).collect(),
         },
         fluents,
-        static_atoms: init_static.len(),
+        static_atoms,
         static_predicates,
         actions,
         init,
