@@ -24,7 +24,7 @@
 use gasp_compiler::analysis::invariants::{balanced_candidates, MutexCandidate};
 use gasp_compiler::{Domain, GroundAtom, Literal, Problem, Schema, Term};
 use hashbrown::HashTable;
-use rustc_hash::{FxHashSet, FxHasher};
+use rustc_hash::{FxHashMap, FxHashSet, FxHasher};
 
 use super::{Actions, BrokenMutex, Csr, Names, Task};
 use crate::budget::{bytes_text, Budget, Exhausted};
