@@ -474,6 +474,34 @@ pub enum BenchCommand {
     /// training): environment steps per second, as one JSON line.
     #[command(allow_negative_numbers = true)]
     Rollout(BenchRolloutArgs),
+    /// Coverage and plan length on a corpus of IPC problems (one directory a family, each
+    /// with its domain.pddl): every planner on every problem under the same time limit, every
+    /// plan validated; a table of each family's coverage and the plan lengths against
+    /// lama-first (when `fast-downward` is on PATH; else against the first planner).
+    Corpus(BenchCorpusArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct BenchCorpusArgs {
+    /// The corpus: directories of a domain.pddl and problems.
+    #[arg(default_value = "../shared/pddl/ipc", value_name = "DIR")]
+    pub corpus: PathBuf,
+    /// The planners, comma-separated: gbfs-ff (gasp plan's defaults) with options
+    /// overriding them after colons (gbfs-ff:eager:fifo; options lazy, eager, lifo, fifo)
+    /// and lama-first (Fast Downward); default: gbfs-ff, and lama-first when `fast-downward`
+    /// is on PATH.
+    #[arg(long, value_delimiter = ',', value_name = "LIST")]
+    pub planners: Option<Vec<String>>,
+    /// Only these families (directory names), comma-separated.
+    #[arg(long, value_delimiter = ',', value_name = "LIST")]
+    pub families: Vec<String>,
+    /// Each planner's time limit on each problem (the global --time-limit bounds the whole
+    /// benchmark).
+    #[arg(long, value_parser = seconds, default_value = "30", value_name = "SECONDS")]
+    pub run_time_limit: Seconds,
+    /// Write the runs as CSV here (one line a planner and problem).
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]

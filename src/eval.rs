@@ -364,9 +364,8 @@ impl Planners<'_> {
         Ok(validate(self.domain, parsed, &steps).is_valid())
     }
 
-    /// Fast Downward's `lama-first` on `problem` (written to its path), within `budget`. It
-    /// runs in the problem's directory (for its `output.sas`), so every path it is given is
-    /// absolute.
+    /// Fast Downward's `lama-first` on `problem` (written to its path), within `budget`, in
+    /// the problem's directory.
     fn lama_first(
         &self,
         problem: &EvalProblem,
@@ -375,66 +374,81 @@ impl Planners<'_> {
         let Some(exe) = &self.config.fast_downward else {
             return Ok(("not-run".into(), None, None));
         };
-        let absolute = |path: &Path| {
-            std::path::absolute(path).map_err(|source| Error::Io {
-                path: path.to_path_buf(),
-                source,
-            })
-        };
-        let problem_file = absolute(&problem.path)?;
-        let domain_file = absolute(self.domain_path)?;
-        let plan_file = problem_file.with_extension("lama.plan");
-        let _ = std::fs::remove_file(&plan_file);
-        let mut cmd = Command::new(exe);
-        if let Some(dir) = problem.path.parent() {
-            cmd.current_dir(dir);
-        }
-        if let Some(left) = budget.remaining() {
-            cmd.arg("--overall-time-limit")
-                .arg(format!("{}s", left.as_secs_f64().ceil().max(1.0)));
-        }
-        if let Some(bytes) = budget.max_bytes {
-            let used = Budget::used_bytes();
-            cmd.arg("--overall-memory-limit")
-                .arg(format!("{}M", (bytes.saturating_sub(used) >> 20).max(1)));
-        }
-        let out = cmd
-            .arg("--plan-file")
-            .arg(&plan_file)
-            .args(["--alias", "lama-first"])
-            .arg(&domain_file)
-            .arg(&problem_file)
-            .output()
-            .map_err(|source| Error::Io {
-                path: exe.clone(),
-                source,
-            })?;
-        let stdout = String::from_utf8_lossy(&out.stdout);
-        let expanded = stdout
-            .lines()
-            .filter_map(|l| l.split("Expanded ").nth(1))
-            .filter_map(|rest| rest.split_whitespace().next()?.parse().ok())
-            .last();
-        let plan = std::fs::read_to_string(&plan_file).ok().map(|text| {
-            text.lines()
-                .map(str::trim)
-                .filter(|l| l.starts_with('('))
-                .map(String::from)
-                .collect::<Vec<_>>()
-        });
-        let _ = std::fs::remove_file(&plan_file);
-        let status = match (&plan, out.status.code()) {
-            (Some(_), _) => "solved".to_string(),
-            (None, Some(23)) => "time-limit".to_string(),
-            (None, code) => format!("exit-{}", code.map_or("signal".into(), |c| c.to_string())),
-        };
-        Ok((status, expanded, plan))
+        let plan_file = problem.path.with_extension("lama.plan");
+        lama_first(exe, self.domain_path, &problem.path, &plan_file, budget)
     }
+}
+
+/// Fast Downward's `lama-first` (the executable `exe`) on the files `domain` and `problem`
+/// within `budget`: its status, expanded states and plan. It runs in the directory of
+/// `plan_file` (for its `output.sas`), so every path it is given is absolute; the plan file
+/// is removed afterwards.
+pub fn lama_first(
+    exe: &Path,
+    domain: &Path,
+    problem: &Path,
+    plan_file: &Path,
+    budget: &Budget,
+) -> Result<(String, Option<u64>, Option<Vec<String>>), Error> {
+    let absolute = |path: &Path| {
+        std::path::absolute(path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })
+    };
+    let problem_file = absolute(problem)?;
+    let domain_file = absolute(domain)?;
+    let plan_file = absolute(plan_file)?;
+    let _ = std::fs::remove_file(&plan_file);
+    let mut cmd = Command::new(exe);
+    if let Some(dir) = plan_file.parent() {
+        cmd.current_dir(dir);
+    }
+    if let Some(left) = budget.remaining() {
+        cmd.arg("--overall-time-limit")
+            .arg(format!("{}s", left.as_secs_f64().ceil().max(1.0)));
+    }
+    if let Some(bytes) = budget.max_bytes {
+        let used = Budget::used_bytes();
+        cmd.arg("--overall-memory-limit")
+            .arg(format!("{}M", (bytes.saturating_sub(used) >> 20).max(1)));
+    }
+    let out = cmd
+        .arg("--plan-file")
+        .arg(&plan_file)
+        .args(["--alias", "lama-first"])
+        .arg(&domain_file)
+        .arg(&problem_file)
+        .output()
+        .map_err(|source| Error::Io {
+            path: exe.to_path_buf(),
+            source,
+        })?;
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let expanded = stdout
+        .lines()
+        .filter_map(|l| l.split("Expanded ").nth(1))
+        .filter_map(|rest| rest.split_whitespace().next()?.parse().ok())
+        .last();
+    let plan = std::fs::read_to_string(&plan_file).ok().map(|text| {
+        text.lines()
+            .map(str::trim)
+            .filter(|l| l.starts_with('('))
+            .map(String::from)
+            .collect::<Vec<_>>()
+    });
+    let _ = std::fs::remove_file(&plan_file);
+    let status = match (&plan, out.status.code()) {
+        (Some(_), _) => "solved".to_string(),
+        (None, Some(23)) => "time-limit".to_string(),
+        (None, code) => format!("exit-{}", code.map_or("signal".into(), |c| c.to_string())),
+    };
+    Ok((status, expanded, plan))
 }
 
 /// The status of a run that a limit stopped (in grounding, in the check of the network's
 /// memory, in the search), or `None` for an error that is not a limit.
-fn limit_status(e: &Error) -> Option<&'static str> {
+pub(crate) fn limit_status(e: &Error) -> Option<&'static str> {
     let exhausted = |x: &Exhausted| match x {
         Exhausted::Time => "time-limit",
         Exhausted::Memory { .. } => "memory-limit",
@@ -450,7 +464,7 @@ fn limit_status(e: &Error) -> Option<&'static str> {
 }
 
 /// A classical search as `gasp plan` runs it by default, within `budget`.
-fn classical(algorithm: Algorithm, budget: Budget) -> SearchConfig {
+pub(crate) fn classical(algorithm: Algorithm, budget: Budget) -> SearchConfig {
     SearchConfig {
         algorithm,
         engine: EngineChoice::Auto,
@@ -469,7 +483,7 @@ fn classical(algorithm: Algorithm, budget: Budget) -> SearchConfig {
     }
 }
 
-fn status_name(status: Status) -> String {
+pub(crate) fn status_name(status: Status) -> String {
     serde_json::to_value(status)
         .ok()
         .and_then(|v| v.as_str().map(String::from))
@@ -499,7 +513,7 @@ fn mean(values: &[f64]) -> Option<f64> {
     (!values.is_empty()).then(|| values.iter().sum::<f64>() / values.len() as f64)
 }
 
-fn median(values: &[f64]) -> Option<f64> {
+pub(crate) fn median(values: &[f64]) -> Option<f64> {
     let mut v = values.to_vec();
     v.sort_by(f64::total_cmp);
     let n = v.len();
@@ -579,7 +593,7 @@ pub fn runs_csv(records: &[RunRecord]) -> String {
     out
 }
 
-fn csv_field(text: &str) -> String {
+pub(crate) fn csv_field(text: &str) -> String {
     if text.contains([',', '"', '\n']) {
         format!("\"{}\"", text.replace('"', "\"\""))
     } else {

@@ -12,6 +12,7 @@
 //! renders the errors.
 
 pub mod builtin;
+pub mod corpus;
 pub mod engine;
 pub mod error;
 pub mod eval;

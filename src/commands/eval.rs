@@ -45,7 +45,7 @@ fn builtin_texts(which: EvalDomain) -> (&'static str, Option<&'static str>) {
 }
 
 /// A `fast-downward` executable on PATH.
-fn fast_downward() -> Option<PathBuf> {
+pub fn fast_downward() -> Option<PathBuf> {
     let path = std::env::var_os("PATH")?;
     std::env::split_paths(&path)
         .map(|dir| dir.join("fast-downward"))
