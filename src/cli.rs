@@ -288,8 +288,9 @@ pub struct SearchArgs {
     /// Shorten the plan found by local searches of this depth between its states (0: off).
     #[arg(long, value_name = "DEPTH", default_value_t = 3)]
     pub shorten: usize,
-    /// GBFS-GNN: improve the plan by plan neighbourhood graph search, the neighbourhood
-    /// growing up to this many states (0: off; default 100000).
+    /// Greedy searches (gbfs-ff, gbfs-hadd, gbfs-gnn): improve the plan by plan neighbourhood
+    /// graph search, the neighbourhood growing up to this many states (0: off; default
+    /// 100000).
     #[arg(long, value_name = "STATES")]
     pub neighbourhood: Option<usize>,
     /// GBFS-GNN without its greedy descent (the paper's search: the priorities alone choose
@@ -304,6 +305,16 @@ pub struct SearchArgs {
     /// oldest (fifo); default lifo.
     #[arg(long, value_enum)]
     pub ties: Option<TiesArg>,
+    /// gbfs-ff: alternate h_FF with the landmark-count heuristic, as LAMA does (lazy
+    /// evaluation only).
+    #[arg(long, value_enum, value_name = "on|off")]
+    pub landmarks: Option<SwitchArg>,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SwitchArg {
+    On,
+    Off,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -487,7 +498,8 @@ pub struct BenchCorpusArgs {
     #[arg(default_value = "../shared/pddl/ipc", value_name = "DIR")]
     pub corpus: PathBuf,
     /// The planners, comma-separated: gbfs-ff (gasp plan's defaults) with options
-    /// overriding them after colons (gbfs-ff:eager:fifo; options lazy, eager, lifo, fifo)
+    /// overriding them after colons (gbfs-ff:eager:fifo; options lazy, eager, lifo, fifo,
+    /// neighbourhood=STATES)
     /// and lama-first (Fast Downward); default: gbfs-ff, and lama-first when `fast-downward`
     /// is on PATH.
     #[arg(long, value_delimiter = ',', value_name = "LIST")]

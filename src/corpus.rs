@@ -6,7 +6,8 @@
 //! configuration), as a table and as CSV.
 //!
 //! A configuration is `gbfs-ff` (`gasp plan --search gbfs-ff` with its defaults) followed by
-//! `:`-separated options that override them (`gbfs-ff:eager:fifo`), or `lama-first`.
+//! `:`-separated options that override them (`gbfs-ff:eager:fifo:neighbourhood=0`), or
+//! `lama-first`.
 //!
 //! Rationale: a run's wall time is the planner's whole work on the problem's files (reading,
 //! parsing, grounding, search, shortening), in process for GASP and as Fast Downward's whole
@@ -22,7 +23,7 @@ use gasp_runtime::search::{Evaluation, TieBreak};
 
 use crate::engine::{self, Algorithm, SearchConfig};
 use crate::error::Error;
-use crate::eval::{classical, csv_field, lama_first, limit_status, median, status_name};
+use crate::eval::{classical, csv_field, lama_first, limit_status, median, status_name, Outcome};
 use crate::files;
 
 /// One problem of the corpus.
@@ -118,6 +119,10 @@ pub enum PlannerKind {
 pub struct GreedyOptions {
     pub evaluation: Option<Evaluation>,
     pub ties: Option<TieBreak>,
+    /// The states of plan neighbourhood graph search (0: none).
+    pub neighbourhood: Option<usize>,
+    /// Alternate with the landmark-count heuristic.
+    pub landmarks: Option<bool>,
 }
 
 impl GreedyOptions {
@@ -129,6 +134,12 @@ impl GreedyOptions {
         }
         if let Some(t) = self.ties {
             config.ties = t;
+        }
+        if let Some(n) = self.neighbourhood {
+            config.neighbourhood.max_states = n;
+        }
+        if let Some(l) = self.landmarks {
+            config.landmarks = l;
         }
         config
     }
@@ -149,13 +160,26 @@ impl CorpusPlanner {
                         "eager" => options.evaluation = Some(Evaluation::Eager),
                         "lifo" => options.ties = Some(TieBreak::Lifo),
                         "fifo" => options.ties = Some(TieBreak::Fifo),
-                        other => {
-                            return Err(usage(format!(
-                                "`{other}` in `{text}` is not an option of gbfs-ff \
-                                 (lazy, eager, lifo, fifo)"
-                            )))
-                        }
+                        "landmarks" => options.landmarks = Some(true),
+                        "no-landmarks" => options.landmarks = Some(false),
+                        other => match other
+                            .strip_prefix("neighbourhood=")
+                            .map(str::parse::<usize>)
+                        {
+                            Some(Ok(n)) => options.neighbourhood = Some(n),
+                            _ => {
+                                return Err(usage(format!(
+                                    "`{other}` in `{text}` is not an option of gbfs-ff \
+                                     (lazy, eager, lifo, fifo, landmarks, no-landmarks, \
+                                     neighbourhood=STATES)"
+                                )))
+                            }
+                        },
                     }
+                }
+                if options.landmarks == Some(true) && options.evaluation == Some(Evaluation::Eager)
+                {
+                    return Err(usage(format!("`{text}`: landmarks need lazy evaluation")));
                 }
                 PlannerKind::GbfsFf(options)
             }
@@ -290,13 +314,11 @@ pub fn run(
     })
 }
 
-type Attempt = (String, Option<u64>, Option<Vec<String>>);
-
 fn gasp(
     options: &GreedyOptions,
     problem: &CorpusProblem,
     budget: Budget,
-) -> Result<Attempt, Error> {
+) -> Result<Outcome, Error> {
     let domain = files::load_domain(&problem.domain, &budget)?;
     let parsed = files::load_problem(&domain, &problem.problem, &budget)?;
     let report = engine::solve(&domain, &parsed, &options.config(budget))?;

@@ -8,10 +8,10 @@ use std::time::Instant;
 use gasp_compiler::analysis::fingerprint::fingerprint;
 use gasp_compiler::{Domain, Problem};
 use gasp_runtime::compiled::{CompiledDomain, CompiledTask, FluentView, Instance, Visitor};
-use gasp_runtime::heuristics::{Heuristic, Relaxation, RelaxedHeuristic};
+use gasp_runtime::heuristics::{Heuristic, LandmarkCount, Relaxation, RelaxedHeuristic};
 use gasp_runtime::search::{
-    self, BfsConfig, Evaluation, EveryAction, GbfsConfig, Limits, Outcome, SearchTask,
-    ShortenConfig, Stats, Status, TieBreak,
+    self, BfsConfig, Evaluation, EveryAction, GbfsConfig, Limits, NeighbourhoodConfig, Outcome,
+    SearchTask, ShortenConfig, Stats, Status, TieBreak,
 };
 use gasp_runtime::Task;
 
@@ -70,21 +70,28 @@ pub struct SearchConfig {
     pub limits: Limits,
     /// Plan shortening (depth 0 after an optimal search: its plan cannot get shorter).
     pub shorten: ShortenConfig,
+    /// Plan neighbourhood graph search after shortening (no states after an optimal search).
+    pub neighbourhood: NeighbourhoodConfig,
     pub evaluation: Evaluation,
     pub ties: TieBreak,
+    /// gbfs-ff only: alternate with the landmark-count heuristic, as LAMA does (lazy
+    /// evaluation only).
+    pub landmarks: bool,
     /// Breadth-first search only: expand the whole reachable space.
     pub exhaust: bool,
 }
 
-/// Runs the chosen search on `task`; `heuristic` makes the relaxation heuristics.
-pub fn search<T: SearchTask, H: Heuristic<T::Action>>(
+/// Runs the chosen search on `task`; `heuristic` makes the relaxation heuristics and
+/// `landmarks` the landmark-count heuristic.
+pub fn search<T: SearchTask, H: Heuristic<T::Action>, L: Heuristic<T::Action>>(
     task: &T,
     heuristic: impl Fn(Relaxation) -> H,
+    landmarks: impl Fn() -> L,
     config: &SearchConfig,
 ) -> Outcome<T::Action> {
     in_phase(Phase::Searching, || match config.algorithm {
         Algorithm::Bfs => blind_search(task, config),
-        _ => heuristic_search(task, heuristic, config),
+        _ => heuristic_search(task, heuristic, landmarks, config),
     })
 }
 
@@ -99,9 +106,10 @@ pub fn blind_search<T: SearchTask>(task: &T, config: &SearchConfig) -> Outcome<T
     )
 }
 
-pub fn heuristic_search<T: SearchTask, H: Heuristic<T::Action>>(
+pub fn heuristic_search<T: SearchTask, H: Heuristic<T::Action>, L: Heuristic<T::Action>>(
     task: &T,
     heuristic: impl Fn(Relaxation) -> H,
+    landmarks: impl Fn() -> L,
     config: &SearchConfig,
 ) -> Outcome<T::Action> {
     let limits = config.limits;
@@ -115,6 +123,11 @@ pub fn heuristic_search<T: SearchTask, H: Heuristic<T::Action>>(
         Algorithm::Bfs => blind_search(task, config),
         Algorithm::AstarHmax => search::astar(task, &mut heuristic(Relaxation::Max), limits),
         Algorithm::GbfsHadd => search::gbfs(task, &mut heuristic(Relaxation::Add), &greedy(false)),
+        Algorithm::GbfsFf if config.landmarks => {
+            let (mut ff, mut lm) = (heuristic(Relaxation::FF), landmarks());
+            let both: [&mut dyn Heuristic<T::Action>; 2] = [&mut ff, &mut lm];
+            search::lazy_alternating(task, &mut { both }, &greedy(true))
+        }
         Algorithm::GbfsFf => search::gbfs(task, &mut heuristic(Relaxation::FF), &greedy(true)),
     }
 }
@@ -136,7 +149,7 @@ pub struct Report {
     /// Why the interpreted engine ran when the compiled one was allowed.
     pub fallback: Option<String>,
     pub status: Status,
-    /// The plan's steps as IPC text lines, after shortening.
+    /// The plan's steps as IPC text lines, after shortening and improvement.
     pub plan: Option<Vec<String>>,
     pub found_length: Option<usize>,
     pub stats: Stats,
@@ -165,7 +178,8 @@ impl Run<'_> {
         let t = Instant::now();
         if let Some(plan) = &mut outcome.plan {
             *plan = in_phase(Phase::Shortening, || {
-                search::shorten(task, plan, &self.config.shorten)
+                let shorter = search::shorten(task, plan, &self.config.shorten);
+                search::improve(task, &shorter, &self.config.neighbourhood)
             });
             outcome.stats.plan_length = Some(plan.len());
         }
@@ -199,6 +213,7 @@ fn interpreted(
     let task = ground(domain, problem, config)?;
     let ground_s = t.elapsed().as_secs_f64();
     let h = |kind| RelaxedHeuristic::new(&task, kind);
+    let lm = || LandmarkCount::new(&task);
     let unindexed = config.engine == EngineChoice::Unindexed;
     let run = Run {
         engine: if unindexed {
@@ -213,10 +228,10 @@ fn interpreted(
     let text = |a| task.action_text(a);
     Ok(if unindexed {
         let every = EveryAction(&task);
-        let outcome = search(&every, h, config);
+        let outcome = search(&every, h, lm, config);
         run.report(&every, outcome, text)
     } else {
-        run.report(&task, search(&task, h, config), text)
+        run.report(&task, search(&task, h, lm, config), text)
     })
 }
 
@@ -253,7 +268,8 @@ impl Visitor for Compiled<'_> {
                     &task.instance,
                 )
             };
-            (search(&task, h, self.config), ground_s)
+            let lm = || FluentView::new(LandmarkCount::new(&grounded), &grounded, &task.instance);
+            (search(&task, h, lm, self.config), ground_s)
         };
         let run = Run {
             engine: "compiled",

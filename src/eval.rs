@@ -366,11 +366,7 @@ impl Planners<'_> {
 
     /// Fast Downward's `lama-first` on `problem` (written to its path), within `budget`, in
     /// the problem's directory.
-    fn lama_first(
-        &self,
-        problem: &EvalProblem,
-        budget: &Budget,
-    ) -> Result<(String, Option<u64>, Option<Vec<String>>), Error> {
+    fn lama_first(&self, problem: &EvalProblem, budget: &Budget) -> Result<Outcome, Error> {
         let Some(exe) = &self.config.fast_downward else {
             return Ok(("not-run".into(), None, None));
         };
@@ -378,6 +374,9 @@ impl Planners<'_> {
         lama_first(exe, self.domain_path, &problem.path, &plan_file, budget)
     }
 }
+
+/// A run's status, expanded states and plan.
+pub type Outcome = (String, Option<u64>, Option<Vec<String>>);
 
 /// Fast Downward's `lama-first` (the executable `exe`) on the files `domain` and `problem`
 /// within `budget`: its status, expanded states and plan. It runs in the directory of
@@ -389,7 +388,7 @@ pub fn lama_first(
     problem: &Path,
     plan_file: &Path,
     budget: &Budget,
-) -> Result<(String, Option<u64>, Option<Vec<String>>), Error> {
+) -> Result<Outcome, Error> {
     let absolute = |path: &Path| {
         std::path::absolute(path).map_err(|source| Error::Io {
             path: path.to_path_buf(),
@@ -413,23 +412,20 @@ pub fn lama_first(
         cmd.arg("--overall-memory-limit")
             .arg(format!("{}M", (bytes.saturating_sub(used) >> 20).max(1)));
     }
-    let out = cmd
-        .arg("--plan-file")
+    cmd.arg("--plan-file")
         .arg(&plan_file)
         .args(["--alias", "lama-first"])
         .arg(&domain_file)
-        .arg(&problem_file)
-        .output()
-        .map_err(|source| Error::Io {
-            path: exe.to_path_buf(),
-            source,
-        })?;
-    let stdout = String::from_utf8_lossy(&out.stdout);
+        .arg(&problem_file);
+    let (code, stdout, killed) = run_until(cmd, budget.deadline).map_err(|source| Error::Io {
+        path: exe.to_path_buf(),
+        source,
+    })?;
     let expanded = stdout
         .lines()
         .filter_map(|l| l.split("Expanded ").nth(1))
         .filter_map(|rest| rest.split_whitespace().next()?.parse().ok())
-        .last();
+        .next_back();
     let plan = std::fs::read_to_string(&plan_file).ok().map(|text| {
         text.lines()
             .map(str::trim)
@@ -438,12 +434,74 @@ pub fn lama_first(
             .collect::<Vec<_>>()
     });
     let _ = std::fs::remove_file(&plan_file);
-    let status = match (&plan, out.status.code()) {
+    let status = match (&plan, code) {
         (Some(_), _) => "solved".to_string(),
+        (None, _) if killed => "time-limit".to_string(),
         (None, Some(23)) => "time-limit".to_string(),
         (None, code) => format!("exit-{}", code.map_or("signal".into(), |c| c.to_string())),
     };
     Ok((status, expanded, plan))
+}
+
+/// Runs `cmd` (standard output captured, standard error discarded) until it exits or
+/// `deadline` passes, when its whole process group is killed: its exit code (`None`: a
+/// signal), its standard output and whether it was killed.
+///
+/// Rationale: Fast Downward's `--overall-time-limit` limits the CPU time of each of its
+/// processes, and on a loaded machine wall time runs ahead of it: on this 2-core machine at
+/// load 4-5, lama-first ran 118 s and 83 s on floortile p15 and p30 under a 30 s limit
+/// (`gasp bench corpus`, 2026-12-19). GASP's limits are wall time, so both are held to it.
+fn run_until(
+    mut cmd: Command,
+    deadline: Option<Instant>,
+) -> std::io::Result<(Option<i32>, String, bool)> {
+    use std::io::Read;
+    use std::process::Stdio;
+    #[cfg(unix)]
+    std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
+    let mut child = cmd
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .stdin(Stdio::null())
+        .spawn()?;
+    let mut pipe = child.stdout.take();
+    let reader = std::thread::spawn(move || {
+        let mut text = Vec::new();
+        if let Some(p) = pipe.as_mut() {
+            let _ = p.read_to_end(&mut text);
+        }
+        String::from_utf8_lossy(&text).into_owned()
+    });
+    let mut killed = false;
+    let status = loop {
+        if let Some(status) = child.try_wait()? {
+            break status;
+        }
+        if !killed && deadline.is_some_and(|d| Instant::now() >= d) {
+            killed = true;
+            kill_group(&mut child);
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    #[cfg(unix)]
+    if killed {
+        kill_group(&mut child);
+    }
+    let stdout = reader.join().unwrap_or_default();
+    Ok((status.code(), stdout, killed))
+}
+
+/// Kills `child` and, on Unix, the process group it leads (Fast Downward's driver starts
+/// the translator and the search as its children).
+fn kill_group(child: &mut std::process::Child) {
+    #[cfg(unix)]
+    if let Ok(pid) = i32::try_from(child.id()) {
+        // SAFETY: kill only sends a signal; the group is the child's own (process_group(0)).
+        unsafe {
+            libc::kill(-pid, libc::SIGKILL);
+        }
+    }
+    let _ = child.kill();
 }
 
 /// The status of a run that a limit stopped (in grounding, in the check of the network's
@@ -477,8 +535,17 @@ pub(crate) fn classical(algorithm: Algorithm, budget: Budget) -> SearchConfig {
             budget,
             ..ShortenConfig::default()
         },
+        neighbourhood: NeighbourhoodConfig {
+            max_states: if algorithm.is_optimal() {
+                0
+            } else {
+                NeighbourhoodConfig::default().max_states
+            },
+            budget,
+        },
         evaluation: Default::default(),
         ties: Default::default(),
+        landmarks: false,
         exhaust: false,
     }
 }

@@ -559,7 +559,7 @@ fn plan_with_a_policy_writes_a_valid_plan_or_none() {
                 "--ties",
                 "fifo",
             ],
-            "error: --engine, --evaluation and --ties apply to the classical searches only",
+            "error: --engine, --evaluation, --ties and --landmarks apply to the classical searches only",
         ),
         (
             vec![
@@ -571,7 +571,7 @@ fn plan_with_a_policy_writes_a_valid_plan_or_none() {
                 "--engine",
                 "compiled",
             ],
-            "error: --engine, --evaluation and --ties apply to the classical searches only",
+            "error: --engine, --evaluation, --ties and --landmarks apply to the classical searches only",
         ),
         (
             vec![
@@ -594,11 +594,23 @@ fn plan_with_a_policy_writes_a_valid_plan_or_none() {
                 "--neighbourhood",
                 "10",
             ],
-            "error: --neighbourhood and --no-descent apply to --search gbfs-gnn only",
+            "error: --neighbourhood applies to --search gbfs-ff, gbfs-hadd and gbfs-gnn only",
+        ),
+        (
+            vec![
+                "plan",
+                p(&domain),
+                p(&problem),
+                "--search",
+                "bfs",
+                "--neighbourhood",
+                "10",
+            ],
+            "error: --neighbourhood applies to --search gbfs-ff, gbfs-hadd and gbfs-gnn only",
         ),
         (
             vec!["plan", p(&domain), p(&problem), "--no-descent"],
-            "error: --neighbourhood and --no-descent apply to --search gbfs-gnn only",
+            "error: --no-descent applies to --search gbfs-gnn only",
         ),
     ] {
         let run = refused(&args, expected);

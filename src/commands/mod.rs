@@ -19,10 +19,12 @@ use gasp::error::within_budget;
 use gasp::phase::{set_phase, Phase};
 use gasp::Error;
 use gasp_runtime::budget::Budget;
-use gasp_runtime::search::{Evaluation, Limits, ShortenConfig, TieBreak};
+use gasp_runtime::search::{Evaluation, Limits, NeighbourhoodConfig, ShortenConfig, TieBreak};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use crate::cli::{Cli, Command, EngineArg, EvaluationArg, SearchArgs, SearchKind, TiesArg};
+use crate::cli::{
+    Cli, Command, EngineArg, EvaluationArg, SearchArgs, SearchKind, SwitchArg, TiesArg,
+};
 use crate::limits::CommandLimits;
 
 /// A progress bar on standard error of `total` steps, named `prefix` (hidden when standard
@@ -96,8 +98,26 @@ pub fn search_config(
             ))
         }
     };
-    if args.neighbourhood.is_some() || args.no_descent {
+    if args.no_descent {
         return Err(gbfs_gnn_only());
+    }
+    if args.neighbourhood.is_some() && algorithm.is_optimal() {
+        return Err(greedy_only());
+    }
+    let landmarks = match args.landmarks {
+        Some(_) if algorithm != Algorithm::GbfsFf => {
+            return Err(Error::Usage(
+                "--landmarks applies to --search gbfs-ff only".into(),
+            ))
+        }
+        Some(SwitchArg::On) => true,
+        Some(SwitchArg::Off) => false,
+        None => false,
+    };
+    if landmarks && args.evaluation == Some(EvaluationArg::Eager) {
+        return Err(Error::Usage(
+            "--landmarks on needs lazy evaluation, not --evaluation eager".into(),
+        ));
     }
     if exhaust && algorithm != Algorithm::Bfs {
         return Err(Error::Usage(
@@ -125,6 +145,15 @@ pub fn search_config(
             budget,
             ..ShortenConfig::default()
         },
+        neighbourhood: NeighbourhoodConfig {
+            max_states: if algorithm.is_optimal() {
+                0
+            } else {
+                args.neighbourhood
+                    .unwrap_or(NeighbourhoodConfig::default().max_states)
+            },
+            budget,
+        },
         evaluation: match args.evaluation.unwrap_or(EvaluationArg::Lazy) {
             EvaluationArg::Lazy => Evaluation::Lazy,
             EvaluationArg::Eager => Evaluation::Eager,
@@ -133,11 +162,18 @@ pub fn search_config(
             TiesArg::Lifo => TieBreak::Lifo,
             TiesArg::Fifo => TieBreak::Fifo,
         },
+        landmarks,
         exhaust,
     })
 }
 
-/// `--neighbourhood` or `--no-descent` given to a search other than GBFS-GNN.
+/// `--no-descent` given to a search other than GBFS-GNN.
 pub fn gbfs_gnn_only() -> Error {
-    Error::Usage("--neighbourhood and --no-descent apply to --search gbfs-gnn only".into())
+    Error::Usage("--no-descent applies to --search gbfs-gnn only".into())
+}
+
+/// `--neighbourhood` given to a search whose plans it cannot shorten (optimal ones) or that
+/// does not improve its plans (the greedy policy).
+pub fn greedy_only() -> Error {
+    Error::Usage("--neighbourhood applies to --search gbfs-ff, gbfs-hadd and gbfs-gnn only".into())
 }

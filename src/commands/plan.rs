@@ -32,13 +32,24 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
         _ => None,
     };
     let s = &args.search;
-    if learned.is_some() && (s.engine.is_some() || s.evaluation.is_some() || s.ties.is_some()) {
+    if learned.is_some()
+        && (s.engine.is_some()
+            || s.evaluation.is_some()
+            || s.ties.is_some()
+            || s.landmarks.is_some())
+    {
         return Err(Error::Usage(
-            "--engine, --evaluation and --ties apply to the classical searches only".into(),
+            "--engine, --evaluation, --ties and --landmarks apply to the classical searches only"
+                .into(),
         ));
     }
-    if (s.neighbourhood.is_some() || s.no_descent) && learned == Some(LearnedSearch::Policy) {
-        return Err(super::gbfs_gnn_only());
+    if learned == Some(LearnedSearch::Policy) {
+        if s.neighbourhood.is_some() {
+            return Err(super::greedy_only());
+        }
+        if s.no_descent {
+            return Err(super::gbfs_gnn_only());
+        }
     }
     let planner = match (learned, &args.model) {
         (Some(search), _) => Planner::Learned(LearnedConfig {

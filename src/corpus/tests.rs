@@ -27,13 +27,16 @@ fn planners(names: &[&str]) -> Vec<CorpusPlanner> {
 
 #[test]
 fn planner_names_parse_into_overrides_of_the_defaults() {
-    let p = CorpusPlanner::parse("gbfs-ff:eager:fifo").unwrap();
+    let p = CorpusPlanner::parse("gbfs-ff:eager:fifo:neighbourhood=0").unwrap();
+    let options = GreedyOptions {
+        evaluation: Some(Evaluation::Eager),
+        ties: Some(TieBreak::Fifo),
+        neighbourhood: Some(0),
+    };
+    assert_eq!(p.kind, PlannerKind::GbfsFf(options));
     assert_eq!(
-        p.kind,
-        PlannerKind::GbfsFf(GreedyOptions {
-            evaluation: Some(Evaluation::Eager),
-            ties: Some(TieBreak::Fifo),
-        })
+        options.config(Budget::UNLIMITED).neighbourhood.max_states,
+        0
     );
     let config = GreedyOptions::default().config(Budget::UNLIMITED);
     let plain = classical(Algorithm::GbfsFf, Budget::UNLIMITED);
@@ -45,7 +48,13 @@ fn planner_names_parse_into_overrides_of_the_defaults() {
         CorpusPlanner::parse("lama-first").unwrap().kind,
         PlannerKind::LamaFirst
     );
-    for bad in ["gbfs-ff:quick", "lama-first:eager", "astar", ""] {
+    for bad in [
+        "gbfs-ff:quick",
+        "gbfs-ff:neighbourhood=many",
+        "lama-first:eager",
+        "astar",
+        "",
+    ] {
         let e = CorpusPlanner::parse(bad).unwrap_err().to_string();
         assert!(e.starts_with("--planners: "), "{bad}: {e}");
     }

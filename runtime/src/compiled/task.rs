@@ -149,6 +149,10 @@ impl<H: Heuristic<ActionId>> Heuristic<u64> for FluentView<H> {
         self.inner.name()
     }
 
+    fn reached(&mut self, id: crate::state::StateId, parent: Option<crate::state::StateId>) {
+        self.inner.reached(id, parent);
+    }
+
     fn evaluate(&mut self, state: &[u64], preferred: Option<&mut Vec<u64>>) -> Option<u32> {
         self.bits.fill(0);
         for (f, &(w, mask, value)) in self.fluents.iter().enumerate() {

@@ -159,27 +159,34 @@ pub fn gbfs<T: SearchTask, H: Heuristic<T::Action>>(
     }
 }
 
-/// Two open lists (all, preferred) chosen in turn, the preferred one boosted on progress.
+/// Open lists chosen in turn, the one picked least often so far first (the first on ties);
+/// the preferred ones (odd indices: each heuristic has an open list of all entries and one
+/// of those reached by preferred operators) boosted on progress.
 struct Alternation {
-    priority: [i64; 2],
+    priority: Vec<i64>,
 }
 
 impl Alternation {
     const BOOST: i64 = 1000;
 
-    fn pick(&mut self, empty: [bool; 2]) -> Option<usize> {
-        let which = match empty {
-            [true, true] => return None,
-            [false, true] => 0,
-            [true, false] => 1,
-            [false, false] => usize::from(self.priority[1] < self.priority[0]),
-        };
+    fn new(lists: usize) -> Alternation {
+        Alternation {
+            priority: vec![0; lists],
+        }
+    }
+
+    fn pick(&mut self, empty: &[bool]) -> Option<usize> {
+        let which = (0..self.priority.len())
+            .filter(|&i| !empty[i])
+            .min_by_key(|&i| self.priority[i])?;
         self.priority[which] += 1;
         Some(which)
     }
 
     fn boost(&mut self) {
-        self.priority[1] -= Alternation::BOOST;
+        for p in self.priority.iter_mut().skip(1).step_by(2) {
+            *p -= Alternation::BOOST;
+        }
     }
 }
 
@@ -188,21 +195,39 @@ fn lazy_gbfs<T: SearchTask, H: Heuristic<T::Action>>(
     h: &mut H,
     config: &GbfsConfig,
 ) -> Outcome<T::Action> {
+    lazy_alternating(task, &mut [h as &mut dyn Heuristic<T::Action>], config)
+}
+
+/// Lazy greedy best-first search alternating between heuristics, as LAMA's first iteration
+/// does (Fast Downward's `lazy_greedy([h1, h2], preferred=[h1])`): each heuristic has an open
+/// list of every successor and (with preferred operators) one of those reached by the first
+/// heuristic's preferred operators, the lists taken in turn, the preferred ones boosted
+/// whenever some heuristic reaches a value below its best so far. A state any heuristic
+/// calls a dead end is not expanded. With one heuristic this is [`gbfs`] with lazy
+/// evaluation.
+pub fn lazy_alternating<T: SearchTask>(
+    task: &T,
+    heuristics: &mut [&mut dyn Heuristic<T::Action>],
+    config: &GbfsConfig,
+) -> Outcome<T::Action> {
     let clock = Clock::new(config.limits);
     let mut stats = Stats::default();
     let mut registry = StateRegistry::new(task.state_len(), task.state_bits());
     let mut parents = Parents::new();
     let mut preferred: Vec<T::Action> = Vec::new();
-    let mut open: [BinaryHeap<Reverse<LazyEntry<T::Action>>>; 2] =
-        [BinaryHeap::new(), BinaryHeap::new()];
-    let mut alternation = Alternation { priority: [0; 2] };
+    let k = heuristics.len();
+    let mut open: Vec<BinaryHeap<Reverse<LazyEntry<T::Action>>>> =
+        (0..2 * k).map(|_| BinaryHeap::new()).collect();
+    let mut alternation = Alternation::new(2 * k);
     let mut counter = 0u64;
     let want_preferred = config.preferred_operators;
     let mut state = task.initial_state();
     let mut succ = vec![0u64; task.state_len()];
     let mut applicable = Vec::new();
-    let mut best_h = u32::MAX;
+    let mut best_h = vec![u32::MAX; k];
+    let mut values = vec![0u32; k];
     let mut current: (StateId, Option<(StateId, T::Action)>) = (0, None);
+    let mut empty = vec![true; 2 * k];
     registry.insert(&state);
     let (status, goal) = loop {
         let (id, via) = current;
@@ -214,12 +239,28 @@ fn lazy_gbfs<T: SearchTask, H: Heuristic<T::Action>>(
         }
         stats.evaluated += 1;
         preferred.clear();
-        if let Some(value) = h.evaluate(&state, want_preferred.then_some(&mut preferred)) {
-            if value < best_h {
-                if best_h != u32::MAX && want_preferred {
-                    alternation.boost();
+        let mut dead = false;
+        for (i, h) in heuristics.iter_mut().enumerate() {
+            h.reached(id, via.map(|(parent, _)| parent));
+            let wants = want_preferred && i == 0;
+            match h.evaluate(&state, wants.then_some(&mut preferred)) {
+                Some(v) => values[i] = v,
+                None => {
+                    dead = true;
+                    break;
                 }
-                best_h = value;
+            }
+        }
+        if !dead {
+            let mut progress = false;
+            for (best, &v) in best_h.iter_mut().zip(&values) {
+                if v < *best {
+                    progress |= *best != u32::MAX;
+                    *best = v;
+                }
+            }
+            if progress && want_preferred {
+                alternation.boost();
             }
             if let Some(limit) = clock.exceeded(stats.expanded) {
                 break (limit, None);
@@ -232,14 +273,20 @@ fn lazy_gbfs<T: SearchTask, H: Heuristic<T::Action>>(
                 counter += 1;
                 stats.generated += 1;
                 let key = config.order(counter);
-                open[0].push(Reverse((value, key, id, a)));
-                if want_preferred && preferred.contains(&a) {
-                    open[1].push(Reverse((value, key, id, a)));
+                let is_preferred = want_preferred && preferred.contains(&a);
+                for (i, &value) in values.iter().enumerate() {
+                    open[2 * i].push(Reverse((value, key, id, a)));
+                    if is_preferred {
+                        open[2 * i + 1].push(Reverse((value, key, id, a)));
+                    }
                 }
             }
         }
         let next = loop {
-            let Some(which) = alternation.pick([open[0].is_empty(), open[1].is_empty()]) else {
+            for (e, list) in empty.iter_mut().zip(&open) {
+                *e = list.is_empty();
+            }
+            let Some(which) = alternation.pick(&empty) else {
                 break None;
             };
             let Reverse((_, _, parent, a)) = open[which].pop().expect("chosen list is non-empty");
@@ -256,7 +303,7 @@ fn lazy_gbfs<T: SearchTask, H: Heuristic<T::Action>>(
         current = (sid, Some((parent, a)));
     };
     let plan = goal.map(|id| parents.plan_to(id));
-    let extra = parents.bytes() + (open[0].capacity() + open[1].capacity()) * 24;
+    let extra = parents.bytes() + open.iter().map(|l| l.capacity() * 24).sum::<usize>();
     finish(status, plan, stats, &clock, &registry, extra)
 }
 
@@ -272,7 +319,7 @@ fn eager_gbfs<T: SearchTask, H: Heuristic<T::Action>>(
     let mut preferred: Vec<T::Action> = Vec::new();
     let mut preferred_of: Vec<Vec<T::Action>> = Vec::new();
     let mut open: [OpenList; 2] = [BinaryHeap::new(), BinaryHeap::new()];
-    let mut alternation = Alternation { priority: [0; 2] };
+    let mut alternation = Alternation::new(2);
     let mut counter = 0u64;
     let init = task.initial_state();
     registry.insert(&init);
@@ -299,7 +346,7 @@ fn eager_gbfs<T: SearchTask, H: Heuristic<T::Action>>(
     let mut succ = vec![0u64; task.state_len()];
     let mut applicable = Vec::new();
     let (status, goal) = 'search: loop {
-        let Some(which) = alternation.pick([open[0].is_empty(), open[1].is_empty()]) else {
+        let Some(which) = alternation.pick(&[open[0].is_empty(), open[1].is_empty()]) else {
             break (Status::Unsolvable, None);
         };
         let Reverse((_, _, id)) = open[which].pop().expect("chosen list is non-empty");

@@ -15,7 +15,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-pub use best_first::{astar, gbfs, Evaluation, GbfsConfig, TieBreak};
+pub use best_first::{astar, gbfs, lazy_alternating, Evaluation, GbfsConfig, TieBreak};
 pub use bfs::{bfs, BfsConfig};
 pub use gbfs_gnn::{gbfs_gnn, Collected, GbfsGnnConfig, Guide, GuideStats, PolicyGuide};
 pub use neighbourhood::{improve, NeighbourhoodConfig};
@@ -321,5 +321,91 @@ mod tests {
                 state.clone_from(&next);
             }
         }
+    }
+
+    /// A second heuristic that records the path it is told of and calls every state but
+    /// those it allows a dead end.
+    struct Recorder {
+        evaluated: Vec<(StateId, Option<StateId>)>,
+        next: Option<(StateId, Option<StateId>)>,
+        alive: fn(StateId) -> bool,
+    }
+
+    impl crate::heuristics::Heuristic for Recorder {
+        fn name(&self) -> &'static str {
+            "recorder"
+        }
+        fn reached(&mut self, id: StateId, parent: Option<StateId>) {
+            self.next = Some((id, parent));
+        }
+        fn evaluate(&mut self, _: &[u64], _: Option<&mut Vec<ActionId>>) -> Option<u32> {
+            let (id, parent) = self.next.take().expect("reached before every evaluation");
+            self.evaluated.push((id, parent));
+            (self.alive)(id).then_some(0)
+        }
+    }
+
+    fn blocks() -> Task {
+        let d = load_domain(&Source::new("d.pddl", BLOCKS)).unwrap();
+        let p = load_problem(&d, &Source::new("p.pddl", BLOCKS_4.to_string())).unwrap();
+        Task::ground(&d, &p)
+    }
+
+    /// Alternating h_FF with a second heuristic: each state is evaluated once, after its
+    /// parent, and the plan reaches the goal.
+    #[test]
+    fn alternation_tells_each_heuristic_the_path() {
+        use crate::heuristics::{Heuristic, LandmarkCount, Relaxation, RelaxedHeuristic};
+        let task = blocks();
+        let mut ff = RelaxedHeuristic::new(&task, Relaxation::FF);
+        let mut recorder = Recorder {
+            evaluated: Vec::new(),
+            next: None,
+            alive: |_| true,
+        };
+        let config = GbfsConfig {
+            preferred_operators: true,
+            ..GbfsConfig::default()
+        };
+        let both: [&mut dyn Heuristic<ActionId>; 2] = [&mut ff, &mut recorder];
+        let outcome = lazy_alternating(&task, &mut { both }, &config);
+        assert_eq!(outcome.status, Status::Solved);
+        let mut state = task.init.clone();
+        let mut next = state.clone();
+        for &a in outcome.plan.as_ref().unwrap() {
+            task.apply(&state, a, &mut next);
+            state.clone_from(&next);
+        }
+        assert!(task.is_goal(&state));
+        let seen = &recorder.evaluated;
+        assert_eq!(seen[0], (0, None));
+        assert_eq!(seen.len() as u64, outcome.stats.evaluated);
+        for (i, &(id, parent)) in seen.iter().enumerate().skip(1) {
+            let p = parent.expect("only the initial state has no parent");
+            assert!(seen[..i].iter().any(|&(e, _)| e == p), "{id}'s parent {p}");
+            assert!(seen[..i].iter().all(|&(e, _)| e != id), "{id} twice");
+        }
+        let mut lm = LandmarkCount::new(&task);
+        let mut ff = RelaxedHeuristic::new(&task, Relaxation::FF);
+        let with_landmarks: [&mut dyn Heuristic<ActionId>; 2] = [&mut ff, &mut lm];
+        let lama = lazy_alternating(&task, &mut { with_landmarks }, &config);
+        assert_eq!(lama.status, Status::Solved);
+    }
+
+    /// A state the second heuristic calls a dead end is not expanded, whatever h_FF says.
+    #[test]
+    fn a_dead_end_to_any_heuristic_is_not_expanded() {
+        use crate::heuristics::{Heuristic, Relaxation, RelaxedHeuristic};
+        let task = blocks();
+        let mut ff = RelaxedHeuristic::new(&task, Relaxation::FF);
+        let mut recorder = Recorder {
+            evaluated: Vec::new(),
+            next: None,
+            alive: |id| id == 0,
+        };
+        let both: [&mut dyn Heuristic<ActionId>; 2] = [&mut ff, &mut recorder];
+        let outcome = lazy_alternating(&task, &mut { both }, &GbfsConfig::default());
+        assert_eq!(outcome.status, Status::Unsolvable);
+        assert_eq!(outcome.stats.expanded, 1);
     }
 }
