@@ -306,9 +306,13 @@ pub struct SearchArgs {
     #[arg(long, value_enum)]
     pub ties: Option<TiesArg>,
     /// gbfs-ff: alternate h_FF with the landmark-count heuristic, as LAMA does (lazy
-    /// evaluation only).
+    /// evaluation only); default on, off with --evaluation eager.
     #[arg(long, value_enum, value_name = "on|off")]
     pub landmarks: Option<SwitchArg>,
+    /// Lazy greedy searches: start over with the other tie-breaking after this many
+    /// expansions without a plan (0: never); default 500000 with landmarks, else never.
+    #[arg(long, value_name = "N")]
+    pub restart_after: Option<u64>,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -499,7 +503,7 @@ pub struct BenchCorpusArgs {
     pub corpus: PathBuf,
     /// The planners, comma-separated: gbfs-ff (gasp plan's defaults) with options
     /// overriding them after colons (gbfs-ff:eager:fifo; options lazy, eager, lifo, fifo,
-    /// neighbourhood=STATES)
+    /// landmarks, no-landmarks, restart=EXPANSIONS, neighbourhood=STATES)
     /// and lama-first (Fast Downward); default: gbfs-ff, and lama-first when `fast-downward`
     /// is on PATH.
     #[arg(long, value_delimiter = ',', value_name = "LIST")]

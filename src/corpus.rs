@@ -123,14 +123,21 @@ pub struct GreedyOptions {
     pub neighbourhood: Option<usize>,
     /// Alternate with the landmark-count heuristic.
     pub landmarks: Option<bool>,
+    /// Start over with the other ties after this many expansions (0: never).
+    pub restart_after: Option<u64>,
 }
 
 impl GreedyOptions {
-    /// The search `gasp plan` would run within `budget`, with these overrides.
+    /// The search `gasp plan` would run within `budget`, with these overrides (eager
+    /// evaluation without landmarks, as `gasp plan --evaluation eager` runs).
     pub fn config(&self, budget: Budget) -> SearchConfig {
         let mut config = classical(Algorithm::GbfsFf, budget);
         if let Some(e) = self.evaluation {
             config.evaluation = e;
+            if e == Evaluation::Eager {
+                config.landmarks = false;
+                config.restart_after = None;
+            }
         }
         if let Some(t) = self.ties {
             config.ties = t;
@@ -140,6 +147,10 @@ impl GreedyOptions {
         }
         if let Some(l) = self.landmarks {
             config.landmarks = l;
+            config.restart_after = l.then_some(engine::RESTART_AFTER);
+        }
+        if let Some(r) = self.restart_after {
+            config.restart_after = (r > 0).then_some(r);
         }
         config
     }
@@ -162,6 +173,16 @@ impl CorpusPlanner {
                         "fifo" => options.ties = Some(TieBreak::Fifo),
                         "landmarks" => options.landmarks = Some(true),
                         "no-landmarks" => options.landmarks = Some(false),
+                        other if other.starts_with("restart=") => {
+                            match other["restart=".len()..].parse::<u64>() {
+                                Ok(n) => options.restart_after = Some(n),
+                                Err(_) => {
+                                    return Err(usage(format!(
+                                        "`{other}` in `{text}`: restart=EXPANSIONS"
+                                    )))
+                                }
+                            }
+                        }
                         other => match other
                             .strip_prefix("neighbourhood=")
                             .map(str::parse::<usize>)
@@ -171,7 +192,7 @@ impl CorpusPlanner {
                                 return Err(usage(format!(
                                     "`{other}` in `{text}` is not an option of gbfs-ff \
                                      (lazy, eager, lifo, fifo, landmarks, no-landmarks, \
-                                     neighbourhood=STATES)"
+                                     restart=EXPANSIONS, neighbourhood=STATES)"
                                 )))
                             }
                         },

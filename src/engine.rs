@@ -71,15 +71,39 @@ pub struct SearchConfig {
     /// Plan shortening (depth 0 after an optimal search: its plan cannot get shorter).
     pub shorten: ShortenConfig,
     /// Plan neighbourhood graph search after shortening (no states after an optimal search).
+    ///
+    /// Rationale: greedy plans keep detours that shortcuts of 3 steps do not reach; measured
+    /// with `gasp plan` (lazy, newest-first ties, 2026-12-19), 100,000 states: blocks 13-0
+    /// 124 -> 96 steps (0.21 -> 0.28 s), grid prob03 100 -> 95, freecell 9-5 83 -> 73
+    /// (0.9 -> 4.2 s), logistics00 12-0 47 -> 45. The budget bounds it and a plan found is
+    /// kept, so it costs no coverage.
     pub neighbourhood: NeighbourhoodConfig,
     pub evaluation: Evaluation,
     pub ties: TieBreak,
     /// gbfs-ff only: alternate with the landmark-count heuristic, as LAMA does (lazy
     /// evaluation only).
+    ///
+    /// Rationale: on the IPC corpus (`gasp bench corpus`, 30 s a run), lazy oldest-first
+    /// gbfs-ff solved 85/94 without landmarks and 87/94 with them (depot p12 in 1.9 s, tidybot
+    /// p15, which lama-first does not solve), and its plans went from 0.50x-1.54x to
+    /// 0.36x-1.58x lama-first's.
     pub landmarks: bool,
+    /// Lazy greedy searches: start over with the other tie-breaking after this many
+    /// expansions without a plan ([`GbfsConfig::restart_after`]).
+    pub restart_after: Option<u64>,
     /// Breadth-first search only: expand the whole reachable space.
     pub exhaust: bool,
 }
+
+/// gbfs-ff's default [`SearchConfig::restart_after`] with landmarks.
+///
+/// Rationale: on the IPC corpus (`gasp bench corpus`, 30 s a run, 2026-12-19, load 4-5 on 2
+/// cores), lazy gbfs-ff with landmarks solved 87/94 with oldest-first ties and 85/94 with
+/// newest-first ones; three problems oldest-first ran out of time on (quantum-layout p01,
+/// snake p11, thoughtful p13_7_86: 0.78M-1.77M expansions in 30 s) newest-first solved in
+/// 355-1,612 expansions, and oldest-first's solved problems took at most 270,261
+/// expansions but snake p15 (842,029, which newest-first solves too).
+pub const RESTART_AFTER: u64 = 500_000;
 
 /// Runs the chosen search on `task`; `heuristic` makes the relaxation heuristics and
 /// `landmarks` the landmark-count heuristic.
@@ -118,6 +142,7 @@ pub fn heuristic_search<T: SearchTask, H: Heuristic<T::Action>, L: Heuristic<T::
         preferred_operators,
         evaluation: config.evaluation,
         ties: config.ties,
+        restart_after: config.restart_after,
     };
     match config.algorithm {
         Algorithm::Bfs => blind_search(task, config),

@@ -545,7 +545,8 @@ pub(crate) fn classical(algorithm: Algorithm, budget: Budget) -> SearchConfig {
         },
         evaluation: Default::default(),
         ties: Default::default(),
-        landmarks: false,
+        landmarks: algorithm == Algorithm::GbfsFf,
+        restart_after: (algorithm == Algorithm::GbfsFf).then_some(engine::RESTART_AFTER),
         exhaust: false,
     }
 }

@@ -97,14 +97,23 @@ fn the_benchmark_refuses_what_it_cannot_run() {
     assert!(!run.stderr.contains("panicked"), "{run:?}");
 }
 
-/// The plan of greedy search with h_FF on the 13-block problem, shortened (124 steps), is 96
-/// steps once plan neighbourhood graph search improves it, as it does by default.
+/// The plan of greedy search with h_FF (newest-first ties, no landmarks) on the 13-block
+/// problem, shortened (124 steps), is 96 steps once plan neighbourhood graph search improves
+/// it, as it does by default.
 #[test]
 fn classical_greedy_plans_are_improved_by_default() {
     let domain = ipc().join("blocks/domain.pddl");
     let problem = ipc().join("blocks/probBLOCKS-13-0.pddl");
     let length = |extra: &[&str]| {
-        let mut args = vec!["plan", p(&domain), p(&problem)];
+        let mut args = vec![
+            "plan",
+            p(&domain),
+            p(&problem),
+            "--ties",
+            "lifo",
+            "--landmarks",
+            "off",
+        ];
         args.extend_from_slice(extra);
         let run = gasp(&args);
         assert_eq!(run.code, 0, "{run:?}");

@@ -1786,6 +1786,8 @@ fn inspect_a_problem_as_json() {
         .any(|l| l.starts_with("ground actions:") && l.split_whitespace().last() == Some("24")));
 }
 
+/// Shortening alone: plan neighbourhood graph search, which would shorten the plan too, is
+/// off.
 #[test]
 fn plans_are_shortened_and_still_validate() {
     let dir = TempDir::new().unwrap();
@@ -1813,6 +1815,8 @@ fn plans_are_shortened_and_still_validate() {
             p(&problem),
             "--shorten",
             depth,
+            "--neighbourhood",
+            "0",
             "-o",
             p(&plan),
             "--stats-json",

@@ -190,8 +190,9 @@ fn grounding_matches_the_naive_reference_on_small_problems() {
     );
 }
 
-/// Solvable problems that GBFS with h_FF in its default configuration (lazy, newest first)
-/// does not solve within 20 s here: floortile's dead ends, depots' and hiking's plateaus.
+/// Solvable problems that GBFS with h_FF, lazy and newest first (the default before the
+/// corpus chose oldest first), does not solve within 20 s here: floortile's dead ends,
+/// depots' and hiking's plateaus.
 const HARD_FOR_GBFS_FF: [&str; 5] = [
     "floortile-ipc23-learning/p15.pddl",
     "floortile-ipc23-learning/p30.pddl",
@@ -229,6 +230,7 @@ fn gbfs_ff_solves_the_small_corpus_problems_and_the_plans_validate() {
             &GbfsConfig {
                 limits,
                 preferred_operators: true,
+                ties: TieBreak::Lifo,
                 ..GbfsConfig::default()
             },
         );
@@ -242,8 +244,8 @@ fn gbfs_ff_solves_the_small_corpus_problems_and_the_plans_validate() {
     assert_eq!(solved, 46);
 }
 
-/// Hiking's plateaus are walked better breadth-first: oldest-first ties solve one of the
-/// problems above that the default does not.
+/// Hiking's plateaus are walked better breadth-first: oldest-first ties (the default) solve
+/// one of the problems above that newest-first ties do not.
 #[test]
 fn oldest_first_ties_solve_hiking() {
     let dir = shared().join("pddl/ipc/hiking-opt14-strips");

@@ -112,7 +112,7 @@ pub fn search_config(
         }
         Some(SwitchArg::On) => true,
         Some(SwitchArg::Off) => false,
-        None => false,
+        None => algorithm == Algorithm::GbfsFf && args.evaluation != Some(EvaluationArg::Eager),
     };
     if landmarks && args.evaluation == Some(EvaluationArg::Eager) {
         return Err(Error::Usage(
@@ -154,15 +154,22 @@ pub fn search_config(
             },
             budget,
         },
-        evaluation: match args.evaluation.unwrap_or(EvaluationArg::Lazy) {
-            EvaluationArg::Lazy => Evaluation::Lazy,
-            EvaluationArg::Eager => Evaluation::Eager,
+        evaluation: match args.evaluation {
+            None => Evaluation::default(),
+            Some(EvaluationArg::Lazy) => Evaluation::Lazy,
+            Some(EvaluationArg::Eager) => Evaluation::Eager,
         },
-        ties: match args.ties.unwrap_or(TiesArg::Lifo) {
-            TiesArg::Lifo => TieBreak::Lifo,
-            TiesArg::Fifo => TieBreak::Fifo,
+        ties: match args.ties {
+            None => TieBreak::default(),
+            Some(TiesArg::Lifo) => TieBreak::Lifo,
+            Some(TiesArg::Fifo) => TieBreak::Fifo,
         },
         landmarks,
+        restart_after: match args.restart_after {
+            Some(0) => None,
+            Some(n) => Some(n),
+            None => landmarks.then_some(gasp::engine::RESTART_AFTER),
+        },
         exhaust,
     })
 }

@@ -32,6 +32,8 @@ fn planner_names_parse_into_overrides_of_the_defaults() {
         evaluation: Some(Evaluation::Eager),
         ties: Some(TieBreak::Fifo),
         neighbourhood: Some(0),
+        landmarks: None,
+        restart_after: None,
     };
     assert_eq!(p.kind, PlannerKind::GbfsFf(options));
     assert_eq!(
@@ -45,12 +47,30 @@ fn planner_names_parse_into_overrides_of_the_defaults() {
         (plain.evaluation, plain.ties)
     );
     assert_eq!(
+        (config.landmarks, config.restart_after),
+        (true, Some(engine::RESTART_AFTER))
+    );
+    let config_of = |text: &str| match CorpusPlanner::parse(text).unwrap().kind {
+        PlannerKind::GbfsFf(o) => o.config(Budget::UNLIMITED),
+        PlannerKind::LamaFirst => panic!("{text}"),
+    };
+    let c = config_of("gbfs-ff:landmarks:restart=0");
+    assert_eq!((c.landmarks, c.restart_after), (true, None));
+    let c = config_of("gbfs-ff:no-landmarks");
+    assert_eq!((c.landmarks, c.restart_after), (false, None));
+    let c = config_of("gbfs-ff:eager");
+    assert_eq!((c.evaluation, c.landmarks), (Evaluation::Eager, false));
+    let c = config_of("gbfs-ff:restart=7");
+    assert_eq!((c.landmarks, c.restart_after), (true, Some(7)));
+    assert_eq!(
         CorpusPlanner::parse("lama-first").unwrap().kind,
         PlannerKind::LamaFirst
     );
     for bad in [
         "gbfs-ff:quick",
         "gbfs-ff:neighbourhood=many",
+        "gbfs-ff:restart=soon",
+        "gbfs-ff:eager:landmarks",
         "lama-first:eager",
         "astar",
         "",

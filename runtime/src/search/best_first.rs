@@ -1,10 +1,11 @@
 //! Best-first search: A* with eager evaluation (f = g + h, reopening on cheaper paths; ties
 //! on f broken by the lower h, then first-in-first-out) and greedy best-first search (h
 //! only, optionally with a second open list for states reached by preferred operators, as in
-//! Fast Downward's `eager_greedy`/`lazy_greedy` with `boost=1000`).
+//! Fast Downward's `eager_greedy`/`lazy_greedy` with `boost=1000`), lazy greedy search also
+//! alternating between several heuristics as LAMA does ([`lazy_alternating`]).
 //!
 //! Greedy search evaluates lazily by default (a state when it is selected, see
-//! [`Evaluation`]) and breaks ties among equal values newest first ([`TieBreak::Lifo`]); both
+//! [`Evaluation`]) and breaks ties among equal values oldest first ([`TieBreak::Fifo`]); both
 //! are configurable. Every order is a deterministic function of the task, so the plan is too.
 
 use std::cmp::Reverse;
@@ -113,19 +114,22 @@ pub enum Evaluation {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum TieBreak {
     /// Oldest first: plateaus are explored breadth-first.
+    #[default]
     Fifo,
     /// Newest first: plateaus are walked depth-first.
-    #[default]
     Lifo,
 }
 
-/// Rationale for the defaults (lazy, newest first): on generated droneworld_scan 50x50
-/// problems with 3 targets, h_FF has wide plateaus (moving toward one target moves away from
-/// another). Over seeds 1-10 (`gasp plan --search gbfs-ff`, 2026-12-13), evaluated states /
-/// summed plan length as found: lazy newest-first 13,411 / 3,495; lazy oldest-first
-/// 22,654 / 1,949; eager newest-first 19,411 / 2,077; eager oldest-first 24,231 / 1,927. The
-/// detours of newest-first plans are what [`shorten`](super::shorten) removes: after it the sums
-/// are 1,911 (lazy newest-first) and 1,901 (eager oldest-first).
+/// Rationale for the defaults (lazy, oldest first): chosen on the 94 problems of the IPC
+/// corpus (`gasp bench corpus`, 30 s a run, 2026-12-19, 2 cores at load 4-5, h_FF with
+/// preferred operators, no landmarks), lazy oldest-first solved 85 and lazy newest-first 84,
+/// with plans 0.50x-1.54x and 0.59x-5.60x lama-first's on the problems both solved; on the
+/// first 24 problems (8 families) eager newest-first solved 19 and eager oldest-first 20 of
+/// 23, lazy 21 (eager drowns in childsnack's 1,000 successors a state). On droneworld_scan
+/// 50x50 with 3 targets newest-first had been the better (seeds 1-10, evaluated states /
+/// summed plan length as found: lazy newest-first 13,411 / 3,495, lazy oldest-first
+/// 22,654 / 1,949), but shortening evened the plans (after it 1,911 lazy newest-first, 1,901
+/// eager oldest-first).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct GbfsConfig {
     pub limits: Limits,
@@ -133,6 +137,9 @@ pub struct GbfsConfig {
     pub preferred_operators: bool,
     pub evaluation: Evaluation,
     pub ties: TieBreak,
+    /// [`lazy_alternating`]: after this many expansions without a plan, start over with the
+    /// other tie-breaking for the expansions left.
+    pub restart_after: Option<u64>,
 }
 
 impl GbfsConfig {
@@ -203,9 +210,62 @@ fn lazy_gbfs<T: SearchTask, H: Heuristic<T::Action>>(
 /// list of every successor and (with preferred operators) one of those reached by the first
 /// heuristic's preferred operators, the lists taken in turn, the preferred ones boosted
 /// whenever some heuristic reaches a value below its best so far. A state any heuristic
-/// calls a dead end is not expanded. With one heuristic this is [`gbfs`] with lazy
-/// evaluation.
+/// calls a dead end is not expanded. With one heuristic and no restart this is [`gbfs`]
+/// with lazy evaluation.
+///
+/// With [`GbfsConfig::restart_after`], a search that has not found a plan after that many
+/// expansions starts over with the other tie-breaking (the heuristics kept: a path-dependent
+/// one is told the new search's states), and the statistics are the two searches' sums.
 pub fn lazy_alternating<T: SearchTask>(
+    task: &T,
+    heuristics: &mut [&mut dyn Heuristic<T::Action>],
+    config: &GbfsConfig,
+) -> Outcome<T::Action> {
+    let Some(switch) = config.restart_after else {
+        return lazy_once(task, heuristics, config);
+    };
+    let start = std::time::Instant::now();
+    let wanted = config.limits.max_expansions;
+    let first = lazy_once(
+        task,
+        heuristics,
+        &GbfsConfig {
+            limits: Limits {
+                max_expansions: Some(wanted.map_or(switch, |m| m.min(switch))),
+                ..config.limits
+            },
+            ..*config
+        },
+    );
+    if first.status != Status::NodeLimit || wanted.is_some_and(|m| m <= switch) {
+        return first;
+    }
+    let mut second = lazy_once(
+        task,
+        heuristics,
+        &GbfsConfig {
+            limits: Limits {
+                max_expansions: wanted.map(|m| m - first.stats.expanded),
+                ..config.limits
+            },
+            ties: match config.ties {
+                TieBreak::Fifo => TieBreak::Lifo,
+                TieBreak::Lifo => TieBreak::Fifo,
+            },
+            ..*config
+        },
+    );
+    let (a, b) = (&first.stats, &mut second.stats);
+    b.expanded += a.expanded;
+    b.generated += a.generated;
+    b.evaluated += a.evaluated;
+    b.states += a.states;
+    b.search_bytes = b.search_bytes.max(a.search_bytes);
+    b.wall_s = start.elapsed().as_secs_f64();
+    second
+}
+
+fn lazy_once<T: SearchTask>(
     task: &T,
     heuristics: &mut [&mut dyn Heuristic<T::Action>],
     config: &GbfsConfig,

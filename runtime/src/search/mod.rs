@@ -392,6 +392,45 @@ mod tests {
         assert_eq!(lama.status, Status::Solved);
     }
 
+    /// A search that finds nothing in `restart_after` expansions starts over with the other
+    /// ties: its plan is the other ties' plan, its statistics the sums; a limit on expansions
+    /// holds across both.
+    #[test]
+    fn a_restart_switches_the_ties_and_sums_the_work() {
+        use crate::heuristics::{Heuristic, Relaxation, RelaxedHeuristic};
+        let task = blocks();
+        let run = |ties, restart_after, max_expansions| {
+            let mut ff = RelaxedHeuristic::new(&task, Relaxation::FF);
+            let one: [&mut dyn Heuristic<ActionId>; 1] = [&mut ff];
+            let config = GbfsConfig {
+                limits: Limits {
+                    max_expansions,
+                    ..Limits::default()
+                },
+                preferred_operators: true,
+                ties,
+                restart_after,
+                ..GbfsConfig::default()
+            };
+            lazy_alternating(&task, &mut { one }, &config)
+        };
+        let lifo = run(TieBreak::Lifo, None, None);
+        assert_eq!(lifo.status, Status::Solved);
+        assert!(lifo.stats.expanded > 2, "{:?}", lifo.stats);
+        let restarted = run(TieBreak::Fifo, Some(2), None);
+        assert_eq!(restarted.status, Status::Solved);
+        assert_eq!(restarted.plan, lifo.plan);
+        assert_eq!(restarted.stats.expanded, lifo.stats.expanded + 2);
+        let capped = run(TieBreak::Fifo, Some(2), Some(lifo.stats.expanded + 1));
+        assert_eq!(capped.status, Status::NodeLimit);
+        assert_eq!(capped.stats.expanded, lifo.stats.expanded + 1);
+        let within = run(TieBreak::Fifo, Some(2), Some(2));
+        assert_eq!(
+            (within.status, within.stats.expanded),
+            (Status::NodeLimit, 2)
+        );
+    }
+
     /// A state the second heuristic calls a dead end is not expanded, whatever h_FF says.
     #[test]
     fn a_dead_end_to_any_heuristic_is_not_expanded() {
