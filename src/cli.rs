@@ -288,8 +288,9 @@ pub struct SearchArgs {
     /// Shorten the plan found by local searches of this depth between its states (0: off).
     #[arg(long, value_name = "DEPTH", default_value_t = 3)]
     pub shorten: usize,
-    /// GBFS-GNN: improve the plan by plan neighbourhood graph search, the neighbourhood
-    /// growing up to this many states (0: off; default 100000).
+    /// Greedy searches (gbfs-ff, gbfs-hadd, gbfs-gnn): improve the plan by plan neighbourhood
+    /// graph search, the neighbourhood growing up to this many states (0: off; default
+    /// 100000).
     #[arg(long, value_name = "STATES")]
     pub neighbourhood: Option<usize>,
     /// GBFS-GNN without its greedy descent (the paper's search: the priorities alone choose
@@ -304,6 +305,20 @@ pub struct SearchArgs {
     /// oldest (fifo); default lifo.
     #[arg(long, value_enum)]
     pub ties: Option<TiesArg>,
+    /// gbfs-ff: alternate h_FF with the landmark-count heuristic, as LAMA does (lazy
+    /// evaluation only); default on, off with --evaluation eager.
+    #[arg(long, value_enum, value_name = "on|off")]
+    pub landmarks: Option<SwitchArg>,
+    /// Lazy greedy searches: start over with the other tie-breaking after this many
+    /// expansions without a plan (0: never); default 500000 with landmarks, else never.
+    #[arg(long, value_name = "N")]
+    pub restart_after: Option<u64>,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SwitchArg {
+    On,
+    Off,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -479,6 +494,35 @@ pub enum BenchCommand {
     /// training): environment steps per second, as one JSON line.
     #[command(allow_negative_numbers = true)]
     Rollout(BenchRolloutArgs),
+    /// Coverage and plan length on a corpus of IPC problems (one directory a family, each
+    /// with its domain.pddl): every planner on every problem under the same time limit, every
+    /// plan validated; a table of each family's coverage and the plan lengths against
+    /// lama-first (when `fast-downward` is on PATH; else against the first planner).
+    Corpus(BenchCorpusArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct BenchCorpusArgs {
+    /// The corpus: directories of a domain.pddl and problems.
+    #[arg(default_value = "../shared/pddl/ipc", value_name = "DIR")]
+    pub corpus: PathBuf,
+    /// The planners, comma-separated: gbfs-ff (gasp plan's defaults) with options
+    /// overriding them after colons (gbfs-ff:eager:fifo; options lazy, eager, lifo, fifo,
+    /// landmarks, no-landmarks, restart=EXPANSIONS, neighbourhood=STATES)
+    /// and lama-first (Fast Downward); default: gbfs-ff, and lama-first when `fast-downward`
+    /// is on PATH.
+    #[arg(long, value_delimiter = ',', value_name = "LIST")]
+    pub planners: Option<Vec<String>>,
+    /// Only these families (directory names), comma-separated.
+    #[arg(long, value_delimiter = ',', value_name = "LIST")]
+    pub families: Vec<String>,
+    /// Each planner's time limit on each problem (the global --time-limit bounds the whole
+    /// benchmark).
+    #[arg(long, value_parser = seconds, default_value = "30", value_name = "SECONDS")]
+    pub run_time_limit: Seconds,
+    /// Write the runs as CSV here (one line a planner and problem).
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]

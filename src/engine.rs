@@ -10,10 +10,10 @@ use serde::Serialize;
 use gasp_compiler::analysis::fingerprint::fingerprint;
 use gasp_compiler::{Domain, Problem};
 use gasp_runtime::compiled::{CompiledDomain, CompiledTask, FluentView, Instance, Visitor};
-use gasp_runtime::heuristics::{Heuristic, Relaxation, RelaxedHeuristic};
+use gasp_runtime::heuristics::{Heuristic, LandmarkCount, Relaxation, RelaxedHeuristic};
 use gasp_runtime::search::{
-    self, BfsConfig, Evaluation, EveryAction, GbfsConfig, Limits, Outcome, SearchTask,
-    ShortenConfig, Stats, Status, TieBreak,
+    self, BfsConfig, Evaluation, EveryAction, GbfsConfig, Limits, NeighbourhoodConfig, Outcome,
+    SearchTask, ShortenConfig, Stats, Status, TieBreak,
 };
 use gasp_runtime::task::{Packed, Unpacking};
 use gasp_runtime::Task;
@@ -75,21 +75,52 @@ pub struct SearchConfig {
     pub limits: Limits,
     /// Plan shortening (depth 0 after an optimal search: its plan cannot get shorter).
     pub shorten: ShortenConfig,
+    /// Plan neighbourhood graph search after shortening (no states after an optimal search).
+    ///
+    /// Rationale: greedy plans keep detours that shortcuts of 3 steps do not reach; measured
+    /// with `gasp plan` (lazy, newest-first ties, 2026-12-19), 100,000 states: blocks 13-0
+    /// 124 -> 96 steps (0.21 -> 0.28 s), grid prob03 100 -> 95, freecell 9-5 83 -> 73
+    /// (0.9 -> 4.2 s), logistics00 12-0 47 -> 45. The budget bounds it and a plan found is
+    /// kept, so it costs no coverage.
+    pub neighbourhood: NeighbourhoodConfig,
     pub evaluation: Evaluation,
     pub ties: TieBreak,
+    /// gbfs-ff only: alternate with the landmark-count heuristic, as LAMA does (lazy
+    /// evaluation only).
+    ///
+    /// Rationale: on the IPC corpus (`gasp bench corpus`, 30 s a run), lazy oldest-first
+    /// gbfs-ff solved 85/94 without landmarks and 87/94 with them (depot p12 in 1.9 s, tidybot
+    /// p15, which lama-first does not solve), and its plans went from 0.50x-1.54x to
+    /// 0.36x-1.58x lama-first's.
+    pub landmarks: bool,
+    /// Lazy greedy searches: start over with the other tie-breaking after this many
+    /// expansions without a plan ([`GbfsConfig::restart_after`]).
+    pub restart_after: Option<u64>,
     /// Breadth-first search only: expand the whole reachable space.
     pub exhaust: bool,
 }
 
-/// Runs the chosen search on `task`; `heuristic` makes the relaxation heuristics.
-pub fn search<T: SearchTask, H: Heuristic<T::Action>>(
+/// gbfs-ff's default [`SearchConfig::restart_after`] with landmarks.
+///
+/// Rationale: on the IPC corpus (`gasp bench corpus`, 30 s a run, 2026-12-19, load 4-5 on 2
+/// cores), lazy gbfs-ff with landmarks solved 87/94 with oldest-first ties and 85/94 with
+/// newest-first ones; three problems oldest-first ran out of time on (quantum-layout p01,
+/// snake p11, thoughtful p13_7_86: 0.78M-1.77M expansions in 30 s) newest-first solved in
+/// 355-1,612 expansions, and oldest-first's solved problems took at most 270,261
+/// expansions but snake p15 (842,029, which newest-first solves too).
+pub const RESTART_AFTER: u64 = 500_000;
+
+/// Runs the chosen search on `task`; `heuristic` makes the relaxation heuristics and
+/// `landmarks` the landmark-count heuristic.
+pub fn search<T: SearchTask, H: Heuristic<T::Action>, L: Heuristic<T::Action>>(
     task: &T,
     heuristic: impl Fn(Relaxation) -> H,
+    landmarks: impl Fn() -> L,
     config: &SearchConfig,
 ) -> Outcome<T::Action> {
     in_phase(Phase::Searching, || match config.algorithm {
         Algorithm::Bfs => blind_search(task, config),
-        _ => heuristic_search(task, heuristic, config),
+        _ => heuristic_search(task, heuristic, landmarks, config),
     })
 }
 
@@ -104,9 +135,10 @@ pub fn blind_search<T: SearchTask>(task: &T, config: &SearchConfig) -> Outcome<T
     )
 }
 
-pub fn heuristic_search<T: SearchTask, H: Heuristic<T::Action>>(
+pub fn heuristic_search<T: SearchTask, H: Heuristic<T::Action>, L: Heuristic<T::Action>>(
     task: &T,
     heuristic: impl Fn(Relaxation) -> H,
+    landmarks: impl Fn() -> L,
     config: &SearchConfig,
 ) -> Outcome<T::Action> {
     let limits = config.limits;
@@ -115,11 +147,17 @@ pub fn heuristic_search<T: SearchTask, H: Heuristic<T::Action>>(
         preferred_operators,
         evaluation: config.evaluation,
         ties: config.ties,
+        restart_after: config.restart_after,
     };
     match config.algorithm {
         Algorithm::Bfs => blind_search(task, config),
         Algorithm::AstarHmax => search::astar(task, &mut heuristic(Relaxation::Max), limits),
         Algorithm::GbfsHadd => search::gbfs(task, &mut heuristic(Relaxation::Add), &greedy(false)),
+        Algorithm::GbfsFf if config.landmarks => {
+            let (mut ff, mut lm) = (heuristic(Relaxation::FF), landmarks());
+            let both: [&mut dyn Heuristic<T::Action>; 2] = [&mut ff, &mut lm];
+            search::lazy_alternating(task, &mut { both }, &greedy(true))
+        }
         Algorithm::GbfsFf => search::gbfs(task, &mut heuristic(Relaxation::FF), &greedy(true)),
     }
 }
@@ -143,7 +181,7 @@ pub struct Report {
     /// The interpreted engine's packed state layout.
     pub packing: Option<PackingReport>,
     pub status: Status,
-    /// The plan's steps as IPC text lines, after shortening.
+    /// The plan's steps as IPC text lines, after shortening and improvement.
     pub plan: Option<Vec<String>>,
     pub found_length: Option<usize>,
     pub stats: Stats,
@@ -223,7 +261,8 @@ impl Run<'_> {
         let t = Instant::now();
         if let Some(plan) = &mut outcome.plan {
             *plan = in_phase(Phase::Shortening, || {
-                search::shorten(task, plan, &self.config.shorten)
+                let shorter = search::shorten(task, plan, &self.config.shorten);
+                search::improve(task, &shorter, &self.config.neighbourhood)
             });
             outcome.stats.plan_length = Some(plan.len());
         }
@@ -258,6 +297,7 @@ fn interpreted(
     let task = ground(domain, problem, config)?;
     let ground_s = t.elapsed().as_secs_f64();
     let h = |kind| RelaxedHeuristic::new(&task, kind);
+    let lm = || LandmarkCount::new(&task);
     let text = |a| task.action_text(a);
     let run = |engine, packing| Run {
         engine,
@@ -269,16 +309,21 @@ fn interpreted(
     Ok(match config.engine {
         EngineChoice::Unindexed => {
             let every = EveryAction(&task);
-            let outcome = search(&every, h, config);
+            let outcome = search(&every, h, lm, config);
             run("unindexed", None).report(&every, outcome, text)
         }
         EngineChoice::Unpacked => {
-            run("unpacked", None).report(&task, search(&task, h, config), text)
+            run("unpacked", None).report(&task, search(&task, h, lm, config), text)
         }
         EngineChoice::Auto | EngineChoice::Compiled | EngineChoice::Interpreted => {
             let packed = in_phase(Phase::Grounding, || Packed::new(&task));
             let ground_s = t.elapsed().as_secs_f64();
-            let outcome = search(&packed, |kind| Unpacking::new(h(kind), &packed), config);
+            let outcome = search(
+                &packed,
+                |kind| Unpacking::new(h(kind), &packed),
+                || Unpacking::new(lm(), &packed),
+                config,
+            );
             Run {
                 ground_s,
                 ..run("interpreted", Some(PackingReport::new(&packed)))
@@ -321,7 +366,8 @@ impl Visitor for Compiled<'_> {
                     &task.instance,
                 )
             };
-            (search(&task, h, self.config), ground_s)
+            let lm = || FluentView::new(LandmarkCount::new(&grounded), &grounded, &task.instance);
+            (search(&task, h, lm, self.config), ground_s)
         };
         let run = Run {
             engine: "compiled",

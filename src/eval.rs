@@ -364,77 +364,149 @@ impl Planners<'_> {
         Ok(validate(self.domain, parsed, &steps).is_valid())
     }
 
-    /// Fast Downward's `lama-first` on `problem` (written to its path), within `budget`. It
-    /// runs in the problem's directory (for its `output.sas`), so every path it is given is
-    /// absolute.
-    fn lama_first(
-        &self,
-        problem: &EvalProblem,
-        budget: &Budget,
-    ) -> Result<(String, Option<u64>, Option<Vec<String>>), Error> {
+    /// Fast Downward's `lama-first` on `problem` (written to its path), within `budget`, in
+    /// the problem's directory.
+    fn lama_first(&self, problem: &EvalProblem, budget: &Budget) -> Result<Outcome, Error> {
         let Some(exe) = &self.config.fast_downward else {
             return Ok(("not-run".into(), None, None));
         };
-        let absolute = |path: &Path| {
-            std::path::absolute(path).map_err(|source| Error::Io {
-                path: path.to_path_buf(),
-                source,
-            })
-        };
-        let problem_file = absolute(&problem.path)?;
-        let domain_file = absolute(self.domain_path)?;
-        let plan_file = problem_file.with_extension("lama.plan");
-        let _ = std::fs::remove_file(&plan_file);
-        let mut cmd = Command::new(exe);
-        if let Some(dir) = problem.path.parent() {
-            cmd.current_dir(dir);
-        }
-        if let Some(left) = budget.remaining() {
-            cmd.arg("--overall-time-limit")
-                .arg(format!("{}s", left.as_secs_f64().ceil().max(1.0)));
-        }
-        if let Some(bytes) = budget.max_bytes {
-            let used = Budget::used_bytes();
-            cmd.arg("--overall-memory-limit")
-                .arg(format!("{}M", (bytes.saturating_sub(used) >> 20).max(1)));
-        }
-        let out = cmd
-            .arg("--plan-file")
-            .arg(&plan_file)
-            .args(["--alias", "lama-first"])
-            .arg(&domain_file)
-            .arg(&problem_file)
-            .output()
-            .map_err(|source| Error::Io {
-                path: exe.clone(),
-                source,
-            })?;
-        let stdout = String::from_utf8_lossy(&out.stdout);
-        let expanded = stdout
-            .lines()
-            .filter_map(|l| l.split("Expanded ").nth(1))
-            .filter_map(|rest| rest.split_whitespace().next()?.parse().ok())
-            .last();
-        let plan = std::fs::read_to_string(&plan_file).ok().map(|text| {
-            text.lines()
-                .map(str::trim)
-                .filter(|l| l.starts_with('('))
-                .map(String::from)
-                .collect::<Vec<_>>()
-        });
-        let _ = std::fs::remove_file(&plan_file);
-        let status = match (&plan, out.status.code()) {
-            (Some(_), _) => "solved".to_string(),
-            (None, Some(23)) => "time-limit".to_string(),
-            (None, code) => format!("exit-{}", code.map_or("signal".into(), |c| c.to_string())),
-        };
-        Ok((status, expanded, plan))
+        let plan_file = problem.path.with_extension("lama.plan");
+        lama_first(exe, self.domain_path, &problem.path, &plan_file, budget)
     }
+}
+
+/// A run's status, expanded states and plan.
+pub type Outcome = (String, Option<u64>, Option<Vec<String>>);
+
+/// Fast Downward's `lama-first` (the executable `exe`) on the files `domain` and `problem`
+/// within `budget`: its status, expanded states and plan. It runs in the directory of
+/// `plan_file` (for its `output.sas`), so every path it is given is absolute; the plan file
+/// is removed afterwards.
+pub fn lama_first(
+    exe: &Path,
+    domain: &Path,
+    problem: &Path,
+    plan_file: &Path,
+    budget: &Budget,
+) -> Result<Outcome, Error> {
+    let absolute = |path: &Path| {
+        std::path::absolute(path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })
+    };
+    let problem_file = absolute(problem)?;
+    let domain_file = absolute(domain)?;
+    let plan_file = absolute(plan_file)?;
+    let _ = std::fs::remove_file(&plan_file);
+    let mut cmd = Command::new(exe);
+    if let Some(dir) = plan_file.parent() {
+        cmd.current_dir(dir);
+    }
+    if let Some(left) = budget.remaining() {
+        cmd.arg("--overall-time-limit")
+            .arg(format!("{}s", left.as_secs_f64().ceil().max(1.0)));
+    }
+    if let Some(bytes) = budget.max_bytes {
+        let used = Budget::used_bytes();
+        cmd.arg("--overall-memory-limit")
+            .arg(format!("{}M", (bytes.saturating_sub(used) >> 20).max(1)));
+    }
+    cmd.arg("--plan-file")
+        .arg(&plan_file)
+        .args(["--alias", "lama-first"])
+        .arg(&domain_file)
+        .arg(&problem_file);
+    let (code, stdout, killed) = run_until(cmd, budget.deadline).map_err(|source| Error::Io {
+        path: exe.to_path_buf(),
+        source,
+    })?;
+    let expanded = stdout
+        .lines()
+        .filter_map(|l| l.split("Expanded ").nth(1))
+        .filter_map(|rest| rest.split_whitespace().next()?.parse().ok())
+        .next_back();
+    let plan = std::fs::read_to_string(&plan_file).ok().map(|text| {
+        text.lines()
+            .map(str::trim)
+            .filter(|l| l.starts_with('('))
+            .map(String::from)
+            .collect::<Vec<_>>()
+    });
+    let _ = std::fs::remove_file(&plan_file);
+    let status = match (&plan, code) {
+        (Some(_), _) => "solved".to_string(),
+        (None, _) if killed => "time-limit".to_string(),
+        (None, Some(23)) => "time-limit".to_string(),
+        (None, code) => format!("exit-{}", code.map_or("signal".into(), |c| c.to_string())),
+    };
+    Ok((status, expanded, plan))
+}
+
+/// Runs `cmd` (standard output captured, standard error discarded) until it exits or
+/// `deadline` passes, when its whole process group is killed: its exit code (`None`: a
+/// signal), its standard output and whether it was killed.
+///
+/// Rationale: Fast Downward's `--overall-time-limit` limits the CPU time of each of its
+/// processes, and on a loaded machine wall time runs ahead of it: on this 2-core machine at
+/// load 4-5, lama-first ran 118 s and 83 s on floortile p15 and p30 under a 30 s limit
+/// (`gasp bench corpus`, 2026-12-19). GASP's limits are wall time, so both are held to it.
+fn run_until(
+    mut cmd: Command,
+    deadline: Option<Instant>,
+) -> std::io::Result<(Option<i32>, String, bool)> {
+    use std::io::Read;
+    use std::process::Stdio;
+    #[cfg(unix)]
+    std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
+    let mut child = cmd
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .stdin(Stdio::null())
+        .spawn()?;
+    let mut pipe = child.stdout.take();
+    let reader = std::thread::spawn(move || {
+        let mut text = Vec::new();
+        if let Some(p) = pipe.as_mut() {
+            let _ = p.read_to_end(&mut text);
+        }
+        String::from_utf8_lossy(&text).into_owned()
+    });
+    let mut killed = false;
+    let status = loop {
+        if let Some(status) = child.try_wait()? {
+            break status;
+        }
+        if !killed && deadline.is_some_and(|d| Instant::now() >= d) {
+            killed = true;
+            kill_group(&mut child);
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    #[cfg(unix)]
+    if killed {
+        kill_group(&mut child);
+    }
+    let stdout = reader.join().unwrap_or_default();
+    Ok((status.code(), stdout, killed))
+}
+
+/// Kills `child` and, on Unix, the process group it leads (Fast Downward's driver starts
+/// the translator and the search as its children).
+fn kill_group(child: &mut std::process::Child) {
+    #[cfg(unix)]
+    if let Ok(pid) = i32::try_from(child.id()) {
+        // SAFETY: kill only sends a signal; the group is the child's own (process_group(0)).
+        unsafe {
+            libc::kill(-pid, libc::SIGKILL);
+        }
+    }
+    let _ = child.kill();
 }
 
 /// The status of a run that a limit stopped (in grounding, in the check of the network's
 /// memory, in the search), or `None` for an error that is not a limit.
-fn limit_status(e: &Error) -> Option<&'static str> {
+pub(crate) fn limit_status(e: &Error) -> Option<&'static str> {
     let exhausted = |x: &Exhausted| match x {
         Exhausted::Time => "time-limit",
         Exhausted::Memory { .. } => "memory-limit",
@@ -450,7 +522,7 @@ fn limit_status(e: &Error) -> Option<&'static str> {
 }
 
 /// A classical search as `gasp plan` runs it by default, within `budget`.
-fn classical(algorithm: Algorithm, budget: Budget) -> SearchConfig {
+pub(crate) fn classical(algorithm: Algorithm, budget: Budget) -> SearchConfig {
     SearchConfig {
         algorithm,
         engine: EngineChoice::Auto,
@@ -463,13 +535,23 @@ fn classical(algorithm: Algorithm, budget: Budget) -> SearchConfig {
             budget,
             ..ShortenConfig::default()
         },
+        neighbourhood: NeighbourhoodConfig {
+            max_states: if algorithm.is_optimal() {
+                0
+            } else {
+                NeighbourhoodConfig::default().max_states
+            },
+            budget,
+        },
         evaluation: Default::default(),
         ties: Default::default(),
+        landmarks: algorithm == Algorithm::GbfsFf,
+        restart_after: (algorithm == Algorithm::GbfsFf).then_some(engine::RESTART_AFTER),
         exhaust: false,
     }
 }
 
-fn status_name(status: Status) -> String {
+pub(crate) fn status_name(status: Status) -> String {
     serde_json::to_value(status)
         .ok()
         .and_then(|v| v.as_str().map(String::from))
@@ -499,7 +581,7 @@ fn mean(values: &[f64]) -> Option<f64> {
     (!values.is_empty()).then(|| values.iter().sum::<f64>() / values.len() as f64)
 }
 
-fn median(values: &[f64]) -> Option<f64> {
+pub(crate) fn median(values: &[f64]) -> Option<f64> {
     let mut v = values.to_vec();
     v.sort_by(f64::total_cmp);
     let n = v.len();
@@ -579,7 +661,7 @@ pub fn runs_csv(records: &[RunRecord]) -> String {
     out
 }
 
-fn csv_field(text: &str) -> String {
+pub(crate) fn csv_field(text: &str) -> String {
     if text.contains([',', '"', '\n']) {
         format!("\"{}\"", text.replace('"', "\"\""))
     } else {

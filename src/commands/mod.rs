@@ -19,10 +19,12 @@ use gasp::error::within_budget;
 use gasp::phase::{set_phase, Phase};
 use gasp::Error;
 use gasp_runtime::budget::Budget;
-use gasp_runtime::search::{Evaluation, Limits, ShortenConfig, TieBreak};
+use gasp_runtime::search::{Evaluation, Limits, NeighbourhoodConfig, ShortenConfig, TieBreak};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use crate::cli::{Cli, Command, EngineArg, EvaluationArg, SearchArgs, SearchKind, TiesArg};
+use crate::cli::{
+    Cli, Command, EngineArg, EvaluationArg, SearchArgs, SearchKind, SwitchArg, TiesArg,
+};
 use crate::limits::CommandLimits;
 
 /// A progress bar on standard error of `total` steps, named `prefix` (hidden when standard
@@ -96,8 +98,26 @@ pub fn search_config(
             ))
         }
     };
-    if args.neighbourhood.is_some() || args.no_descent {
+    if args.no_descent {
         return Err(gbfs_gnn_only());
+    }
+    if args.neighbourhood.is_some() && algorithm.is_optimal() {
+        return Err(greedy_only());
+    }
+    let landmarks = match args.landmarks {
+        Some(_) if algorithm != Algorithm::GbfsFf => {
+            return Err(Error::Usage(
+                "--landmarks applies to --search gbfs-ff only".into(),
+            ))
+        }
+        Some(SwitchArg::On) => true,
+        Some(SwitchArg::Off) => false,
+        None => algorithm == Algorithm::GbfsFf && args.evaluation != Some(EvaluationArg::Eager),
+    };
+    if landmarks && args.evaluation == Some(EvaluationArg::Eager) {
+        return Err(Error::Usage(
+            "--landmarks on needs lazy evaluation, not --evaluation eager".into(),
+        ));
     }
     if exhaust && algorithm != Algorithm::Bfs {
         return Err(Error::Usage(
@@ -126,19 +146,42 @@ pub fn search_config(
             budget,
             ..ShortenConfig::default()
         },
-        evaluation: match args.evaluation.unwrap_or(EvaluationArg::Lazy) {
-            EvaluationArg::Lazy => Evaluation::Lazy,
-            EvaluationArg::Eager => Evaluation::Eager,
+        neighbourhood: NeighbourhoodConfig {
+            max_states: if algorithm.is_optimal() {
+                0
+            } else {
+                args.neighbourhood
+                    .unwrap_or(NeighbourhoodConfig::default().max_states)
+            },
+            budget,
         },
-        ties: match args.ties.unwrap_or(TiesArg::Lifo) {
-            TiesArg::Lifo => TieBreak::Lifo,
-            TiesArg::Fifo => TieBreak::Fifo,
+        evaluation: match args.evaluation {
+            None => Evaluation::default(),
+            Some(EvaluationArg::Lazy) => Evaluation::Lazy,
+            Some(EvaluationArg::Eager) => Evaluation::Eager,
+        },
+        ties: match args.ties {
+            None => TieBreak::default(),
+            Some(TiesArg::Lifo) => TieBreak::Lifo,
+            Some(TiesArg::Fifo) => TieBreak::Fifo,
+        },
+        landmarks,
+        restart_after: match args.restart_after {
+            Some(0) => None,
+            Some(n) => Some(n),
+            None => landmarks.then_some(gasp::engine::RESTART_AFTER),
         },
         exhaust,
     })
 }
 
-/// `--neighbourhood` or `--no-descent` given to a search other than GBFS-GNN.
+/// `--no-descent` given to a search other than GBFS-GNN.
 pub fn gbfs_gnn_only() -> Error {
-    Error::Usage("--neighbourhood and --no-descent apply to --search gbfs-gnn only".into())
+    Error::Usage("--no-descent applies to --search gbfs-gnn only".into())
+}
+
+/// `--neighbourhood` given to a search whose plans it cannot shorten (optimal ones) or that
+/// does not improve its plans (the greedy policy).
+pub fn greedy_only() -> Error {
+    Error::Usage("--neighbourhood applies to --search gbfs-ff, gbfs-hadd and gbfs-gnn only".into())
 }

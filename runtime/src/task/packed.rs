@@ -617,6 +617,10 @@ impl<H: Heuristic<ActionId>> Heuristic<ActionId> for Unpacking<'_, H> {
         self.inner.name()
     }
 
+    fn reached(&mut self, id: crate::state::StateId, parent: Option<crate::state::StateId>) {
+        self.inner.reached(id, parent);
+    }
+
     fn evaluate(&mut self, state: &[u64], preferred: Option<&mut Vec<ActionId>>) -> Option<u32> {
         self.packing.unpack(state, &mut self.bits);
         self.inner.evaluate(&self.bits, preferred)
