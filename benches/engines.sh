@@ -5,7 +5,9 @@
 # ratio to Fast Downward, then a table. Fast Downward runs only when `fast-downward` is on
 # PATH (pip install up-fast-downward); its rate is expansions over its search time, read
 # from its last progress line (its search is stopped by the time limit on large tasks).
-# GASP's searches stop at EXPANSIONS or at the goal; `gasp bench search` then exits 1 for an
+# GASP's searches stop at the goal or after as many expansions as Fast Downward's made (at
+# most EXPANSIONS), so that both rates are over searches of the same size: a breadth-first
+# search's rate falls as its tables outgrow the caches. `gasp bench search` exits 1 for an
 # unsolved search, which is expected here.
 #
 # Usage: benches/engines.sh [EXPANSIONS] [FD_SECONDS]   (defaults 500000 and 20)
@@ -69,8 +71,12 @@ for entry in "${problems[@]}"; do
       rows+=("$name|fast-downward|$fd_expanded|$fd_rate|-|1.00")
     fi
   fi
+  limit=$n
+  if [ -n "$fd_rate" ] && [ "$fd_expanded" -lt "$n" ]; then
+    limit=$fd_expanded
+  fi
   for engine in compiled interpreted unpacked; do
-    line=$("$gasp" bench search "$domain" "$problem" --search bfs --max-expansions "$n" \
+    line=$("$gasp" bench search "$domain" "$problem" --search bfs --max-expansions "$limit" \
       --engine "$engine" 2>/dev/null || true)
     if [ -z "$line" ]; then
       continue

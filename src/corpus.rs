@@ -526,7 +526,7 @@ pub fn summary_table(rows: &[FamilySummary], reference: usize) -> String {
         }
         lines.push(line);
     }
-    let mut out = align(&lines);
+    let mut out = crate::eval::align_columns(&lines, 0);
     if let Some(total) = rows.last() {
         for (i, c) in total.planners.iter().enumerate() {
             let range = match (i == reference, c.ratio_range()) {
@@ -541,35 +541,6 @@ pub fn summary_table(rows: &[FamilySummary], reference: usize) -> String {
                 c.planner, c.solved, total.problems, c.wall_s
             ));
         }
-    }
-    out
-}
-
-fn align(lines: &[Vec<String>]) -> String {
-    let columns = lines.iter().map(Vec::len).max().unwrap_or(0);
-    let widths: Vec<usize> = (0..columns)
-        .map(|c| {
-            lines
-                .iter()
-                .filter_map(|l| l.get(c))
-                .map(|s| s.chars().count())
-                .max()
-                .unwrap_or(0)
-        })
-        .collect();
-    let mut out = String::new();
-    for line in lines {
-        let cells: Vec<String> = line
-            .iter()
-            .zip(&widths)
-            .enumerate()
-            .map(|(c, (cell, &w))| match c {
-                0 => format!("{cell:<w$}"),
-                _ => format!("{cell:>w$}"),
-            })
-            .collect();
-        out.push_str(cells.join("  ").trim_end());
-        out.push('\n');
     }
     out
 }

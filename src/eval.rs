@@ -728,24 +728,35 @@ pub fn summary_table(rows: &[Summary]) -> String {
             },
         ]);
     }
-    let widths: Vec<usize> = (0..header.len())
+    align_columns(&lines, 1)
+}
+
+/// Rows of cells as text in aligned columns, column `left` left-aligned and every other
+/// right-aligned, cells two spaces apart; a row may be shorter than the others.
+pub fn align_columns(lines: &[Vec<String>], left: usize) -> String {
+    let columns = lines.iter().map(Vec::len).max().unwrap_or(0);
+    let widths: Vec<usize> = (0..columns)
         .map(|c| {
             lines
                 .iter()
-                .map(|l| l[c].chars().count())
+                .filter_map(|l| l.get(c))
+                .map(|s| s.chars().count())
                 .max()
                 .unwrap_or(0)
         })
         .collect();
     let mut out = String::new();
-    for line in &lines {
+    for line in lines {
         let cells: Vec<String> = line
             .iter()
             .zip(&widths)
             .enumerate()
-            .map(|(c, (cell, &w))| match c {
-                1 => format!("{cell:<w$}"),
-                _ => format!("{cell:>w$}"),
+            .map(|(c, (cell, &w))| {
+                if c == left {
+                    format!("{cell:<w$}")
+                } else {
+                    format!("{cell:>w$}")
+                }
             })
             .collect();
         out.push_str(cells.join("  ").trim_end());
