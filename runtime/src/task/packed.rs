@@ -119,12 +119,15 @@ impl Packing {
         }
         let mut groups: Vec<Vec<FluentId>> = Vec::new();
         for m in &task.mutexes {
-            let mut by_key: rustc_hash::FxHashMap<Vec<usize>, usize> = Default::default();
+            let mut by_key: rustc_hash::FxHashMap<[usize; 4], usize> = Default::default();
             for (f, atom) in task.fluents.iter().enumerate() {
                 if atom.predicate != m.predicate || !changed[f] {
                     continue;
                 }
-                let key: Vec<usize> = m.fixed.iter().map(|&i| atom.args[i]).collect();
+                let mut key = [usize::MAX; 4];
+                for (k, &i) in key.iter_mut().zip(&m.fixed) {
+                    *k = atom.args[i];
+                }
                 let next = groups.len();
                 let g = *by_key.entry(key).or_insert(next);
                 if g == next {
@@ -351,27 +354,28 @@ impl Packing {
         self.place[f as usize].holds(state)
     }
 
-    /// One test per word for the conjunction of `fluents`, or [`Test::NEVER`] when two of
-    /// them are different atoms of one field.
-    fn conjunction(&self, fluents: &[FluentId]) -> Vec<Test> {
-        let mut tests: Vec<Test> = Vec::new();
+    /// Appends to `out` one test per word for the conjunction of `fluents`, or
+    /// [`Test::NEVER`] when two of them are different atoms of one field.
+    fn conjunction(&self, fluents: &[FluentId], out: &mut Vec<Test>) {
+        let start = out.len();
         for &f in fluents {
             let t = self.place[f as usize];
             if t == Test::ALWAYS {
                 continue;
             }
-            match tests.iter_mut().find(|u| u.word == t.word) {
+            match out[start..].iter_mut().find(|u| u.word == t.word) {
                 Some(u) if u.mask & t.mask != 0 && u.value & t.mask != t.value => {
-                    return vec![Test::NEVER]
+                    out.truncate(start);
+                    out.push(Test::NEVER);
+                    return;
                 }
                 Some(u) => {
                     u.mask |= t.mask;
                     u.value |= t.value;
                 }
-                None => tests.push(t),
+                None => out.push(t),
             }
         }
-        tests
     }
 }
 
@@ -400,13 +404,14 @@ impl<'t> Packed<'t> {
         let actions = &task.actions;
         let mut programs = Vec::with_capacity(actions.len() + 1);
         let mut tests = Vec::new();
+        let mut writes: Vec<Test> = Vec::new();
         for a in 0..actions.len() {
             let pre = actions.pre_pos.row(a);
             let add = actions.add.row(a);
             let start = |tests: &Vec<Test>| tests.len() as u32;
             let mut program = [0; 4];
             program[0] = start(&tests);
-            tests.extend(packing.conjunction(pre));
+            packing.conjunction(pre, &mut tests);
             program[1] = start(&tests);
             tests.extend(
                 actions
@@ -416,7 +421,7 @@ impl<'t> Packed<'t> {
                     .map(|&f| packing.place[f as usize]),
             );
             program[2] = start(&tests);
-            let mut writes: Vec<Test> = Vec::new();
+            writes.clear();
             let mut write = |t: Test| match writes.iter_mut().find(|u| u.word == t.word) {
                 Some(u) => {
                     u.mask |= t.mask;
@@ -441,7 +446,7 @@ impl<'t> Packed<'t> {
             for &f in add {
                 write(packing.place[f as usize]);
             }
-            tests.extend(writes);
+            tests.extend_from_slice(&writes);
             programs.push(program);
         }
         programs.push([tests.len() as u32; 4]);
@@ -489,8 +494,10 @@ impl<'t> Packed<'t> {
         let (goal, goal_neg) = if task.goal_unreachable {
             (vec![Test::NEVER], Vec::new())
         } else {
+            let mut goal = Vec::new();
+            packing.conjunction(&task.goal_pos, &mut goal);
             (
-                packing.conjunction(&task.goal_pos),
+                goal,
                 task.goal_neg
                     .iter()
                     .map(|&f| packing.place[f as usize])
