@@ -4,7 +4,8 @@
 //! Every mutex group the task proves (a balanced candidate whose groups hold at most one atom
 //! in the initial state, [`Task::mutexes`]) becomes a *field* of `ceil(log2(n + 1))` bits that
 //! holds which of its `n` atoms is true, 0 for none (Fast Downward's SAS+ variables play this
-//! role); every other fluent stays one bit. [`Packed`] runs the task's own actions on such
+//! role); a fluent no action changes is true in every state and takes no bits; every other
+//! fluent stays one bit. [`Packed`] runs the task's own actions on such
 //! states: each action's positive preconditions become one `(word, mask, value)` test per
 //! word, and its effects one `word = word & !mask | value` write per word. Actions keep their
 //! [`ActionId`]s, so plans, the validator and the heuristics (through [`Unpacking`], which
@@ -94,9 +95,8 @@ pub struct Packing {
     /// The fluents no action adds or deletes: true in the initial state, hence in every
     /// state, and given no bits.
     constant: Vec<FluentId>,
-    /// The state's variables, fields then single bits: `(word, shift, unshifted mask)`.
-    vars: Vec<(u32, u32, u64)>,
-    /// Per fluent: its variable and the value that means it holds (`u32::MAX` if constant).
+    /// Per fluent in a field: the field and the value that means the fluent holds
+    /// (`u32::MAX` for the other fluents).
     condition: Vec<(u32, u64)>,
     bits: usize,
     unpacked: Vec<BrokenMutex>,
@@ -197,20 +197,12 @@ impl Packing {
                 singles.push((word, shift, f as FluentId));
             }
         }
-        let mut vars: Vec<(u32, u32, u64)> = fields
-            .iter()
-            .map(|f| (f.word, f.shift, f.width_mask))
-            .collect();
         let mut condition = vec![(u32::MAX, 0); n];
         for (i, field) in fields.iter().enumerate() {
             let members = &field_fluents[field.base as usize..];
             for (v, &f) in members.iter().take(chosen[i].len()).enumerate() {
                 condition[f as usize] = (i as u32, v as u64 + 1);
             }
-        }
-        for &(word, shift, f) in &singles {
-            condition[f as usize] = (vars.len() as u32, 1);
-            vars.push((word, shift, 1));
         }
         let words = bitset::words_for(next).max(1);
         let mut single_masks = vec![0; words];
@@ -250,7 +242,6 @@ impl Packing {
             single_masks,
             single_fluent,
             constant,
-            vars,
             condition,
             bits: next,
             unpacked,
@@ -308,18 +299,18 @@ impl Packing {
         self.place[f as usize] == Test::ALWAYS
     }
 
-    /// The variable of fluent `f` and the value it has when `f` holds; `None` if `f` is
-    /// constant. Variables are the fields, then the single bits.
+    /// The field holding fluent `f` and the field's value when `f` holds; `None` for a
+    /// single-bit or constant fluent.
     pub fn condition(&self, f: FluentId) -> Option<(u32, u64)> {
         let c = self.condition[f as usize];
         (c.0 != u32::MAX).then_some(c)
     }
 
-    /// The value of variable `var` in packed `state`.
+    /// The value of field `field` in packed `state` (0: none of its atoms holds).
     #[inline]
-    pub fn value(&self, state: &[u64], var: u32) -> u64 {
-        let (word, shift, mask) = self.vars[var as usize];
-        (state[word as usize] >> shift) & mask
+    pub fn value(&self, state: &[u64], field: u32) -> u64 {
+        let f = &self.fields[field as usize];
+        (state[f.word as usize] >> f.shift) & f.width_mask
     }
 
     /// Calls `f` with every fluent true in packed `state` that some action changes: fields
@@ -456,7 +447,6 @@ impl<'t> Packed<'t> {
                 occurrences[f as usize] += 1;
             }
         }
-        let fields = packing.fields() as u32;
         let mut conditions = Vec::new();
         let mut pairs = Vec::new();
         let mut unwatched = Vec::new();
@@ -472,7 +462,6 @@ impl<'t> Packed<'t> {
             let mut on_fields: Vec<(u32, u64)> = pre
                 .iter()
                 .filter_map(|&f| packing.condition(f))
-                .filter(|&(var, _)| var < fields)
                 .collect();
             if !on_fields.is_empty() {
                 on_fields.sort_unstable();
