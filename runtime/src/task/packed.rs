@@ -23,10 +23,11 @@
 //!
 //! Rationale: the tree reads a field once for all the actions that test it, and a per-bit
 //! index visits only the bits that are set; a tree over single bits walks a long chain of
-//! don't-care nodes instead. Breadth-first search, 200,000-300,000 expansions (2 cores, load
-//! 2-4): tpp p23 (169 fields) 66k expansions/s with the index alone, 198k with the tree;
-//! rovers p21, logistics00 12-0, driverlog p15 and gripper prob15 within the noise of
-//! either. The tree over bits as well took logistics to 0.67x and driverlog to 0.6x.
+//! don't-care nodes instead. Breadth-first search, 200,000-300,000 expansions, the two
+//! builds run back to back (2 cores, load 1.5-4): tpp p23 (169 fields) 57k-66k expansions/s
+//! with the index alone, 119k-198k with the tree (2.1-3.0x); rovers p21, logistics00 12-0,
+//! driverlog p15 and gripper prob15 within the noise of either. The tree over bits as well
+//! took logistics to 0.67x and driverlog to 0.6x.
 //!
 //! Rationale: groups overlap (`(at ?u ?p)` is balanced both per unit and per cell), so they
 //! are chosen greedily, largest first, each taking the fluents no chosen field holds yet
