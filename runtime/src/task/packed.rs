@@ -460,10 +460,8 @@ impl<'t> Packed<'t> {
                 continue;
             }
             let pre = actions.pre_pos.row(a);
-            let mut on_fields: Vec<(u32, u64)> = pre
-                .iter()
-                .filter_map(|&f| packing.condition(f))
-                .collect();
+            let mut on_fields: Vec<(u32, u64)> =
+                pre.iter().filter_map(|&f| packing.condition(f)).collect();
             if !on_fields.is_empty() {
                 on_fields.sort_unstable();
                 on_fields.dedup();
