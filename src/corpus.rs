@@ -23,7 +23,9 @@ use gasp_runtime::search::{Evaluation, TieBreak};
 
 use crate::engine::{self, Algorithm, SearchConfig};
 use crate::error::Error;
-use crate::eval::{classical, csv_field, lama_first, limit_status, median, status_name, Outcome};
+use crate::eval::{
+    classical, csv_field, lama_first, limit_status, median, run_each, status_name, Outcome,
+};
 use crate::files;
 
 /// One problem of the corpus.
@@ -367,30 +369,26 @@ fn valid(problem: &CorpusProblem, text: &str) -> Result<bool, Error> {
 pub fn benchmark(
     config: &CorpusConfig,
     problems: &[CorpusProblem],
-    mut done: impl FnMut(&CorpusRecord),
+    done: impl FnMut(&CorpusRecord),
 ) -> Result<Vec<CorpusRecord>, Error> {
     config.check()?;
-    let mut records = Vec::new();
-    for problem in problems {
-        for planner in &config.planners {
-            let record = match config.budget.check() {
-                Ok(()) => run(config, planner, problem)?,
-                Err(_) => CorpusRecord {
-                    planner: planner.name.clone(),
-                    family: problem.family.clone(),
-                    problem: problem.name.clone(),
-                    status: "not-run".into(),
-                    solved: false,
-                    expanded: None,
-                    wall_s: 0.0,
-                    plan_length: None,
-                },
-            };
-            done(&record);
-            records.push(record);
-        }
-    }
-    Ok(records)
+    run_each(
+        problems,
+        &config.planners,
+        &config.budget,
+        |planner, problem| run(config, planner, problem),
+        |planner, problem| CorpusRecord {
+            planner: planner.name.clone(),
+            family: problem.family.clone(),
+            problem: problem.name.clone(),
+            status: "not-run".into(),
+            solved: false,
+            expanded: None,
+            wall_s: 0.0,
+            plan_length: None,
+        },
+        done,
+    )
 }
 
 /// One planner on a set of problems (a family, or all of them).

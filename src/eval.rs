@@ -794,24 +794,44 @@ pub fn success_curve(
 pub fn evaluate(
     planners: &Planners,
     problems: &[EvalProblem],
-    mut done: impl FnMut(&RunRecord),
+    done: impl FnMut(&RunRecord),
 ) -> Result<Vec<RunRecord>, Error> {
+    run_each(
+        problems,
+        &planners.config.planners(),
+        &planners.config.budget,
+        |&planner, problem| planners.run(planner, problem),
+        |&planner, problem| RunRecord {
+            planner,
+            size: problem.size,
+            seed: problem.seed,
+            problem: problem.path.display().to_string(),
+            status: "not-run".into(),
+            solved: false,
+            expanded: None,
+            wall_s: 0.0,
+            plan_length: None,
+        },
+        done,
+    )
+}
+
+/// `run(planner, problem)` for every problem and planner in turn, one at a time, or
+/// `not_run(planner, problem)` once `budget` is spent; `done` is told of each record.
+pub fn run_each<P, Q, R>(
+    problems: &[P],
+    planners: &[Q],
+    budget: &gasp_runtime::budget::Budget,
+    mut run: impl FnMut(&Q, &P) -> Result<R, Error>,
+    not_run: impl Fn(&Q, &P) -> R,
+    mut done: impl FnMut(&R),
+) -> Result<Vec<R>, Error> {
     let mut records = Vec::new();
     for problem in problems {
-        for planner in planners.config.planners() {
-            let record = match planners.config.budget.check() {
-                Ok(()) => planners.run(planner, problem)?,
-                Err(_) => RunRecord {
-                    planner,
-                    size: problem.size,
-                    seed: problem.seed,
-                    problem: problem.path.display().to_string(),
-                    status: "not-run".into(),
-                    solved: false,
-                    expanded: None,
-                    wall_s: 0.0,
-                    plan_length: None,
-                },
+        for planner in planners {
+            let record = match budget.check() {
+                Ok(()) => run(planner, problem)?,
+                Err(_) => not_run(planner, problem),
             };
             done(&record);
             records.push(record);
