@@ -2401,3 +2401,56 @@ fn generated_blocksworld_problems_plan_and_validate_and_wrong_flags_are_refused(
         assert!(run.stdout.is_empty(), "{run:?}");
     }
 }
+
+/// A problem whose `:init` puts a unit in two places breaks the invariant that packs `at`:
+/// the interpreted engine keeps `at` as bits, still solves the problem, and says why in the
+/// stats JSON and under `--verbose`; with one place per unit, `at` is packed.
+#[test]
+fn a_problem_breaking_a_packed_invariant_runs_unpacked_and_says_why() {
+    let dir = TempDir::new().unwrap();
+    let domain = write(
+        &dir,
+        "line.pddl",
+        "(define (domain line) (:predicates (at ?u ?c) (next ?a ?b))
+           (:action go :parameters (?u ?a ?b) :precondition (and (at ?u ?a) (next ?a ?b))
+            :effect (and (not (at ?u ?a)) (at ?u ?b))))",
+    );
+    let problem = |init: &str| {
+        format!(
+            "(define (problem p) (:domain line) (:objects r c0 c1 c2)
+               (:init (next c0 c1) (next c1 c2) {init}) (:goal (at r c2)))"
+        )
+    };
+    let stats = dir.path().join("stats.json");
+    let plan = |init: &str| {
+        let path = write(&dir, "p.pddl", problem(init));
+        let run = gasp(&[
+            "plan",
+            p(&domain),
+            p(&path),
+            "--engine",
+            "interpreted",
+            "--verbose",
+            "--stats-json",
+            p(&stats),
+        ]);
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        (run, json["packing"].clone())
+    };
+    let (run, packing) = plan("(at r c0) (at r c1)");
+    assert_eq!(run.code, 0, "{run:?}");
+    let reason =
+        "`at` grouped by argument 1 is not an invariant: :init holds (at r c0) and (at r c1)";
+    assert_eq!(packing["unpacked"], serde_json::json!([reason]));
+    assert_eq!(packing["fields"], 0);
+    assert!(
+        run.stderr.contains(&format!("unpacked: {reason}")),
+        "{run:?}"
+    );
+    let (run, packing) = plan("(at r c0)");
+    assert_eq!(run.code, 0, "{run:?}");
+    assert_eq!(packing["unpacked"], serde_json::json!([]));
+    assert_eq!(packing["fields"], 1);
+    assert!(!run.stderr.contains("unpacked:"), "{run:?}");
+}
