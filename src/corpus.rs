@@ -16,15 +16,15 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use gasp_compiler::Source;
 use gasp_runtime::budget::Budget;
-use gasp_runtime::plan::{format_plan, read_plan, validate};
+use gasp_runtime::plan::format_plan;
 use gasp_runtime::search::{Evaluation, TieBreak};
 
 use crate::engine::{self, Algorithm, SearchConfig};
 use crate::error::Error;
 use crate::eval::{
-    classical, csv_field, lama_first, limit_status, median, run_each, status_name, Outcome,
+    classical, csv_field, lama_first, limit_status, median, plan_is_valid, run_each, status_name,
+    Outcome,
 };
 use crate::files;
 
@@ -263,17 +263,6 @@ impl CorpusConfig {
             .position(|p| p.kind == PlannerKind::LamaFirst)
             .unwrap_or(0)
     }
-
-    fn run_budget(&self) -> Budget {
-        let run = Budget::starting_now(self.time_limit, self.budget.max_bytes);
-        Budget {
-            deadline: match (run.deadline, self.budget.deadline) {
-                (Some(a), Some(b)) => Some(a.min(b)),
-                (a, b) => a.or(b),
-            },
-            max_bytes: run.max_bytes,
-        }
-    }
 }
 
 /// One planner on one problem.
@@ -297,7 +286,7 @@ pub fn run(
     planner: &CorpusPlanner,
     problem: &CorpusProblem,
 ) -> Result<CorpusRecord, Error> {
-    let budget = config.run_budget();
+    let budget = config.budget.share(config.time_limit);
     let start = Instant::now();
     let attempt = match &planner.kind {
         PlannerKind::GbfsFf(options) => gasp(options, problem, budget),
@@ -356,11 +345,7 @@ fn gasp(
 fn valid(problem: &CorpusProblem, text: &str) -> Result<bool, Error> {
     let domain = files::load_domain(&problem.domain, &Budget::UNLIMITED)?;
     let parsed = files::load_problem(&domain, &problem.problem, &Budget::UNLIMITED)?;
-    let source = Source::new("plan", text.to_string());
-    let Ok(steps) = read_plan(&domain, &parsed, &source) else {
-        return Ok(false);
-    };
-    Ok(validate(&domain, &parsed, &steps).is_valid())
+    Ok(plan_is_valid(&domain, &parsed, text))
 }
 
 /// Every planner on every problem, one run at a time (runs in parallel would share the cores

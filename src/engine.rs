@@ -206,7 +206,7 @@ pub struct PackingReport {
 }
 
 impl PackingReport {
-    fn new(packed: &Packed<'_>) -> PackingReport {
+    fn new(packed: &Packed<'_>, domain: &Domain, problem: &Problem) -> PackingReport {
         let task = packed.task;
         let p = &packed.packing;
         PackingReport {
@@ -232,8 +232,8 @@ impl PackingReport {
                     };
                     format!(
                         "`{predicate}` {by} is not an invariant: :init holds {} and {}",
-                        task.atom_text(&b.atoms[0]),
-                        task.atom_text(&b.atoms[1])
+                        problem.atom_text(domain, &b.atoms[0]),
+                        problem.atom_text(domain, &b.atoms[1])
                     )
                 })
                 .collect(),
@@ -326,7 +326,10 @@ fn interpreted(
             );
             Run {
                 ground_s,
-                ..run("interpreted", Some(PackingReport::new(&packed)))
+                ..run(
+                    "interpreted",
+                    Some(PackingReport::new(&packed, domain, problem)),
+                )
             }
             .report(&packed, outcome, text)
         }

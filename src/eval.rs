@@ -233,7 +233,7 @@ impl Planners<'_> {
     /// its phases, no plan, a plan the validator refuses) is a record, not an error; an
     /// error is the evaluation's own.
     pub fn run(&self, planner: Planner, problem: &EvalProblem) -> Result<RunRecord, Error> {
-        let budget = self.run_budget();
+        let budget = self.config.budget.share(self.config.time_limit);
         let start = Instant::now();
         let Attempt {
             status,
@@ -329,18 +329,6 @@ impl Planners<'_> {
         })
     }
 
-    /// What is left of the evaluation's budget, at most the per-run time limit.
-    fn run_budget(&self) -> Budget {
-        let run = Budget::starting_now(self.config.time_limit, self.config.budget.max_bytes);
-        Budget {
-            deadline: match (run.deadline, self.config.budget.deadline) {
-                (Some(a), Some(b)) => Some(a.min(b)),
-                (a, b) => a.or(b),
-            },
-            max_bytes: run.max_bytes,
-        }
-    }
-
     /// The validator's verdict on the plan `text` for `problem` (`parsed` if the run parsed
     /// it already).
     fn valid(
@@ -357,11 +345,7 @@ impl Planners<'_> {
                 &own
             }
         };
-        let source = Source::new("plan", text.to_string());
-        let Ok(steps) = read_plan(self.domain, parsed, &source) else {
-            return Ok(false);
-        };
-        Ok(validate(self.domain, parsed, &steps).is_valid())
+        Ok(plan_is_valid(self.domain, parsed, text))
     }
 
     /// Fast Downward's `lama-first` on `problem` (written to its path), within `budget`, in
@@ -638,6 +622,13 @@ pub fn summarize(records: &[RunRecord], planners: &[Planner], sizes: &[usize]) -
         }
     }
     out
+}
+
+/// The validator's verdict on the plan `text` (a plan that does not read is invalid).
+pub fn plan_is_valid(domain: &Domain, problem: &Problem, text: &str) -> bool {
+    let source = Source::new("plan", text.to_string());
+    read_plan(domain, problem, &source)
+        .is_ok_and(|steps| validate(domain, problem, &steps).is_valid())
 }
 
 /// The runs as CSV, one line a run.

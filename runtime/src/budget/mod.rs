@@ -53,6 +53,19 @@ impl Budget {
         }
     }
 
+    /// A share of this budget for one run: at most `time` from now, never past this
+    /// budget's deadline, with its memory ceiling.
+    pub fn share(&self, time: Option<Duration>) -> Budget {
+        let run = Budget::starting_now(time, self.max_bytes);
+        Budget {
+            deadline: match (run.deadline, self.deadline) {
+                (Some(a), Some(b)) => Some(a.min(b)),
+                (a, b) => a.or(b),
+            },
+            max_bytes: run.max_bytes,
+        }
+    }
+
     /// Time left before the deadline (zero once it passed), `None` without a deadline.
     pub fn remaining(&self) -> Option<Duration> {
         self.deadline
@@ -142,6 +155,21 @@ mod tests {
         check(20 << 30, "20.0 GiB");
         check(300 << 20, "300 MiB");
         check(u64::MAX, "16384 PiB");
+    }
+
+    /// A run's share ends at the earlier of its own limit and the whole budget's deadline,
+    /// and keeps the budget's memory ceiling.
+    #[test]
+    fn a_share_never_outlasts_its_budget() {
+        let hour = Duration::from_secs(3600);
+        let whole = Budget::starting_now(Some(hour), Some(1 << 30));
+        let short = whole.share(Some(Duration::from_secs(1)));
+        assert!(short.deadline < whole.deadline);
+        assert_eq!(short.max_bytes, Some(1 << 30));
+        assert_eq!(whole.share(Some(2 * hour)).deadline, whole.deadline);
+        assert_eq!(whole.share(None).deadline, whole.deadline);
+        assert_eq!(Budget::UNLIMITED.share(None), Budget::UNLIMITED);
+        assert!(Budget::UNLIMITED.share(Some(hour)).deadline.is_some());
     }
 
     #[test]

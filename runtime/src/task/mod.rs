@@ -201,17 +201,6 @@ impl Task {
         s
     }
 
-    /// `(predicate arg ...)` in lower case.
-    pub fn atom_text(&self, atom: &GroundAtom) -> String {
-        let mut s = format!("({}", self.names.predicates[atom.predicate]);
-        for &o in &atom.args {
-            s.push(' ');
-            s.push_str(&self.names.objects[o]);
-        }
-        s.push(')');
-        s
-    }
-
     /// Bytes held by the action tables and fluent list (for memory reports).
     pub fn heap_bytes(&self) -> usize {
         let a = &self.actions;
@@ -230,27 +219,39 @@ impl Task {
     }
 
     fn build_watch(&mut self) {
-        let n = self.actions.len();
+        let (watch, unwatched) = self.watch_index(0..self.actions.len() as ActionId, |_| true);
+        self.watch = watch;
+        self.unwatched = unwatched;
+    }
+
+    /// `actions` indexed by fluent, each action in the list of its rarest positive
+    /// precondition among the `watched` fluents (rarest in all the task's actions); the
+    /// actions with no such precondition, apart.
+    pub(crate) fn watch_index(
+        &self,
+        actions: impl Iterator<Item = ActionId>,
+        watched: impl Fn(FluentId) -> bool,
+    ) -> (Csr, Vec<ActionId>) {
+        let pre_pos = &self.actions.pre_pos;
         let mut occurrences = vec![0u32; self.fluents.len()];
-        for a in 0..n {
-            for &f in self.actions.pre_pos.row(a) {
+        for a in 0..self.actions.len() {
+            for &f in pre_pos.row(a) {
                 occurrences[f as usize] += 1;
             }
         }
-        let mut pairs = Vec::with_capacity(n);
-        self.unwatched.clear();
-        for a in 0..n {
-            match self
-                .actions
-                .pre_pos
-                .row(a)
+        let mut pairs = Vec::with_capacity(self.actions.len());
+        let mut unwatched = Vec::new();
+        for a in actions {
+            match pre_pos
+                .row(a as usize)
                 .iter()
+                .filter(|&&f| watched(f))
                 .min_by_key(|&&f| (occurrences[f as usize], f))
             {
-                Some(&f) => pairs.push((f, a as u32)),
-                None => self.unwatched.push(a as u32),
+                Some(&f) => pairs.push((f, a)),
+                None => unwatched.push(a),
             }
         }
-        self.watch = Csr::from_pairs(self.fluents.len(), &pairs);
+        (Csr::from_pairs(self.fluents.len(), &pairs), unwatched)
     }
 }

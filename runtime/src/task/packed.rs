@@ -442,43 +442,31 @@ impl<'t> Packed<'t> {
             programs.push(program);
         }
         programs.push([tests.len() as u32; 4]);
-        let mut occurrences = vec![0u32; task.num_fluents()];
-        for a in 0..actions.len() {
-            for &f in actions.pre_pos.row(a) {
-                occurrences[f as usize] += 1;
-            }
-        }
         let mut conditions = Vec::new();
-        let mut pairs = Vec::new();
-        let mut unwatched = Vec::new();
-        for a in 0..actions.len() {
-            let [pos, neg, cdel, _] = programs[a];
+        let mut rest = Vec::new();
+        for (a, &[pos, neg, cdel, _]) in programs[..actions.len()].iter().enumerate() {
             let tests = &tests[pos as usize..cdel as usize];
             if tests[..(neg - pos) as usize].contains(&Test::NEVER)
                 || tests[(neg - pos) as usize..].contains(&Test::ALWAYS)
             {
                 continue;
             }
-            let pre = actions.pre_pos.row(a);
-            let mut on_fields: Vec<(u32, u64)> =
-                pre.iter().filter_map(|&f| packing.condition(f)).collect();
-            if !on_fields.is_empty() {
+            let mut on_fields: Vec<(u32, u64)> = actions
+                .pre_pos
+                .row(a)
+                .iter()
+                .filter_map(|&f| packing.condition(f))
+                .collect();
+            if on_fields.is_empty() {
+                rest.push(a as ActionId);
+            } else {
                 on_fields.sort_unstable();
                 on_fields.dedup();
                 conditions.push((a as ActionId, on_fields));
-                continue;
-            }
-            match pre
-                .iter()
-                .filter(|&&f| !packing.is_constant(f))
-                .min_by_key(|&&f| (occurrences[f as usize], f))
-            {
-                Some(&f) => pairs.push((f, a as ActionId)),
-                None => unwatched.push(a as ActionId),
             }
         }
         let tree = SuccessorTree::new(&conditions);
-        let watch = Csr::from_pairs(task.num_fluents(), &pairs);
+        let (watch, unwatched) = task.watch_index(rest.into_iter(), |f| !packing.is_constant(f));
         let (goal, goal_neg) = if task.goal_unreachable {
             (vec![Test::NEVER], Vec::new())
         } else {
@@ -624,7 +612,7 @@ impl<H: Heuristic<ActionId>> Heuristic<ActionId> for Unpacking<'_, H> {
 
 #[cfg(test)]
 mod tests {
-    use gasp_compiler::{load_domain, load_problem, Source};
+    use gasp_compiler::{load_domain, load_problem, GroundAtom, Source};
 
     use super::*;
     use crate::search::{bfs, BfsConfig};
@@ -649,7 +637,8 @@ mod tests {
         :precondition (and (robot ?r) (free ?c) (not (at ?r ?c)) (holding ?r))
         :effect (not (holding ?r))))";
 
-    fn task(init: &str, goal: &str) -> Task {
+    /// The grounded task of a problem of [`DOMAIN`], and the text of its atoms.
+    fn task(init: &str, goal: &str) -> (Task, impl Fn(&GroundAtom) -> String) {
         let domain = load_domain(&Source::new("line.pddl", DOMAIN)).unwrap();
         let problem = format!(
             "(define (problem p) (:domain line) (:objects r1 r2 c0 c1 c2 c3)
@@ -658,7 +647,10 @@ mod tests {
                (:goal {goal}))"
         );
         let problem = load_problem(&domain, &Source::new("p.pddl", problem)).unwrap();
-        Task::ground(&domain, &problem)
+        let task = Task::ground(&domain, &problem);
+        (task, move |atom: &GroundAtom| {
+            problem.atom_text(&domain, atom)
+        })
     }
 
     /// Every state reachable in `task`: the packed engine's successors unpack to the task's,
@@ -702,7 +694,7 @@ mod tests {
 
     #[test]
     fn packed_states_follow_the_task_through_every_reachable_state() {
-        let task = task("(at r1 c0) (at r2 c2)", "(and (at r1 c3) (gone r2))");
+        let (task, _) = task("(at r1 c0) (at r2 c2)", "(and (at r1 c3) (gone r2))");
         let packed = Packed::new(&task);
         let at = |r: &str| {
             task.fluents
@@ -741,7 +733,7 @@ mod tests {
 
     #[test]
     fn a_conditional_delete_clears_only_the_atom_it_names() {
-        let task = task("(at r1 c1)", "(gone r1)");
+        let (task, atom_text) = task("(at r1 c1)", "(gone r1)");
         let packed = Packed::new(&task);
         let action = |text: &str| {
             (0..task.actions.len() as ActionId)
@@ -749,9 +741,10 @@ mod tests {
                 .unwrap()
         };
         let holds = |state: &[u64], atom: &str| {
-            task.fluents.iter().enumerate().any(|(f, a)| {
-                task.atom_text(a) == atom && packed.packing.holds(state, f as FluentId)
-            })
+            task.fluents
+                .iter()
+                .enumerate()
+                .any(|(f, a)| atom_text(a) == atom && packed.packing.holds(state, f as FluentId))
         };
         let init = packed.initial_state();
         let mut out = vec![0; init.len()];
@@ -765,7 +758,7 @@ mod tests {
 
     #[test]
     fn an_initial_state_that_breaks_a_group_leaves_its_atoms_unpacked_and_says_why() {
-        let task = task("(at r1 c0) (at r1 c2)", "(at r1 c3)");
+        let (task, atom_text) = task("(at r1 c0) (at r1 c2)", "(at r1 c3)");
         let packed = Packed::new(&task);
         let reasons: Vec<(String, [String; 2])> = packed
             .packing
@@ -777,7 +770,7 @@ mod tests {
                         "{} {:?}",
                         task.names.predicates[b.candidate.predicate], b.candidate.fixed
                     ),
-                    b.atoms.clone().map(|a| task.atom_text(&a)),
+                    b.atoms.clone().map(|a| atom_text(&a)),
                 )
             })
             .collect();
