@@ -302,7 +302,7 @@ pub struct SearchArgs {
     #[arg(long, value_enum)]
     pub evaluation: Option<EvaluationArg>,
     /// Classical greedy searches: among states of equal value expand the newest (lifo) or
-    /// oldest (fifo); default lifo.
+    /// oldest (fifo); default fifo.
     #[arg(long, value_enum)]
     pub ties: Option<TiesArg>,
     /// gbfs-ff: alternate h_FF with the landmark-count heuristic, as LAMA does (lazy
