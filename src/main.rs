@@ -40,6 +40,7 @@ const COMMAND_STACK: usize = 256 << 20;
 
 fn main() -> ExitCode {
     restore_sigpipe();
+    tune_malloc();
     let args = match cli::Cli::try_parse() {
         Ok(args) => args,
         Err(e) => return usage(e),
@@ -88,6 +89,25 @@ fn usage(e: clap::Error) -> ExitCode {
             eprint!("{}", report::bounded(&e.render().to_string()));
             ExitCode::from(2)
         }
+    }
+}
+
+/// Starts glibc's malloc at the thresholds it raises itself to after the first free of a large
+/// block (mmap threshold 32 MiB, trim threshold twice that), and grows its heap 16 MiB at a
+/// time.
+///
+/// Rationale: below its mmap threshold (128 KiB at first) every large block is mapped on
+/// allocation and unmapped on free, so each table that grows by doubling, and each one built
+/// after it, touches fresh pages. Parsing and grounding droneworld_simple 100x100 in a fresh
+/// process took 5,292 page faults and 76 ms of CPU time with glibc's defaults, 3,877 and 58-62
+/// ms with these (`perf stat -r 30`, load 1.9 on 2 cores).
+fn tune_malloc() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets malloc's parameters; called before any other thread starts.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 64 << 20);
+        libc::mallopt(libc::M_TOP_PAD, 16 << 20);
     }
 }
 

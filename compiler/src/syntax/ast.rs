@@ -134,11 +134,10 @@ pub struct AtomList {
 }
 
 impl AtomList {
-    pub fn with_capacity(atoms: usize, args: usize) -> AtomList {
-        AtomList {
-            heads: Vec::with_capacity(atoms),
-            args: Vec::with_capacity(args),
-        }
+    /// Makes room for `atoms` more atoms of `args` more arguments in all.
+    pub fn reserve(&mut self, atoms: usize, args: usize) {
+        self.heads.reserve(atoms);
+        self.args.reserve(args);
     }
 
     pub fn push(&mut self, predicate: Name, args: impl IntoIterator<Item = Term>, span: Span) {

@@ -1,12 +1,13 @@
 //! pest pairs -> [`ast`](super::ast). Unsupported constructs become errors here.
 //!
-//! The atomic rules of the fast path (`atom_fast`, `typed_names_fast`) yield one pair for a
-//! whole atom or list; their text, which the grammar has checked, is split by [`words`].
+//! The atomic rules of the fast path (`init_atoms_fast`, `typed_names_fast`) yield one pair
+//! for a whole section's atoms or list; their text, which `fast_lists` has checked, is split
+//! by [`words`].
 //!
 //! Invariant: a file read by `problem_file_fast` gives the syntax tree `problem_file` gives,
 //! names interned in the same order (tested on the corpus).
 
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 use std::sync::Arc;
 
 use pest::iterators::Pair;
@@ -21,8 +22,9 @@ pub(super) struct Builder<'s> {
     /// unsupported (the construct is the more precise diagnostic).
     unsupported_requirement: RefCell<Option<Error>>,
     symbols: RefCell<Symbols>,
-    /// The size of `:init` when it is known before building (the fast path).
-    init: super::InitSize,
+    /// A list of the fast path holds words `problem_file` reads otherwise: the tree is not
+    /// the one `problem_file` gives.
+    rejected: Cell<bool>,
 }
 
 type Result<T> = std::result::Result<T, Error>;
@@ -38,16 +40,20 @@ impl<'s> Builder<'s> {
             source,
             unsupported_requirement: Default::default(),
             symbols: Default::default(),
-            init: Default::default(),
+            rejected: Cell::new(false),
         }
     }
 
-    /// Allocates `:init` for `size` at once.
-    ///
-    /// Rationale: growing its lists by doubling touched twice their memory, and the page
-    /// faults of fresh memory were half of building the tree of droneworld_simple 300x300.
-    pub(super) fn with_init(self, size: super::InitSize) -> Builder<'s> {
-        Builder { init: size, ..self }
+    /// Whether a list of the fast path held words that `problem_file` reads otherwise (a
+    /// variable, `not`, a character no name has, a misplaced `-`, a non-blank between atoms).
+    pub(super) fn rejected(&self) -> bool {
+        self.rejected.get()
+    }
+
+    fn reject_unless(&self, valid: bool) {
+        if !valid {
+            self.rejected.set(true);
+        }
     }
 
     fn error(&self, kind: ErrorKind, span: Span, label: impl Into<String>) -> Error {
@@ -132,7 +138,7 @@ impl<'s> Builder<'s> {
             domain,
             requirements: Vec::new(),
             objects: Vec::new(),
-            init: AtomList::with_capacity(self.init.atoms, self.init.args),
+            init: AtomList::default(),
             goal: None,
         };
         let mut goal_seen = false;
@@ -152,8 +158,15 @@ impl<'s> Builder<'s> {
                     self.typed_names_fast(list, &mut ast.objects);
                 }
                 Rule::init_fast => {
-                    for el in item.into_inner().filter(|p| p.as_rule() == Rule::atom_fast) {
-                        self.atom_fast(el, &mut ast.init);
+                    let atoms = inner_of(item, Rule::init_atoms_fast);
+                    let base = atoms.as_span().start();
+                    let (count, words) = super::fast_size(atoms.as_str());
+                    ast.init.reserve(count, words.saturating_sub(count));
+                    for atom in super::fast_atoms(atoms.as_str()) {
+                        match atom {
+                            Some((at, text)) => self.atom_fast(base + at, text, &mut ast.init),
+                            None => self.reject_unless(false),
+                        }
                     }
                 }
                 Rule::init => {
@@ -376,20 +389,24 @@ impl<'s> Builder<'s> {
         out
     }
 
-    /// The text of `typed_names_fast` (checked by `fast_lists`): the groups of
-    /// [`Builder::typed_names`], split by hand.
+    /// The text of `typed_names_fast`: the groups of [`Builder::typed_names`], split by hand.
     fn typed_names_fast(&self, list: Pair<'_, Rule>, out: &mut Vec<TypedName>) {
         let mut group = out.len();
         let mut words = words(list.as_str(), list.as_span().start());
         while let Some((at, word)) = words.next() {
             if word != "-" {
+                self.reject_unless(super::is_name(word));
                 out.push(TypedName {
                     name: self.name_at(at, word),
                     ty: None,
                 });
                 continue;
             }
-            let (at, name) = words.next().expect("a type follows `-`");
+            let Some((at, name)) = words.next().filter(|&(_, w)| super::is_name(w)) else {
+                self.reject_unless(false);
+                return;
+            };
+            self.reject_unless(group < out.len());
             let ty = TypeSpec::Single(self.name_at(at, name));
             for typed in &mut out[group..] {
                 typed.ty = Some(ty.clone());
@@ -398,14 +415,22 @@ impl<'s> Builder<'s> {
         }
     }
 
-    /// An `atom_fast` (checked by `fast_lists`): a ground atom, split by hand.
-    fn atom_fast(&self, pair: Pair<'_, Rule>, out: &mut AtomList) {
-        let span = span_of(&pair);
-        let mut names = words(pair.as_str(), span.start)
-            .filter(|&(_, w)| w != "(" && w != ")")
-            .map(|(at, w)| self.name_at(at, w));
-        let predicate = names.next().expect("an atom has a predicate");
-        out.push(predicate, names.map(Term::Constant), span);
+    /// An atom of `init_atoms_fast` whose `(` is at `start`, of `text` between its
+    /// parentheses: a ground atom, split by hand.
+    fn atom_fast(&self, start: usize, text: &str, out: &mut AtomList) {
+        let span = Span::new(start, start + text.len() + 2);
+        let mut words = words(text, start + 1);
+        let Some((at, predicate)) = words.next() else {
+            self.reject_unless(false);
+            return;
+        };
+        self.reject_unless(super::is_name(predicate) && !predicate.eq_ignore_ascii_case("not"));
+        let predicate = self.name_at(at, predicate);
+        let args = words.map(|(at, w)| {
+            self.reject_unless(super::is_name(w));
+            Term::Constant(self.name_at(at, w))
+        });
+        out.push(predicate, args, span);
     }
 
     fn type_spec(&self, spec: Pair<'_, Rule>) -> TypeSpec {

@@ -10,12 +10,15 @@
 //!
 //! Rationale: a problem is first parsed with `problem_file_fast`, whose `:objects` and `:init`
 //! are atomic rules that pest runs as memchr searches for the next parenthesis, one token per
-//! atom; [`fast_lists`] then checks the words inside. Only if either fails is the file
+//! section; the builder splits their text by hand and checks that its words are names
+//! ([`parse_fast`]). Only if that fails, or building the tree finds an error, is the file
 //! parsed with `problem_file`, whose errors say precisely where and what was expected: a
 //! well-formed file pays for the fast path only, a bad one is parsed twice. pest alone on
 //! droneworld_simple 100x100 (1 MB), least of 15 in a standalone harness at load average 5 on
-//! 2 cores: 79 ms with `problem_file`, 5.5 ms with the fast rules; the whole tree, least of 10
-//! (`gasp bench load`, which prints both paths): 38-53 ms precise, 11-27 ms fast.
+//! 2 cores: 79 ms with `problem_file`, 5.5 ms with fast rules of one token per atom. Parsing
+//! that file in a fresh process took 156 million instructions with a token per atom and a
+//! separate pass to check the words, 115 million with a token per section and one pass
+//! (callgrind).
 
 pub mod ast;
 mod build;
@@ -57,17 +60,24 @@ pub enum Path {
 pub fn parse_problem_with(source: &Arc<Source>, path: Path) -> Result<ProblemAst, Error> {
     let unclosed = check_nesting(source)?;
     if path == Path::Fast {
-        if let Ok(mut pairs) = PddlParser::parse(Rule::problem_file_fast, source.text()) {
-            let pair = pairs
-                .next()
-                .expect("a successful parse yields its top rule");
-            if let Some(init) = fast_lists(pair.clone()) {
-                return build::Builder::new(source).with_init(init).problem(pair);
-            }
+        if let Some(ast) = parse_fast(source) {
+            return Ok(ast);
         }
     }
     let pair = parse_checked(source, Rule::problem_file, &unclosed)?;
     build::Builder::new(source).problem(pair)
+}
+
+/// The syntax tree of `source` by `problem_file_fast`, if that grammar accepts it, the words
+/// of its lists are ones `problem_file` reads the same way, and building the tree finds no
+/// error: every error is left to the precise grammar, whose messages are the precise ones.
+fn parse_fast(source: &Arc<Source>) -> Option<ProblemAst> {
+    let pair = PddlParser::parse(Rule::problem_file_fast, source.text())
+        .ok()?
+        .next()?;
+    let builder = build::Builder::new(source);
+    let ast = builder.problem(pair).ok()?;
+    (!builder.rejected()).then_some(ast)
 }
 
 pub fn parse_plan(source: &Arc<Source>) -> Result<Plan, Error> {
@@ -96,67 +106,44 @@ fn parse_checked<'s>(
         .expect("a successful parse yields its top rule"))
 }
 
-/// Whether every atom and typed list that `problem_file_fast` took whole is one that
-/// `problem_file` reads with the same structure: an atom is a predicate other than `not`
-/// followed by names, a list is groups `NAME+ - TYPE` then names; words are names separated by
-/// white space. If so, the size of `:init`, to allocate it once.
-fn fast_lists(file: pest::iterators::Pair<'_, Rule>) -> Option<InitSize> {
-    let mut size = InitSize::default();
-    let valid = file.into_inner().all(|section| match section.as_rule() {
-        Rule::init_fast => section
-            .into_inner()
-            .filter(|p| p.as_rule() == Rule::atom_fast)
-            .all(|atom| {
-                let text = atom.as_str();
-                let mut names = words(&text[1..text.len() - 1]);
-                size.atoms += 1;
-                names
-                    .next()
-                    .is_some_and(|p| is_name(p) && !p.eq_ignore_ascii_case("not"))
-                    && names.all(|arg| {
-                        size.args += 1;
-                        is_name(arg)
-                    })
-            }),
-        Rule::objects_fast => section
-            .into_inner()
-            .filter(|p| p.as_rule() == Rule::typed_names_fast)
-            .all(|list| {
-                let mut group = 0;
-                let mut words = words(list.as_str());
-                while let Some(word) = words.next() {
-                    if word == "-" {
-                        if group == 0 || !words.next().is_some_and(is_name) {
-                            return false;
-                        }
-                        group = 0;
-                    } else if is_name(word) {
-                        group += 1;
-                    } else {
-                        return false;
-                    }
-                }
-                true
-            }),
-        _ => true,
-    });
-    valid.then_some(size)
+/// How many atoms and words the text of an `init_atoms_fast` token has at most: its `(`,
+/// and its runs of bytes that are not white space or parentheses (a comment's words count
+/// too). A few instructions a byte, so that `:init` is allocated once.
+fn fast_size(text: &str) -> (usize, usize) {
+    let bytes = text.as_bytes();
+    let atoms = bytes.iter().filter(|&&b| b == b'(').count();
+    let delimiter = |b: u8| is_white_space(b) || b == b'(' || b == b')';
+    let mut words = usize::from(bytes.first().is_some_and(|&b| !delimiter(b)));
+    words += bytes
+        .windows(2)
+        .filter(|w| delimiter(w[0]) && !delimiter(w[1]))
+        .count();
+    (atoms, words)
 }
 
-/// How many atoms a problem's `:init` has and how many arguments they have in all.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-struct InitSize {
-    atoms: usize,
-    args: usize,
+/// The atoms of an `init_atoms_fast` token: the offset of each one's `(` in `text` and the
+/// text between its parentheses. `None`, and nothing after it, where the text between two
+/// atoms is not white space and comments.
+fn fast_atoms(text: &str) -> impl Iterator<Item = Option<(usize, &str)>> + '_ {
+    let mut pos = 0;
+    std::iter::from_fn(move || {
+        pos = skip_blank(text, pos);
+        let rest = &text.as_bytes()[pos..];
+        if rest.first()? != &b'(' {
+            pos = text.len();
+            return Some(None);
+        }
+        let close = pos + rest.iter().position(|&b| b == b')')?;
+        let atom = (pos, &text[pos + 1..close]);
+        pos = close + 1;
+        Some(Some(atom))
+    })
 }
 
-/// The words of `text` separated by the grammar's white space.
-fn words(text: &str) -> impl Iterator<Item = &str> {
-    text.split(WHITESPACE_CHARS).filter(|w| !w.is_empty())
+/// `b` is white space of the grammar (`WHITESPACE`).
+fn is_white_space(b: u8) -> bool {
+    matches!(b, b' ' | b'\t' | b'\r' | b'\n' | 0x0c)
 }
-
-/// The white space of the grammar (`WHITESPACE`).
-const WHITESPACE_CHARS: [char; 5] = [' ', '\t', '\r', '\n', '\u{0C}'];
 
 /// `text` is a `name` of the grammar.
 fn is_name(text: &str) -> bool {
@@ -166,17 +153,21 @@ fn is_name(text: &str) -> bool {
 }
 
 /// Checks the nesting limit; returns the offsets of the `(` left unclosed, outermost first.
+///
+/// Rationale: it jumps from one `(`, `)` or `;` to the next with memchr, not byte by byte:
+/// 10.8 million instructions on droneworld_simple 100x100 (1 MB) byte by byte, 5.9 million
+/// with the jumps.
 fn check_nesting(source: &Arc<Source>) -> Result<Vec<usize>, Error> {
     let bytes = source.text().as_bytes();
     let mut open: Vec<usize> = Vec::new();
     let mut i = 0;
-    while i < bytes.len() {
+    while let Some(at) = memchr::memchr3(b'(', b')', b';', &bytes[i..]) {
+        i += at;
         match bytes[i] {
-            b';' => {
-                while i < bytes.len() && bytes[i] != b'\n' {
-                    i += 1;
-                }
-            }
+            b';' => match memchr::memchr(b'\n', &bytes[i..]) {
+                Some(end) => i += end,
+                None => break,
+            },
             b'(' => {
                 open.push(i);
                 let depth = open.len();
@@ -189,10 +180,9 @@ fn check_nesting(source: &Arc<Source>) -> Result<Vec<usize>, Error> {
                     ));
                 }
             }
-            b')' => {
+            _ => {
                 open.pop();
             }
-            _ => {}
         }
         i += 1;
     }
@@ -290,7 +280,7 @@ fn skip_blank(text: &str, mut pos: usize) -> usize {
     let bytes = text.as_bytes();
     while pos < bytes.len() {
         match bytes[pos] {
-            b' ' | b'\t' | b'\r' | b'\n' | 0x0c => pos += 1,
+            b if is_white_space(b) => pos += 1,
             b';' => {
                 while pos < bytes.len() && bytes[pos] != b'\n' {
                     pos += 1;
@@ -399,7 +389,7 @@ fn describe(rule: Rule) -> &'static str {
             "a section such as `(:action ...)`"
         }
         Rule::typed_names_fast => "a typed list",
-        Rule::atom_fast => "an atom `(predicate arg ...)`",
+        Rule::init_atoms_fast => "an atom `(predicate arg ...)`",
     }
 }
 
@@ -427,10 +417,7 @@ mod tests {
     }
 
     fn takes_fast_path(problem: &str) -> bool {
-        PddlParser::parse(Rule::problem_file_fast, problem)
-            .ok()
-            .and_then(|mut pairs| pairs.next())
-            .is_some_and(|file| fast_lists(file).is_some())
+        parse_fast(&Source::new("p.pddl", problem)).is_some()
     }
 
     fn problem(objects: &str, init: &str) -> String {
@@ -512,7 +499,7 @@ mod tests {
     }
 
     #[test]
-    fn sections_outside_the_fast_path_leave_it_to_the_precise_grammar() {
+    fn errors_and_sections_outside_the_fast_path_are_left_to_the_precise_grammar() {
         let goal = "(define (problem p) (:domain d) (:objects a) (:init (p a)) (:goal (p a)))";
         agree(goal, true);
         for other in [
@@ -520,11 +507,22 @@ mod tests {
             "(define (problem p) (:domain d) (:init (p a)) (:weird))",
             "(define (problem p) (:domain d) (:init (p a)) (:goal (p a)) (:goal (p a)))",
             "(define (problem p) (:domain d) (:init (p a)))",
+            "(define (problem p) (:domain d) (:goal (p a)) (:goal (p a)) (:init (p a.b)))",
         ] {
-            agree(
-                other,
-                !other.contains("(:metric") && !other.contains("(:weird"),
-            );
+            agree(other, false);
+        }
+    }
+
+    #[test]
+    fn the_size_of_init_is_counted_at_most_once_per_atom_and_word() {
+        for (text, expected) in [
+            ("", (0, 0)),
+            ("(p a b) (q)", (2, 4)),
+            ("\n  (at r a)\t(adj a\u{0C}b)\r\n", (2, 6)),
+            ("(p a) ; (q b c)\n", (2, 6)),
+            ("p", (0, 1)),
+        ] {
+            assert_eq!(fast_size(text), expected, "{text:?}");
         }
     }
 

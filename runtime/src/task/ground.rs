@@ -59,6 +59,13 @@ pub struct GroundError {
     pub actions: usize,
 }
 
+/// `a == b`, compared in place: rows are a few ids long, shorter than a call to memcmp pays
+/// for.
+#[inline]
+fn same_row(a: &[u32], b: &[u32]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x == y)
+}
+
 fn row_hash(row: &[u32]) -> u64 {
     use std::hash::{Hash, Hasher};
     let mut h = FxHasher::default();
@@ -200,7 +207,7 @@ impl AtomTable {
 
     fn id(&self, key: &[u32]) -> Option<u32> {
         self.ids
-            .find(row_hash(key), |&i| self.keys.row(i as usize) == key)
+            .find(row_hash(key), |&i| same_row(self.keys.row(i as usize), key))
             .copied()
     }
 
@@ -209,7 +216,7 @@ impl AtomTable {
         let keys = &self.keys;
         if self
             .ids
-            .find(hash, |&i| keys.row(i as usize) == key)
+            .find(hash, |&i| same_row(keys.row(i as usize), key))
             .is_some()
         {
             return None;
@@ -238,6 +245,8 @@ struct Prepared<'d> {
     allowed: Vec<Vec<bool>>,
     /// Parameters no positive atom binds.
     free: Vec<usize>,
+    /// Per delete effect: the positive atom it is, if it is one (its id is then known).
+    delete_of: Vec<Option<usize>>,
     /// Pairs of positive atoms (indices into `positive`) in one mutex candidate's groups when
     /// the candidate's fixed positions agree: an action needing both distinct atoms is never
     /// applicable.
@@ -293,6 +302,11 @@ fn prepare<'d>(
         }
     }
     let free = (0..schema.params.len()).filter(|&p| !bound[p]).collect();
+    let delete_of = schema
+        .delete
+        .iter()
+        .map(|d| positive.iter().position(|&a| a == d))
+        .collect();
     let mut mutex_pairs = Vec::new();
     for (i, a) in positive.iter().enumerate() {
         for (j, b) in positive.iter().enumerate().skip(i + 1) {
@@ -310,6 +324,7 @@ fn prepare<'d>(
         positive,
         allowed,
         free,
+        delete_of,
         mutex_pairs,
     }
 }
@@ -333,6 +348,10 @@ struct Output {
     seen_actions: HashTable<u32>,
     /// Ground actions found: rows `[schema, args...]`.
     found: Csr,
+    /// Per row of `found`: the ids of the atoms its positive precondition atoms are.
+    found_pre: Csr,
+    /// The atom id each positive atom of the schema being joined is bound to.
+    bound: Vec<u32>,
     /// Keys of atoms added this round that were not reached before (possibly repeated).
     pending_atoms: Csr,
     /// Parameters bound so far, in binding order (undone by truncation).
@@ -392,6 +411,7 @@ impl Context<'_> {
                 break;
             }
             let mark = out.trail.len();
+            out.bound[next] = id;
             if self.bind(prep, atom, id, binding, &mut out.trail) {
                 self.join(prep, joined, binding, out);
             }
@@ -504,13 +524,19 @@ impl Context<'_> {
             let Output {
                 seen_actions,
                 found,
+                found_pre,
+                bound,
                 ..
             } = out;
             let hash = row_hash(&key);
             let row = |&i: &u32| found.row(i as usize);
-            if seen_actions.find(hash, |i| row(i) == &key[..]).is_none() {
+            if seen_actions
+                .find(hash, |i| same_row(row(i), &key))
+                .is_none()
+            {
                 let id = found.len() as u32;
                 found.push_row(key.iter().copied());
+                found_pre.push_row(bound.iter().copied());
                 seen_actions.insert_unique(hash, id, |&i| row_hash(found.row(i as usize)));
                 for add in &prep.schema.add {
                     instantiate(add, binding, &mut key);
@@ -535,6 +561,7 @@ pub fn ground(domain: &Domain, problem: &Problem, budget: &Budget) -> Result<Tas
     };
     let mut out = Output {
         found: Csr::new(),
+        found_pre: Csr::new(),
         pending_atoms: Csr::new(),
         ..Output::default()
     };
@@ -558,6 +585,7 @@ pub fn ground(domain: &Domain, problem: &Problem, budget: &Budget) -> Result<Tas
     for prep in prepared.iter().filter(|p| p.positive.is_empty()) {
         binding.clear();
         binding.resize(prep.schema.params.len(), UNBOUND);
+        out.bound.clear();
         ctx.complete(prep, 0, &mut binding, &mut out);
     }
     let stop = |out: &Output, prepared: &[Prepared<'_>]| {
@@ -578,6 +606,9 @@ pub fn ground(domain: &Domain, problem: &Problem, budget: &Budget) -> Result<Tas
                     binding.clear();
                     binding.resize(prep.schema.params.len(), UNBOUND);
                     out.trail.clear();
+                    out.bound.clear();
+                    out.bound.resize(prep.positive.len(), UNBOUND);
+                    out.bound[seed] = id;
                     if ctx.bind(prep, atom, id, &mut binding, &mut out.trail) {
                         joined.clear();
                         joined.resize(prep.positive.len(), false);
@@ -612,7 +643,10 @@ pub fn ground(domain: &Domain, problem: &Problem, budget: &Budget) -> Result<Tas
             .map_or(0, |a| out.found.row(a)[0] as usize);
         return Err(stopped(problem, &prepared[last], e, &out));
     }
-    Ok(finish(domain, problem, ctx, out.found, mutexes, broken))
+    let mutexes = mutexes.clone();
+    Ok(finish(
+        domain, problem, ctx, &prepared, &out, mutexes, broken,
+    ))
 }
 
 /// Bytes a ground action of `schema` takes in the task's tables (schema id, arguments,
@@ -698,7 +732,8 @@ fn finish(
     domain: &Domain,
     problem: &Problem,
     ctx: Context<'_>,
-    found: Csr,
+    prepared: &[Prepared<'_>],
+    out: &Output,
     mutexes: Vec<MutexCandidate>,
     broken_mutexes: Vec<BrokenMutex>,
 ) -> Task {
@@ -721,6 +756,7 @@ fn finish(
         }
     }
     let fluent = |key: &[u32]| atoms.id(key).map(|id| fluent_of[id as usize]);
+    let found = &out.found;
     let mut actions = Actions {
         schema: Vec::with_capacity(found.len()),
         args: Csr::new(),
@@ -734,8 +770,9 @@ fn finish(
     let mut neg = Vec::new();
     let mut add = Vec::new();
     let mut del = Vec::new();
-    for action in (0..found.len()).map(|a| found.row(a)) {
-        let schema = &domain.schemas[action[0] as usize];
+    for (action, atoms) in (0..found.len()).map(|a| (found.row(a), out.found_pre.row(a))) {
+        let prep = &prepared[action[0] as usize];
+        let schema = prep.schema;
         let binding = &action[1..];
         let inst = |atom: &gasp_compiler::Atom, key: &mut Vec<u32>| {
             key.clear();
@@ -746,20 +783,22 @@ fn finish(
             }));
         };
         pos.clear();
+        pos.extend(
+            atoms
+                .iter()
+                .map(|&id| fluent_of[id as usize])
+                .filter(|&f| f != u32::MAX),
+        );
         neg.clear();
         for lit in &schema.precondition {
-            if let Literal::Atom { atom, positive } = lit {
-                if static_predicates[atom.predicate] {
-                    continue;
-                }
-                inst(atom, &mut key);
-                match (fluent(&key), positive) {
-                    (Some(f), true) => pos.push(f),
-                    (Some(f), false) => neg.push(f),
-                    (None, false) => {}
-                    (None, true) => {
-                        unreachable!("a positive precondition of a reached action is reached")
-                    }
+            if let Literal::Atom {
+                atom,
+                positive: false,
+            } = lit
+            {
+                if !static_predicates[atom.predicate] {
+                    inst(atom, &mut key);
+                    neg.extend(fluent(&key));
                 }
             }
         }
@@ -769,12 +808,16 @@ fn finish(
             add.push(fluent(&key).expect("add effects of reached actions are reached"));
         }
         del.clear();
-        for atom in &schema.delete {
-            inst(atom, &mut key);
-            if let Some(f) = fluent(&key) {
-                if !add.contains(&f) {
-                    del.push(f);
+        for (atom, of) in schema.delete.iter().zip(&prep.delete_of) {
+            let f = match *of {
+                Some(i) => Some(fluent_of[atoms[i] as usize]),
+                None => {
+                    inst(atom, &mut key);
+                    fluent(&key)
                 }
+            };
+            if let Some(f) = f.filter(|f| !add.contains(f)) {
+                del.push(f);
             }
         }
         for list in [&mut pos, &mut neg, &mut add, &mut del] {
