@@ -77,7 +77,11 @@ fn assert_valid(name: &str, domain: &Domain, problem: &Problem, task: &Task, out
 /// binding of every schema and iterating to a fixpoint; mutex-violating actions dropped as the
 /// grounder does, using the task's proved mutexes.
 fn naive_ground(domain: &Domain, problem: &Problem, task: &Task) -> BTreeSet<(usize, Vec<usize>)> {
-    let mut reached: BTreeSet<GroundAtom> = problem.init.iter().cloned().collect();
+    let mut reached: BTreeSet<GroundAtom> = problem
+        .init
+        .iter()
+        .map(gasp_compiler::GroundAtomRef::to_owned)
+        .collect();
     let init = reached.clone();
     let is_static = |p: usize| task.static_predicates[p];
     let mut bindings = Vec::new();

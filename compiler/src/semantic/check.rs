@@ -479,9 +479,12 @@ pub(super) fn problem(
         });
     }
     let predicate_index = ck.index_of(domain.predicates.iter().map(|p| p.name.as_str()));
-    let ground = |atom: ast::AtomRef<'_>, section: &str| -> Result<GroundAtom> {
+    let ground = |atom: ast::AtomRef<'_>,
+                  section: &str,
+                  args: &mut Vec<ObjectId>|
+     -> Result<PredicateId> {
         let predicate = resolve_predicate(&ck, domain, &predicate_index, atom)?;
-        let mut args = Vec::with_capacity(atom.args.len());
+        args.clear();
         for (arg, expected) in atom.args.iter().zip(&domain.predicates[predicate].params) {
             let n = match arg {
                 ast::Term::Constant(n) => n,
@@ -517,18 +520,24 @@ pub(super) fn problem(
             }
             args.push(obj);
         }
-        Ok(GroundAtom { predicate, args })
+        Ok(predicate)
     };
-    let mut init: Vec<GroundAtom> = Vec::with_capacity(ast.init.len());
+    let mut args = Vec::new();
+    let init_args = ast.init.iter().map(|a| a.args.len()).sum();
+    let mut init = GroundAtoms::with_capacity(ast.init.len(), init_args);
     // The atoms of `init`, by position: a repeated atom is recognised without a copy of it.
     let mut seen = HashTable::<u32>::with_capacity(ast.init.len());
     let hasher = rustc_hash::FxBuildHasher;
     for atom in ast.init.iter() {
-        let g = ground(atom, ":init")?;
-        let hash = hasher.hash_one(&g);
-        if seen.find(hash, |&i| init[i as usize] == g).is_none() {
+        let predicate = ground(atom, ":init", &mut args)?;
+        let g = GroundAtomRef {
+            predicate,
+            args: &args,
+        };
+        let hash = hasher.hash_one(g);
+        if seen.find(hash, |&i| init.get(i as usize) == g).is_none() {
             seen.insert_unique(hash, init.len() as u32, |&i| {
-                hasher.hash_one(&init[i as usize])
+                hasher.hash_one(init.get(i as usize))
             });
             init.push(g);
         }
@@ -553,7 +562,10 @@ pub(super) fn problem(
                 }
                 ast::Condition::Not { inner, .. } => stack.push((inner, !positive)),
                 ast::Condition::Atom(atom) => goal.push(GoalLiteral {
-                    atom: ground(atom.as_ref(), ":goal")?,
+                    atom: GroundAtom {
+                        predicate: ground(atom.as_ref(), ":goal", &mut args)?,
+                        args: args.clone(),
+                    },
                     positive,
                 }),
                 ast::Condition::Equal { left, right, span } => {

@@ -152,6 +152,123 @@ pub struct GroundAtom {
     pub args: Vec<ObjectId>,
 }
 
+/// A ground atom borrowed from [`GroundAtoms`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct GroundAtomRef<'a> {
+    pub predicate: PredicateId,
+    pub args: &'a [ObjectId],
+}
+
+impl GroundAtomRef<'_> {
+    pub fn to_owned(self) -> GroundAtom {
+        GroundAtom {
+            predicate: self.predicate,
+            args: self.args.to_vec(),
+        }
+    }
+}
+
+impl<'a> From<&'a GroundAtom> for GroundAtomRef<'a> {
+    fn from(atom: &'a GroundAtom) -> GroundAtomRef<'a> {
+        GroundAtomRef {
+            predicate: atom.predicate,
+            args: &atom.args,
+        }
+    }
+}
+
+/// Ground atoms with their arguments end to end in one list (a problem's `:init`).
+///
+/// Rationale: a vector of arguments per atom was an allocation and a free per atom, 32,000
+/// of each on droneworld_simple 100x100.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct GroundAtoms {
+    /// Per atom: its predicate and where its arguments end in `args`.
+    heads: Vec<(PredicateId, u32)>,
+    args: Vec<ObjectId>,
+}
+
+impl GroundAtoms {
+    pub fn with_capacity(atoms: usize, args: usize) -> GroundAtoms {
+        GroundAtoms {
+            heads: Vec::with_capacity(atoms),
+            args: Vec::with_capacity(args),
+        }
+    }
+
+    pub fn push(&mut self, atom: GroundAtomRef<'_>) {
+        self.args.extend_from_slice(atom.args);
+        self.heads.push((atom.predicate, self.args.len() as u32));
+    }
+
+    pub fn len(&self) -> usize {
+        self.heads.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.heads.is_empty()
+    }
+
+    pub fn get(&self, i: usize) -> GroundAtomRef<'_> {
+        let (predicate, end) = self.heads[i];
+        let start = i.checked_sub(1).map_or(0, |j| self.heads[j].1);
+        GroundAtomRef {
+            predicate,
+            args: &self.args[start as usize..end as usize],
+        }
+    }
+
+    pub fn iter(&self) -> GroundAtomsIter<'_> {
+        GroundAtomsIter {
+            atoms: self,
+            next: 0,
+        }
+    }
+}
+
+/// The atoms of a [`GroundAtoms`], in order.
+#[derive(Clone)]
+pub struct GroundAtomsIter<'a> {
+    atoms: &'a GroundAtoms,
+    next: usize,
+}
+
+impl<'a> Iterator for GroundAtomsIter<'a> {
+    type Item = GroundAtomRef<'a>;
+
+    fn next(&mut self) -> Option<GroundAtomRef<'a>> {
+        let atom = (self.next < self.atoms.len()).then(|| self.atoms.get(self.next))?;
+        self.next += 1;
+        Some(atom)
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        let n = self.atoms.len() - self.next;
+        (n, Some(n))
+    }
+}
+
+impl ExactSizeIterator for GroundAtomsIter<'_> {}
+
+impl<'a> IntoIterator for &'a GroundAtoms {
+    type Item = GroundAtomRef<'a>;
+    type IntoIter = GroundAtomsIter<'a>;
+
+    fn into_iter(self) -> GroundAtomsIter<'a> {
+        self.iter()
+    }
+}
+
+impl FromIterator<GroundAtom> for GroundAtoms {
+    fn from_iter<I: IntoIterator<Item = GroundAtom>>(atoms: I) -> GroundAtoms {
+        let mut all = GroundAtoms::default();
+        for atom in atoms {
+            all.push((&atom).into());
+        }
+        all
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct GoalLiteral {
     pub atom: GroundAtom,
@@ -165,7 +282,7 @@ pub struct Problem {
     /// Domain constants first, then the problem's objects.
     pub objects: Vec<Object>,
     /// Duplicates removed, in first-seen order.
-    pub init: Vec<GroundAtom>,
+    pub init: GroundAtoms,
     pub goal: Vec<GoalLiteral>,
     /// The goal holds a ground equality that is false (`(= a b)` or `(not (= a a))`).
     pub goal_contradiction: bool,

@@ -374,7 +374,7 @@ impl Instance {
                 .init
                 .iter()
                 .filter(|a| a.predicate == p)
-                .map(|a| a.args.as_slice())
+                .map(|a| a.args)
                 .collect();
             rows.sort_unstable();
             let tuples: Vec<u32> = rows

@@ -9,7 +9,7 @@
 
 use std::collections::HashMap;
 
-use gasp_compiler::{excerpt, Domain, GroundAtom, ObjectId, Problem};
+use gasp_compiler::{excerpt, Domain, GroundAtomRef, ObjectId, Problem};
 
 use super::layout::{FeatureLayout, GraphMode, TARGET_FEATURES};
 use super::spatial::{Grid, GridError};
@@ -126,7 +126,7 @@ impl ProblemGraph {
         }
         if layout.config.goal_aware {
             for lit in problem.goal.iter().filter(|l| l.positive) {
-                set(layout, &mut base, &none, &mut pairs, &lit.atom, 1);
+                set(layout, &mut base, &none, &mut pairs, (&lit.atom).into(), 1);
             }
         }
         sort_edges(&mut base, 0, layout.edge_width);
@@ -179,13 +179,14 @@ impl ProblemGraph {
 
     /// The graph of the state whose true fluent atoms are `atoms` (static atoms are ignored:
     /// they are already in).
-    pub fn encode<'a>(
+    pub fn encode<'a, A: Into<GroundAtomRef<'a>>>(
         &self,
         layout: &FeatureLayout,
-        atoms: impl IntoIterator<Item = &'a GroundAtom>,
+        atoms: impl IntoIterator<Item = A>,
     ) -> Graph {
-        let atoms: Vec<&GroundAtom> = atoms
+        let atoms: Vec<GroundAtomRef<'a>> = atoms
             .into_iter()
+            .map(Into::into)
             .filter(|a| !self.static_predicates[a.predicate])
             .collect();
         let added = match layout.config.mode {
@@ -276,7 +277,7 @@ fn set(
     graph: &mut Graph,
     fixed: &HashMap<(u32, u32), u32>,
     pairs: &mut HashMap<(u32, u32), u32>,
-    atom: &GroundAtom,
+    atom: GroundAtomRef<'_>,
     channel: usize,
 ) {
     let p = atom.predicate;

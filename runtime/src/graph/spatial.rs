@@ -20,7 +20,8 @@ use std::collections::VecDeque;
 use std::sync::Arc;
 
 use gasp_compiler::{
-    excerpt, Domain, Error, ErrorKind, GroundAtom, ObjectId, PredicateId, Problem, Source, Span,
+    excerpt, Domain, Error, ErrorKind, GroundAtom, GroundAtomRef, ObjectId, PredicateId, Problem,
+    Source, Span,
 };
 use serde::Deserialize;
 use toml::Spanned;
@@ -368,7 +369,7 @@ impl Grid {
 
     /// The agent's cell if `atom` places it: it agrees with the goal atom that names the goal
     /// cell on every argument but the cell.
-    pub fn agent_cell(&self, atom: &GroundAtom) -> Option<ObjectId> {
+    pub fn agent_cell(&self, atom: GroundAtomRef<'_>) -> Option<ObjectId> {
         let (pattern, cell) = self.agent.as_ref()?;
         let same = atom.predicate == pattern.predicate
             && atom.args.len() == pattern.args.len()

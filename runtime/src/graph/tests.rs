@@ -1,7 +1,9 @@
 use std::f32::consts::FRAC_PI_4;
 use std::sync::Arc;
 
-use gasp_compiler::{load_domain, load_problem, Domain, Problem, Source};
+use gasp_compiler::{
+    load_domain, load_problem, Domain, GroundAtom, GroundAtomRef, GroundAtoms, Problem, Source,
+};
 
 use super::*;
 
@@ -16,6 +18,10 @@ fn load(domain: &str, problem: &str) -> (Domain, Problem) {
 fn layout(d: &Domain, sidecar: Option<&str>, config: GraphConfig) -> FeatureLayout {
     let spatial = sidecar.map(|s| SpatialConfig::parse(&Source::new("d.toml", s), d).unwrap());
     FeatureLayout::new(d, None, spatial, config)
+}
+
+fn owned(atoms: &GroundAtoms) -> Vec<GroundAtom> {
+    atoms.iter().map(GroundAtomRef::to_owned).collect()
 }
 
 /// The graph of the initial state.
@@ -223,7 +229,7 @@ fn a_state_at_the_goal_cell_shares_the_goal_edge() {
     let (d, p) = load(SIMPLE, SIMPLE_3X2);
     let l = layout(&d, Some(SIMPLE_SIDECAR), GraphConfig::default());
     let pg = ProblemGraph::new(&l, &d, &p).unwrap();
-    let mut state = p.init.clone();
+    let mut state = owned(&p.init);
     state[0].args[1] = p.objects.iter().position(|o| o.name == "p_2_0").unwrap();
     let g = pg.encode(&l, &state);
     assert_eq!(g.edges(), 11);
@@ -376,7 +382,7 @@ fn states_that_differ_only_in_a_constant_are_different_graphs() {
     let pg = ProblemGraph::new(&l, &d, &p).unwrap();
     let heading = |name: &str| {
         let dir = p.objects.iter().position(|o| o.name == name).unwrap();
-        let mut state = p.init.clone();
+        let mut state = owned(&p.init);
         let at = state
             .iter()
             .position(|a| d.predicates[a.predicate].name == "drone-to")
@@ -531,7 +537,9 @@ fn the_graph_does_not_depend_on_the_order_of_the_facts() {
     let l = layout(&d, Some(SIMPLE_SIDECAR), GraphConfig::default());
     let g = initial(&l, &d, &p);
     let mut reversed = p.clone();
-    reversed.init.reverse();
+    let mut atoms = owned(&p.init);
+    atoms.reverse();
+    reversed.init = atoms.into_iter().collect();
     assert_ne!(reversed.init, p.init);
     assert_eq!(initial(&l, &d, &reversed), g);
 }

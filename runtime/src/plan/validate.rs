@@ -127,7 +127,11 @@ pub fn read_plan(
 
 /// Replays `steps` from the initial state.
 pub fn validate(domain: &Domain, problem: &Problem, steps: &[Step]) -> Validation {
-    let mut state: FxHashSet<GroundAtom> = problem.init.iter().cloned().collect();
+    let mut state: FxHashSet<GroundAtom> = problem
+        .init
+        .iter()
+        .map(gasp_compiler::GroundAtomRef::to_owned)
+        .collect();
     for (i, step) in steps.iter().enumerate() {
         let schema = &domain.schemas[step.schema];
         let value = |t: &Term| match *t {

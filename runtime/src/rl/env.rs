@@ -169,7 +169,7 @@ impl<'a> Environment<'a> {
             if grid.agent.is_some() {
                 size = grid.side;
                 for (f, atom) in task.fluents.iter().enumerate() {
-                    agent_cell[f] = grid.agent_cell(atom);
+                    agent_cell[f] = grid.agent_cell(atom.into());
                 }
             }
             coords = grid.coords;

@@ -22,7 +22,7 @@
 //! at least one such atom, so nothing is missed, and old combinations are not rejoined.
 
 use gasp_compiler::analysis::invariants::{balanced_candidates, MutexCandidate};
-use gasp_compiler::{Domain, GroundAtom, Literal, Problem, Schema, Term};
+use gasp_compiler::{Domain, GroundAtom, GroundAtomRef, Literal, Problem, Schema, Term};
 use hashbrown::HashTable;
 use rustc_hash::{FxHashMap, FxHashSet, FxHasher};
 
@@ -697,7 +697,7 @@ fn holding_mutexes(domain: &Domain, problem: &Problem) -> (Vec<MutexCandidate>, 
     let mut holding = Vec::new();
     let mut broken = Vec::new();
     for m in balanced_candidates(domain) {
-        let mut groups: FxHashMap<Vec<usize>, &GroundAtom> = FxHashMap::default();
+        let mut groups: FxHashMap<Vec<usize>, GroundAtomRef<'_>> = FxHashMap::default();
         let clash = problem
             .init
             .iter()
@@ -705,7 +705,7 @@ fn holding_mutexes(domain: &Domain, problem: &Problem) -> (Vec<MutexCandidate>, 
             .find_map(|a| {
                 let group: Vec<usize> = m.fixed.iter().map(|&i| a.args[i]).collect();
                 match groups.insert(group, a) {
-                    Some(first) if first != a => Some([first.clone(), a.clone()]),
+                    Some(first) if first != a => Some([first.to_owned(), a.to_owned()]),
                     _ => None,
                 }
             });
@@ -721,7 +721,7 @@ fn holding_mutexes(domain: &Domain, problem: &Problem) -> (Vec<MutexCandidate>, 
 }
 
 /// `key` becomes `[predicate, args...]` of `atom`.
-fn atom_key(atom: &GroundAtom, key: &mut Vec<u32>) {
+fn atom_key(atom: GroundAtomRef<'_>, key: &mut Vec<u32>) {
     key.clear();
     key.push(atom.predicate as u32);
     key.extend(atom.args.iter().map(|&a| a as u32));
@@ -844,7 +844,7 @@ fn finish(
     let mut goal_neg = Vec::new();
     let mut goal_unreachable = problem.goal_contradiction;
     for lit in &problem.goal {
-        atom_key(&lit.atom, &mut key);
+        atom_key((&lit.atom).into(), &mut key);
         if static_predicates[lit.atom.predicate] {
             goal_unreachable |= atoms.id(&key).is_some() != lit.positive;
             continue;
