@@ -442,7 +442,8 @@ impl<'t> Packed<'t> {
             programs.push(program);
         }
         programs.push([tests.len() as u32; 4]);
-        let mut conditions = Vec::new();
+        let mut on_fields: Vec<(u32, u64)> = Vec::new();
+        let mut conditions: Vec<(ActionId, std::ops::Range<usize>)> = Vec::new();
         let mut rest = Vec::new();
         for (a, &[pos, neg, cdel, _]) in programs[..actions.len()].iter().enumerate() {
             let tests = &tests[pos as usize..cdel as usize];
@@ -451,21 +452,35 @@ impl<'t> Packed<'t> {
             {
                 continue;
             }
-            let mut on_fields: Vec<(u32, u64)> = actions
-                .pre_pos
-                .row(a)
-                .iter()
-                .filter_map(|&f| packing.condition(f))
-                .collect();
-            if on_fields.is_empty() {
+            let start = on_fields.len();
+            on_fields.extend(
+                actions
+                    .pre_pos
+                    .row(a)
+                    .iter()
+                    .filter_map(|&f| packing.condition(f)),
+            );
+            if on_fields.len() == start {
                 rest.push(a as ActionId);
             } else {
-                on_fields.sort_unstable();
-                on_fields.dedup();
-                conditions.push((a as ActionId, on_fields));
+                on_fields[start..].sort_unstable();
+                let mut end = start + 1;
+                for i in start + 1..on_fields.len() {
+                    if on_fields[i] != on_fields[end - 1] {
+                        on_fields[end] = on_fields[i];
+                        end += 1;
+                    }
+                }
+                on_fields.truncate(end);
+                conditions.push((a as ActionId, start..end));
             }
         }
-        let tree = SuccessorTree::new(&conditions);
+        let tree = SuccessorTree::new(
+            conditions
+                .into_iter()
+                .map(|(a, range)| (a, &on_fields[range]))
+                .collect(),
+        );
         let (watch, unwatched) = task.watch_index(rest.into_iter(), |f| !packing.is_constant(f));
         let (goal, goal_neg) = if task.goal_unreachable {
             (vec![Test::NEVER], Vec::new())

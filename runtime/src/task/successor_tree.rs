@@ -39,14 +39,13 @@ pub struct SuccessorTree {
     actions: Vec<ActionId>,
 }
 
-type Item<'c> = (ActionId, &'c [(u32, u64)]);
+/// An action and its `(variable, value)` conditions, sorted by variable.
+pub type Item<'c> = (ActionId, &'c [(u32, u64)]);
 
 impl SuccessorTree {
-    /// A tree over `conditions[i] = (action, its (variable, value) conditions sorted by
-    /// variable)`; an action with no condition is yielded in every state.
-    pub fn new(conditions: &[(ActionId, Vec<(u32, u64)>)]) -> SuccessorTree {
+    /// A tree over `items`; an action with no condition is yielded in every state.
+    pub fn new(mut items: Vec<Item<'_>>) -> SuccessorTree {
         let mut tree = SuccessorTree::default();
-        let mut items: Vec<Item<'_>> = conditions.iter().map(|(a, c)| (*a, c.as_slice())).collect();
         if !items.is_empty() {
             tree.build(&mut items);
         }
@@ -97,11 +96,11 @@ impl SuccessorTree {
                     .iter()
                     .take_while(|(_, c)| c[0].1 == value)
                     .count();
-                let mut group: Vec<Item<'_>> = tested[start..start + len]
-                    .iter()
-                    .map(|&(a, c)| (a, &c[1..]))
-                    .collect();
-                let child = self.build(&mut group);
+                let group = &mut tested[start..start + len];
+                for (_, c) in group.iter_mut() {
+                    *c = &c[1..];
+                }
+                let child = self.build(group);
                 self.children[(base + value as u32) as usize] = child;
                 start += len;
             }
@@ -158,7 +157,7 @@ mod tests {
             .enumerate()
             .map(|(a, c)| (a as ActionId, c.clone()))
             .collect();
-        let tree = SuccessorTree::new(&items);
+        let tree = SuccessorTree::new(items.iter().map(|(a, c)| (*a, c.as_slice())).collect());
         for code in 0..4u64.pow(4) {
             let value = |v: u32| code / 4u64.pow(v) % 4;
             let mut found = Vec::new();
