@@ -7,6 +7,8 @@
 //! Rationale: a `String` per name was a sixth of loading droneworld_simple 100x100 (130,000
 //! names, 10,000 distinct); numbers also let `semantic` resolve names by indexing a table.
 
+use std::hash::BuildHasher;
+
 use crate::diagnostics::Span;
 
 /// A name's number in its file's [`Symbols`].
@@ -14,12 +16,19 @@ use crate::diagnostics::Span;
 pub struct Sym(pub u32);
 
 /// The distinct names of one file, lower-cased, numbered in order of first occurrence.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+///
+/// Rationale: the names lie end to end in one string and the table holds only their numbers,
+/// so a new name allocates nothing of its own (a `Box<str>` in a list and another as the
+/// table's key were two allocations a name). Hashed with foldhash (hashbrown's default), not
+/// FxHash: on the names of a grid (`p_12_34`) FxHash's table probes compared strings several
+/// times a lookup.
+#[derive(Clone, Default)]
 pub struct Symbols {
-    texts: Vec<Box<str>>,
-    /// Rationale: hashed with foldhash (hashbrown's default), not FxHash: on the names of a
-    /// grid (`p_12_34`) FxHash's table probes compared strings several times a lookup.
-    ids: hashbrown::HashMap<Box<str>, Sym>,
+    text: String,
+    /// Per name: where it ends in `text` (it starts where the one before ends).
+    ends: Vec<u32>,
+    ids: hashbrown::HashTable<Sym>,
+    hasher: hashbrown::DefaultHashBuilder,
     /// Scratch space for lower-casing a name that has upper-case letters.
     lower: String,
 }
@@ -35,31 +44,73 @@ impl Symbols {
         } else {
             text
         };
-        if let Some(&sym) = self.ids.get(text) {
-            return sym;
+        let Symbols {
+            text: all,
+            ends,
+            ids,
+            hasher,
+            ..
+        } = self;
+        let name = |sym: Sym| {
+            let start = (sym.0 as usize).checked_sub(1).map_or(0, |i| ends[i]);
+            &all[start as usize..ends[sym.0 as usize] as usize]
+        };
+        let hash = hasher.hash_one(text);
+        match ids.entry(
+            hash,
+            |&sym| name(sym) == text,
+            |&sym| hasher.hash_one(name(sym)),
+        ) {
+            hashbrown::hash_table::Entry::Occupied(entry) => *entry.get(),
+            hashbrown::hash_table::Entry::Vacant(entry) => {
+                let sym = Sym(ends.len() as u32);
+                entry.insert(sym);
+                all.push_str(text);
+                ends.push(all.len() as u32);
+                sym
+            }
         }
-        let sym = Sym(self.texts.len() as u32);
-        self.texts.push(text.into());
-        self.ids.insert(text.into(), sym);
-        sym
     }
 
     /// The number of `text` (lower-case), if the file has that name.
     pub fn get(&self, text: &str) -> Option<Sym> {
-        self.ids.get(text).copied()
+        self.ids
+            .find(self.hasher.hash_one(text), |&sym| self.text(sym) == text)
+            .copied()
     }
 
     pub fn text(&self, sym: Sym) -> &str {
-        &self.texts[sym.0 as usize]
+        let i = sym.0 as usize;
+        let start = i.checked_sub(1).map_or(0, |j| self.ends[j]);
+        &self.text[start as usize..self.ends[i] as usize]
     }
 
     /// How many distinct names: every [`Sym`] of the file is below it.
     pub fn len(&self) -> usize {
-        self.texts.len()
+        self.ends.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.texts.is_empty()
+        self.ends.is_empty()
+    }
+
+    fn texts(&self) -> impl Iterator<Item = &str> {
+        (0..self.len() as u32).map(|i| self.text(Sym(i)))
+    }
+}
+
+/// Two tables are equal when they number the same names alike.
+impl PartialEq for Symbols {
+    fn eq(&self, other: &Symbols) -> bool {
+        self.text == other.text && self.ends == other.ends
+    }
+}
+
+impl Eq for Symbols {}
+
+impl std::fmt::Debug for Symbols {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list().entries(self.texts()).finish()
     }
 }
 

@@ -253,10 +253,14 @@ struct Prepared<'d> {
     mutex_pairs: Vec<(usize, usize, &'d [usize])>,
 }
 
+/// Per set of parameter types seen so far: which objects it admits.
+type ObjectsOfTypes<'d> = Vec<(&'d [gasp_compiler::TypeId], Vec<bool>)>;
+
 fn prepare<'d>(
     domain: &'d Domain,
     problem: &Problem,
     mutexes: &'d [MutexCandidate],
+    types: &mut ObjectsOfTypes<'d>,
     index: usize,
     schema: &'d Schema,
 ) -> Prepared<'d> {
@@ -287,13 +291,20 @@ fn prepare<'d>(
     let allowed = schema
         .params
         .iter()
-        .map(|p| {
-            problem
-                .objects
-                .iter()
-                .map(|o| domain.is_of(&o.types, &p.types))
-                .collect()
-        })
+        .map(
+            |p| match types.iter().find(|(t, _)| *t == p.types.as_slice()) {
+                Some((_, objects)) => objects.clone(),
+                None => {
+                    let objects: Vec<bool> = problem
+                        .objects
+                        .iter()
+                        .map(|o| domain.is_of(&o.types, &p.types))
+                        .collect();
+                    types.push((&p.types, objects.clone()));
+                    objects
+                }
+            },
+        )
         .collect();
     let mut bound = vec![false; schema.params.len()];
     for a in &positive {
@@ -569,16 +580,20 @@ pub fn ground(domain: &Domain, problem: &Problem, budget: &Budget) -> Result<Tas
     let mut key = Vec::new();
     for atom in &problem.init {
         atom_key(atom, &mut key);
-        if let Some(id) = ctx.atoms.insert(&key) {
-            delta.push(id);
-        }
+        delta.extend(ctx.atoms.insert(&key));
     }
+    assert_eq!(
+        delta.len(),
+        problem.init.len(),
+        "the initial atoms are distinct: atom i is the i-th initial atom"
+    );
     let (mutexes, broken) = holding_mutexes(domain, problem);
+    let mut types = Vec::new();
     let prepared: Vec<Prepared<'_>> = domain
         .schemas
         .iter()
         .enumerate()
-        .map(|(i, s)| prepare(domain, problem, &mutexes, i, s))
+        .map(|(i, s)| prepare(domain, problem, &mutexes, &mut types, i, s))
         .collect();
     let mut binding = Vec::new();
     let mut joined = Vec::new();
@@ -832,12 +847,9 @@ fn finish(
         actions.del.push_row(del.iter().copied());
     }
     let mut init = vec![0u64; bitset::words_for(fluents.len())];
-    for atom in &problem.init {
-        atom_key(atom, &mut key);
-        if let Some(f) = fluent(&key) {
-            if f != u32::MAX {
-                bitset::set(&mut init, f);
-            }
+    for &f in &fluent_of[..problem.init.len()] {
+        if f != u32::MAX {
+            bitset::set(&mut init, f);
         }
     }
     let mut goal_pos = Vec::new();
@@ -944,7 +956,14 @@ mod tests {
         let problem = "(define (problem r) (:domain rep) (:objects o1 o2 o3) \
                        (:init (p o1) (p o2) (p o3)) (:goal (q o1)))";
         let problem = load_problem(&domain, &Source::new("p.pddl", problem)).unwrap();
-        let prep = prepare(&domain, &problem, &[], 0, &domain.schemas[0]);
+        let prep = prepare(
+            &domain,
+            &problem,
+            &[],
+            &mut Vec::new(),
+            0,
+            &domain.schemas[0],
+        );
         assert_eq!(prep.positive.len(), 2);
         assert_eq!(Task::ground(&domain, &problem).actions.len(), 9);
     }
