@@ -1,8 +1,9 @@
 //! pest pairs -> [`ast`](super::ast). Unsupported constructs become errors here.
 //!
 //! The atomic rules of the fast path (`init_atoms_fast`, `typed_names_fast`) yield one pair
-//! for a whole section's atoms or list; their text, which `fast_lists` has checked, is split
-//! by [`words`].
+//! for a whole section's atoms or list; their text is split and checked by
+//! [`fast_words`](super::fast_words), and any word `problem_file` would read otherwise marks
+//! the tree rejected.
 //!
 //! Invariant: a file read by `problem_file_fast` gives the syntax tree `problem_file` gives,
 //! names interned in the same order (tested on the corpus).
@@ -392,17 +393,17 @@ impl<'s> Builder<'s> {
     /// The text of `typed_names_fast`: the groups of [`Builder::typed_names`], split by hand.
     fn typed_names_fast(&self, list: Pair<'_, Rule>, out: &mut Vec<TypedName>) {
         let mut group = out.len();
-        let mut words = words(list.as_str(), list.as_span().start());
-        while let Some((at, word)) = words.next() {
+        let mut words = super::fast_words(list.as_str(), list.as_span().start());
+        while let Some((at, word, is_name)) = words.next() {
             if word != "-" {
-                self.reject_unless(super::is_name(word));
+                self.reject_unless(is_name);
                 out.push(TypedName {
                     name: self.name_at(at, word),
                     ty: None,
                 });
                 continue;
             }
-            let Some((at, name)) = words.next().filter(|&(_, w)| super::is_name(w)) else {
+            let Some((at, name, _)) = words.next().filter(|&(_, _, is_name)| is_name) else {
                 self.reject_unless(false);
                 return;
             };
@@ -419,15 +420,15 @@ impl<'s> Builder<'s> {
     /// parentheses: a ground atom, split by hand.
     fn atom_fast(&self, start: usize, text: &str, out: &mut AtomList) {
         let span = Span::new(start, start + text.len() + 2);
-        let mut words = words(text, start + 1);
-        let Some((at, predicate)) = words.next() else {
+        let mut words = super::fast_words(text, start + 1);
+        let Some((at, predicate, is_name)) = words.next() else {
             self.reject_unless(false);
             return;
         };
-        self.reject_unless(super::is_name(predicate) && !predicate.eq_ignore_ascii_case("not"));
+        self.reject_unless(is_name && !predicate.eq_ignore_ascii_case("not"));
         let predicate = self.name_at(at, predicate);
-        let args = words.map(|(at, w)| {
-            self.reject_unless(super::is_name(w));
+        let args = words.map(|(at, w, is_name)| {
+            self.reject_unless(is_name);
             Term::Constant(self.name_at(at, w))
         });
         out.push(predicate, args, span);
@@ -597,31 +598,6 @@ impl<'s> Builder<'s> {
         }
         Ok(())
     }
-}
-
-/// The words of `text` (names, `-`, `(` and `)`) with their offsets (`text` starts at
-/// `base`), white space skipped.
-fn words(text: &str, base: usize) -> impl Iterator<Item = (usize, &str)> {
-    let bytes = text.as_bytes();
-    let mut pos = 0;
-    std::iter::from_fn(move || {
-        pos = super::skip_blank(text, pos);
-        let start = pos;
-        match bytes.get(pos)? {
-            b'(' | b')' => pos += 1,
-            _ => {
-                while pos < bytes.len()
-                    && !matches!(
-                        bytes[pos],
-                        b' ' | b'\t' | b'\r' | b'\n' | 0x0c | b'(' | b')'
-                    )
-                {
-                    pos += 1;
-                }
-            }
-        }
-        Some((base + start, &text[start..pos]))
-    })
 }
 
 fn inner_of(pair: Pair<'_, Rule>, rule: Rule) -> Pair<'_, Rule> {

@@ -145,11 +145,55 @@ fn is_white_space(b: u8) -> bool {
     matches!(b, b' ' | b'\t' | b'\r' | b'\n' | 0x0c)
 }
 
-/// `text` is a `name` of the grammar.
-fn is_name(text: &str) -> bool {
-    let mut bytes = text.bytes();
-    bytes.next().is_some_and(|b| b.is_ascii_alphabetic())
-        && bytes.all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_')
+/// A byte's classes for [`fast_words`]: white space of the grammar (`WHITESPACE`), a letter
+/// (a `name`'s first character), a `name_char`.
+const WHITE: u8 = 1;
+const LETTER: u8 = 2;
+const NAME_CHAR: u8 = 4;
+
+static CLASSES: [u8; 256] = {
+    let mut classes = [0; 256];
+    let mut b = 0;
+    while b < 256 {
+        let c = b as u8;
+        classes[b] = if matches!(c, b' ' | b'\t' | b'\r' | b'\n' | 0x0c) {
+            WHITE
+        } else if c.is_ascii_alphabetic() {
+            LETTER | NAME_CHAR
+        } else if c.is_ascii_digit() || c == b'-' || c == b'_' {
+            NAME_CHAR
+        } else {
+            0
+        };
+        b += 1;
+    }
+    classes
+};
+
+/// The words of a list of the fast path (`text`, at offset `base` in the file): its runs of
+/// bytes between white space, each with its offset and whether it is a `name`.
+///
+/// Rationale: one table lookup a byte both splits the words and checks them.
+fn fast_words(text: &str, base: usize) -> impl Iterator<Item = (usize, &str, bool)> {
+    let bytes = text.as_bytes();
+    let mut pos = 0;
+    std::iter::from_fn(move || {
+        while CLASSES[*bytes.get(pos)? as usize] == WHITE {
+            pos += 1;
+        }
+        let start = pos;
+        let mut name = CLASSES[bytes[pos] as usize] & LETTER != 0;
+        pos += 1;
+        while let Some(&b) = bytes.get(pos) {
+            let class = CLASSES[b as usize];
+            if class == WHITE {
+                break;
+            }
+            name &= class & NAME_CHAR != 0;
+            pos += 1;
+        }
+        Some((base + start, &text[start..pos], name))
+    })
 }
 
 /// Checks the nesting limit; returns the offsets of the `(` left unclosed, outermost first.
