@@ -570,10 +570,14 @@ pub fn ground(domain: &Domain, problem: &Problem, budget: &Budget) -> Result<Tas
         atoms: AtomTable::new(domain, problem),
         static_predicates,
     };
+    // Rationale: room for as many actions as initial atoms (a grid has about one action per
+    // adjacency atom): growing the table of actions by doubling rehashed each action's row
+    // about twice. Grounding droneworld_simple 100x100: 127.5 -> 122.1 million instructions.
     let mut out = Output {
-        found: Csr::new(),
+        found: Csr::with_capacity(problem.init.len(), 0),
         found_pre: Csr::new(),
         pending_atoms: Csr::new(),
+        seen_actions: HashTable::with_capacity(problem.init.len()),
         ..Output::default()
     };
     let mut delta = Vec::with_capacity(problem.init.len());
