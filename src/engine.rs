@@ -91,7 +91,11 @@ pub struct SearchConfig {
     /// Rationale: on the IPC corpus (`gasp bench corpus`, 30 s a run), lazy oldest-first
     /// gbfs-ff solved 85/94 without landmarks and 87/94 with them (depot p12 in 1.9 s, tidybot
     /// p15, which lama-first does not solve), and its plans went from 0.50x-1.54x to
-    /// 0.36x-1.58x lama-first's.
+    /// 0.36x-1.58x lama-first's. Those were Zhu-Givan landmarks without orderings; with
+    /// LAMA's (orderings, landmarks needed again; 2026-12-20, load 2.8-3.7) gbfs-ff solved
+    /// 90/94 as before (lama-first 90/94 in the same run) but depots-typed instance-12 and
+    /// thoughtful p13_7_86 in place of tidybot p11 and p15, with plans 0.98x (0.39x-1.58x)
+    /// lama-first's instead of 1.00x (0.36x-3.00x).
     pub landmarks: bool,
     /// Lazy greedy searches: start over with the other tie-breaking after this many
     /// expansions without a plan ([`GbfsConfig::restart_after`]).

@@ -59,8 +59,8 @@ pub struct LandmarkGraph {
     pub orderings: Vec<(usize, usize, Ordering)>,
 }
 
-/// What the landmark search needs of the task: the achievers and users of each fluent, and
-/// its mutex groups with their domain transition graphs.
+/// What the landmark search needs of the task: the actions on literals, the achievers and
+/// users of each literal, and the mutex groups with their domain transition graphs.
 struct Index {
     /// Per action, its preconditions, the literals it makes true and those it makes false.
     pre: Csr,
@@ -68,9 +68,11 @@ struct Index {
     del: Csr,
     /// The literals of the initial state.
     init: Vec<u64>,
+    /// Per literal, the actions making it true and those requiring it.
     achievers: Csr,
     precondition_of: Csr,
-    /// Per fluent, the ground mutex groups it is in, with its position in each.
+    /// Per literal, the ground mutex groups it is in, with its position in each (none for a
+    /// negation).
     groups: Vec<Vec<(u32, u32)>>,
     dtgs: Vec<Dtg>,
 }

@@ -129,7 +129,11 @@ pub enum TieBreak {
 /// 50x50 with 3 targets newest-first had been the better (seeds 1-10, evaluated states /
 /// summed plan length as found: lazy newest-first 13,411 / 3,495, lazy oldest-first
 /// 22,654 / 1,949), but shortening evened the plans (after it 1,911 lazy newest-first, 1,901
-/// eager oldest-first).
+/// eager oldest-first). With LAMA's landmark graph beside h_FF (2026-12-20, load 2.6-3.7)
+/// oldest-first stayed the better: 90/94 against newest-first's 87/94 (which lost
+/// childsnack pfile08, hiking ptesting-2-2-8, depots-typed instance-12 and storage p23 and
+/// gained tidybot p11), plans 0.98x (0.39x-1.58x) against 1.00x (0.43x-12.60x)
+/// lama-first's.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct GbfsConfig {
     pub limits: Limits,
