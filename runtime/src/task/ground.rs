@@ -19,7 +19,12 @@
 //!
 //! Rationale: the exploration is semi-naive. In round `r` a binding is only enumerated from a
 //! seed atom new in round `r - 1` (the delta); any action first instantiable in round `r` uses
-//! at least one such atom, so nothing is missed, and old combinations are not rejoined.
+//! at least one such atom, so nothing is missed, and old combinations are not rejoined. Static
+//! atoms are new only in the first round, where every action is found from its fluent atoms:
+//! they seed only schemas whose positive atoms are all static. On droneworld_simple 100x100
+//! the 32,000 adjacency atoms seeded joins that found nothing: 68,020 joins, 35,988 without
+//! (grounding 122 -> 100 million instructions). Actions are numbered in the order they are
+//! found, so this numbered them differently from before on 22 of the 94 corpus problems.
 
 use gasp_compiler::analysis::invariants::{balanced_candidates, MutexCandidate};
 use gasp_compiler::{Domain, GroundAtom, GroundAtomRef, Literal, Problem, Schema, Term};
@@ -614,29 +619,35 @@ pub fn ground(domain: &Domain, problem: &Problem, budget: &Budget) -> Result<Tas
     if let Some(e) = stop(&out, &prepared) {
         return Err(e);
     }
+    let mut seeds: Vec<Vec<(&Prepared<'_>, usize)>> = vec![Vec::new(); domain.predicates.len()];
+    for prep in &prepared {
+        let fluent = |a: &&gasp_compiler::Atom| !ctx.static_predicates[a.predicate];
+        let has_fluent = prep.positive.iter().any(fluent);
+        for (i, atom) in prep.positive.iter().enumerate() {
+            if !has_fluent || fluent(atom) {
+                seeds[atom.predicate].push((prep, i));
+            }
+        }
+    }
     loop {
         for &id in &delta {
             let predicate = ctx.atoms.key(id)[0] as usize;
-            for prep in &prepared {
-                for (seed, atom) in prep.positive.iter().enumerate() {
-                    if atom.predicate != predicate {
-                        continue;
-                    }
-                    binding.clear();
-                    binding.resize(prep.schema.params.len(), UNBOUND);
-                    out.trail.clear();
-                    out.bound.clear();
-                    out.bound.resize(prep.positive.len(), UNBOUND);
-                    out.bound[seed] = id;
-                    if ctx.bind(prep, atom, id, &mut binding, &mut out.trail) {
-                        joined.clear();
-                        joined.resize(prep.positive.len(), false);
-                        joined[seed] = true;
-                        ctx.join(prep, &mut joined, &mut binding, &mut out);
-                    }
-                    if let Some(e) = stop(&out, &prepared) {
-                        return Err(e);
-                    }
+            for &(prep, seed) in &seeds[predicate] {
+                let atom = prep.positive[seed];
+                binding.clear();
+                binding.resize(prep.schema.params.len(), UNBOUND);
+                out.trail.clear();
+                out.bound.clear();
+                out.bound.resize(prep.positive.len(), UNBOUND);
+                out.bound[seed] = id;
+                if ctx.bind(prep, atom, id, &mut binding, &mut out.trail) {
+                    joined.clear();
+                    joined.resize(prep.positive.len(), false);
+                    joined[seed] = true;
+                    ctx.join(prep, &mut joined, &mut binding, &mut out);
+                }
+                if let Some(e) = stop(&out, &prepared) {
+                    return Err(e);
                 }
             }
         }
