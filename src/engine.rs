@@ -301,7 +301,7 @@ fn interpreted(
     let task = ground(domain, problem, config)?;
     let ground_s = t.elapsed().as_secs_f64();
     let h = |kind| RelaxedHeuristic::new(&task, kind);
-    let lm = || LandmarkCount::new(&task);
+    let lm = || LandmarkCount::new(&task, &config.limits.budget);
     let text = |a| task.action_text(a);
     let run = |engine, packing| Run {
         engine,
@@ -373,7 +373,13 @@ impl Visitor for Compiled<'_> {
                     &task.instance,
                 )
             };
-            let lm = || FluentView::new(LandmarkCount::new(&grounded), &grounded, &task.instance);
+            let lm = || {
+                FluentView::new(
+                    LandmarkCount::new(&grounded, &self.config.limits.budget),
+                    &grounded,
+                    &task.instance,
+                )
+            };
             (search(&task, h, lm, self.config), ground_s)
         };
         let run = Run {

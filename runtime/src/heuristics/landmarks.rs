@@ -30,10 +30,17 @@
 //! Invariant: the value is 0 exactly when every landmark is past, every goal holds and no
 //! ordering asks for a landmark again; greedy-necessary and natural orderings never point
 //! to a landmark true in the initial state.
+//!
+//! Invariant: finding the landmarks holds to the search's [`Budget`]. Each landmark costs a
+//! relaxed exploration of the whole task (0.4 s for the 600 of droneworld_simple 300x300),
+//! so the budget is checked before each; once it has run out, the graph keeps the landmarks
+//! and orderings found so far (each a landmark still) and the search stops at its first
+//! check.
 
 use std::collections::{HashMap, VecDeque};
 
 use super::Heuristic;
+use crate::budget::Budget;
 use crate::state::{bitset, StateId};
 use crate::task::{ActionId, Csr, FluentId, Task};
 
@@ -323,8 +330,9 @@ impl Index {
 }
 
 impl LandmarkGraph {
-    /// The landmarks and orderings of `task` (none if its goal is unreachable).
-    pub fn new(task: &Task) -> LandmarkGraph {
+    /// The landmarks and orderings of `task` (none if its goal is unreachable), as far as
+    /// `budget` allows.
+    pub fn new(task: &Task, budget: &Budget) -> LandmarkGraph {
         let index = Index::new(task);
         let n = task.num_fluents() as u32;
         let mut graph = LandmarkGraph {
@@ -346,6 +354,10 @@ impl LandmarkGraph {
         let mut unreachable_after: Vec<(usize, Vec<u64>)> = Vec::new();
         let mut next = 0;
         while next < graph.landmarks.len() {
+            if budget.check().is_err() {
+                graph.orderings = sorted(&ordering);
+                return graph;
+            }
             let (l, lf) = (next, graph.landmarks[next]);
             next += 1;
             if bitset::get(&index.init, lf) {
@@ -527,8 +539,9 @@ pub struct LandmarkCount<'t> {
 }
 
 impl<'t> LandmarkCount<'t> {
-    pub fn new(task: &'t Task) -> LandmarkCount<'t> {
-        let graph = LandmarkGraph::new(task);
+    /// The heuristic of `task`'s landmarks, as many as `budget` allows finding.
+    pub fn new(task: &'t Task, budget: &Budget) -> LandmarkCount<'t> {
+        let graph = LandmarkGraph::new(task, budget);
         let n = graph.landmarks.len();
         let of_kind = |kind| {
             graph

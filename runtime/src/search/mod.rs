@@ -385,7 +385,7 @@ mod tests {
             assert!(seen[..i].iter().any(|&(e, _)| e == p), "{id}'s parent {p}");
             assert!(seen[..i].iter().all(|&(e, _)| e != id), "{id} twice");
         }
-        let mut lm = LandmarkCount::new(&task);
+        let mut lm = LandmarkCount::new(&task, &Budget::default());
         let mut ff = RelaxedHeuristic::new(&task, Relaxation::FF);
         let with_landmarks: [&mut dyn Heuristic<ActionId>; 2] = [&mut ff, &mut lm];
         let lama = lazy_alternating(&task, &mut { with_landmarks }, &config);

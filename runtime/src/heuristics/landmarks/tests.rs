@@ -44,7 +44,7 @@ fn fluent(task: &Task, text: &str) -> FluentId {
 #[test]
 fn the_landmarks_are_the_facts_every_relaxed_path_to_the_goal_passes() {
     let task = task();
-    let lm = LandmarkCount::new(&task);
+    let lm = LandmarkCount::new(&task, &Budget::default());
     let mut expected: Vec<FluentId> = ["(at r0)", "(key)", "(open)", "(at r1)"]
         .iter()
         .map(|t| fluent(&task, t))
@@ -56,7 +56,7 @@ fn the_landmarks_are_the_facts_every_relaxed_path_to_the_goal_passes() {
 #[test]
 fn the_count_follows_the_path_and_counts_lost_goals_again() {
     let task = task();
-    let mut lm = LandmarkCount::new(&task);
+    let mut lm = LandmarkCount::new(&task, &Budget::default());
     let mut state = task.init.clone();
     lm.reached(0, None);
     assert_eq!(lm.evaluate(&state, None), Some(3));
@@ -88,9 +88,20 @@ fn the_count_follows_the_path_and_counts_lost_goals_again() {
 }
 
 #[test]
+fn a_spent_budget_keeps_the_landmarks_found_before_it_ran_out() {
+    let task = task();
+    let spent = Budget::starting_now(Some(std::time::Duration::ZERO), None);
+    let graph = LandmarkGraph::new(&task, &spent);
+    assert_eq!(graph.landmarks, [fluent(&task, "(at r1)")]);
+    assert!(graph.orderings.is_empty());
+    let full = LandmarkGraph::new(&task, &Budget::default());
+    assert_eq!(full.landmarks.len(), 4);
+}
+
+#[test]
 fn the_door_landmarks_are_ordered_greedy_necessarily_and_naturally() {
     let task = task();
-    let graph = LandmarkGraph::new(&task);
+    let graph = LandmarkGraph::new(&task, &Budget::default());
     let at = |l: usize| graph.landmarks[l];
     let name = |f: FluentId| {
         ["(at r0)", "(key)", "(open)", "(at r1)"]
@@ -142,7 +153,7 @@ fn atom(task: &Task, predicate: &str) -> FluentId {
 #[test]
 fn an_achiever_that_deletes_a_goal_is_ordered_reasonably_before_it() {
     let task = kitchen();
-    let graph = LandmarkGraph::new(&task);
+    let graph = LandmarkGraph::new(&task, &Budget::default());
     let index = |p| {
         graph
             .landmarks
@@ -169,7 +180,7 @@ fn an_achiever_that_deletes_a_goal_is_ordered_reasonably_before_it() {
 #[test]
 fn orderings_ask_for_landmarks_again() {
     let task = kitchen();
-    let mut lm = LandmarkCount::new(&task);
+    let mut lm = LandmarkCount::new(&task, &Budget::default());
     let apply = |state: &[u64], name: &str| {
         let a = (0..task.actions.len() as ActionId)
             .find(|&a| task.action_text(a) == format!("({name})"))
@@ -247,7 +258,7 @@ fn negative_preconditions_and_transition_graphs_give_landmarks() {
             name
         }
     };
-    let graph = LandmarkGraph::new(&task);
+    let graph = LandmarkGraph::new(&task, &Budget::default());
     let mut landmarks: Vec<String> = graph.landmarks.iter().map(|&l| text(l)).collect();
     landmarks.sort();
     assert_eq!(
