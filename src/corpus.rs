@@ -23,8 +23,8 @@ use gasp_runtime::search::{Evaluation, TieBreak};
 use crate::engine::{self, Algorithm, SearchConfig};
 use crate::error::Error;
 use crate::eval::{
-    classical, csv_field, lama_first, limit_status, median, plan_is_valid, run_each, status_name,
-    Outcome,
+    checked, classical, csv_field, lama_first, limit_status, median, plan_is_valid, run_each,
+    status_name, Outcome,
 };
 use crate::files;
 
@@ -310,19 +310,16 @@ pub fn run(
         Some(steps) => valid(problem, &format_plan(steps))?,
         None => false,
     };
+    let (status, plan_length) = checked(status, plan.as_deref(), valid);
     Ok(CorpusRecord {
         planner: planner.name.clone(),
         family: problem.family.clone(),
         problem: problem.name.clone(),
-        status: if plan.is_some() && !valid {
-            "invalid-plan".into()
-        } else {
-            status
-        },
+        status,
         solved: valid,
         expanded,
         wall_s,
-        plan_length: plan.filter(|_| valid).map(|p| p.len()),
+        plan_length,
     })
 }
 

@@ -257,20 +257,17 @@ impl Planners<'_> {
             Some(steps) => self.valid(problem, parsed.as_ref(), &format_plan(steps))?,
             None => false,
         };
+        let (status, plan_length) = checked(status, plan.as_deref(), valid);
         Ok(RunRecord {
             planner,
             size: problem.size,
             seed: problem.seed,
             problem: problem.path.display().to_string(),
-            status: if plan.is_some() && !valid {
-                "invalid-plan".into()
-            } else {
-                status
-            },
+            status,
             solved: valid,
             expanded,
             wall_s,
-            plan_length: plan.filter(|_| valid).map(|p| p.len()),
+            plan_length,
         })
     }
 
@@ -622,6 +619,15 @@ pub fn summarize(records: &[RunRecord], planners: &[Planner], sizes: &[usize]) -
         }
     }
     out
+}
+
+/// A run's status and plan length once its plan was validated: a plan the validator rejects
+/// makes the run `invalid-plan` and counts no length.
+pub fn checked<T>(status: String, plan: Option<&[T]>, valid: bool) -> (String, Option<usize>) {
+    match plan {
+        Some(_) if !valid => ("invalid-plan".into(), None),
+        plan => (status, plan.map(<[T]>::len)),
+    }
 }
 
 /// The validator's verdict on the plan `text` (a plan that does not read is invalid).

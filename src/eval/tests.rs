@@ -128,3 +128,16 @@ fn sizes_and_counts_out_of_range_are_usage_errors() {
     assert!(made.iter().all(|p| p.seed >= EVAL_SEEDS));
     assert_eq!((made[0].size, made[3].size), (4, 5));
 }
+
+#[test]
+fn a_rejected_plan_makes_the_run_invalid_and_counts_no_length() {
+    let steps = ["(a)".to_string(), "(b)".to_string()];
+    for (plan, valid, expected) in [
+        (Some(&steps[..]), true, ("solved", Some(2))),
+        (Some(&steps[..]), false, ("invalid-plan", None)),
+        (None, false, ("solved", None)),
+    ] {
+        let (status, length) = checked("solved".into(), plan, valid);
+        assert_eq!((status.as_str(), length), expected, "{plan:?} {valid}");
+    }
+}

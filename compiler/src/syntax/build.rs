@@ -51,9 +51,13 @@ impl<'s> Builder<'s> {
         self.rejected.get()
     }
 
+    fn reject(&self) {
+        self.rejected.set(true);
+    }
+
     fn reject_unless(&self, valid: bool) {
         if !valid {
-            self.rejected.set(true);
+            self.reject();
         }
     }
 
@@ -166,7 +170,7 @@ impl<'s> Builder<'s> {
                     for atom in super::fast_atoms(atoms.as_str()) {
                         match atom {
                             Some((at, text)) => self.atom_fast(base + at, text, &mut ast.init),
-                            None => self.reject_unless(false),
+                            None => self.reject(),
                         }
                     }
                 }
@@ -404,7 +408,7 @@ impl<'s> Builder<'s> {
                 continue;
             }
             let Some((at, name, _)) = words.next().filter(|&(_, _, is_name)| is_name) else {
-                self.reject_unless(false);
+                self.reject();
                 return;
             };
             self.reject_unless(group < out.len());
@@ -422,7 +426,7 @@ impl<'s> Builder<'s> {
         let span = Span::new(start, start + text.len() + 2);
         let mut words = super::fast_words(text, start + 1);
         let Some((at, predicate, is_name)) = words.next() else {
-            self.reject_unless(false);
+            self.reject();
             return;
         };
         self.reject_unless(is_name && !predicate.eq_ignore_ascii_case("not"));
