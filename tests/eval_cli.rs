@@ -226,10 +226,12 @@ fn limits_stop_runs_and_the_evaluation_keeps_what_it_did() {
         4,
         "{runs}"
     );
+    // Rationale: 3 s, because generating the 200 problems and loading the model before the
+    // evaluation took over 1 s on a loaded machine; the evaluation itself takes over 30 s.
     let out = dir.path().join("cut");
     let run = gasp(&[
         "--time-limit",
-        "1",
+        "3",
         "eval",
         "--domain",
         "droneworld_simple",
