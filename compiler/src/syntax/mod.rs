@@ -141,7 +141,7 @@ fn fast_atoms(text: &str) -> impl Iterator<Item = Option<(usize, &str)>> + '_ {
 }
 
 /// `b` is white space of the grammar (`WHITESPACE`).
-fn is_white_space(b: u8) -> bool {
+const fn is_white_space(b: u8) -> bool {
     matches!(b, b' ' | b'\t' | b'\r' | b'\n' | 0x0c)
 }
 
@@ -156,7 +156,7 @@ static CLASSES: [u8; 256] = {
     let mut b = 0;
     while b < 256 {
         let c = b as u8;
-        classes[b] = if matches!(c, b' ' | b'\t' | b'\r' | b'\n' | 0x0c) {
+        classes[b] = if is_white_space(c) {
             WHITE
         } else if c.is_ascii_alphabetic() {
             LETTER | NAME_CHAR
