@@ -578,6 +578,11 @@ mod tests {
         ] {
             assert_eq!(fast_size(text), expected, "{text:?}");
         }
+        // Words across the chunks of 255 bytes that are counted at a time.
+        for atoms in [1, 63, 64, 65, 1000] {
+            let text = "(adj ab cd)".repeat(atoms);
+            assert_eq!(fast_size(&text), (atoms, 3 * atoms), "{atoms} atoms");
+        }
     }
 
     #[test]
