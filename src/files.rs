@@ -23,6 +23,7 @@ pub fn read_source(path: &Path, budget: &Budget) -> Result<Arc<Source>, Error> {
         source,
     };
     let size = std::fs::metadata(path).map_err(io)?.len();
+    Source::check_size(&path.display().to_string(), size).map_err(Box::new)?;
     let needed = size.saturating_mul(PARSE_BYTES_PER_BYTE);
     if let (Err(_), Some(limit)) = (budget.check_memory(needed), budget.max_bytes) {
         return Err(Error::Limit(format!(

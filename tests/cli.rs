@@ -265,6 +265,28 @@ fn non_utf8_problem_file() {
 }
 
 #[test]
+fn a_problem_file_beyond_4_gib_is_refused_before_it_is_read() {
+    let dir = TempDir::new().unwrap();
+    let d = write(&dir, "domain.pddl", domain().as_bytes());
+    let pr = dir.path().join("huge.pddl");
+    // Sparse: 5 GiB long, no disk used; reading it would take minutes and 5 GiB of memory.
+    std::fs::File::create(&pr)
+        .unwrap()
+        .set_len(5 << 30)
+        .unwrap();
+    let run = gasp(&["plan", p(&d), p(&pr)]);
+    assert_eq!(run.code, 2, "{run:?}");
+    assert_no_panic(&run);
+    assert!(
+        run.first_stderr_line().contains(&format!(
+            "{}:1:1: the file is 5368709120 bytes long: GASP reads files of at most 4294967295 bytes",
+            p(&pr)
+        )),
+        "{run:?}"
+    );
+}
+
+#[test]
 fn utf8_garbage_with_nul_bytes() {
     check_bad(
         "\0\0h\u{e9}llo\0 w\u{f6}rld \u{1F600}\n",

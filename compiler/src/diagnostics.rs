@@ -36,9 +36,11 @@ impl Source {
     }
 
     /// Decodes raw bytes, skipping a leading byte order mark; invalid UTF-8 is an error
-    /// pointing at the first bad byte (its offset counted in the file, with the mark).
+    /// pointing at the first bad byte (its offset counted in the file, with the mark). A file
+    /// longer than [`MAX_SOURCE_BYTES`] is an error too ([`Source::check_size`]).
     pub fn from_bytes(name: impl Into<String>, mut bytes: Vec<u8>) -> Result<Arc<Source>, Error> {
         let name = name.into();
+        Source::check_size(&name, bytes.len() as u64)?;
         let bom = if bytes.starts_with(BOM) { BOM.len() } else { 0 };
         bytes.drain(..bom);
         match String::from_utf8(bytes) {
@@ -57,6 +59,23 @@ impl Source {
                 ))
             }
         }
+    }
+
+    /// Whether a file of `bytes` bytes can be read (before reading it): at most
+    /// [`MAX_SOURCE_BYTES`], the reach of a [`Span`].
+    pub fn check_size(name: &str, bytes: u64) -> Result<(), Error> {
+        if bytes <= MAX_SOURCE_BYTES as u64 {
+            return Ok(());
+        }
+        Err(Error::new(
+            ErrorKind::TooLong {
+                bytes,
+                limit: MAX_SOURCE_BYTES as u64,
+            },
+            Source::new(name, ""),
+            Span::default(),
+            "the file is not read",
+        ))
     }
 
     pub fn name(&self) -> &str {
@@ -108,8 +127,8 @@ impl Source {
     /// A miette label for `span`. A span whose lines are longer than an excerpt is cut to
     /// [`MAX_LABEL`] bytes of its first line, so that it fits the excerpt `read_span` shows.
     pub fn label(&self, span: Span, text: impl Into<String>) -> miette::LabeledSpan {
-        let end = span.end.min(self.text.len());
-        let start = span.start.min(end);
+        let end = span.end().min(self.text.len());
+        let start = span.start().min(end);
         let end = if self.line_end(end) - self.line_start(start) > MAX_EXCERPT {
             end.min(self.line_end(start))
                 .min(self.floor(start + MAX_LABEL))
@@ -171,18 +190,36 @@ impl fmt::Display for Excerpt<'_> {
 }
 
 /// A byte range in a [`Source`].
+///
+/// Rationale: offsets of 32 bits, because every name of a syntax tree has a span: a `Name`
+/// is 12 bytes instead of 24 and the tree of a 10 MB problem half as large. A source is at
+/// most [`MAX_SOURCE_BYTES`] long ([`Source::from_bytes`] refuses a longer file).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
 pub struct Span {
-    pub start: usize,
-    pub end: usize,
+    start: u32,
+    end: u32,
 }
 
+/// The longest source a [`Span`] can point into (4 GiB less a byte).
+pub const MAX_SOURCE_BYTES: usize = u32::MAX as usize;
+
 impl Span {
+    /// The span of `start..end`; an end before the start is the start, and offsets beyond
+    /// [`MAX_SOURCE_BYTES`] are read as that.
     pub fn new(start: usize, end: usize) -> Span {
+        let offset = |at: usize| u32::try_from(at).unwrap_or(u32::MAX);
         Span {
-            start,
-            end: end.max(start),
+            start: offset(start),
+            end: offset(end.max(start)),
         }
+    }
+
+    pub fn start(self) -> usize {
+        self.start as usize
+    }
+
+    pub fn end(self) -> usize {
+        self.end as usize
     }
 }
 
@@ -206,6 +243,8 @@ impl fmt::Display for Location {
 pub enum ErrorKind {
     #[error("the file is not valid UTF-8 (first bad byte at offset {offset})")]
     NotUtf8 { offset: usize },
+    #[error("the file is {bytes} bytes long: GASP reads files of at most {limit} bytes")]
+    TooLong { bytes: u64, limit: u64 },
     #[error("parentheses nest deeper than {limit} levels")]
     TooDeep { limit: usize },
     #[error("syntax error: expected {expected}")]
@@ -257,6 +296,7 @@ impl ErrorKind {
     pub fn code(&self) -> &'static str {
         match self {
             ErrorKind::NotUtf8 { .. } => "gasp::not_utf8",
+            ErrorKind::TooLong { .. } => "gasp::too_long",
             ErrorKind::TooDeep { .. } => "gasp::too_deep",
             ErrorKind::Syntax { .. } => "gasp::syntax",
             ErrorKind::Unsupported { .. } => "gasp::unsupported",
@@ -311,14 +351,14 @@ impl Error {
     }
 
     pub fn location(&self) -> Location {
-        self.source.location(self.span.start)
+        self.source.location(self.span.start())
     }
 
     /// The offending text (may be empty at end of file).
     pub fn snippet(&self) -> &str {
         let text = self.source.text();
-        let end = self.span.end.min(text.len());
-        let start = self.span.start.min(end);
+        let end = self.span.end().min(text.len());
+        let start = self.span.start().min(end);
         text.get(start..end).unwrap_or("")
     }
 }

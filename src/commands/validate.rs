@@ -27,7 +27,7 @@ pub fn run(args: ValidateArgs, budget: Budget) -> Result<CommandOutcome, Error> 
         eprintln!(
             "error: {}:{}: {headline}",
             source.name(),
-            source.location(span.start)
+            source.location(span.start())
         );
         let diagnostic = miette::MietteDiagnostic::new(headline)
             .with_code("gasp::invalid_plan")

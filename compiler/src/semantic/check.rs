@@ -173,7 +173,7 @@ pub(super) fn domain(source: &Arc<Source>, ast: &ast::DomainAst) -> Result<Domai
                 ast::Effect::Delete { atom, .. } => delete.push(scope.atom(&ck, atom)?),
             }
         }
-        let text = source.text()[a.span.start..a.span.end].to_string();
+        let text = source.text()[a.span.start()..a.span.end()].to_string();
         domain.schemas.push(Schema {
             name: ck.text(&a.name).into(),
             params,

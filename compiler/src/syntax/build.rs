@@ -148,10 +148,10 @@ impl<'s> Builder<'s> {
         };
         let mut goal_seen = false;
         // The end of the last list read: `(:domain NAME)`, then each section.
-        let mut end = super::skip_blank(self.source.text(), ast.domain.span.end) + 1;
+        let mut end = super::skip_blank(self.source.text(), ast.domain.span.end()) + 1;
         for item in items {
             if item.as_rule() != Rule::EOI {
-                end = span_of(&item).end;
+                end = span_of(&item).end();
             }
             match item.as_rule() {
                 Rule::requirements => ast.requirements.extend(self.requirements(item)?),
@@ -349,7 +349,7 @@ impl<'s> Builder<'s> {
                     ErrorKind::UnknownSection {
                         name: kw_text.clone(),
                     },
-                    Span::new(span.start, span_of(&kw).end),
+                    Span::new(span.start(), span_of(&kw).end()),
                     "not a section of a PDDL domain or problem",
                 )
             }
@@ -358,7 +358,7 @@ impl<'s> Builder<'s> {
             ErrorKind::Unsupported {
                 feature: feature.into(),
             },
-            Span::new(span.start, span_of(&kw).end),
+            Span::new(span.start(), span_of(&kw).end()),
             "GASP reads STRIPS with typing, negative preconditions and equality",
         )
     }
