@@ -26,14 +26,11 @@ pub(super) struct Builder<'s> {
     /// A list of the fast path holds words `problem_file` reads otherwise: the tree is not
     /// the one `problem_file` gives.
     rejected: Cell<bool>,
+    /// The `:init` section pest did not see, if the pairs are of a shortened text.
+    cut: Option<super::Cut>,
 }
 
 type Result<T> = std::result::Result<T, Error>;
-
-fn span_of(pair: &Pair<'_, Rule>) -> Span {
-    let s = pair.as_span();
-    Span::new(s.start(), s.end())
-}
 
 impl<'s> Builder<'s> {
     pub(super) fn new(source: &'s Arc<Source>) -> Builder<'s> {
@@ -42,7 +39,23 @@ impl<'s> Builder<'s> {
             unsupported_requirement: Default::default(),
             symbols: Default::default(),
             rejected: Cell::new(false),
+            cut: None,
         }
+    }
+
+    /// A builder of pairs parsed from `source`'s text shortened by `cut`.
+    pub(super) fn with_cut(self, cut: Option<super::Cut>) -> Builder<'s> {
+        Builder { cut, ..self }
+    }
+
+    /// The offset in the file of offset `at` of the text pest parsed.
+    fn in_file(&self, at: usize) -> usize {
+        self.cut.as_ref().map_or(at, |cut| cut.in_file(at))
+    }
+
+    fn span_of(&self, pair: &Pair<'_, Rule>) -> Span {
+        let s = pair.as_span();
+        Span::new(self.in_file(s.start()), self.in_file(s.end()))
     }
 
     /// Whether a list of the fast path held words that `problem_file` reads otherwise (a
@@ -66,7 +79,7 @@ impl<'s> Builder<'s> {
     }
 
     fn name(&self, pair: Pair<'_, Rule>) -> Name {
-        self.name_at(pair.as_span().start(), pair.as_str())
+        self.name_at(self.in_file(pair.as_span().start()), pair.as_str())
     }
 
     /// The name (or variable, whose `?` is dropped) `text` at offset `start`.
@@ -111,7 +124,7 @@ impl<'s> Builder<'s> {
                         .into_inner()
                         .filter(|p| p.as_rule() == Rule::predicate_decl)
                     {
-                        let span = span_of(&decl);
+                        let span = self.span_of(&decl);
                         let mut parts = decl.into_inner();
                         let name = self.name(parts.next().expect("predicate name"));
                         let params = self.typed_names(parts.next().expect("predicate params"));
@@ -151,7 +164,7 @@ impl<'s> Builder<'s> {
         let mut end = super::skip_blank(self.source.text(), ast.domain.span.end()) + 1;
         for item in items {
             if item.as_rule() != Rule::EOI {
-                end = span_of(&item).end();
+                end = self.span_of(&item).end();
             }
             match item.as_rule() {
                 Rule::requirements => ast.requirements.extend(self.requirements(item)?),
@@ -163,11 +176,18 @@ impl<'s> Builder<'s> {
                     self.typed_names_fast(list, &mut ast.objects);
                 }
                 Rule::init_fast => {
-                    let atoms = inner_of(item, Rule::init_atoms_fast);
-                    let base = atoms.as_span().start();
-                    let (count, words) = super::fast_size(atoms.as_str());
+                    let (base, atoms) = match &self.cut {
+                        Some(cut) if cut.open == item.as_span().start() => {
+                            (cut.atoms.start, &self.source.text()[cut.atoms.clone()])
+                        }
+                        _ => {
+                            let atoms = inner_of(item, Rule::init_atoms_fast);
+                            (self.in_file(atoms.as_span().start()), atoms.as_str())
+                        }
+                    };
+                    let (count, words) = super::fast_size(atoms);
                     ast.init.reserve(count, words.saturating_sub(count));
-                    for atom in super::fast_atoms(atoms.as_str()) {
+                    for atom in super::fast_atoms(atoms) {
                         match atom {
                             Some((at, text)) => self.atom_fast(base + at, text, &mut ast.init),
                             None => self.reject(),
@@ -188,7 +208,7 @@ impl<'s> Builder<'s> {
                                                   positive ground atoms"
                                             .into(),
                                     },
-                                    span_of(&el),
+                                    self.span_of(&el),
                                     "every atom :init does not list is false",
                                 ))
                             }
@@ -203,7 +223,7 @@ impl<'s> Builder<'s> {
                                     ErrorKind::Unsupported {
                                         feature: feature.into(),
                                     },
-                                    span_of(&el),
+                                    self.span_of(&el),
                                     "GASP reads STRIPS problems: :init is a list of ground atoms",
                                 ));
                             }
@@ -213,7 +233,7 @@ impl<'s> Builder<'s> {
                     }
                 }
                 Rule::goal => {
-                    let span = span_of(&item);
+                    let span = self.span_of(&item);
                     if goal_seen {
                         return Err(self.error(
                             ErrorKind::Duplicate {
@@ -261,7 +281,7 @@ impl<'s> Builder<'s> {
             .into_inner()
             .filter(|p| p.as_rule() == Rule::plan_step)
             .map(|step| {
-                let span = span_of(&step);
+                let span = self.span_of(&step);
                 let mut names = step.into_inner().map(|n| self.name(n));
                 let action = names.next().expect("plan step name");
                 PlanStep {
@@ -332,7 +352,7 @@ impl<'s> Builder<'s> {
     }
 
     fn section_error(&self, item: Pair<'_, Rule>) -> Error {
-        let span = span_of(&item);
+        let span = self.span_of(&item);
         let kw = item.into_inner().next().expect("section keyword");
         let kw_text = kw.as_str().to_ascii_lowercase();
         let feature = match kw_text.as_str() {
@@ -349,7 +369,7 @@ impl<'s> Builder<'s> {
                     ErrorKind::UnknownSection {
                         name: kw_text.clone(),
                     },
-                    Span::new(span.start(), span_of(&kw).end()),
+                    Span::new(span.start(), self.span_of(&kw).end()),
                     "not a section of a PDDL domain or problem",
                 )
             }
@@ -358,7 +378,7 @@ impl<'s> Builder<'s> {
             ErrorKind::Unsupported {
                 feature: feature.into(),
             },
-            Span::new(span.start(), span_of(&kw).end()),
+            Span::new(span.start(), self.span_of(&kw).end()),
             "GASP reads STRIPS with typing, negative preconditions and equality",
         )
     }
@@ -397,7 +417,7 @@ impl<'s> Builder<'s> {
     /// The text of `typed_names_fast`: the groups of [`Builder::typed_names`], split by hand.
     fn typed_names_fast(&self, list: Pair<'_, Rule>, out: &mut Vec<TypedName>) {
         let mut group = out.len();
-        let mut words = super::fast_words(list.as_str(), list.as_span().start());
+        let mut words = super::fast_words(list.as_str(), self.in_file(list.as_span().start()));
         while let Some((at, word, is_name)) = words.next() {
             if word != "-" {
                 self.reject_unless(is_name);
@@ -443,7 +463,7 @@ impl<'s> Builder<'s> {
         match inner.as_rule() {
             Rule::name => TypeSpec::Single(self.name(inner)),
             Rule::either_type => {
-                let span = span_of(&inner);
+                let span = self.span_of(&inner);
                 let members = inner
                     .into_inner()
                     .filter(|p| p.as_rule() == Rule::name)
@@ -458,7 +478,7 @@ impl<'s> Builder<'s> {
     }
 
     fn action(&self, item: Pair<'_, Rule>) -> Result<ActionDecl> {
-        let span = span_of(&item);
+        let span = self.span_of(&item);
         let mut parts = item.into_inner();
         let _kw = parts.next();
         let name = self.name(parts.next().expect("action name"));
@@ -494,7 +514,7 @@ impl<'s> Builder<'s> {
     }
 
     fn atom(&self, pair: Pair<'_, Rule>) -> Atom {
-        let span = span_of(&pair);
+        let span = self.span_of(&pair);
         let mut parts = pair.into_inner();
         let predicate = self.name(parts.next().expect("predicate"));
         Atom {
@@ -506,7 +526,7 @@ impl<'s> Builder<'s> {
 
     /// `None` for the empty condition `()`.
     fn condition(&self, pair: Pair<'_, Rule>) -> Result<Option<Condition>> {
-        let span = span_of(&pair);
+        let span = self.span_of(&pair);
         Ok(Some(match pair.as_rule() {
             Rule::empty => return Ok(None),
             Rule::atom => Condition::Atom(self.atom(pair)),
@@ -525,7 +545,7 @@ impl<'s> Builder<'s> {
             }
             Rule::not_condition => {
                 let inner = pair.into_inner().nth(1).expect("negated condition");
-                let inner_span = span_of(&inner);
+                let inner_span = self.span_of(&inner);
                 match self.condition(inner)? {
                     Some(c @ (Condition::Atom(_) | Condition::Equal { .. })) => Condition::Not {
                         inner: Box::new(c),
@@ -544,7 +564,7 @@ impl<'s> Builder<'s> {
             }
             Rule::unsupported_condition => {
                 let kw = pair.into_inner().next().expect("keyword");
-                let kw_span = span_of(&kw);
+                let kw_span = self.span_of(&kw);
                 let feature = match kw.as_str().to_ascii_lowercase().as_str() {
                     "or" => "disjunctive conditions (`or`)",
                     "imply" => "implications (`imply`)",
@@ -566,7 +586,7 @@ impl<'s> Builder<'s> {
     }
 
     fn effect(&self, pair: Pair<'_, Rule>, out: &mut Vec<Effect>) -> Result<()> {
-        let span = span_of(&pair);
+        let span = self.span_of(&pair);
         match pair.as_rule() {
             Rule::empty => {}
             Rule::atom => out.push(Effect::Add(self.atom(pair))),
@@ -584,7 +604,7 @@ impl<'s> Builder<'s> {
             }
             Rule::unsupported_effect => {
                 let kw = pair.into_inner().next().expect("keyword");
-                let kw_span = span_of(&kw);
+                let kw_span = self.span_of(&kw);
                 let feature = match kw.as_str().to_ascii_lowercase().as_str() {
                     "when" => "conditional effects (`when`)",
                     "forall" => "universal effects (`forall` in an effect)",

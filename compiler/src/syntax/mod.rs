@@ -11,7 +11,8 @@
 //! Rationale: a problem is first parsed with `problem_file_fast`, whose `:objects` and `:init`
 //! are atomic rules that pest runs as memchr searches for the next parenthesis, one token per
 //! section; the builder splits their text by hand and checks that its words are names
-//! ([`parse_fast`]). Only if that fails, or building the tree finds an error, is the file
+//! ([`parse_fast`]). The first `:init` pest does not see at all: the nesting guard has found
+//! its end, and pest reads the file with it cut to `(:init)` ([`Cut`]). Only if that fails, or building the tree finds an error, is the file
 //! parsed with `problem_file`, whose errors say precisely where and what was expected: a
 //! well-formed file pays for the fast path only, a bad one is parsed twice. pest alone on
 //! droneworld_simple 100x100 (1 MB), least of 15 in a standalone harness at load average 5 on
@@ -58,26 +59,95 @@ pub enum Path {
 /// [`parse_problem`], choosing the grammar: the precise one alone gives the same syntax tree
 /// and errors, more slowly (for tests and benchmarks).
 pub fn parse_problem_with(source: &Arc<Source>, path: Path) -> Result<ProblemAst, Error> {
-    let unclosed = check_nesting(source)?;
+    let nesting = check_nesting(source)?;
     if path == Path::Fast {
-        if let Some(ast) = parse_fast(source) {
+        if let Some(ast) = parse_fast(source, &nesting.sections) {
             return Ok(ast);
         }
     }
-    let pair = parse_checked(source, Rule::problem_file, &unclosed)?;
+    let pair = parse_checked(source, Rule::problem_file, &nesting.unclosed)?;
     build::Builder::new(source).problem(pair)
 }
 
 /// The syntax tree of `source` by `problem_file_fast`, if that grammar accepts it, the words
 /// of its lists are ones `problem_file` reads the same way, and building the tree finds no
 /// error: every error is left to the precise grammar, whose messages are the precise ones.
-fn parse_fast(source: &Arc<Source>) -> Option<ProblemAst> {
-    let pair = PddlParser::parse(Rule::problem_file_fast, source.text())
+///
+/// pest reads the file with its first `:init` section (among the lists `sections`) cut to
+/// `(:init)`, and the builder reads the section's atoms from the file itself ([`Cut`]).
+///
+/// Rationale: the atoms of `:init` are split and checked by hand anyway; pest would only
+/// search through them for the section's end, which the nesting guard has already found,
+/// and then index the lines of the whole file. On droneworld_simple 300x300 (10 MB) those
+/// were 100 of the 850 million instructions of parsing.
+fn parse_fast(source: &Arc<Source>, sections: &[(usize, usize)]) -> Option<ProblemAst> {
+    let text = source.text();
+    let cut = sections
+        .iter()
+        .find_map(|&(open, close)| Cut::init(text, open, close));
+    let shortened;
+    let pest_text = match &cut {
+        Some(cut) => {
+            shortened = cut.apply(text);
+            shortened.as_str()
+        }
+        None => text,
+    };
+    let pair = PddlParser::parse(Rule::problem_file_fast, pest_text)
         .ok()?
         .next()?;
-    let builder = build::Builder::new(source);
+    let builder = build::Builder::new(source).with_cut(cut);
     let ast = builder.problem(pair).ok()?;
     (!builder.rejected()).then_some(ast)
+}
+
+/// An `:init` section the fast path's pest parse does not see: the file's bytes
+/// `open..=close` are replaced by [`Cut::TEXT`].
+#[derive(Clone, Debug, PartialEq, Eq)]
+struct Cut {
+    /// Where the section's `(` is, in the file and in the shortened text.
+    open: usize,
+    /// How many bytes shorter the shortened text is.
+    removed: usize,
+    /// The section's atoms in the file: from after `:init` to before its `)`.
+    atoms: std::ops::Range<usize>,
+}
+
+impl Cut {
+    const TEXT: &'static str = "(:init)";
+
+    /// The cut of the list `open..=close` of `text`, if it is an `:init` section: `(`,
+    /// blanks, `:init` in any case, then a byte that is not a `name_char` (`kw_init`).
+    fn init(text: &str, open: usize, close: usize) -> Option<Cut> {
+        let kw = skip_blank(text, open + 1);
+        let after = kw + ":init".len();
+        let word = text.as_bytes().get(kw..after)?;
+        let name_char = |b: &u8| b.is_ascii_alphanumeric() || matches!(b, b'-' | b'_');
+        (word.eq_ignore_ascii_case(b":init") && !text.as_bytes().get(after).is_some_and(name_char))
+            .then(|| Cut {
+                open,
+                removed: close + 1 - open - Cut::TEXT.len(),
+                atoms: after..close,
+            })
+    }
+
+    fn apply(&self, text: &str) -> String {
+        let rest = self.open + Cut::TEXT.len() + self.removed;
+        let mut out = String::with_capacity(text.len() - self.removed);
+        out.push_str(&text[..self.open]);
+        out.push_str(Cut::TEXT);
+        out.push_str(&text[rest..]);
+        out
+    }
+
+    /// The offset in the file of offset `at` of the shortened text.
+    fn in_file(&self, at: usize) -> usize {
+        if at >= self.open + Cut::TEXT.len() {
+            at + self.removed
+        } else {
+            at
+        }
+    }
 }
 
 pub fn parse_plan(source: &Arc<Source>) -> Result<Plan, Error> {
@@ -89,8 +159,8 @@ fn parse_rule<'s>(
     source: &'s Arc<Source>,
     rule: Rule,
 ) -> Result<pest::iterators::Pair<'s, Rule>, Error> {
-    let unclosed = check_nesting(source)?;
-    parse_checked(source, rule, &unclosed)
+    let nesting = check_nesting(source)?;
+    parse_checked(source, rule, &nesting.unclosed)
 }
 
 /// Parses `source` (whose nesting is checked: `unclosed` are the `(` left open) as `rule`.
@@ -206,14 +276,23 @@ fn fast_words(text: &str, base: usize) -> impl Iterator<Item = (usize, &str, boo
     })
 }
 
-/// Checks the nesting limit; returns the offsets of the `(` left unclosed, outermost first.
+/// What [`check_nesting`] finds besides an error.
+struct Nesting {
+    /// The offsets of the `(` left unclosed, outermost first.
+    unclosed: Vec<usize>,
+    /// The lists at the second level (a file's sections): the offsets of their `(` and `)`.
+    sections: Vec<(usize, usize)>,
+}
+
+/// Checks the nesting limit, and finds the lists left unclosed and the sections.
 ///
 /// Rationale: it jumps from one `(`, `)` or `;` to the next with memchr, not byte by byte:
 /// 10.8 million instructions on droneworld_simple 100x100 (1 MB) byte by byte, 5.9 million
 /// with the jumps.
-fn check_nesting(source: &Arc<Source>) -> Result<Vec<usize>, Error> {
+fn check_nesting(source: &Arc<Source>) -> Result<Nesting, Error> {
     let bytes = source.text().as_bytes();
     let mut open: Vec<usize> = Vec::new();
+    let mut sections = Vec::new();
     let mut i = 0;
     while let Some(at) = memchr::memchr3(b'(', b')', b';', &bytes[i..]) {
         i += at;
@@ -235,12 +314,18 @@ fn check_nesting(source: &Arc<Source>) -> Result<Vec<usize>, Error> {
                 }
             }
             _ => {
-                open.pop();
+                let depth = open.len();
+                if let (Some(start), 2) = (open.pop(), depth) {
+                    sections.push((start, i));
+                }
             }
         }
         i += 1;
     }
-    Ok(open)
+    Ok(Nesting {
+        unclosed: open,
+        sections,
+    })
 }
 
 fn syntax_error(
@@ -471,7 +556,8 @@ mod tests {
     }
 
     fn takes_fast_path(problem: &str) -> bool {
-        parse_fast(&Source::new("p.pddl", problem)).is_some()
+        let source = Source::new("p.pddl", problem);
+        check_nesting(&source).is_ok_and(|n| parse_fast(&source, &n.sections).is_some())
     }
 
     fn problem(objects: &str, init: &str) -> String {
@@ -513,6 +599,61 @@ mod tests {
         ];
         for (objects, init, fast) in cases {
             agree(&problem(objects, init), fast);
+        }
+    }
+
+    /// The first `:init` pest reads as `(:init)`, its atoms read from the file: the tree and
+    /// the spans after it are those of the precise grammar.
+    #[test]
+    fn the_init_section_pest_does_not_see_is_read_from_the_file() {
+        let file = |sections: &str| {
+            format!("(define (problem p) (:domain d) (:objects a) {sections} (:goal (p a)))")
+        };
+        // The sections; the cut's section and atoms; whether the fast path takes the file.
+        for (sections, cut, fast) in [
+            (
+                "(:init (p a) (q a))",
+                Some(("(:init (p a) (q a))", " (p a) (q a)")),
+                true,
+            ),
+            (
+                "( ; c\n :INIT (p a))",
+                Some(("( ; c\n :INIT (p a))", " (p a)")),
+                true,
+            ),
+            (
+                "(:init(p a))(:init (q a))",
+                Some(("(:init(p a))", "(p a)")),
+                true,
+            ),
+            ("(:init)", Some(("(:init)", "")), true),
+            ("(:init;)\n)", Some(("(:init;)\n)", ";)\n")), true),
+            ("(:initial (p a))", None, false),
+            ("(:init-x (p a))", None, false),
+            (
+                "(:init (p (a)))",
+                Some(("(:init (p (a)))", " (p (a))")),
+                false,
+            ),
+            ("(:init (p ?a))", Some(("(:init (p ?a))", " (p ?a)")), false),
+            (
+                "(:init (p a)",
+                Some(("(:init (p a) (:goal (p a)))", " (p a) (:goal (p a))")),
+                false,
+            ),
+        ] {
+            let text = file(sections);
+            agree(&text, fast);
+            let source = Source::new("p.pddl", text.as_str());
+            let sections = check_nesting(&source).unwrap().sections;
+            let found = sections
+                .iter()
+                .find_map(|&(open, close)| Cut::init(&text, open, close))
+                .map(|c| {
+                    let section = &text[c.open..c.open + Cut::TEXT.len() + c.removed];
+                    (section, &text[c.atoms])
+                });
+            assert_eq!(found, cut, "{text:?}");
         }
     }
 
