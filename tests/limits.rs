@@ -492,7 +492,7 @@ fn parsing_is_bounded_by_the_time_limit_and_refused_beyond_the_memory_limit() {
     let first = run.stderr.lines().next().unwrap_or("");
     assert!(
         first.starts_with(&format!("error: {}: parsing 40.8 MiB of PDDL", p(&pr)))
-            && first.contains(" needs about 980 MiB (24 bytes a byte)")
+            && first.contains(" needs about 653 MiB (16 bytes a byte)")
             && first.ends_with("more than the memory limit of 256 MiB leaves (--max-memory)"),
         "{run:?}"
     );
