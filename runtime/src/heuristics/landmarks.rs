@@ -32,10 +32,12 @@
 //! to a landmark true in the initial state.
 //!
 //! Invariant: finding the landmarks holds to the search's [`Budget`]. Each landmark costs a
-//! relaxed exploration of the whole task (0.4 s for the 600 of droneworld_simple 300x300),
-//! so the budget is checked before each; once it has run out, the graph keeps the landmarks
-//! and orderings found so far (each a landmark still) and the search stops at its first
-//! check.
+//! relaxed exploration of the whole task (0.4 s for the 600 of droneworld_simple 300x300)
+//! and keeps its reachable literals (a bit each) until the orderings are done, so the budget
+//! is checked before each, with room for half as much memory again as is in use (for the
+//! search); once it has run out, the graph keeps the landmarks and orderings found so far
+//! (each a landmark still) and the search stops at its first check if its own limit is
+//! reached.
 
 use std::collections::{HashMap, VecDeque};
 
@@ -354,7 +356,7 @@ impl LandmarkGraph {
         let mut unreachable_after: Vec<(usize, Vec<u64>)> = Vec::new();
         let mut next = 0;
         while next < graph.landmarks.len() {
-            if budget.check().is_err() {
+            if budget.check_with_growth().is_err() {
                 graph.orderings = sorted(&ordering);
                 return graph;
             }

@@ -90,10 +90,16 @@ fn the_count_follows_the_path_and_counts_lost_goals_again() {
 #[test]
 fn a_spent_budget_keeps_the_landmarks_found_before_it_ran_out() {
     let task = task();
-    let spent = Budget::starting_now(Some(std::time::Duration::ZERO), None);
-    let graph = LandmarkGraph::new(&task, &spent);
-    assert_eq!(graph.landmarks, [fluent(&task, "(at r1)")]);
-    assert!(graph.orderings.is_empty());
+    let out_of_time = Budget::starting_now(Some(std::time::Duration::ZERO), None);
+    let out_of_memory = Budget {
+        deadline: None,
+        max_bytes: Some(1),
+    };
+    for spent in [out_of_time, out_of_memory] {
+        let graph = LandmarkGraph::new(&task, &spent);
+        assert_eq!(graph.landmarks, [fluent(&task, "(at r1)")], "{spent:?}");
+        assert!(graph.orderings.is_empty());
+    }
     let full = LandmarkGraph::new(&task, &Budget::default());
     assert_eq!(full.landmarks.len(), 4);
 }
