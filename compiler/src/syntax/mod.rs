@@ -12,9 +12,10 @@
 //! are atomic rules that pest runs as memchr searches for the next parenthesis, one token per
 //! section; the builder splits their text by hand and checks that its words are names
 //! ([`parse_fast`]). The first `:init` pest does not see at all: the nesting guard has found
-//! its end, and pest reads the file with it cut to `(:init)` ([`Cut`]). Only if that fails, or building the tree finds an error, is the file
-//! parsed with `problem_file`, whose errors say precisely where and what was expected: a
-//! well-formed file pays for the fast path only, a bad one is parsed twice. pest alone on
+//! its end, and pest reads the file with it cut to `(:init)` ([`Cut`]). Only if that fails,
+//! or building the tree finds an error, is the file parsed with `problem_file`, whose errors
+//! say precisely where and what was expected: a well-formed file pays for the fast path
+//! only, a bad one is parsed twice. pest alone on
 //! droneworld_simple 100x100 (1 MB), least of 15 in a standalone harness at load average 5 on
 //! 2 cores: 79 ms with `problem_file`, 5.5 ms with fast rules of one token per atom. Parsing
 //! that file in a fresh process took 156 million instructions with a token per atom and a
@@ -78,8 +79,9 @@ pub fn parse_problem_with(source: &Arc<Source>, path: Path) -> Result<ProblemAst
 ///
 /// Rationale: the atoms of `:init` are split and checked by hand anyway; pest would only
 /// search through them for the section's end, which the nesting guard has already found,
-/// and then index the lines of the whole file. On droneworld_simple 300x300 (10 MB) those
-/// were 100 of the 850 million instructions of parsing.
+/// and then index the lines of the whole file. Reading and parsing droneworld_simple
+/// 100x100 (1 MB) in a standalone harness: 94 million instructions with pest seeing
+/// `:init`, 59 million with the cut (callgrind).
 fn parse_fast(source: &Arc<Source>, sections: &[(usize, usize)]) -> Option<ProblemAst> {
     let text = source.text();
     let cut = sections
@@ -122,7 +124,7 @@ impl Cut {
         let kw = skip_blank(text, open + 1);
         let after = kw + ":init".len();
         let word = text.as_bytes().get(kw..after)?;
-        let name_char = |b: &u8| b.is_ascii_alphanumeric() || matches!(b, b'-' | b'_');
+        let name_char = |&b: &u8| CLASSES[b as usize] & NAME_CHAR != 0;
         (word.eq_ignore_ascii_case(b":init") && !text.as_bytes().get(after).is_some_and(name_char))
             .then(|| Cut {
                 open,
