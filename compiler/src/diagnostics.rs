@@ -515,6 +515,31 @@ mod tests {
     use super::*;
 
     #[test]
+    fn spans_hold_32_bit_offsets_and_never_end_before_they_start() {
+        let max = MAX_SOURCE_BYTES;
+        for ((start, end), expected) in [
+            ((0, 5), (0, 5)),
+            ((5, 3), (5, 5)),
+            ((max, max), (max, max)),
+            ((max - 1, max + 7), (max - 1, max)),
+            ((max + 1, usize::MAX), (max, max)),
+        ] {
+            let span = Span::new(start, end);
+            assert_eq!((span.start(), span.end()), expected, "{start}..{end}");
+        }
+        assert!(Source::check_size("f.pddl", max as u64).is_ok());
+        let err = Source::check_size("f.pddl", max as u64 + 1).unwrap_err();
+        assert_eq!(
+            err.kind,
+            ErrorKind::TooLong {
+                bytes: max as u64 + 1,
+                limit: max as u64
+            }
+        );
+        assert_eq!(err.location().to_string(), "1:1");
+    }
+
+    #[test]
     fn snippets_show_control_characters_as_printable_ones_of_the_same_length() {
         let text = "(a\u{1b}[2J\u{1b}[31m b)\t\u{9b}x\u{0}\n(c)";
         let shown = printable(text);
