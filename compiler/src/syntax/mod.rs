@@ -659,11 +659,17 @@ mod tests {
         }
     }
 
-    /// Both paths agree on every mutation of a problem: one to three characters, drawn from
-    /// those that make or break PDDL tokens, inserted at pseudo-random offsets.
+    /// Both paths agree on every mutation of two problems (the second with comments, an
+    /// upper-case keyword and two `:init` sections, so that mutations move the cut): one to
+    /// three characters, drawn from those that make or break PDDL tokens, inserted at
+    /// pseudo-random offsets.
     #[test]
     fn the_paths_agree_on_mutated_problems() {
-        let base = problem("a b - cell r - unit", "(at r a) (adj a b) (adj b a)");
+        let bases = [
+            problem("a b - cell r - unit", "(at r a) (adj a b) (adj b a)"),
+            "(define (problem p) (:domain d) ; two :init\n (:objects a b)\n ( :INIT (p a)\n              ; (q b)\n (p b))\n (:init (q a)) (:goal (and (p a) (not (q b)))))"
+                .to_string(),
+        ];
         let alphabet = [
             '(', ')', ' ', '\n', ';', '-', '?', 'x', 'A', '5', '=', '.', '\u{0B}',
         ];
@@ -674,9 +680,12 @@ mod tests {
             state ^= state << 17;
             (state % n as u64) as usize
         };
+        for base in &bases {
+            agree(base, true);
+        }
         let mut taken = 0;
-        for _ in 0..3000 {
-            let mut text = base.clone();
+        for i in 0..3000 {
+            let mut text = bases[i % bases.len()].clone();
             for _ in 0..1 + next(3) {
                 let at = next(text.len() + 1);
                 if text.is_char_boundary(at) {
