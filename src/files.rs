@@ -15,8 +15,9 @@ use crate::phase::{in_phase, Phase};
 /// Peak bytes of memory per byte of PDDL while parsing it (the text, the parse tree, the
 /// AST), at most: the precise grammar's, which reads every file the fast path steps aside
 /// from. Peak resident memory of `gasp plan` on droneworld_simple problems of 10 MB and 43 MB
-/// with one variable in `:init` (read by the precise grammar): 14.7 and 14.4 bytes a byte
-/// (2026-12-20). The fast path peaked at 6.4 and 5.6 with grounding.
+/// with one variable in `:init` (read by the precise grammar): 14.9 and 14.7 bytes a byte,
+/// 15.0 on the 10 MB one with an unknown section instead (2026-12-20). The fast path peaked
+/// at 6.5 and 5.7 with grounding.
 const PARSE_BYTES_PER_BYTE: u64 = 16;
 
 /// Reads a file whole, refusing one whose parsing would not fit `budget`.
