@@ -41,6 +41,11 @@ impl Csr {
         self.len() == 0
     }
 
+    /// The items of all rows.
+    pub fn items(&self) -> usize {
+        self.items.len()
+    }
+
     #[inline]
     pub fn row(&self, i: usize) -> &[u32] {
         &self.items[self.offsets[i] as usize..self.offsets[i + 1] as usize]

@@ -773,10 +773,12 @@ fn finish(
         ..
     } = ctx;
     let mut fluent_of = vec![u32::MAX; atoms.len()];
-    let mut fluents = Vec::new();
-    let mut static_atoms = 0;
+    let fluent_atoms = (0..atoms.len() as u32)
+        .filter(|&i| !static_predicates[atoms.key(i)[0] as usize])
+        .count();
+    let static_atoms = atoms.len() - fluent_atoms;
+    let mut fluents = Vec::with_capacity(fluent_atoms);
     for (id, key) in (0..atoms.len()).map(|i| (i, atoms.key(i as u32))) {
-        static_atoms += usize::from(static_predicates[key[0] as usize]);
         if !static_predicates[key[0] as usize] {
             fluent_of[id] = fluents.len() as u32;
             fluents.push(GroundAtom {
@@ -787,13 +789,34 @@ fn finish(
     }
     let fluent = |key: &[u32]| atoms.id(key).map(|id| fluent_of[id as usize]);
     let found = &out.found;
+    // Rationale: the tables are allocated once, with room for the lists' longest possible
+    // contents, instead of growing by doubling (each growth a copy): on droneworld_simple
+    // 300x300 the process's memcpy went from 70.4 to 50.4 million instructions (callgrind).
+    let mut room = [0usize; 4];
+    for a in 0..found.len() {
+        let schema = prepared[found.row(a)[0] as usize].schema;
+        let negative = schema.precondition.iter().filter(|l| {
+            matches!(
+                l,
+                Literal::Atom {
+                    positive: false,
+                    ..
+                }
+            )
+        });
+        room[0] += schema.params.len();
+        room[1] += negative.count();
+        room[2] += schema.add.len();
+        room[3] += schema.delete.len();
+    }
+    let rows = found.len();
     let mut actions = Actions {
-        schema: Vec::with_capacity(found.len()),
-        args: Csr::new(),
-        pre_pos: Csr::new(),
-        pre_neg: Csr::new(),
-        add: Csr::new(),
-        del: Csr::new(),
+        schema: Vec::with_capacity(rows),
+        args: Csr::with_capacity(rows, room[0]),
+        pre_pos: Csr::with_capacity(rows, out.found_pre.items()),
+        pre_neg: Csr::with_capacity(rows, room[1]),
+        add: Csr::with_capacity(rows, room[2]),
+        del: Csr::with_capacity(rows, room[3]),
     };
     let mut key = Vec::new();
     let mut pos = Vec::new();
