@@ -792,31 +792,39 @@ fn finish(
     // Rationale: the tables are allocated once, with room for the lists' longest possible
     // contents, instead of growing by doubling (each growth a copy): on droneworld_simple
     // 300x300 the process's memcpy went from 70.4 to 50.4 million instructions (callgrind).
-    let mut room = [0usize; 4];
+    let mut actions_of = vec![0usize; prepared.len()];
     for a in 0..found.len() {
-        let schema = prepared[found.row(a)[0] as usize].schema;
-        let negative = schema.precondition.iter().filter(|l| {
-            matches!(
-                l,
-                Literal::Atom {
-                    positive: false,
-                    ..
-                }
-            )
-        });
-        room[0] += schema.params.len();
-        room[1] += negative.count();
-        room[2] += schema.add.len();
-        room[3] += schema.delete.len();
+        actions_of[found.row(a)[0] as usize] += 1;
     }
+    let room = |size: fn(&Schema) -> usize| -> usize {
+        prepared
+            .iter()
+            .zip(&actions_of)
+            .map(|(prep, &n)| n * size(prep.schema))
+            .sum()
+    };
     let rows = found.len();
     let mut actions = Actions {
         schema: Vec::with_capacity(rows),
-        args: Csr::with_capacity(rows, room[0]),
+        args: Csr::with_capacity(rows, room(|s| s.params.len())),
         pre_pos: Csr::with_capacity(rows, out.found_pre.items()),
-        pre_neg: Csr::with_capacity(rows, room[1]),
-        add: Csr::with_capacity(rows, room[2]),
-        del: Csr::with_capacity(rows, room[3]),
+        pre_neg: Csr::with_capacity(
+            rows,
+            room(|s| {
+                let negative = |l: &&Literal| {
+                    matches!(
+                        l,
+                        Literal::Atom {
+                            positive: false,
+                            ..
+                        }
+                    )
+                };
+                s.precondition.iter().filter(negative).count()
+            }),
+        ),
+        add: Csr::with_capacity(rows, room(|s| s.add.len())),
+        del: Csr::with_capacity(rows, room(|s| s.delete.len())),
     };
     let mut key = Vec::new();
     let mut pos = Vec::new();
