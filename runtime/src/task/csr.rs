@@ -41,8 +41,8 @@ impl Csr {
         self.len() == 0
     }
 
-    /// The items of all rows.
-    pub fn items(&self) -> usize {
+    /// How many items all rows hold together.
+    pub fn item_count(&self) -> usize {
         self.items.len()
     }
 

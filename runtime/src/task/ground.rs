@@ -807,7 +807,7 @@ fn finish(
     let mut actions = Actions {
         schema: Vec::with_capacity(rows),
         args: Csr::with_capacity(rows, room(|s| s.params.len())),
-        pre_pos: Csr::with_capacity(rows, out.found_pre.items()),
+        pre_pos: Csr::with_capacity(rows, out.found_pre.item_count()),
         pre_neg: Csr::with_capacity(
             rows,
             room(|s| {

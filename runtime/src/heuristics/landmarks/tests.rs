@@ -95,7 +95,12 @@ fn a_spent_budget_keeps_the_landmarks_found_before_it_ran_out() {
         deadline: None,
         max_bytes: Some(1),
     };
-    for spent in [out_of_time, out_of_memory] {
+    // The memory in use fits, half as much again (room for the search) does not.
+    let no_room_to_grow = Budget {
+        deadline: None,
+        max_bytes: Some(Budget::used_bytes() / 4 * 5),
+    };
+    for spent in [out_of_time, out_of_memory, no_room_to_grow] {
         let graph = LandmarkGraph::new(&task, &spent);
         assert_eq!(graph.landmarks, [fluent(&task, "(at r1)")], "{spent:?}");
         assert!(graph.orderings.is_empty());
