@@ -47,8 +47,9 @@ pub struct LimitArgs {
         value_parser = seconds
     )]
     pub time_limit: Option<Seconds>,
-    /// Memory the command may use, such as 512M or 4G (no unit: MiB; `inf`: the machine's
-    /// memory); default: three quarters of the machine's memory.
+    /// Memory the command may use, such as 512M or 4G (no unit: MiB; `inf`: all this process
+    /// may have); default: three quarters of the least of the machine's memory, `ulimit -v`,
+    /// `ulimit -d` and the control group's memory limit.
     #[arg(
         long,
         global = true,

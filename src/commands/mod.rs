@@ -52,17 +52,17 @@ pub enum CommandOutcome {
 pub fn run(cli: Cli) -> Result<CommandOutcome, Error> {
     let raw: Vec<std::ffi::OsString> = std::env::args_os().collect();
     crate::cli::LimitArgs::check_given_once(&raw).map_err(Error::Usage)?;
-    let limits = CommandLimits::start(
-        cli.limits.time_limit.and_then(|s| s.0),
-        cli.limits
-            .max_memory
-            .map_or_else(crate::limits::default_memory, |m| {
-                m.0.unwrap_or_else(crate::limits::machine_memory)
-            }),
-    );
-    if let Some(warning) = crate::limits::beyond_machine(limits.max_memory) {
+    let mut max_memory = cli
+        .limits
+        .max_memory
+        .map_or_else(crate::limits::default_memory, |m| {
+            m.0.unwrap_or_else(crate::limits::unlimited_memory)
+        });
+    if let Some((used, warning)) = crate::limits::beyond_ceiling(max_memory) {
         eprintln!("warning: {warning}");
+        max_memory = used;
     }
+    let limits = CommandLimits::start(cli.limits.time_limit.and_then(|s| s.0), max_memory);
     limits.install();
     set_phase(Phase::Working);
     let budget = limits.budget;

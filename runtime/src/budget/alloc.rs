@@ -4,7 +4,9 @@
 //! allocated and not yet freed, and [`CountingAllocator::set_ceiling`] makes an allocation
 //! that would take the live heap past the ceiling call the program's hook instead of
 //! allocating. The hook never returns: it is where a command line reports the limit and
-//! exits, instead of the operating system killing the process or Rust aborting.
+//! exits, instead of the operating system killing the process or Rust aborting. Once a
+//! ceiling is set, an allocation the system refuses (an address-space limit reached before
+//! the ceiling: `ulimit -v` counts mappings the heap does not) calls the hook too.
 //!
 //! Rationale: phases poll their [`Budget`](super::Budget) where they can stop cleanly, but
 //! one allocation (a table doubling, a weight matrix) can cross the limit between two polls;
@@ -16,9 +18,17 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicUsize, Ordering};
 
-/// Called with (requested bytes, bytes in use, limit) when an allocation would pass the
-/// ceiling.
-pub type CeilingHook = fn(usize, usize, usize) -> !;
+/// Why an allocation was refused.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Refusal {
+    /// It would have taken the memory in use past the ceiling.
+    Ceiling,
+    /// The system allocator returned no memory.
+    System,
+}
+
+/// Called with (why, requested bytes, bytes in use, limit) when an allocation is refused.
+pub type CeilingHook = fn(Refusal, usize, usize, usize) -> !;
 
 static LIVE: AtomicUsize = AtomicUsize::new(0);
 static PEAK: AtomicUsize = AtomicUsize::new(0);
@@ -65,21 +75,43 @@ impl CountingAllocator {
     #[inline]
     fn reserve(size: usize) -> bool {
         let live = LIVE.fetch_add(size, Ordering::Relaxed).wrapping_add(size);
-        let ceiling = CEILING.load(Ordering::Relaxed);
-        if live > ceiling {
+        if live > CEILING.load(Ordering::Relaxed) {
             LIVE.fetch_sub(size, Ordering::Relaxed);
-            let hook = HOOK.load(Ordering::SeqCst);
-            if !hook.is_null() {
-                CEILING.store(usize::MAX, Ordering::SeqCst);
-                // SAFETY: HOOK only ever holds a `CeilingHook` stored by `set_ceiling`.
-                let hook = unsafe { std::mem::transmute::<*mut (), CeilingHook>(hook) };
-                let reserve = RESERVE.load(Ordering::Relaxed);
-                hook(size, live - size + reserve, ceiling + reserve);
-            }
+            CountingAllocator::refuse(Refusal::Ceiling, size);
             return false;
         }
         PEAK.fetch_max(live, Ordering::Relaxed);
         true
+    }
+
+    /// Calls the hook, if there is one, for an allocation of `size` refused.
+    #[cold]
+    fn refuse(why: Refusal, size: usize) {
+        let hook = HOOK.load(Ordering::SeqCst);
+        if hook.is_null() {
+            return;
+        }
+        let ceiling = CEILING.swap(usize::MAX, Ordering::SeqCst);
+        // SAFETY: HOOK only ever holds a `CeilingHook` stored by `set_ceiling`.
+        let hook = unsafe { std::mem::transmute::<*mut (), CeilingHook>(hook) };
+        let reserve = RESERVE.load(Ordering::Relaxed);
+        hook(
+            why,
+            size,
+            LIVE.load(Ordering::Relaxed).saturating_add(reserve),
+            ceiling.saturating_add(reserve),
+        );
+    }
+
+    /// Returns the bytes of an allocation of `size` the system refused (`p` null), and
+    /// reports it.
+    #[inline]
+    fn allocated(p: *mut u8, size: usize) -> *mut u8 {
+        if p.is_null() {
+            CountingAllocator::release(size);
+            CountingAllocator::refuse(Refusal::System, size);
+        }
+        p
     }
 
     #[inline]
@@ -99,11 +131,7 @@ unsafe impl GlobalAlloc for CountingAllocator {
         if !CountingAllocator::reserve(size) {
             return std::ptr::null_mut();
         }
-        let p = System.alloc(layout);
-        if p.is_null() {
-            CountingAllocator::release(size);
-        }
-        p
+        CountingAllocator::allocated(System.alloc(layout), size)
     }
 
     unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
@@ -114,11 +142,7 @@ unsafe impl GlobalAlloc for CountingAllocator {
         if !CountingAllocator::reserve(size) {
             return std::ptr::null_mut();
         }
-        let p = System.alloc_zeroed(layout);
-        if p.is_null() {
-            CountingAllocator::release(size);
-        }
-        p
+        CountingAllocator::allocated(System.alloc_zeroed(layout), size)
     }
 
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -136,6 +160,7 @@ unsafe impl GlobalAlloc for CountingAllocator {
             if new > old {
                 CountingAllocator::release(new - old);
             }
+            CountingAllocator::refuse(Refusal::System, new_size);
         } else if new < old {
             CountingAllocator::release(old - new);
         }

@@ -14,7 +14,7 @@ mod alloc;
 
 use std::time::{Duration, Instant};
 
-pub use alloc::{live_bytes, peak_bytes, CeilingHook, CountingAllocator};
+pub use alloc::{live_bytes, peak_bytes, CeilingHook, CountingAllocator, Refusal};
 
 /// Limits for a piece of work: when it must end and how much memory it may hold.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

@@ -250,6 +250,10 @@ struct Prepared<'d> {
     allowed: Vec<Vec<bool>>,
     /// Parameters no positive atom binds.
     free: Vec<usize>,
+    /// The completions of the free parameters of one binding of the others, when no
+    /// precondition literal mentions a free parameter: then either all of them are ground
+    /// actions or none is.
+    unconstrained_completions: Option<f64>,
     /// Per delete effect: the positive atom it is, if it is one (its id is then known).
     delete_of: Vec<Option<usize>>,
     /// Pairs of positive atoms (indices into `positive`) in one mutex candidate's groups when
@@ -293,7 +297,7 @@ fn prepare<'d>(
             })
             .collect()
     };
-    let allowed = schema
+    let allowed: Vec<Vec<bool>> = schema
         .params
         .iter()
         .map(
@@ -317,7 +321,17 @@ fn prepare<'d>(
             bound[p] = true;
         }
     }
-    let free = (0..schema.params.len()).filter(|&p| !bound[p]).collect();
+    let free: Vec<usize> = (0..schema.params.len()).filter(|&p| !bound[p]).collect();
+    let mentions_free = |t: &Term| matches!(t, Term::Param(i) if !bound[*i]);
+    let constrained = schema.precondition.iter().any(|l| match l {
+        Literal::Equal { left, right, .. } => mentions_free(left) || mentions_free(right),
+        Literal::Atom { atom, .. } => atom.args.iter().any(mentions_free),
+    });
+    let unconstrained_completions = (!free.is_empty() && !constrained).then(|| {
+        free.iter()
+            .map(|&p| allowed[p].iter().filter(|&&ok| ok).count() as f64)
+            .product()
+    });
     let delete_of = schema
         .delete
         .iter()
@@ -340,6 +354,7 @@ fn prepare<'d>(
         positive,
         allowed,
         free,
+        unconstrained_completions,
         delete_of,
         mutex_pairs,
     }
@@ -483,6 +498,9 @@ impl Context<'_> {
     }
 
     fn complete(&self, prep: &Prepared<'_>, k: usize, binding: &mut [u32], out: &mut Output) {
+        if k == 0 && !self.completions_fit(prep, binding, out) {
+            return;
+        }
         if k == prep.free.len() {
             self.emit(prep, binding, out);
             return;
@@ -500,8 +518,41 @@ impl Context<'_> {
         binding[p] = UNBOUND;
     }
 
-    /// Checks equalities and static negative literals, then records a new ground action.
-    fn emit(&self, prep: &Prepared<'_>, binding: &[u32], out: &mut Output) {
+    /// `false`, with the budget marked spent, if the free parameters' completions of
+    /// `binding` are all ground actions and their tables would not fit in the memory left.
+    ///
+    /// Rationale: a schema whose parameters no precondition constrains (an action of 8
+    /// parameters over 50 objects: 3.9e13 actions) is refused at once by this lower bound,
+    /// instead of filling the memory limit one action at a time for minutes.
+    fn completions_fit(&self, prep: &Prepared<'_>, binding: &mut [u32], out: &mut Output) -> bool {
+        let Some(completions) = prep.unconstrained_completions else {
+            return true;
+        };
+        for &p in &prep.free {
+            binding[p] = prep.allowed[p].iter().position(|&ok| ok).unwrap_or(0) as u32;
+        }
+        let mut key = std::mem::take(&mut out.key);
+        let admitted = completions >= 1.0 && self.admits(prep, binding, &mut key);
+        out.key = key;
+        for &p in &prep.free {
+            binding[p] = UNBOUND;
+        }
+        if !admitted {
+            return true;
+        }
+        let bytes = completions * bytes_per_action(prep.schema);
+        match self.budget.check_memory(bytes.min(u64::MAX as f64) as u64) {
+            Ok(()) => true,
+            Err(e) => {
+                out.stopped = Some((e, prep.index));
+                false
+            }
+        }
+    }
+
+    /// Whether `binding` passes the checks grounding makes: the mutex pairs, equalities and
+    /// static negative literals.
+    fn admits(&self, prep: &Prepared<'_>, binding: &[u32], key: &mut Vec<u32>) -> bool {
         let value = |t: &Term| match *t {
             Term::Param(i) => binding[i],
             Term::Object(o) => o as u32,
@@ -515,10 +566,9 @@ impl Context<'_> {
                 && (0..a.args.len()).any(|pos| value_at(a, pos) != value_at(b, pos))
         });
         if mutex {
-            return;
+            return false;
         }
-        let mut key = std::mem::take(&mut out.key);
-        let ok = prep.schema.precondition.iter().all(|lit| match lit {
+        prep.schema.precondition.iter().all(|lit| match lit {
             Literal::Equal {
                 left,
                 right,
@@ -528,12 +578,17 @@ impl Context<'_> {
                 atom,
                 positive: false,
             } if self.static_predicates[atom.predicate] => {
-                instantiate(atom, binding, &mut key);
-                self.atoms.id(&key).is_none()
+                instantiate(atom, binding, key);
+                self.atoms.id(key).is_none()
             }
             _ => true,
-        });
-        if ok {
+        })
+    }
+
+    /// Records `binding` as a new ground action if it passes [`Context::admits`].
+    fn emit(&self, prep: &Prepared<'_>, binding: &[u32], out: &mut Output) {
+        let mut key = std::mem::take(&mut out.key);
+        if self.admits(prep, binding, &mut key) {
             key.clear();
             key.push(prep.index as u32);
             key.extend_from_slice(binding);
@@ -690,6 +745,12 @@ fn action_bytes(schema: &Schema) -> u64 {
     (4 * ids + 4 * 5 + 8) as u64
 }
 
+/// Bytes a ground action of `schema` takes while grounding: its tables' share, its row in
+/// the table of actions found and that row's entry in the table of those seen.
+fn bytes_per_action(schema: &Schema) -> f64 {
+    action_bytes(schema) as f64 + 16.0 * (1 + schema.params.len()) as f64
+}
+
 fn stopped(
     problem: &Problem,
     prep: &Prepared<'_>,
@@ -702,8 +763,7 @@ fn stopped(
         .map(|a| a.iter().filter(|&&ok| ok).count())
         .collect();
     let candidates: f64 = sizes.iter().map(|&n| n as f64).product();
-    let per_action = action_bytes(prep.schema) as f64 + 16.0 * (1 + sizes.len()) as f64;
-    let estimate = candidates * per_action;
+    let estimate = candidates * bytes_per_action(prep.schema);
     GroundError {
         exhausted,
         schema: prep.schema.name.clone(),
@@ -954,11 +1014,13 @@ mod tests {
 
     /// An action of `params` untyped parameters with no precondition over `objects` objects:
     /// `objects^params` ground actions.
-    fn cross_product(params: usize, objects: usize) -> (Domain, Problem) {
+    /// One action of `params` parameters over `objects` objects, with `precondition`.
+    fn cross_product(params: usize, objects: usize, precondition: &str) -> (Domain, Problem) {
         let vars: String = (0..params).map(|i| format!(" ?x{i}")).collect();
         let domain = format!(
-            "(define (domain wide) (:predicates (p{vars}))
-               (:action spread :parameters ({vars}) :precondition () :effect (p{vars})))"
+            "(define (domain wide) (:requirements :equality) (:predicates (p{vars}))
+               (:action spread :parameters ({vars}) :precondition ({precondition})
+                :effect (p{vars})))"
         );
         let objs: String = (0..objects).map(|i| format!(" o{i}")).collect();
         let problem = format!(
@@ -970,24 +1032,42 @@ mod tests {
         (domain, problem)
     }
 
+    /// The cross product grounds until the deadline or the memory limit stops it, except
+    /// that with no literal constraining its parameters every binding is an action, which
+    /// the memory limit refuses before the first one.
     #[test]
     fn grounding_stops_at_the_deadline_and_the_memory_limit_with_the_schema_and_its_size() {
-        let (domain, problem) = cross_product(8, 50);
-        let budgets = [
-            Budget::starting_now(Some(Duration::from_millis(50)), None),
-            Budget {
-                deadline: None,
-                max_bytes: Some(Budget::used_bytes() + (64 << 20)),
-            },
-        ];
-        for budget in budgets {
-            let e = ground(&domain, &problem, &budget).unwrap_err();
+        let within = || within_budget(64);
+        let deadline = || Budget::starting_now(Some(Duration::from_millis(50)), None);
+        let check = |precondition: &str, budget: fn() -> Budget, refused_at_once: bool| {
+            let (domain, problem) = cross_product(8, 50, precondition);
+            let e = ground(&domain, &problem, &budget()).unwrap_err();
             assert_eq!(e.schema, "spread");
             assert_eq!((e.params, e.objects), (8, 50));
             assert_eq!(e.candidates, 50f64.powi(8));
-            assert!(e.bindings >= CHECK_EVERY && e.actions > 0, "{e}");
             let text = e.to_string();
             assert!(text.contains("3.9e13 bindings"), "{text}");
+            if refused_at_once {
+                assert_eq!((e.bindings, e.actions), (0, 0), "{e}");
+                assert!(
+                    matches!(e.exhausted, Exhausted::Memory { needed, .. }
+                        if needed as f64 >= 50f64.powi(8) * bytes_per_action(&domain.schemas[0])),
+                    "{e}"
+                );
+            } else {
+                assert!(e.bindings >= CHECK_EVERY && e.actions > 0, "{e}");
+            }
+        };
+        check("", deadline, false);
+        check("", within, true);
+        check("not (= ?x6 ?x7)", within, false);
+        check("not (= ?x6 ?x7)", deadline, false);
+    }
+
+    fn within_budget(mib: u64) -> Budget {
+        Budget {
+            deadline: None,
+            max_bytes: Some(Budget::used_bytes() + (mib << 20)),
         }
     }
 
@@ -1014,11 +1094,15 @@ mod tests {
         assert_eq!(Task::ground(&domain, &problem).actions.len(), 9);
     }
 
+    /// Free parameters whose completions fit in the memory left are ground.
     #[test]
     fn a_task_within_the_budget_grounds_completely() {
-        let (domain, problem) = cross_product(3, 5);
-        let budget = Budget::starting_now(Some(Duration::from_secs(600)), Some(u64::MAX));
+        let (domain, problem) = cross_product(3, 20, "");
+        let budget = Budget {
+            deadline: Budget::starting_now(Some(Duration::from_secs(600)), None).deadline,
+            ..within_budget(256)
+        };
         let task = ground(&domain, &problem, &budget).unwrap();
-        assert_eq!(task.actions.len(), 125);
+        assert_eq!(task.actions.len(), 8000);
     }
 }

@@ -15,9 +15,11 @@
 
 use std::time::{Duration, Instant};
 
-use gasp_runtime::budget::{bytes_text, Budget, CountingAllocator};
+use gasp_runtime::budget::{bytes_text, Budget, CountingAllocator, Refusal};
 
 use gasp::phase::current;
+
+pub mod memory;
 
 /// Seconds past the deadline the watchdog grants a phase to stop by itself.
 const GRACE: Duration = Duration::from_millis(500);
@@ -63,44 +65,41 @@ impl CommandLimits {
 /// `--max-memory` in words, for the allocator's hook.
 static MEMORY_TEXT: std::sync::OnceLock<String> = std::sync::OnceLock::new();
 
-/// Three quarters of the machine's physical memory (16 GiB where it cannot be read).
+/// Three quarters of the memory this process may have ([`memory::ceiling`]; 16 GiB where
+/// it cannot be read).
 pub fn default_memory() -> u64 {
-    physical_memory().map_or(16 << 30, |m| m / 4 * 3)
+    memory::ceiling().map_or(16 << 30, |c| c.bytes / 4 * 3)
 }
 
-/// A `--max-memory` beyond the machine's memory, in words (for a warning).
-pub fn beyond_machine(max_memory: u64) -> Option<String> {
-    let machine = physical_memory()?;
-    (max_memory > machine).then(|| {
-        format!(
-            "--max-memory {} is more than this machine's {}: the limit cannot prevent running \
+/// `--max-memory inf`: all the memory this process may have (no limit where it cannot be
+/// read).
+pub fn unlimited_memory() -> u64 {
+    memory::ceiling().map_or(u64::MAX, |c| c.bytes)
+}
+
+/// A `--max-memory` past what this process may have: the limit to use instead (three
+/// quarters of a limit set on the process, where allocations beyond it would fail; the
+/// same limit past the machine's memory, which swap may hold) and a warning.
+pub fn beyond_ceiling(max_memory: u64) -> Option<(u64, String)> {
+    let ceiling = memory::ceiling().filter(|c| max_memory > c.bytes)?;
+    let given = bytes_text(max_memory);
+    let bound = bytes_text(ceiling.bytes);
+    Some(if ceiling.is_hard() {
+        let used = ceiling.bytes / 4 * 3;
+        let warning = format!(
+            "--max-memory {given} is more than {} allows ({bound}): using {}",
+            ceiling.source,
+            bytes_text(used)
+        );
+        (used, warning)
+    } else {
+        let warning = format!(
+            "--max-memory {given} is more than {} ({bound}): the limit cannot prevent running \
              out of memory",
-            bytes_text(max_memory),
-            bytes_text(machine)
-        )
+            ceiling.source
+        );
+        (max_memory, warning)
     })
-}
-
-/// `--max-memory inf`: the machine's physical memory (no limit where it cannot be read).
-pub fn machine_memory() -> u64 {
-    physical_memory().unwrap_or(u64::MAX)
-}
-
-fn physical_memory() -> Option<u64> {
-    #[cfg(unix)]
-    {
-        // SAFETY: sysconf only reads system configuration.
-        let (pages, size) = unsafe {
-            (
-                libc::sysconf(libc::_SC_PHYS_PAGES),
-                libc::sysconf(libc::_SC_PAGESIZE),
-            )
-        };
-        if pages > 0 && size > 0 {
-            return Some(pages as u64 * size as u64);
-        }
-    }
-    None
 }
 
 fn watchdog(deadline: Instant, limit: String) {
@@ -121,19 +120,24 @@ fn watchdog(deadline: Instant, limit: String) {
     );
 }
 
-fn out_of_memory(requested: usize, used: usize, _limit: usize) -> ! {
+fn out_of_memory(why: Refusal, requested: usize, used: usize, _limit: usize) -> ! {
     let phase = current();
     let limit = MEMORY_TEXT.get().map_or("the limit", String::as_str);
-    exit_with(
-        phase.exit_code(),
-        &format!(
-            "error: memory limit of {limit} (--max-memory) reached while {}: {} in use, \
-             {} more requested\n",
+    let (used, requested) = (bytes_text(used as u64), bytes_text(requested as u64));
+    let message = match why {
+        Refusal::Ceiling => format!(
+            "error: memory limit of {limit} (--max-memory) reached while {}: {used} in use, \
+             {requested} more requested\n",
             phase.doing(),
-            bytes_text(used as u64),
-            bytes_text(requested as u64),
         ),
-    );
+        Refusal::System => format!(
+            "error: out of memory while {}: the system refused {requested} more with {used} \
+             in use, within the limit of {limit} (--max-memory); the process's own limits \
+             (ulimit -v, its control group) leave less\n",
+            phase.doing(),
+        ),
+    };
+    exit_with(phase.exit_code(), &message);
 }
 
 fn exit_with(code: i32, message: &str) -> ! {
