@@ -1,25 +1,35 @@
 #! /usr/bin/env python3
-"""Downward Lab experiment: `gasp plan` with every search over a benchmark suite.
+"""Downward Lab experiment: `gasp plan` with every search, and Fast Downward's lama-first
+and blind A*, over a benchmark suite.
 
-A run per (problem, search): `gasp plan --stats-json` under gasp's own --time-limit and
---max-memory, then `gasp validate` of its plan; gasp_parser.py reads both into Lab's
-properties, and the report step writes an AbsoluteReport (HTML). The suite is the config
-below: droneworld problems that the `generate` step makes with `gasp generate`, and
-problems of the IPC corpus. The learned searches (policy, gbfs-gnn) use the checkpoints
-compiled into gasp, so they run on the droneworld problems only.
+A run per (problem, algorithm): `gasp plan --stats-json` under gasp's own --time-limit and
+--max-memory, or Fast Downward under its --overall-time-limit and --overall-memory-limit
+of the same values (through fd_run.py), then `gasp validate` of the plan; gasp_parser.py
+reads both into Lab's properties, and the report step writes an AbsoluteReport (HTML). The
+suite is the config below: droneworld problems that the `generate` step makes with `gasp
+generate`, and problems of the IPC corpus. The learned searches (policy, gbfs-gnn) use the
+checkpoints compiled into gasp, so they run on the droneworld problems only. Fast Downward
+is $GASP_FAST_DOWNWARD, else the up-fast-downward package of this Python; without it the
+experiment runs gasp alone.
 
-    python benches/lab/gasp_exp.py --all    # compile generate build start parse fetch report...
-    python benches/lab/gasp_exp.py --env tetralith compile generate build
+gasp is not built here: run `cargo build --release` first.
+
+    python benches/lab/gasp_exp.py --all    # generate build start parse fetch report...
+    python benches/lab/gasp_exp.py --env tetralith generate build
     python benches/lab/gasp_exp.py --env tetralith start parse fetch report
 
-`python` is one with Lab installed (`pip install lab`). The experiment is written to
-benches/lab/data/gasp_exp (gitignored), the results to
+`python` is one with Lab installed (`pip install lab==8.10 up-fast-downward`). The
+experiment is written to benches/lab/data/gasp_exp (gitignored), the results to
 benches/lab/data/gasp_exp-eval/gasp_exp.html. See README.md.
 """
 
+import importlib.util
+import logging
+import math
 import os
 import re
 import subprocess
+import sys
 from pathlib import Path
 
 from downward.reports.absolute import AbsoluteReport
@@ -33,10 +43,11 @@ from lab.environments import (
 from lab.experiment import ARGPARSER, Experiment
 from lab.reports import Attribute, arithmetic_mean, geometric_mean
 
-from gasp_parser import PLAN, STATS, make_parser
+from gasp_parser import FAST_DOWNWARD, PLAN, STATS, make_parser
 
 REPO = Path(__file__).resolve().parents[2]
 GASP = REPO / "target" / "release" / "gasp"
+FD_RUN = Path(__file__).resolve().parent / "fd_run.py"
 CORPUS = Path(
     os.environ.get("GASP_PDDL_CORPUS", REPO.parent / "shared" / "pddl" / "ipc")
 )
@@ -44,6 +55,12 @@ CORPUS = Path(
 SEARCHES = ["bfs", "astar-hmax", "gbfs-hadd", "gbfs-ff", "policy", "gbfs-gnn"]
 LEARNED = {"policy", "gbfs-gnn"}
 CLASSICAL = [s for s in SEARCHES if s not in LEARNED]
+# Fast Downward's configurations: name -> driver arguments after the domain and problem
+# (the alias goes before them).
+FD_CONFIGS = {
+    "fd-lama-first": (["--alias", "lama-first"], []),
+    "fd-blind": ([], ["--search", "astar(blind())"]),
+}
 # (domain, width, targets, seeds); targets only for droneworld_scan.
 DRONE = [
     ("droneworld_simple", 25, None, [1, 2]),
@@ -56,16 +73,33 @@ MEMORY_LIMIT = 2048  # MiB, gasp plan --max-memory
 # Lab's own limits, a backstop above gasp's: CPU seconds and address space (MiB).
 LAB_TIME_LIMIT = TIME_LIMIT + 30
 LAB_MEMORY_LIMIT = 2 * MEMORY_LIMIT + 2048
+# What a Slurm task must reserve (MiB): Lab's memory limit of a run, plus room for Lab's
+# driver and the shell around each command. A task reserves memory per CPU times its CPUs.
+SLURM_MEMORY = LAB_MEMORY_LIMIT + 1024
 
 
 class SlurmCluster(SlurmEnvironment):
-    """Another Slurm cluster: set these for it (see lab.environments.SlurmEnvironment)."""
+    """Another Slurm cluster: set these for it (see lab.environments.SlurmEnvironment);
+    DEFAULT_MEMORY_PER_CPU is the memory of one core of its nodes."""
 
     DEFAULT_PARTITION = "normal"
     DEFAULT_QOS = "normal"
-    DEFAULT_MEMORY_PER_CPU = f"{LAB_MEMORY_LIMIT // 1024 + 1}G"
+    DEFAULT_MEMORY_PER_CPU = "4G"
     DEFAULT_TIME_LIMIT_PER_TASK = "24:00:00"
     MAX_TASKS = 1000
+
+
+def mebibytes(size):
+    """Slurm's memory size ("3872M", "9G") in MiB."""
+    number, unit = size[:-1], size[-1].upper()
+    return int(float(number) * {"K": 1 / 1024, "M": 1, "G": 1024, "T": 1 << 20}[unit])
+
+
+def slurm_environment(cls):
+    """`cls` with its memory per CPU (the cluster's per core, Lab's default for it) and as
+    many CPUs per task as reserve SLURM_MEMORY."""
+    per_cpu = mebibytes(cls.DEFAULT_MEMORY_PER_CPU)
+    return cls(cpus_per_task=math.ceil(SLURM_MEMORY / per_cpu))
 
 
 ENVIRONMENTS = {
@@ -90,7 +124,38 @@ ARGS = ARGPARSER.parse_args()
 if ARGS.env == "local":
     ENV = LocalEnvironment(processes=ARGS.processes)
 else:
-    ENV = ENVIRONMENTS[ARGS.env]()
+    ENV = slurm_environment(ENVIRONMENTS[ARGS.env])
+
+
+def find_fast_downward():
+    """Fast Downward's driver: $GASP_FAST_DOWNWARD (refused if it is not a file), else
+    the fast-downward.py of the up-fast-downward package of this Python, else None."""
+    given = os.environ.get("GASP_FAST_DOWNWARD")
+    if given:
+        if not Path(given).is_file():
+            sys.exit(
+                f"gasp_exp.py: GASP_FAST_DOWNWARD={given} is not a file: point it at Fast "
+                "Downward's fast-downward.py or a driver executable, or unset it"
+            )
+        return Path(given).resolve()
+    spec = importlib.util.find_spec("up_fast_downward")
+    if spec is not None and spec.origin is not None:
+        driver = Path(spec.origin).parent / "downward" / "fast-downward.py"
+        if driver.is_file():
+            return driver
+    return None
+
+
+FAST_DOWNWARD_DRIVER = find_fast_downward()
+if FAST_DOWNWARD_DRIVER is None:
+    logging.warning(
+        "Fast Downward not found ($GASP_FAST_DOWNWARD is not set and %s has no "
+        "up-fast-downward package): the experiment runs GASP's algorithms only",
+        sys.executable,
+    )
+    FD_ALGORITHMS = []
+else:
+    FD_ALGORITHMS = list(FD_CONFIGS)
 
 ATTRIBUTES = [
     Attribute("coverage", absolute=True, min_wins=False),
@@ -140,7 +205,15 @@ def drone_problems():
             yield domain, PROBLEMS / domain / name, width, targets, seed
 
 
+def require_gasp():
+    if not GASP.is_file():
+        sys.exit(
+            f"gasp_exp.py: {GASP} does not exist: build it with `cargo build --release`"
+        )
+
+
 def generate():
+    require_gasp()
     for domain, path, width, targets, seed in drone_problems():
         path.parent.mkdir(parents=True, exist_ok=True)
         cmd = [GASP, "generate", "--domain", domain]
@@ -150,29 +223,46 @@ def generate():
         subprocess.run(cmd + ["-o", path], check=True)
 
 
-def add_runs(domain, domain_alias, problem, searches, **props):
-    for search in searches:
+def plan_command(algorithm, domain_alias):
+    """The `plan` command of a run: gasp plan, or Fast Downward through fd_run.py."""
+    if algorithm in FD_CONFIGS:
+        before, after = FD_CONFIGS[algorithm]
+        return (
+            [sys.executable, "{fd_run}", str(FAST_DOWNWARD_DRIVER)]
+            + ["--overall-time-limit", f"{TIME_LIMIT}s"]
+            + ["--overall-memory-limit", f"{MEMORY_LIMIT}M", "--plan-file", PLAN]
+            + before
+            + [f"{{{domain_alias}}}", "{problem}"]
+            + after
+        )
+    return (
+        f"{{gasp}} plan {{{domain_alias}}} {{problem}} --search {algorithm} -o {PLAN}"
+        f" --stats-json {STATS} --time-limit {TIME_LIMIT} --max-memory {MEMORY_LIMIT}"
+    ).split()
+
+
+def add_runs(domain, domain_alias, problem, algorithms, **props):
+    for algorithm in algorithms:
         run = exp.add_run()
         run.add_resource("problem", problem)
-        plan = (
-            f"{{gasp}} plan {{{domain_alias}}} {{problem}} --search {search} -o {PLAN}"
-            f" --stats-json {STATS} --time-limit {TIME_LIMIT} --max-memory {MEMORY_LIMIT}"
-        )
         validate = f"{{gasp}} validate {{{domain_alias}}} {{problem}} {PLAN}"
         limits = {"time_limit": LAB_TIME_LIMIT, "memory_limit": LAB_MEMORY_LIMIT}
-        run.add_command("plan", TO_LOG + plan.split(), **limits)
+        run.add_command("plan", TO_LOG + plan_command(algorithm, domain_alias), **limits)
         run.add_command("validate", IF_PLAN + validate.split(), **limits)
         run.set_property("domain", domain)
         run.set_property("problem", problem.name)
-        run.set_property("algorithm", search)
+        run.set_property("algorithm", algorithm)
+        run.set_property("planner", FAST_DOWNWARD if algorithm in FD_CONFIGS else "gasp")
         run.set_property("time_limit", TIME_LIMIT)
         run.set_property("memory_limit", MEMORY_LIMIT)
         for key, value in props.items():
             run.set_property(key, value)
-        run.set_property("id", [search, domain, problem.name])
+        run.set_property("id", [algorithm, domain, problem.name])
 
 
 exp.add_resource("gasp", GASP)
+if FAST_DOWNWARD_DRIVER is not None:
+    exp.add_resource("fd_run", FD_RUN)
 for domain in sorted({d for d, *_ in DRONE}):
     exp.add_resource(
         f"domain_{domain}",
@@ -183,7 +273,13 @@ for domain in sorted({d for d, *_ in DRONE}):
 for domain, path, width, targets, seed in drone_problems():
     extra = {"targets": targets} if targets else {}
     add_runs(
-        domain, f"domain_{domain}", path, SEARCHES, width=width, seed=seed, **extra
+        domain,
+        f"domain_{domain}",
+        path,
+        SEARCHES + FD_ALGORITHMS,
+        width=width,
+        seed=seed,
+        **extra,
     )
 for rel in IPC:
     problem = CORPUS / rel
@@ -193,25 +289,31 @@ for rel in IPC:
         exp.add_resource(
             domain_alias, problem.parent / "domain.pddl", f"ipc/{domain}/domain.pddl"
         )
-    add_runs(domain, domain_alias, problem, CLASSICAL)
+    add_runs(domain, domain_alias, problem, CLASSICAL + FD_ALGORITHMS)
 
 exp.add_parser(make_parser())
 
-exp.add_step("compile", subprocess.call, ["cargo", "build", "--release"], cwd=REPO)
+
+
+def build():
+    require_gasp()
+    exp.build()
+
+
 exp.add_step("generate", generate)
-exp.add_step("build", exp.build)
+exp.add_step("build", build)
 exp.add_step("start", exp.start_runs)
 exp.add_step("parse", exp.parse)
 exp.add_fetcher(name="fetch", merge=False)
 exp.add_report(
-    GaspReport(attributes=ATTRIBUTES, filter_algorithm=SEARCHES),
+    GaspReport(attributes=ATTRIBUTES, filter_algorithm=SEARCHES + list(FD_CONFIGS)),
     name="report",
     outfile=f"{exp.name}.html",
 )
 exp.add_report(
     GaspReport(
         attributes=[a for a in ATTRIBUTES if not str(a).startswith("gnn_")],
-        filter_algorithm=CLASSICAL,
+        filter_algorithm=CLASSICAL + list(FD_CONFIGS),
     ),
     name="report-classical",
     outfile=f"{exp.name}-classical.html",
