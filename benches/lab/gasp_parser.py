@@ -4,13 +4,14 @@ validate`.
 Properties: for gasp, every key of `gasp plan --stats-json` that has a value (solved,
 status, search, engine, expanded, generated, evaluated, states, plan_length,
 plan_length_found, parse_s, ground_s, search_s, shorten_s, wall_s, peak_rss_mb,
-gnn_evaluations, gnn_s, model, ...; domain and problem become pddl_domain and pddl_problem); for Fast Downward the same
-names from its log and exit code (solved, status, expanded, generated, evaluated, states,
-plan_length, search_s) and from fd_run.py's line (wall_s, peak_rss_mb). The effort and
-times of a run that did not solve are left out. Then, for both: `valid` (1 if `gasp
-validate` accepted the plan, 0 if it refused it; absent without a plan), `coverage` (1 if
-solved with a valid plan), `error` (the status, or for gasp the limit that stopped it
-before it wrote statistics) and the exit codes of both commands.
+gnn_evaluations, gnn_s, model, ...; domain and problem become pddl_domain and
+pddl_problem); for Fast Downward the same names from its log and exit code (solved,
+status, expanded, generated, evaluated, states, plan_length, search_s) and from
+fd_run.py's line (wall_s, peak_rss_mb). The effort and times of a run that did not solve
+are left out. Then, for both: `valid` (1 if `gasp validate` accepted the plan, 0 if it
+refused it; absent without a plan), `coverage` (1 if solved with a valid plan), `error`
+(the status, or for gasp the limit that stopped it before it wrote statistics) and the
+exit codes of both commands.
 
 The parsing is pure functions of the files' text, tested without Lab by
 test_gasp_parser.py; `make_parser` hands them to Lab.

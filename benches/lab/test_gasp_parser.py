@@ -65,8 +65,8 @@ GASP_LIMIT_LOGS = {
         "memory-limit",
         "error: grounding stopped: memory limit of 200 MiB reached (162 MiB in use, "
         "243 MiB needed to grow) after 1085440 join steps and 1049256 ground actions; "
-        "action `spread` has 5 parameter(s) over up to 30 object(s) each, up to 2.4e7 bindings "
-        "(about 3.53 GiB as ground actions)\n",
+        "action `spread` has 5 parameter(s) over up to 30 object(s) each, up to 2.4e7 "
+        "bindings (about 3.53 GiB as ground actions)\n",
     ),
     # Parsing refused by its estimate: gasp generate --domain droneworld_scan --width 150
     # --targets 3 --seed 1 -o scan150.pddl; GASP plan DOMAINS/droneworld_scan.pddl
