@@ -157,6 +157,9 @@ if FAST_DOWNWARD_DRIVER is None:
 else:
     FD_ALGORITHMS = list(FD_CONFIGS)
 
+# gasp's phases (parse_s, ground_s, shorten_s) and the network's effort (gnn_*) are
+# absolute, over every run that has them: Fast Downward's runs have none, and Lab compares
+# the other attributes over the problems where every algorithm has a value.
 ATTRIBUTES = [
     Attribute("coverage", absolute=True, min_wins=False),
     Attribute("valid", absolute=True, min_wins=False),
@@ -167,10 +170,10 @@ ATTRIBUTES = [
     Attribute("plan_length", function=arithmetic_mean),
     Attribute("plan_length_found", function=arithmetic_mean),
     Attribute("gnn_evaluations", absolute=True, function=geometric_mean),
-    Attribute("parse_s", function=geometric_mean, digits=4),
-    Attribute("ground_s", function=geometric_mean, digits=4),
+    Attribute("parse_s", absolute=True, function=geometric_mean, digits=4),
+    Attribute("ground_s", absolute=True, function=geometric_mean, digits=4),
     Attribute("search_s", function=geometric_mean, digits=4),
-    Attribute("shorten_s", function=geometric_mean, digits=4),
+    Attribute("shorten_s", absolute=True, function=geometric_mean, digits=4),
     Attribute("gnn_s", absolute=True, function=geometric_mean, digits=4),
     Attribute("wall_s", function=geometric_mean, digits=4),
     Attribute("peak_rss_mb", function=geometric_mean, digits=1),

@@ -6,7 +6,8 @@ status, search, engine, expanded, generated, evaluated, states, plan_length,
 plan_length_found, parse_s, ground_s, search_s, shorten_s, wall_s, peak_rss_mb,
 gnn_evaluations, gnn_s, model, ...; domain and problem become pddl_domain and
 pddl_problem); for Fast Downward the same names from its log and exit code (solved,
-status, expanded, generated, evaluated, states, plan_length, search_s) and from
+status, expanded, generated, evaluated, states, plan_length, plan_length_found, which is
+the plan length, search_s) and from
 fd_run.py's line (wall_s, peak_rss_mb). The effort and times of a run that did not solve
 are left out. Then, for both: `valid` (1 if `gasp validate` accepted the plan, 0 if it
 refused it; absent without a plan), `coverage` (1 if solved with a valid plan), `error`
@@ -133,6 +134,9 @@ def fast_downward_stats(run_log, exit_code):
         found = re.findall(rf"^\[t=[^\]]*\] {pattern}$", run_log, re.M)
         if found:
             stats[key] = int(found[-1])
+    if "plan_length" in stats:
+        # Fast Downward's plan is as found: it does not shorten plans.
+        stats["plan_length_found"] = stats["plan_length"]
     found = re.findall(r"^\[t=[^\]]*\] Search time: ([\d.]+)s$", run_log, re.M)
     if found:
         stats["search_s"] = float(found[-1])

@@ -262,6 +262,7 @@ class FastDownward(unittest.TestCase):
             "valid": 1,
             "coverage": 1,
             "plan_length": 21,
+            "plan_length_found": 21,
             "expanded": 50,
             "evaluated": 51,
             "generated": 358,
