@@ -55,8 +55,8 @@ CORPUS = Path(
 SEARCHES = ["bfs", "astar-hmax", "gbfs-hadd", "gbfs-ff", "policy", "gbfs-gnn"]
 LEARNED = {"policy", "gbfs-gnn"}
 CLASSICAL = [s for s in SEARCHES if s not in LEARNED]
-# Fast Downward's configurations: name -> driver arguments after the domain and problem
-# (the alias goes before them).
+# Fast Downward's configurations: name -> (driver arguments before the domain and problem,
+# arguments after them).
 FD_CONFIGS = {
     "fd-lama-first": (["--alias", "lama-first"], []),
     "fd-blind": ([], ["--search", "astar(blind())"]),
@@ -90,9 +90,12 @@ class SlurmCluster(SlurmEnvironment):
 
 
 def mebibytes(size):
-    """Slurm's memory size ("3872M", "9G") in MiB."""
-    number, unit = size[:-1], size[-1].upper()
-    return int(float(number) * {"K": 1 / 1024, "M": 1, "G": 1024, "T": 1 << 20}[unit])
+    """A Slurm memory size ("3872M", "9G") in MiB."""
+    match = re.fullmatch(r"(\d+(?:\.\d+)?)([KMGT])", size)
+    if match is None:
+        sys.exit(f"gasp_exp.py: memory per CPU {size!r} is not a number and K, M, G or T")
+    units = {"K": 1 / 1024, "M": 1, "G": 1024, "T": 1 << 20}
+    return float(match.group(1)) * units[match.group(2)]
 
 
 def slurm_environment(cls):
@@ -215,6 +218,11 @@ def require_gasp():
         )
 
 
+def build():
+    require_gasp()
+    exp.build()
+
+
 def generate():
     require_gasp()
     for domain, path, width, targets, seed in drone_problems():
@@ -295,14 +303,6 @@ for rel in IPC:
     add_runs(domain, domain_alias, problem, CLASSICAL + FD_ALGORITHMS)
 
 exp.add_parser(make_parser())
-
-
-
-def build():
-    require_gasp()
-    exp.build()
-
-
 exp.add_step("generate", generate)
 exp.add_step("build", build)
 exp.add_step("start", exp.start_runs)
