@@ -45,7 +45,8 @@ GASP_LIMITS = [
     ("time-limit", re.compile(r"(grounding stopped: )?time limit (of \S+ s )?reached\b")),
     # The allocator's ceiling (src/limits.rs):
     #   "memory limit of 64.0 MiB (--max-memory) reached while shortening the plan: ..."
-    # grounding (Exhausted::Memory in runtime/src/budget):
+    # grounding (Exhausted::Memory in runtime/src/budget; a phase that polled the memory
+    # says the same with "while ..." instead of "grounding stopped"):
     #   "grounding stopped: memory limit of 200 MiB reached (162 MiB in use, ...) after ..."
     (
         "memory-limit",
@@ -175,7 +176,8 @@ def outcome(run_log, props):
 
 
 def _planner(static_properties, props):
-    props["planner"] = json.loads(static_properties)["planner"]
+    # Experiments built before Fast Downward's runs have gasp's runs only.
+    props["planner"] = json.loads(static_properties).get("planner", "gasp")
 
 
 def _exit_codes(driver_log, props):
