@@ -82,7 +82,7 @@ static TEMPORARIES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 /// when it ends without one (an error, a limit), so that an old answer is never read as the
 /// new one. Outputs that are artifacts (a generated problem, a checkpoint) are not registered:
 /// a refused command leaves them as they were.
-static STALE: Mutex<Vec<(PathBuf, PathBuf)>> = Mutex::new(Vec::new());
+static STALE: Mutex<Vec<(PathBuf, ResultKind)>> = Mutex::new(Vec::new());
 
 pub fn remove_temporaries() {
     if let Ok(list) = TEMPORARIES.try_lock() {
@@ -92,15 +92,99 @@ pub fn remove_temporaries() {
     }
 }
 
-/// Removes the results registered by [`OutputFile::replaced_on_success`] and not written;
-/// returns the paths removed, as the user gave them.
-pub fn remove_stale_results() -> Vec<PathBuf> {
+/// What an answer file holds: an old file is removed only if it holds what GASP writes there.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ResultKind {
+    /// An IPC plan: lines of actions in parentheses and `;` comments.
+    Plan,
+    /// `plan --stats-json`: a JSON object with `solved` and `status`.
+    Stats,
+}
+
+/// The most bytes of an old answer read to recognise it.
+const RECOGNISED_BYTES: u64 = 64 << 20;
+
+impl ResultKind {
+    fn holds(self, bytes: &[u8]) -> bool {
+        match self {
+            ResultKind::Plan => bytes.split(|&b| b == b'\n').all(|line| {
+                let line = line.trim_ascii();
+                line.is_empty() || line.starts_with(b"(") || line.starts_with(b";")
+            }),
+            ResultKind::Stats => serde_json::from_slice::<serde_json::Value>(bytes)
+                .is_ok_and(|v| v.get("solved").is_some() && v.get("status").is_some()),
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            ResultKind::Plan => "a plan",
+            ResultKind::Stats => "search statistics",
+        }
+    }
+}
+
+/// An old answer of a command that wrote none: removed, or kept with the reason.
+#[derive(Debug)]
+pub struct Stale {
+    /// The path as the user gave it.
+    pub shown: PathBuf,
+    /// Why it was left as it was, if it was.
+    pub kept: Option<String>,
+}
+
+impl Stale {
+    /// The note for standard error.
+    pub fn note(&self) -> String {
+        match &self.kept {
+            None => format!(
+                "note: removed the old {}: this command wrote no result",
+                self.shown.display()
+            ),
+            Some(why) => format!(
+                "note: left {} as it was ({why}): it is not this command's result",
+                self.shown.display()
+            ),
+        }
+    }
+
+    /// The same, for a summary line: `removed the old PATH` or `left PATH as it was: WHY`.
+    pub fn summary(&self) -> String {
+        match &self.kept {
+            None => format!("removed the old {}", self.shown.display()),
+            Some(why) => format!("left {} as it was: {why}", self.shown.display()),
+        }
+    }
+}
+
+/// Removes the results registered by [`OutputFile::replaced_on_success`] and not written,
+/// where each is a regular file (not a link) holding what GASP writes there.
+///
+/// Invariant: nothing but such a file is ever deleted; a link, or a file GASP did not write,
+/// is reported and kept.
+pub fn remove_stale_results() -> Vec<Stale> {
     let Ok(mut list) = STALE.try_lock() else {
         return Vec::new();
     };
     list.drain(..)
-        .filter(|(target, _)| std::fs::remove_file(target).is_ok())
-        .map(|(_, shown)| shown)
+        .filter_map(|(shown, kind)| {
+            let kept = match std::fs::symlink_metadata(&shown) {
+                Err(_) => return None,
+                Ok(m) if m.file_type().is_symlink() => Some("it is a symbolic link".to_string()),
+                Ok(m) if !m.is_file() => Some("it is not a regular file".to_string()),
+                Ok(m) if m.len() > RECOGNISED_BYTES => {
+                    Some(format!("it is not {} GASP wrote", kind.name()))
+                }
+                Ok(_) => match std::fs::read(&shown) {
+                    Ok(bytes) if kind.holds(&bytes) => std::fs::remove_file(&shown)
+                        .err()
+                        .map(|e| format!("it could not be removed: {e}")),
+                    Ok(_) => Some(format!("it is not {} GASP wrote", kind.name())),
+                    Err(e) => Some(format!("it could not be read: {e}")),
+                },
+            };
+            Some(Stale { shown, kept })
+        })
         .collect()
 }
 
@@ -216,19 +300,19 @@ impl OutputFile {
         Ok(())
     }
 
-    /// Marks the file this output replaces as the command's result: if the command ends
-    /// without writing it, [`remove_stale_results`] removes the old one.
-    pub fn replaced_on_success(&self) {
+    /// Marks the file this output replaces as the command's result, holding `kind`: if the
+    /// command ends without writing it, [`remove_stale_results`] removes the old one.
+    pub fn replaced_on_success(&self, kind: ResultKind) {
         if self.kind == OutputKind::Replace {
             if let Ok(mut list) = STALE.lock() {
-                list.push((self.target.clone(), self.shown.clone()));
+                list.push((self.shown.clone(), kind));
             }
         }
     }
 
     fn written(&self) {
         if let Ok(mut list) = STALE.lock() {
-            list.retain(|(target, _)| target != &self.target);
+            list.retain(|(shown, _)| shown != &self.shown);
         }
     }
 }
@@ -444,4 +528,33 @@ pub fn peak_rss_mb() -> Option<f64> {
     let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
     let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb / 1024.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn old_answers_are_recognised_by_what_gasp_writes() {
+        let check = |kind: ResultKind, text: &str, expected: bool| {
+            assert_eq!(kind.holds(text.as_bytes()), expected, "{kind:?} {text:?}");
+        };
+        check(
+            ResultKind::Plan,
+            "(a b)\n(c)\n; cost = 2 (unit cost)\n",
+            true,
+        );
+        check(ResultKind::Plan, "", true);
+        check(ResultKind::Plan, "  (a)\r\n\n", true);
+        check(ResultKind::Plan, "(a)\nmy notes\n", false);
+        check(ResultKind::Plan, "\u{feff}(a)", false);
+        check(
+            ResultKind::Stats,
+            r#"{"solved": false, "status": "time-limit"}"#,
+            true,
+        );
+        check(ResultKind::Stats, r#"{"solved": false}"#, false);
+        check(ResultKind::Stats, r#"[1, 2]"#, false);
+        check(ResultKind::Stats, "(a)", false);
+    }
 }

@@ -60,11 +60,8 @@ fn main() -> ExitCode {
         Ok(outcome) => ExitCode::from(outcome as u8),
         Err(err) => {
             report::report(err);
-            for path in gasp::files::remove_stale_results() {
-                eprintln!(
-                    "note: removed the old {}: this command wrote no result",
-                    path.display()
-                );
+            for stale in gasp::files::remove_stale_results() {
+                eprintln!("{}", stale.note());
             }
             ExitCode::from(2)
         }

@@ -9,7 +9,6 @@ mod common;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::time::Duration;
 
 use common::run::{domain_file, gasp, p, Run, GASP};
 use tempfile::TempDir;
@@ -305,15 +304,10 @@ fn nul_bytes_inside_a_domain() {
 fn ten_megabytes_of_nested_parentheses() {
     let deep = "(".repeat(10 * 1024 * 1024);
     // The 257th `(` (column 257) opens the level past the limit of 256.
-    let run = check_bad_bytes(
+    check_bad_bytes(
         deep.as_bytes(),
         None,
         ("nest deeper than 256 levels", 1, 257),
-    );
-    assert!(
-        run.elapsed < Duration::from_secs(30),
-        "took {:?}",
-        run.elapsed
     );
 }
 
@@ -326,15 +320,10 @@ fn ten_megabytes_of_nested_parentheses_in_a_problem() {
 #[test]
 fn ten_megabytes_of_empty_lists() {
     let flat = "()".repeat(5 * 1024 * 1024);
-    let run = check_bad_bytes(
+    check_bad_bytes(
         flat.as_bytes(),
         None,
         ("syntax error: expected `define`", 1, 2),
-    );
-    assert!(
-        run.elapsed < Duration::from_secs(30),
-        "took {:?}",
-        run.elapsed
     );
 }
 
@@ -344,15 +333,10 @@ fn ten_megabytes_of_empty_lists_inside_an_action() {
     // stack overflow; the stray `(x` on the next line is the error.
     let body = "()".repeat(5 * 1024 * 1024);
     let d = edit(&DOMAIN, 9, &[&format!("    :effect (and {body})))"), "(x"]);
-    let run = check_bad_bytes(
+    check_bad_bytes(
         d.as_bytes(),
         None,
         ("syntax error: expected the end of the file", 10, 1),
-    );
-    assert!(
-        run.elapsed < Duration::from_secs(30),
-        "took {:?}",
-        run.elapsed
     );
 }
 

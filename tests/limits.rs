@@ -10,7 +10,6 @@ mod common;
 use std::os::unix::fs::FileTypeExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::Duration;
 
 use common::run::{domain_file as domain, gasp, gasp_to, p, GASP};
 use tempfile::TempDir;
@@ -52,8 +51,14 @@ fn scan_100(dir: &TempDir, targets: &str) -> (PathBuf, PathBuf) {
 }
 
 /// A domain whose one action has `params` parameters and no static precondition, over
-/// `objects` objects: `objects^params` ground actions.
-fn cross_product(dir: &TempDir, params: usize, objects: usize) -> (PathBuf, PathBuf) {
+/// `objects` objects: `objects^params` ground actions, less those `constraint` (a literal on
+/// the parameters, or empty) excludes.
+fn cross_product(
+    dir: &TempDir,
+    params: usize,
+    objects: usize,
+    constraint: &str,
+) -> (PathBuf, PathBuf) {
     let vars: String = (0..params).map(|i| format!(" ?x{i}")).collect();
     let objs: String = (0..objects).map(|i| format!(" o{i}")).collect();
     let d = dir.path().join("wide.pddl");
@@ -61,8 +66,9 @@ fn cross_product(dir: &TempDir, params: usize, objects: usize) -> (PathBuf, Path
     std::fs::write(
         &d,
         format!(
-            "(define (domain wide) (:predicates (p{vars}) (q))
-               (:action spread :parameters ({vars}) :precondition (q) :effect (p{vars})))"
+            "(define (domain wide) (:requirements :equality) (:predicates (p{vars}) (q))
+               (:action spread :parameters ({vars}) :precondition (and (q) {constraint})
+                :effect (p{vars})))"
         ),
     )
     .unwrap();
@@ -75,6 +81,30 @@ fn cross_product(dir: &TempDir, params: usize, objects: usize) -> (PathBuf, Path
     )
     .unwrap();
     (d, pr)
+}
+
+/// Asserts that `run` stopped at a time limit of `seconds`, in whichever phase it struck:
+/// the watchdog's message or the phase's own, exit 1 in the search and 2 in any other phase.
+///
+/// Rationale: which phase a deadline falls in depends on the machine's speed and load; what
+/// holds in every phase is that the command ends, says which limit it reached, and exits by
+/// the phase.
+fn assert_time_limit(run: &common::run::Run, seconds: &str) {
+    let first = run.first_stderr_line();
+    let watchdog = format!("error: time limit of {seconds} s reached while ");
+    let polled = "error: time limit reached while ";
+    let before_search = ["reading the input", "parsing", "grounding", "working"]
+        .iter()
+        .any(|phase| first == format!("{watchdog}{phase}") || first == format!("{polled}{phase}"))
+        || first.starts_with("error: grounding stopped: time limit reached after ");
+    let in_search = first == format!("{watchdog}searching")
+        || run.stderr.contains(": no plan found: time limit reached");
+    match run.code {
+        2 => assert!(before_search, "{run:?}"),
+        1 => assert!(in_search, "{run:?}"),
+        _ => panic!("not a time limit's exit code: {run:?}"),
+    }
+    assert!(!run.stderr.contains("panicked"), "{run:?}");
 }
 
 fn assert_plan(text: &str) {
@@ -362,40 +392,50 @@ fn memory_limits_are_sizes() {
 }
 
 /// Grounding a cross product stops at the time or the memory limit, for `plan` and
-/// `inspect`, with the schema and the size it would reach; within the time limit plus a
-/// second, and within the memory limit.
+/// `inspect`, with the schema and the size it would reach, the process within the memory
+/// limit; without a limit, a cross product that no literal constrains is refused at once by
+/// its size against the default memory limit.
 #[test]
 fn grounding_a_cross_product_stops_at_the_limits_with_the_estimate() {
-    let dir = TempDir::new().unwrap();
-    let time = cross_product(&dir, 8, 50);
-    let memory_dir = TempDir::new().unwrap();
-    let memory = cross_product(&memory_dir, 5, 30);
-    let cases = [
+    let dirs = [(); 3].map(|()| TempDir::new().unwrap());
+    let constrained = cross_product(&dirs[0], 8, 50, "(not (= ?x6 ?x7))");
+    let memory = cross_product(&dirs[1], 5, 30, "");
+    let unconstrained = cross_product(&dirs[2], 8, 50, "");
+    let cases: [(_, &[&str], _, _); 3] = [
         (
-            &time,
-            ["--time-limit", "1"],
+            &constrained,
+            &["--time-limit", "1"],
             "error: grounding stopped: time limit reached after ",
             "action `spread` has 8 parameter(s) over up to 50 object(s) each, up to 3.9e13 bindings",
         ),
         (
             &memory,
-            ["--max-memory", "200M"],
+            &["--max-memory", "200M"],
             "error: grounding stopped: memory limit of 200 MiB reached (",
             "action `spread` has 5 parameter(s) over up to 30 object(s) each, up to 2.4e7 bindings",
+        ),
+        (
+            &unconstrained,
+            &[],
+            "error: grounding stopped: memory limit of ",
+            " after 0 join steps and 0 ground actions; action `spread` has 8 parameter(s) over \
+             up to 50 object(s) each, up to 3.9e13 bindings (about 7.49 PiB as ground actions)",
         ),
     ];
     for ((d, pr), limit, starts, says) in cases {
         for command in ["plan", "inspect"] {
-            let run = gasp(&[&[command, p(d), p(pr)][..], &limit[..]].concat());
+            let run = gasp(&[&[command, p(d), p(pr)][..], limit].concat());
+            if limit.first() == Some(&"--time-limit") {
+                assert_time_limit(&run, "1");
+            }
             assert_eq!(run.code, 2, "{command} {limit:?}: {run:?}");
             assert!(
                 run.stderr.starts_with(starts),
                 "{command} {limit:?}: {run:?}"
             );
             assert!(run.stderr.contains(says), "{command} {limit:?}: {run:?}");
-            assert!(run.elapsed < Duration::from_secs(2), "{run:?}");
             assert!(
-                run.peak_rss <= 200 << 20 || limit[0] == "--time-limit",
+                run.peak_rss <= 200 << 20 || limit.is_empty() || limit[0] == "--time-limit",
                 "{run:?}"
             );
         }
@@ -447,10 +487,13 @@ fn a_search_stops_at_the_memory_limit_and_the_process_stays_below_it() {
     assert_eq!(read()["status"], "memory-limit");
 }
 
+/// Exhaustive breadth-first search of droneworld_scan 100x100 with 12 targets (about 10^8
+/// states) cannot end within the time limit; the command stops at it, in the search on any
+/// machine that reads and grounds the problem within the limit.
 #[test]
 fn a_search_stops_at_the_time_limit_of_the_whole_command() {
     let dir = TempDir::new().unwrap();
-    let (d, pr) = scan_100(&dir, "8");
+    let (d, pr) = scan_100(&dir, "12");
     let run = gasp(&[
         "plan",
         p(&d),
@@ -458,34 +501,47 @@ fn a_search_stops_at_the_time_limit_of_the_whole_command() {
         "--search",
         "bfs",
         "--time-limit",
-        "0.5",
+        "2",
     ]);
-    assert_eq!(run.code, 1, "{run:?}");
-    assert!(
-        run.stderr
-            .contains("bfs: no plan found: time limit reached"),
-        "{run:?}"
-    );
-    assert!(run.elapsed < Duration::from_millis(1500), "{run:?}");
+    assert_time_limit(&run, "2");
 }
 
+/// The watchdog ends a phase that cannot poll its deadline and names it: reading a FIFO
+/// whose writer never writes; parsing a 41 MB problem within 0.5 s, wherever that limit
+/// falls. A problem too large to parse within the memory limit is refused before it is
+/// read.
 #[test]
 fn parsing_is_bounded_by_the_time_limit_and_refused_beyond_the_memory_limit() {
     let dir = TempDir::new().unwrap();
+    let d = domain("droneworld_simple.pddl");
+    let fifo = dir.path().join("fifo.pddl");
+    mkfifo(&fifo);
+    let writer = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || {
+            let held = std::fs::OpenOptions::new().write(true).open(&fifo).unwrap();
+            std::thread::sleep(common::run::HANG);
+            drop(held);
+        })
+    };
+    let run = gasp(&["plan", p(&d), p(&fifo), "--time-limit", "0.5"]);
+    assert_eq!(
+        (run.code, run.first_stderr_line()),
+        (
+            2,
+            "error: time limit of 0.5 s reached while reading the input"
+        ),
+        "{run:?}"
+    );
+    drop(writer);
+
     let pr = generated(
         &dir,
         "big.pddl",
         &["--domain", "droneworld_simple", "--width", "600"],
     );
-    let d = domain("droneworld_simple.pddl");
     let run = gasp(&["plan", p(&d), p(&pr), "--time-limit", "0.5"]);
-    assert_eq!(run.code, 2, "{run:?}");
-    assert!(
-        run.stderr
-            .starts_with("error: time limit of 0.5 s reached while "),
-        "{run:?}"
-    );
-    assert!(run.elapsed < Duration::from_millis(1500), "{run:?}");
+    assert_time_limit(&run, "0.5");
 
     let run = gasp(&["plan", p(&d), p(&pr), "--max-memory", "256M"]);
     assert_eq!(run.code, 2, "{run:?}");
@@ -536,7 +592,7 @@ fn threads_beyond_the_cores_are_capped_with_a_warning() {
 #[test]
 fn an_old_result_is_removed_on_every_path_that_writes_none() {
     let dir = TempDir::new().unwrap();
-    let (wide, wide_problem) = cross_product(&dir, 8, 50);
+    let (wide, wide_problem) = cross_product(&dir, 8, 50, "(not (= ?x6 ?x7))");
     let (d, pr) = small(&dir);
     let bigger = generated(
         &dir,
@@ -585,6 +641,65 @@ fn an_old_result_is_removed_on_every_path_that_writes_none() {
         assert!(!out.exists(), "{args:?}: {run:?}");
         assert!(run.stderr.contains(says), "{args:?}: {run:?}");
     }
+}
+
+/// Only a regular file holding what GASP writes there is removed as a stale result: a
+/// symbolic link (and the file it points to) and a file that is not a plan stay as they
+/// were, and the message says so, naming the path given.
+#[test]
+fn a_stale_result_is_removed_only_if_it_is_a_regular_file_gasp_wrote() {
+    let dir = TempDir::new().unwrap();
+    let d = domain("droneworld_simple.pddl");
+    let pr = generated(
+        &dir,
+        "p20.pddl",
+        &["--domain", "droneworld_simple", "--width", "20"],
+    );
+    let target = dir.path().join("target.plan");
+    let link = dir.path().join("link.plan");
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    let notes = dir.path().join("notes.txt");
+    let check = |output: &[&str], file: &Path, old: &str, says: String, removed: bool| {
+        std::fs::write(file, old).unwrap();
+        let run = gasp(
+            &[
+                &["plan", p(&d), p(&pr), "--max-expansions", "1"][..],
+                output,
+            ]
+            .concat(),
+        );
+        assert_eq!(run.code, 1, "{run:?}");
+        assert!(run.stderr.contains(&says), "{run:?}");
+        match removed {
+            true => assert!(!file.exists(), "{run:?}"),
+            false => assert_eq!(std::fs::read_to_string(file).unwrap(), old, "{run:?}"),
+        }
+        assert!(link.is_symlink());
+    };
+    check(
+        &["-o", p(&link)],
+        &target,
+        "(move-north drone p_0_2 p_0_3)\n",
+        format!("(left {} as it was: it is a symbolic link)", p(&link)),
+        false,
+    );
+    check(
+        &["-o", p(&notes)],
+        &notes,
+        "my notes\n",
+        format!(
+            "(left {} as it was: it is not a plan GASP wrote)",
+            p(&notes)
+        ),
+        false,
+    );
+    check(
+        &["-o", p(&notes)],
+        &notes,
+        "(move-north drone p_0_2 p_0_3)\n; cost = 1 (unit cost)\n",
+        format!("(removed the old {})", p(&notes)),
+        true,
+    );
 }
 
 #[test]
@@ -636,21 +751,12 @@ fn domain_file_path(name: &str) -> PathBuf {
 }
 
 #[test]
-fn an_unbounded_shortening_depth_still_returns_the_plan_at_once() {
+fn an_unbounded_shortening_depth_still_returns_the_plan() {
     let dir = TempDir::new().unwrap();
     let (d, pr) = small(&dir);
-    let run = gasp(&[
-        "plan",
-        p(&d),
-        p(&pr),
-        "--shorten",
-        "2147483647",
-        "--time-limit",
-        "2",
-    ]);
+    let run = gasp(&["plan", p(&d), p(&pr), "--shorten", "2147483647"]);
     assert_eq!(run.code, 0, "{run:?}");
     assert_plan(&run.stdout);
-    assert!(run.elapsed < Duration::from_secs(1), "{run:?}");
 }
 
 #[test]

@@ -8,7 +8,6 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
 use common::run::{gasp, p, refused};
 use tempfile::TempDir;
@@ -128,7 +127,10 @@ fn a_description_of_a_huge_model_is_refused_before_it_is_built() {
             &args,
             "policy.safetensors: tensor `block0.edge.w_edge`: expected F32 [65536, 6]",
         );
-        assert!(run.elapsed < Duration::from_secs(10), "{run:?}");
+        assert!(
+            run.peak_rss < 64 << 20,
+            "refused before allocating: {run:?}"
+        );
     }
 }
 
@@ -250,7 +252,10 @@ fn model_init_refuses_a_model_beyond_its_budget_before_building_it() {
         ],
         "GiB, more than the memory limit of 20.0 GiB allows (--max-memory)",
     );
-    assert!(run.elapsed < Duration::from_secs(10), "{run:?}");
+    assert!(
+        run.peak_rss < 64 << 20,
+        "refused before allocating: {run:?}"
+    );
     let parameters = number_after(&run.stderr, "writing a policy of ");
     let needed = number_after(&run.stderr, "needs about ");
     let expected = 3.0 * 4.0 * parameters / (1u64 << 30) as f64;
@@ -322,7 +327,10 @@ fn benches_refuse_what_exceeds_the_budget_before_generating() {
     ] {
         let run = gasp(args);
         assert!(run.stderr.contains(expected), "{args:?}: {run:?}");
-        assert!(run.elapsed < Duration::from_secs(10), "{run:?}");
+        assert!(
+            run.peak_rss < 64 << 20,
+            "refused before allocating: {run:?}"
+        );
         if run.code == 1 {
             assert_eq!(args[1], "memory", "{run:?}");
             assert!(run.stdout.contains("\"fits\":false"), "{run:?}");

@@ -13,7 +13,7 @@ use gasp_runtime::search::{Limits, NeighbourhoodConfig, ShortenConfig};
 
 use super::CommandOutcome;
 use crate::cli::{PlanArgs, SearchKind};
-use gasp::files::{self, OutputFile};
+use gasp::files::{self, OutputFile, ResultKind};
 use gasp::phase::{in_phase, Phase};
 use gasp::Error;
 
@@ -106,8 +106,11 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
             ("problem file", &args.problem),
         ],
     )?;
-    for (_, out) in &outputs {
-        out.replaced_on_success();
+    if let Some(out) = &output {
+        out.replaced_on_success(ResultKind::Plan);
+    }
+    if let Some(out) = &stats_json {
+        out.replaced_on_success(ResultKind::Stats);
     }
     let domain = files::load_domain(&args.domain, &budget)?;
     let problem = files::load_problem(&domain, &args.problem, &budget)?;
@@ -217,7 +220,7 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
         Status::MemoryLimit => "no plan found: memory limit reached".to_string(),
     };
     let status = match removed.first() {
-        Some(path) => format!("{status} (removed the old {})", path.display()),
+        Some(stale) => format!("{status} ({})", stale.summary()),
         None => status,
     };
     eprintln!(

@@ -145,12 +145,8 @@ fn exit_with(code: i32, message: &str) -> ! {
     use std::io::Write;
     let mut err = std::io::stderr().lock();
     let _ = err.write_all(message.as_bytes());
-    for path in gasp::files::remove_stale_results() {
-        let _ = writeln!(
-            err,
-            "note: removed the old {}: this command wrote no result",
-            path.display()
-        );
+    for stale in gasp::files::remove_stale_results() {
+        let _ = writeln!(err, "{}", stale.note());
     }
     let _ = err.flush();
     // SAFETY: `_exit` ends the process at once, without running destructors or atexit

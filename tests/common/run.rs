@@ -3,6 +3,10 @@
 //!
 //! The peak is `VmHWM`, sampled every millisecond while the process runs: `wait4`'s figure
 //! would include the test process's own memory, folded in at `exec`.
+//!
+//! Rationale: no test compares a wall time, which depends on the machine and its load; a run
+//! that has not ended after [`HANG`] is killed and fails its test, so that a limit that does
+//! not hold (or a loop that does not end) fails instead of hanging the suite.
 
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -10,6 +14,10 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 pub const GASP: &str = env!("CARGO_BIN_EXE_gasp");
+
+/// How long a run may take before it counts as hung: far beyond what any test's command
+/// needs on a loaded machine.
+pub const HANG: Duration = Duration::from_secs(600);
 
 pub struct Run {
     pub code: i32,
@@ -87,10 +95,7 @@ pub fn gasp_to<S: AsRef<std::ffi::OsStr>>(args: &[S], stdout: Option<std::fs::Fi
         }
         peak
     });
-    let mut status = 0;
-    // SAFETY: waitpid on our own child.
-    let pid = unsafe { libc::waitpid(child.id() as i32, &mut status, 0) };
-    assert_eq!(pid, child.id() as i32);
+    let status = wait_or_kill(child.id() as i32, started + HANG);
     assert!(libc::WIFEXITED(status), "gasp ended by signal {status}");
     Run {
         code: libc::WEXITSTATUS(status),
@@ -98,6 +103,26 @@ pub fn gasp_to<S: AsRef<std::ffi::OsStr>>(args: &[S], stdout: Option<std::fs::Fi
         stderr: err.join().unwrap(),
         elapsed: started.elapsed(),
         peak_rss: sampler.join().unwrap(),
+    }
+}
+
+/// The wait status of child `pid`, which is killed (and the test fails) if it is still
+/// running at `deadline`.
+fn wait_or_kill(pid: i32, deadline: Instant) -> i32 {
+    let mut status = 0;
+    loop {
+        // SAFETY: waitpid on our own child.
+        let done = unsafe { libc::waitpid(pid, &mut status, libc::WNOHANG) };
+        assert!(done >= 0, "waitpid failed");
+        if done == pid {
+            return status;
+        }
+        if Instant::now() >= deadline {
+            // SAFETY: the child has not been reaped, so `pid` is still ours.
+            unsafe { libc::kill(pid, libc::SIGKILL) };
+            panic!("gasp did not end within {HANG:?}: killed");
+        }
+        std::thread::sleep(Duration::from_millis(2));
     }
 }
 
