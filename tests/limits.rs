@@ -510,6 +510,35 @@ fn a_search_stops_at_the_time_limit_of_the_whole_command() {
 /// whose writer never writes; parsing a 41 MB problem within 0.5 s, wherever that limit
 /// falls. A problem too large to parse within the memory limit is refused before it is
 /// read.
+/// Under `ulimit -v` the default memory limit is three quarters of it, not of the machine's
+/// memory, and a larger `--max-memory` is lowered to that with a warning: grounding refuses
+/// a cross product by that limit instead of aborting when an allocation fails.
+#[test]
+fn the_default_memory_limit_respects_the_address_space_limit() {
+    let dir = TempDir::new().unwrap();
+    let (d, pr) = cross_product(&dir, 6, 200, "");
+    let refused = "error: grounding stopped: memory limit of 1.50 GiB reached (";
+    for given in [&[][..], &["--max-memory", "20G"][..]] {
+        let run = common::run::gasp_within_address_space(
+            &[&["plan", p(&d), p(&pr)][..], given].concat(),
+            2 << 30,
+        );
+        assert_eq!(run.code, 2, "{given:?}: {run:?}");
+        let warning = "warning: --max-memory 20.0 GiB is more than the address-space limit \
+                       (ulimit -v) allows (2.00 GiB): using 1.50 GiB\n";
+        let expected = if given.is_empty() { "" } else { warning };
+        assert!(
+            run.stderr.starts_with(&format!("{expected}{refused}")),
+            "{run:?}"
+        );
+        assert!(
+            run.stderr
+                .contains("6 parameter(s) over up to 200 object(s)"),
+            "{run:?}"
+        );
+    }
+}
+
 #[test]
 fn parsing_is_bounded_by_the_time_limit_and_refused_beyond_the_memory_limit() {
     let dir = TempDir::new().unwrap();

@@ -63,9 +63,37 @@ fn without_fast_downward() -> std::ffi::OsString {
 /// Runs gasp with `stdout` as its standard output (a pipe when `None`), without a
 /// `fast-downward` on its PATH.
 pub fn gasp_to<S: AsRef<std::ffi::OsStr>>(args: &[S], stdout: Option<std::fs::File>) -> Run {
+    gasp_in(Command::new(GASP), args, stdout)
+}
+
+/// Runs gasp with its address space limited to `bytes` (`ulimit -v`).
+pub fn gasp_within_address_space<S: AsRef<std::ffi::OsStr>>(args: &[S], bytes: u64) -> Run {
+    use std::os::unix::process::CommandExt;
+    let mut command = Command::new(GASP);
+    // SAFETY: the closure runs in the child before exec and only calls setrlimit.
+    unsafe {
+        command.pre_exec(move || {
+            let limit = libc::rlimit {
+                rlim_cur: bytes,
+                rlim_max: bytes,
+            };
+            match libc::setrlimit(libc::RLIMIT_AS, &limit) {
+                0 => Ok(()),
+                _ => Err(std::io::Error::last_os_error()),
+            }
+        });
+    }
+    gasp_in(command, args, None)
+}
+
+fn gasp_in<S: AsRef<std::ffi::OsStr>>(
+    mut command: Command,
+    args: &[S],
+    stdout: Option<std::fs::File>,
+) -> Run {
     let started = Instant::now();
     let piped = stdout.is_none();
-    let mut child = Command::new(GASP)
+    let mut child = command
         .args(args)
         .env("PATH", without_fast_downward())
         .env("NO_COLOR", "1")
