@@ -12,33 +12,79 @@ use gasp_runtime::budget::{bytes_text, Budget};
 use crate::error::Error;
 use crate::phase::{in_phase, Phase};
 
-/// Peak bytes of memory per byte of PDDL while parsing it (the text, the parse tree, the
-/// AST), at most: the precise grammar's, which reads every file the fast path steps aside
-/// from. Peak resident memory of `gasp plan` on droneworld_simple problems of 10 MB and 43 MB
-/// with one variable in `:init` (read by the precise grammar): 14.9 and 14.7 bytes a byte,
-/// 15.0 on the 10 MB one with an unknown section instead (2026-12-20). The fast path peaked
-/// at 6.5 and 5.7 with grounding.
-const PARSE_BYTES_PER_BYTE: u64 = 16;
+/// What a file is parsed as, for the memory its parsing needs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// PDDL: a domain, a problem (and the plans and sidecars read beside them).
+    Pddl,
+    /// A training run's `metrics.jsonl`, as `gasp plot` reads it.
+    Metrics,
+}
 
-/// Reads a file whole, refusing one whose parsing would not fit `budget`.
+impl Format {
+    /// Peak bytes of memory per byte of the file while parsing it, at most.
+    ///
+    /// PDDL: the precise grammar's (the text, the parse tree, the AST), which reads every
+    /// file the fast path steps aside from. Peak resident memory of `gasp plan` on
+    /// droneworld_simple problems of 10 MB and 43 MB with one variable in `:init` (read by the
+    /// precise grammar): 14.9 and 14.7 bytes a byte, 15.0 on the 10 MB one with an unknown
+    /// section instead (2026-12-20). The fast path peaked at 6.5 and 5.7 with grounding.
+    ///
+    /// Metrics: the text and the fields kept of each line, read one line at a time. Peak
+    /// resident memory of `gasp plot` on a 185 MB metrics.jsonl of 300,000 lines: 249 MiB,
+    /// 1.4 bytes a byte (2026-12-24).
+    fn bytes_per_byte(self) -> u64 {
+        match self {
+            Format::Pddl => 16,
+            Format::Metrics => 2,
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Format::Pddl => "PDDL",
+            Format::Metrics => "training metrics",
+        }
+    }
+}
+
+/// Refuses to parse `size` bytes of `format` (the text `shown`) where `budget` leaves too
+/// little memory for it.
+pub fn check_parse_memory(
+    shown: &str,
+    size: u64,
+    format: Format,
+    budget: &Budget,
+) -> Result<(), Error> {
+    let per_byte = format.bytes_per_byte();
+    let needed = size.saturating_mul(per_byte);
+    match (budget.check_memory(needed), budget.max_bytes) {
+        (Err(_), Some(limit)) => Err(Error::Limit(format!(
+            "{shown}: parsing {} of {} needs about {} ({per_byte} bytes a byte), more than the \
+             memory limit of {} leaves (--max-memory)",
+            bytes_text(size),
+            format.name(),
+            bytes_text(needed),
+            bytes_text(limit)
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// Reads a file of PDDL whole, refusing one whose parsing would not fit `budget`.
 pub fn read_source(path: &Path, budget: &Budget) -> Result<Arc<Source>, Error> {
+    read_as(path, Format::Pddl, budget)
+}
+
+/// Reads a file whole, refusing one whose parsing as `format` would not fit `budget`.
+pub fn read_as(path: &Path, format: Format, budget: &Budget) -> Result<Arc<Source>, Error> {
     let io = |source| Error::Io {
         path: path.into(),
         source,
     };
     let size = std::fs::metadata(path).map_err(io)?.len();
     Source::check_size(&path.display().to_string(), size).map_err(Box::new)?;
-    let needed = size.saturating_mul(PARSE_BYTES_PER_BYTE);
-    if let (Err(_), Some(limit)) = (budget.check_memory(needed), budget.max_bytes) {
-        return Err(Error::Limit(format!(
-            "{}: parsing {} of PDDL needs about {} ({PARSE_BYTES_PER_BYTE} bytes a byte), \
-             more than the memory limit of {} leaves (--max-memory)",
-            path.display(),
-            bytes_text(size),
-            bytes_text(needed),
-            bytes_text(limit)
-        )));
-    }
+    check_parse_memory(&path.display().to_string(), size, format, budget)?;
     let bytes = in_phase(Phase::Reading, || std::fs::read(path)).map_err(io)?;
     Ok(Source::from_bytes(path.display().to_string(), bytes)?)
 }

@@ -9,6 +9,7 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use common::run::{gasp, p, Run};
+use gasp_runtime::budget::bytes_text;
 use gasp_runtime::rl::{Preset, TrainConfig};
 use serde_json::json;
 use tempfile::TempDir;
@@ -140,6 +141,18 @@ fn a_last_line_being_written_is_skipped_with_a_warning() {
     assert!(run.stderr.starts_with(&expected), "{run:?}");
 }
 
+/// A metrics file is read by the memory JSON lines need, not PDDL's: 10 MB of metrics is
+/// drawn within 64 MiB (as PDDL it would need 160 MiB).
+#[test]
+fn metrics_are_read_within_a_memory_limit_their_size_allows() {
+    let tmp = TempDir::new().unwrap();
+    let run = run_dir(&tmp.path().join("run"), false, &metrics(40_000));
+    let bytes = std::fs::metadata(run.join("metrics.jsonl")).unwrap().len();
+    assert!(bytes > 10 << 20, "{bytes}");
+    let out = gasp(&["plot", p(&run), "--max-memory", "64M"]);
+    figures(&out, tmp.path(), "svg");
+}
+
 #[test]
 fn bad_runs_and_outputs_are_refused_naming_the_file() {
     let tmp = TempDir::new().unwrap();
@@ -161,6 +174,18 @@ fn bad_runs_and_outputs_are_refused_naming_the_file() {
     let no_config = root.join("no-config");
     std::fs::create_dir(&no_config).unwrap();
     std::fs::write(no_config.join("metrics.jsonl"), metrics(1)).unwrap();
+    let fifo = run_dir(&root.join("fifo"), false, "");
+    std::fs::remove_file(fifo.join("metrics.jsonl")).unwrap();
+    let c = std::ffi::CString::new(fifo.join("metrics.jsonl").to_str().unwrap()).unwrap();
+    // SAFETY: a NUL-terminated path.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+    let device = run_dir(&root.join("device"), false, "");
+    std::fs::remove_file(device.join("metrics.jsonl")).unwrap();
+    std::os::unix::fs::symlink("/dev/zero", device.join("metrics.jsonl")).unwrap();
+    let large = run_dir(&root.join("large"), false, &metrics(100_000));
+    let large_bytes = std::fs::metadata(large.join("metrics.jsonl"))
+        .unwrap()
+        .len();
     let file = good.join("config.toml");
     let show = |path: &Path| path.display().to_string();
     let cases: Vec<(Vec<String>, String)> = vec![
@@ -184,6 +209,32 @@ fn bad_runs_and_outputs_are_refused_naming_the_file() {
             format!(
                 "{}: not a training run: it has no config.toml",
                 show(&no_config)
+            ),
+        ),
+        (
+            vec![show(&fifo)],
+            format!(
+                "{}: its metrics.jsonl is not a regular file (a FIFO, a device or a socket): \
+                 gasp plot reads the files gasp train writes",
+                show(&fifo)
+            ),
+        ),
+        (
+            vec![show(&device)],
+            format!(
+                "{}: its metrics.jsonl is not a regular file (a FIFO, a device or a socket): \
+                 gasp plot reads the files gasp train writes",
+                show(&device)
+            ),
+        ),
+        (
+            vec![show(&large), "--max-memory".into(), "64M".into()],
+            format!(
+                "{}: parsing {} of training metrics needs about {} (2 bytes a byte), more than \
+                 the memory limit of 64.0 MiB leaves (--max-memory)",
+                show(&large.join("metrics.jsonl")),
+                bytes_text(large_bytes),
+                bytes_text(2 * large_bytes),
             ),
         ),
         (

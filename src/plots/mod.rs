@@ -283,7 +283,7 @@ pub fn plot(config: &PlotConfig, budget: &Budget) -> Result<Plotted, Error> {
             false => "curriculum",
         };
         let metrics_path = given.join(METRICS);
-        let source = files::read_source(&metrics_path, budget)?;
+        let source = files::read_as(&metrics_path, files::Format::Metrics, budget)?;
         let name = metrics_path.display().to_string();
         let read = metrics::parse(&name, source.text())?;
         if let Some(line) = read.partial_line {
@@ -329,12 +329,19 @@ fn locate(runs: &[PathBuf]) -> Result<Vec<PathBuf>, PlotError> {
             return Err(not_a_run(given, "not a directory".into()));
         }
         for file in [METRICS, CONFIG] {
-            if !dir.join(file).is_file() {
-                return Err(not_a_run(
-                    given,
-                    format!("not a training run: it has no {file}"),
-                ));
-            }
+            let why = match std::fs::metadata(dir.join(file)) {
+                Ok(meta) if meta.is_file() => continue,
+                Ok(meta) if meta.is_dir() => format!("its {file} is a directory, not a file"),
+                Ok(_) => format!(
+                    "its {file} is not a regular file (a FIFO, a device or a socket): gasp \
+                     plot reads the files gasp train writes"
+                ),
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                    format!("not a training run: it has no {file}")
+                }
+                Err(e) => format!("its {file} cannot be read: {e}"),
+            };
+            return Err(not_a_run(given, why));
         }
         if let Some(i) = dirs.iter().position(|d| *d == dir) {
             return Err(PlotError::SameRun {
