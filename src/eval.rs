@@ -31,6 +31,7 @@ use gasp_runtime::search::{Limits, NeighbourhoodConfig, ShortenConfig, Status};
 
 use crate::engine::{self, Algorithm, EngineChoice, SearchConfig};
 use crate::error::Error;
+use crate::files::{self, Format::Pddl};
 use crate::generators::blocksworld::{self, BlocksworldConfig};
 use crate::generators::droneworld::{self, DroneDomain, DroneworldConfig};
 use crate::learned::{self, LearnedConfig, LearnedSearch, Model};
@@ -233,7 +234,7 @@ impl Planners<'_> {
     /// its phases, no plan, a plan the validator refuses) is a record, not an error; an
     /// error is the evaluation's own.
     pub fn run(&self, planner: Planner, problem: &EvalProblem) -> Result<RunRecord, Error> {
-        let budget = self.config.budget.share(self.config.time_limit);
+        let budget = run_budget(&self.config.budget, self.config.time_limit);
         let start = Instant::now();
         let Attempt {
             status,
@@ -288,7 +289,9 @@ impl Planners<'_> {
             });
         }
         budget.check()?;
-        let parsed = load_problem(self.domain, &problem.text)?;
+        let text = &problem.text;
+        files::check_parse_memory(text.name(), text.text().len() as u64, Pddl, &budget)?;
+        let parsed = load_problem(self.domain, text)?;
         let limits = Limits {
             budget,
             max_expansions: None,
@@ -483,6 +486,67 @@ fn kill_group(child: &mut std::process::Child) {
         }
     }
     let _ = child.kill();
+}
+
+/// Memory of the evaluation kept out of each run's budget: an eighth of its limit, at least
+/// 64 MiB.
+///
+/// Rationale: a run's phases poll their budget and stop within it, but the allocator's
+/// ceiling, the backstop for the allocations between two polls, is the whole command's and
+/// ends it. Runs stopping this much below the ceiling are recorded as `memory-limit` and the
+/// evaluation goes on; only an allocation of more than the headroom between two polls still
+/// reaches the ceiling.
+fn run_headroom(limit: u64) -> u64 {
+    (limit / 8).max(64 << 20)
+}
+
+/// The budget of one run: `time` at most, within the evaluation's deadline, and its memory
+/// limit less [`run_headroom`].
+fn run_budget(whole: &Budget, time: Option<Duration>) -> Budget {
+    let share = whole.share(time);
+    Budget {
+        max_bytes: share
+            .max_bytes
+            .map(|limit| limit.saturating_sub(run_headroom(limit))),
+        ..share
+    }
+}
+
+/// Removes from `dir` the problems an earlier evaluation wrote there (regular files named as
+/// the generators name an evaluation's problems: `NAME-sSEED.pddl` with a seed of
+/// [`EVAL_SEEDS`] or more) that are not among `problems`; returns how many it removed.
+/// Nothing else in `dir` is touched.
+pub fn remove_earlier_problems(dir: &Path, problems: &[EvalProblem]) -> Result<usize, Error> {
+    let io = |source| Error::Io {
+        path: dir.to_path_buf(),
+        source,
+    };
+    let entries = match std::fs::read_dir(dir) {
+        Ok(entries) => entries,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(0),
+        Err(e) => return Err(io(e)),
+    };
+    let mut removed = 0;
+    for entry in entries {
+        let entry = entry.map_err(io)?;
+        let path = entry.path();
+        let is_file = entry.file_type().map_err(io)?.is_file();
+        let name = entry.file_name();
+        let evaluated = name
+            .to_str()
+            .and_then(|n| n.strip_suffix(".pddl"))
+            .and_then(|n| n.rsplit_once("-s"))
+            .and_then(|(_, seed)| seed.parse::<u64>().ok())
+            .is_some_and(|seed| seed >= EVAL_SEEDS);
+        if is_file && evaluated && !problems.iter().any(|p| p.path == path) {
+            std::fs::remove_file(&path).map_err(|source| Error::Io {
+                path: path.clone(),
+                source,
+            })?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
 }
 
 /// The status of a run that a limit stopped (in grounding, in the check of the network's

@@ -226,19 +226,23 @@ fn limits_stop_runs_and_the_evaluation_keeps_what_it_did() {
         4,
         "{runs}"
     );
-    // Rationale: 3 s, because generating the 200 problems and loading the model before the
-    // evaluation took over 1 s on a loaded machine; the evaluation itself takes over 30 s.
+    // Rationale: the first problem's breadth-first search (droneworld_scan 100x100 with 12
+    // targets, about 10^8 states) cannot end within the limit, so the deadline falls in the
+    // runs of the first problem, whatever the machine's speed, and the second problem's are
+    // never run.
     let out = dir.path().join("cut");
     let run = gasp(&[
         "--time-limit",
         "3",
         "eval",
         "--domain",
-        "droneworld_simple",
+        "droneworld_scan",
         "--widths",
-        "40",
+        "100",
+        "--targets",
+        "12",
         "--n",
-        "200",
+        "2",
         "--out",
         p(&out),
     ]);
@@ -249,9 +253,112 @@ fn limits_stop_runs_and_the_evaluation_keeps_what_it_did() {
         "{run:?}"
     );
     let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
-    assert_eq!(runs.lines().count(), 1 + 4 * 200);
-    assert!(runs.contains(",not-run,"), "{runs}");
+    let records: Vec<&str> = runs.lines().skip(1).collect();
+    assert_eq!(records.len(), 8, "{runs}");
+    assert!(
+        records[4..].iter().all(|r| r.contains(",not-run,")),
+        "{runs}"
+    );
     assert!(out.join("summary.csv").is_file());
+}
+
+/// A run that reaches the memory limit is recorded as `memory-limit` and the evaluation goes
+/// on: on droneworld_simple 1000x1000 within 400 MiB every run is refused its parsing (40 MB
+/// of PDDL), on 300x300 within 300 MiB the learned searches run out while breadth-first
+/// search solves the problem.
+#[test]
+fn a_run_out_of_memory_is_a_record_and_the_evaluation_goes_on() {
+    let dir = TempDir::new().unwrap();
+    for (width, memory) in [("1000", "400M"), ("300", "300M")] {
+        let out = dir.path().join(width);
+        let run = gasp(&[
+            "eval",
+            "--domain",
+            "droneworld_simple",
+            "--widths",
+            width,
+            "--n",
+            "1",
+            "--max-memory",
+            memory,
+            "--out",
+            p(&out),
+        ]);
+        assert_eq!(run.code, 0, "{run:?}");
+        let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+        let status = |planner: &str| -> String {
+            let record = runs
+                .lines()
+                .find(|l| l.starts_with(&format!("{planner},")))
+                .unwrap_or_else(|| panic!("no {planner} record: {runs}"));
+            record.split(',').nth(4).unwrap().to_string()
+        };
+        let statuses: Vec<String> = ["gbfs-gnn", "policy", "gbfs-ff", "bfs"]
+            .into_iter()
+            .map(status)
+            .collect();
+        assert!(
+            statuses
+                .iter()
+                .all(|s| s == "solved" || s == "memory-limit"),
+            "{runs}"
+        );
+        assert!(statuses.iter().any(|s| s == "memory-limit"), "{runs}");
+        if width == "300" {
+            assert_eq!(statuses[3], "solved", "{runs}");
+        }
+    }
+}
+
+/// An evaluation into the folder of an earlier one replaces the earlier problems it does not
+/// evaluate again, and leaves every other file there as it was.
+#[test]
+fn an_evaluation_replaces_the_problems_of_an_earlier_one() {
+    let dir = TempDir::new().unwrap();
+    let out = dir.path().join("out");
+    let eval = |width: &str| {
+        let run = gasp(&[
+            "eval",
+            "--domain",
+            "droneworld_simple",
+            "--widths",
+            width,
+            "--n",
+            "2",
+            "--run-time-limit",
+            "0.000001",
+            "--out",
+            p(&out),
+        ]);
+        assert_eq!(run.code, 0, "{run:?}");
+        run
+    };
+    let listing = || -> Vec<String> {
+        let mut names: Vec<String> = std::fs::read_dir(out.join("problems"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
+    };
+    eval("6");
+    let mine = out.join("problems").join("notes-s13835058055282163712.txt");
+    std::fs::write(&mine, "mine").unwrap();
+    let run = eval("7");
+    assert!(
+        run.stderr.contains(&format!(
+            "note: removed 2 problem(s) of an earlier evaluation from {}",
+            p(&out.join("problems"))
+        )),
+        "{run:?}"
+    );
+    let seeds = ["13835058055282163712", "13835058055282163713"];
+    let mut expected: Vec<String> = seeds
+        .iter()
+        .map(|s| format!("droneworld-simple-7x7-s{s}.pddl"))
+        .collect();
+    expected.push("notes-s13835058055282163712.txt".into());
+    assert_eq!(listing(), expected);
 }
 
 /// With a `fast-downward` on PATH, lama-first is a column too: here a stand-in script that

@@ -109,6 +109,13 @@ pub fn run(args: EvalArgs, budget: Budget) -> Result<CommandOutcome, Error> {
         .zip(&inputs)
         .map(|(o, (_, bytes))| (o, *bytes))
         .collect();
+    let earlier = eval::remove_earlier_problems(&args.out.join("problems"), &problems)?;
+    if earlier > 0 {
+        eprintln!(
+            "note: removed {earlier} problem(s) of an earlier evaluation from {}",
+            args.out.join("problems").display()
+        );
+    }
     files::write_all(&pairs)?;
     eprintln!(
         "evaluating {} on {} problems ({} a size) with {}{}",
