@@ -20,6 +20,14 @@ fn whole<const MIN: usize, const MAX: usize>(s: &str) -> Result<usize, String> {
 const HIDDEN: usize = ModelConfig::MAX_HIDDEN;
 const DEPTH: usize = ModelConfig::MAX_DEPTH;
 const ANY: usize = usize::MAX;
+/// The largest whole number TOML holds (its integers are `i64`): a training run's counts and
+/// seed are written to its `config.toml`.
+const TOML: usize = i64::MAX as usize;
+
+/// A training run's seed: a whole number TOML holds.
+fn seed(s: &str) -> Result<u64, String> {
+    whole::<0, TOML>(s).map(|n| n as u64)
+}
 
 #[derive(Parser, Debug)]
 #[command(
@@ -185,15 +193,15 @@ pub struct TrainArgs {
     /// The preset without --config (default: fast).
     #[arg(long, value_enum)]
     pub preset: Option<PresetArg>,
-    #[arg(long, value_parser = whole::<1, ANY>)]
+    #[arg(long, value_parser = whole::<1, TOML>)]
     pub iterations: Option<usize>,
     /// Episodes an iteration.
-    #[arg(long, value_parser = whole::<1, ANY>)]
+    #[arg(long, value_parser = whole::<1, TOML>)]
     pub episodes: Option<usize>,
-    #[arg(long)]
+    #[arg(long, value_parser = seed)]
     pub seed: Option<u64>,
     /// Iterations between checkpoints.
-    #[arg(long, value_parser = whole::<1, ANY>)]
+    #[arg(long, value_parser = whole::<1, TOML>)]
     pub checkpoint_every: Option<usize>,
     /// Worker threads (0: one per core). The run does not depend on it.
     #[arg(long, default_value_t = 0)]
@@ -396,7 +404,7 @@ pub struct DemoArgs {
     #[arg(long)]
     pub quick: bool,
     /// Training iterations (the fast preset's other settings, curriculum 5..15).
-    #[arg(long, default_value_t = 100, value_parser = whole::<1, ANY>)]
+    #[arg(long, default_value_t = 100, value_parser = whole::<1, TOML>)]
     pub iterations: usize,
     /// The evaluation's grid sides.
     #[arg(

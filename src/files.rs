@@ -405,11 +405,7 @@ fn stage(path: &Path, bytes: &[u8]) -> std::io::Result<PathBuf> {
     let name = path
         .file_name()
         .ok_or_else(|| std::io::Error::other("not a file name"))?;
-    let tmp = parent(path).join(format!(
-        ".{}.tmp{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
+    let tmp = parent(path).join(temporary_name(&name.to_string_lossy(), std::process::id()));
     if let Ok(mut list) = TEMPORARIES.lock() {
         list.push(tmp.clone());
     }
@@ -429,6 +425,89 @@ fn stage(path: &Path, bytes: &[u8]) -> std::io::Result<PathBuf> {
             forget_temporary(&tmp);
             Err(e)
         }
+    }
+}
+
+/// The name of the temporary file process `pid` writes the file `name` to before renaming it.
+fn temporary_name(name: &str, pid: u32) -> String {
+    format!(".{name}.tmp{pid}")
+}
+
+/// Removes the temporary files of atomic writes of the files `names` in `dir` that a process
+/// ended during a write (SIGKILL) left there: only names [`temporary_name`] gives, of another
+/// process than this one. The caller must know that no other process writes those files (it
+/// holds the directory's [`DirLock`]). Returns the paths removed.
+pub fn remove_stale_temporaries(dir: &Path, names: &[&str]) -> Result<Vec<PathBuf>, Error> {
+    let io = |source| Error::Io {
+        path: dir.into(),
+        source,
+    };
+    let mine = std::process::id();
+    let is_stale = |file: &str| {
+        names.iter().any(|name| {
+            file.strip_prefix(&format!(".{name}.tmp"))
+                .and_then(|pid| pid.parse::<u32>().ok())
+                .is_some_and(|pid| temporary_name(name, pid) == file && pid != mine)
+        })
+    };
+    let mut removed = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(io)? {
+        let entry = entry.map_err(io)?;
+        let stale = entry.file_name().to_str().is_some_and(is_stale)
+            && entry.file_type().map_err(io)?.is_file();
+        if stale {
+            let path = entry.path();
+            std::fs::remove_file(&path).map_err(|source| Error::Io {
+                path: path.clone(),
+                source,
+            })?;
+            removed.push(path);
+        }
+    }
+    Ok(removed)
+}
+
+/// An exclusive advisory lock on a directory, held as long as the value lives: `flock` on a
+/// lock file in it.
+///
+/// Rationale: `flock` rather than a lock file's mere existence, because the kernel releases
+/// it when the process ends however it ends (SIGKILL too), so a killed process leaves no
+/// stale lock to remove by hand. Called through `libc`, already a dependency; std's
+/// `File::try_lock` is newer than the Rust this crate supports (1.82). Without `flock` (not
+/// Unix) the lock is not taken.
+#[derive(Debug)]
+pub struct DirLock {
+    _file: std::fs::File,
+}
+
+impl DirLock {
+    /// Locks `dir` through its file `name` (created if missing); `None` if another process
+    /// holds the lock.
+    pub fn try_lock(dir: &Path, name: &str) -> Result<Option<DirLock>, Error> {
+        let path = dir.join(name);
+        let io = |source| Error::Io {
+            path: path.clone(),
+            source,
+        };
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&path)
+            .map_err(io)?;
+        #[cfg(unix)]
+        {
+            use std::os::unix::io::AsRawFd;
+            // SAFETY: flock on a descriptor this function owns.
+            if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
+                let e = std::io::Error::last_os_error();
+                return match e.kind() {
+                    std::io::ErrorKind::WouldBlock => Ok(None),
+                    _ => Err(io(e)),
+                };
+            }
+        }
+        Ok(Some(DirLock { _file: file }))
     }
 }
 

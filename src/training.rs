@@ -4,13 +4,14 @@
 //! A run directory holds `config.toml` (the whole resolved configuration), `metrics.jsonl`
 //! (one [`Metrics`] line an iteration), `checkpoint.safetensors` (weights, Adam's moments,
 //! curriculum state and iteration: [`gasp_runtime::rl::snapshot`]) and, once the last
-//! iteration is done, the policy as `model.safetensors` and `model.json`.
+//! iteration is done, the policy as `model.safetensors` and `model.json`; `.lock` is the file
+//! a training holds an advisory lock on while it runs, so two never write one run.
 //!
 //! Invariant: every file is replaced atomically, and the checkpoint is written after the
 //! metrics of the iterations it covers, so a run killed at any point leaves a checkpoint and at
-//! least its iterations' metrics. A resume keeps the metrics of the checkpoint's iterations,
-//! drops the rest and plays them again: a resumed run ends with the same metrics (wall-clock
-//! fields aside) and the same bytes of model as an uninterrupted one.
+//! least its iterations' metrics. A resume keeps the metrics lines of the checkpoint's
+//! iterations byte for byte, drops the rest and plays them again: a resumed run ends with the
+//! same metrics (wall-clock fields aside) and the same bytes of model as an uninterrupted one.
 //!
 //! Rationale: the checkpoint of iteration 0 is written when the run starts, so a run is
 //! resumable from its first moment, and a directory without a checkpoint is not a run.
@@ -27,7 +28,7 @@ use gasp_runtime::rl::{ProblemSource, Snapshot, TrainConfig};
 use serde::{Deserialize, Serialize};
 
 use crate::error::Error;
-use crate::files::OutputFile;
+use crate::files::{DirLock, OutputFile};
 use crate::generators::droneworld::DroneDomain;
 use crate::sources::{Folder, Generated};
 
@@ -39,6 +40,10 @@ const METRICS: &str = "metrics.jsonl";
 const CHECKPOINT: &str = "checkpoint.safetensors";
 const MODEL: &str = "model.safetensors";
 const MODEL_JSON: &str = "model.json";
+/// The file a training holds an advisory lock on while it runs ([`DirLock`]).
+const LOCK: &str = ".lock";
+/// The files a run writes, atomically.
+const FILES: [&str; 5] = [CONFIG, METRICS, CHECKPOINT, MODEL, MODEL_JSON];
 
 /// Where a run's problems come from.
 pub enum Problems {
@@ -247,26 +252,58 @@ pub struct Run<'a> {
     config_text: String,
     trainer: Trainer<'a, Problems>,
     metrics: Vec<Metrics>,
+    /// `metrics.jsonl`: the lines read back on a resume as they were, then one an iteration.
+    metrics_text: String,
     /// Training seconds of the sessions before this one.
     elapsed_before: f64,
     started: Instant,
     checkpointed: u64,
+    _lock: DirLock,
+}
+
+/// Refuses `dir` as a run to resume unless it is a directory, saying what it is instead.
+pub fn check_run_folder(dir: &Path) -> Result<(), Error> {
+    let why = match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => return Ok(()),
+        Ok(m) if m.is_file() => "is a file, not a run folder",
+        Ok(_) => "is not a run folder",
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => "does not exist",
+        Err(source) => {
+            return Err(Error::Io {
+                path: dir.into(),
+                source,
+            })
+        }
+    };
+    Err(Error::Usage(format!(
+        "{}: {why}: --resume continues a run folder of `gasp train --out`",
+        dir.display()
+    )))
 }
 
 impl<'a> Run<'a> {
-    /// The configuration of the run in `dir`, if `dir` holds one.
+    /// The configuration of the run in `dir`, if `dir` holds one; an empty `config.toml` is
+    /// refused, as it holds no run's configuration.
     pub fn saved_config(dir: &Path) -> Result<Option<TrainConfig>, Error> {
         let path = dir.join(CONFIG);
         if !path.exists() {
             return Ok(None);
         }
         let source = crate::files::read_source(&path, &Budget::default())?;
+        if source.text().trim().is_empty() {
+            return Err(Error::Usage(format!(
+                "{}: is empty: a run's {CONFIG} holds its whole configuration",
+                path.display()
+            )));
+        }
         Ok(Some(TrainConfig::parse(&source)?))
     }
 
     /// Opens the run of `config` in `dir`: creates it, or continues the run there from its
     /// checkpoint. A directory holding anything but a run of this very configuration is
-    /// refused, and so is `--resume` of a directory without a checkpoint.
+    /// refused, and so is `--resume` of a directory without a checkpoint, and a directory
+    /// another training holds ([`LOCK`]). A continued run's stale temporary files (of a
+    /// process killed while writing) are removed.
     pub fn open(
         dir: &Path,
         config: TrainConfig,
@@ -275,45 +312,11 @@ impl<'a> Run<'a> {
         how: Open,
     ) -> Result<Run<'a>, Error> {
         config.validate().map_err(Error::Usage)?;
-        let config_text = config.to_toml();
-        let usage = |why: String| Error::Usage(format!("{}: {why}", dir.display()));
-        let exists = dir.is_dir();
-        if !exists && dir.exists() {
-            return Err(usage("exists and is not a directory".into()));
-        }
-        if !exists && how == Open::Resume {
-            return Err(usage("no such run directory".into()));
-        }
-        let saved = if exists {
-            Run::saved_config(dir)?
-        } else {
-            None
-        };
-        if let Some(saved) = &saved {
-            if let Some(difference) = first_difference(&saved.to_toml(), &config_text) {
-                return Err(usage(format!(
-                    "holds a run of another configuration ({difference}); \
-                     a run is never overwritten: choose another directory"
-                )));
-            }
-        } else if exists {
-            let mut entries = std::fs::read_dir(dir).map_err(|source| Error::Io {
-                path: dir.into(),
-                source,
-            })?;
-            if entries.next().is_some() {
-                return Err(usage(format!(
-                    "is not empty and holds no run ({CONFIG}): a directory is never overwritten"
-                )));
-            }
-        }
-        let checkpoint = dir.join(CHECKPOINT);
-        let has_checkpoint = checkpoint.is_file();
-        if how == Open::Resume && !has_checkpoint {
-            return Err(usage(format!(
-                "holds no checkpoint ({CHECKPOINT}) to resume"
-            )));
-        }
+        let config_text = config.to_toml().map_err(Error::Usage)?;
+        inspect(dir, &config_text, how)?;
+        let lock = lock(dir)?;
+        let has_checkpoint = inspect(dir, &config_text, how)?;
+        crate::files::remove_stale_temporaries(dir, &FILES)?;
         let trainer = Trainer::new(config.clone(), subject.setting(budget))?;
         let mut run = Run {
             subject,
@@ -322,19 +325,15 @@ impl<'a> Run<'a> {
             config_text,
             trainer,
             metrics: Vec::new(),
+            metrics_text: String::new(),
             elapsed_before: 0.0,
             started: Instant::now(),
             checkpointed: 0,
+            _lock: lock,
         };
         if has_checkpoint {
-            run.restore(&checkpoint)?;
+            run.restore(&dir.join(CHECKPOINT))?;
         } else {
-            if !exists {
-                std::fs::create_dir(dir).map_err(|source| Error::Io {
-                    path: dir.into(),
-                    source,
-                })?;
-            }
             run.write(CONFIG, run.config_text.as_bytes())?;
             run.write_metrics()?;
             run.checkpoint()?;
@@ -347,36 +346,46 @@ impl<'a> Run<'a> {
             path: path.into(),
             source,
         })?;
-        let config = self.trainer.config.clone();
-        let snapshot = Snapshot::from_bytes(&bytes, &self.trainer.policy.params, config.adam())
-            .map_err(|e| Error::Usage(format!("{}: {e}", path.display())))?;
-        if let Some(difference) = first_difference(&snapshot.config, &self.config_text) {
+        let damaged = |e| Error::Usage(format!("{}: {e}", path.display()));
+        let saved = Snapshot::config_of(&bytes).map_err(damaged)?;
+        if let Some(difference) = first_difference(&saved, &self.config_text) {
             return Err(Error::Usage(format!(
                 "{}: the checkpoint is of another configuration than {CONFIG} ({difference})",
                 path.display()
             )));
         }
+        let config = self.trainer.config.clone();
+        let snapshot = Snapshot::from_bytes(&bytes, &self.trainer.policy.params, config.adam())
+            .map_err(damaged)?;
         let iteration = snapshot.state.iteration;
         let setting = self.subject.setting(self.budget);
         self.trainer = Trainer::resume(config, setting, snapshot.state)?;
-        self.metrics = self.read_metrics(iteration)?;
+        (self.metrics, self.metrics_text) = self.read_metrics(iteration)?;
         self.elapsed_before = self.metrics.last().map_or(0.0, |m| m.elapsed_s);
         self.checkpointed = iteration;
         Ok(())
     }
 
-    /// The metrics of the first `iterations` iterations, from the file.
-    fn read_metrics(&self, iterations: u64) -> Result<Vec<Metrics>, Error> {
+    /// The metrics of the first `iterations` iterations, from the file, and their lines as
+    /// they are there (a line read and written again could differ in a float's last digit).
+    fn read_metrics(&self, iterations: u64) -> Result<(Vec<Metrics>, String), Error> {
         let path = self.dir.join(METRICS);
         let text = std::fs::read_to_string(&path).map_err(|source| Error::Io {
             path: path.clone(),
             source,
         })?;
         let mut metrics = Vec::new();
-        for (n, line) in text.lines().enumerate().take(iterations as usize) {
+        let mut kept = String::new();
+        for (n, line) in text
+            .split_inclusive('\n')
+            .enumerate()
+            .take(usize::try_from(iterations).unwrap_or(usize::MAX))
+        {
             let m: Metrics = serde_json::from_str(line)
                 .map_err(|e| Error::Usage(format!("{}:{}: {e}", path.display(), n + 1)))?;
             metrics.push(m);
+            kept.push_str(line.strip_suffix('\n').unwrap_or(line));
+            kept.push('\n');
         }
         if metrics.len() as u64 != iterations
             || metrics.iter().zip(0..).any(|(m, i)| m.iteration != i)
@@ -388,7 +397,7 @@ impl<'a> Run<'a> {
                 iterations.saturating_sub(1)
             )));
         }
-        Ok(metrics)
+        Ok((metrics, kept))
     }
 
     pub fn config(&self) -> &TrainConfig {
@@ -406,6 +415,11 @@ impl<'a> Run<'a> {
 
     pub fn metrics(&self) -> &[Metrics] {
         &self.metrics
+    }
+
+    /// Iterations the checkpoint holds.
+    pub fn checkpointed(&self) -> u64 {
+        self.checkpointed
     }
 
     /// Whether every iteration of the configuration is done.
@@ -463,6 +477,10 @@ impl<'a> Run<'a> {
             wall_s: report.wall_s,
             elapsed_s,
         });
+        let line = serde_json::to_string(self.metrics.last().expect("just pushed"))
+            .map_err(|e| Error::Usage(format!("cannot write the metrics: {e}")))?;
+        self.metrics_text.push_str(&line);
+        self.metrics_text.push('\n');
         self.write_metrics()?;
         if done % c.checkpoint_every as u64 == 0 || last {
             self.checkpoint()?;
@@ -527,19 +545,82 @@ impl<'a> Run<'a> {
     }
 
     fn write_metrics(&self) -> Result<(), Error> {
-        let mut text = String::new();
-        for m in &self.metrics {
-            let line = serde_json::to_string(m)
-                .map_err(|e| Error::Usage(format!("cannot write the metrics: {e}")))?;
-            text.push_str(&line);
-            text.push('\n');
-        }
-        self.write(METRICS, text.as_bytes())
+        self.write(METRICS, self.metrics_text.as_bytes())
     }
 
     fn write(&self, name: &str, bytes: &[u8]) -> Result<(), Error> {
         OutputFile::prepare(&self.dir.join(name))?.write(bytes)
     }
+}
+
+/// Refuses to open `dir` as `how` with the configuration `config_text` unless it is missing
+/// (for `--out`), empty but for the lock file, or holds a run of this very configuration (with
+/// a checkpoint, for `--resume`); returns whether it holds a checkpoint.
+fn inspect(dir: &Path, config_text: &str, how: Open) -> Result<bool, Error> {
+    let usage = |why: String| Error::Usage(format!("{}: {why}", dir.display()));
+    if how == Open::Resume {
+        check_run_folder(dir)?;
+    }
+    if !dir.exists() {
+        return Ok(false);
+    }
+    if !dir.is_dir() {
+        return Err(usage("exists and is not a directory".into()));
+    }
+    match Run::saved_config(dir)? {
+        Some(saved) => {
+            let saved = saved.to_toml().map_err(Error::Usage)?;
+            if let Some(difference) = first_difference(&saved, config_text) {
+                return Err(usage(format!(
+                    "holds a run of another configuration ({difference}); \
+                     a run is never overwritten: choose another directory"
+                )));
+            }
+        }
+        None => {
+            let io = |source| Error::Io {
+                path: dir.into(),
+                source,
+            };
+            for entry in std::fs::read_dir(dir).map_err(io)? {
+                if entry.map_err(io)?.file_name() != LOCK {
+                    return Err(usage(format!(
+                        "is not empty and holds no run ({CONFIG}): a directory is never \
+                         overwritten"
+                    )));
+                }
+            }
+        }
+    }
+    let has_checkpoint = dir.join(CHECKPOINT).is_file();
+    if how == Open::Resume && !has_checkpoint {
+        return Err(usage(format!(
+            "holds no checkpoint ({CHECKPOINT}) to resume"
+        )));
+    }
+    Ok(has_checkpoint)
+}
+
+/// Creates `dir` if it is missing (another training may create it first) and locks it: a
+/// directory another training holds is refused.
+fn lock(dir: &Path) -> Result<DirLock, Error> {
+    match std::fs::create_dir(dir) {
+        Err(e) if e.kind() != std::io::ErrorKind::AlreadyExists => {
+            return Err(Error::Io {
+                path: dir.into(),
+                source: e,
+            })
+        }
+        _ => {}
+    }
+    DirLock::try_lock(dir, LOCK)?.ok_or_else(|| {
+        Error::Usage(format!(
+            "{}: another training is running in this run folder (it holds {}): wait for it \
+             to end, or choose another folder",
+            dir.display(),
+            dir.join(LOCK).display()
+        ))
+    })
 }
 
 /// The first line where two configurations' TOML texts differ, with its section:

@@ -61,7 +61,7 @@ fn run_dir(dir: &Path, random_sizes: bool, metrics: &str) -> PathBuf {
     std::fs::create_dir_all(dir).unwrap();
     let mut config = TrainConfig::preset(Preset::Fast);
     config.curriculum.random_sizes = random_sizes;
-    std::fs::write(dir.join("config.toml"), config.to_toml()).unwrap();
+    std::fs::write(dir.join("config.toml"), config.to_toml().unwrap()).unwrap();
     std::fs::write(dir.join("metrics.jsonl"), metrics).unwrap();
     dir.to_path_buf()
 }

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use gasp::files::read_source;
 use gasp::phase::{in_phase, Phase};
-use gasp::training::{Metrics, Open, Run, Subject};
+use gasp::training::{check_run_folder, Metrics, Open, Run, Subject};
 use gasp::Error;
 use gasp_runtime::budget::Budget;
 use gasp_runtime::rl::train::TrainError;
@@ -45,6 +45,9 @@ fn resolve(args: &TrainArgs, dir: &Path, how: Open, budget: &Budget) -> Result<T
         PresetArg::Paper => Preset::Paper,
         PresetArg::Fast => Preset::Fast,
     });
+    if how == Open::Resume {
+        check_run_folder(dir)?;
+    }
     let mut c = match (&args.config, preset) {
         (Some(path), preset) => {
             let c = TrainConfig::parse(&read_source(path, budget)?)?;
@@ -132,9 +135,11 @@ pub fn train(run: &mut Run<'_>, dir: &Path, budget: Budget) -> Result<(), Error>
                 bar.abandon();
                 run.checkpoint()?;
                 return Err(Error::Limit(format!(
-                    "{exhausted} while training, after {} of {total} iterations; the run is \
-                     checkpointed: continue it with `gasp train --resume {}`",
+                    "{exhausted} while training, after {} of {total} iterations; its checkpoint \
+                     holds the first {}: continue the run from there with `gasp train --resume \
+                     {}`",
                     run.iteration(),
+                    run.checkpointed(),
                     dir.display()
                 )));
             }

@@ -18,7 +18,7 @@ use std::collections::BTreeMap;
 use safetensors::tensor::{Dtype, SafeTensorError, SafeTensors, TensorView};
 use serde::{Deserialize, Serialize};
 
-use super::{InputWidths, ModelConfig, ParamShape, Policy};
+use super::{checksum, InputWidths, ModelConfig, ParamShape, Policy};
 use crate::graph::{ActionLayout, FeatureLayout, GraphConfig, CONSTANT_PREFIX};
 use crate::nn::Matrix;
 use crate::rl::RewardConfig;
@@ -38,6 +38,11 @@ pub struct CheckpointMeta {
     /// untrained policy).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rewards: Option<RewardConfig>,
+    /// The CRC-32 of the weights file and of this description without it
+    /// ([`super::checksum`]); absent in checkpoints written before it was recorded (the
+    /// shipped ones), which are read unchecked.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checksum: Option<String>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -61,6 +66,11 @@ pub enum CheckpointError {
     Model(crate::nn::NnError),
     #[error("tensor `{name}`: {detail}")]
     Tensor { name: String, detail: String },
+    #[error(
+        "the checksum it records ({recorded}) is not that of it and its weights file \
+         ({computed}): one of the two is damaged, or was changed after it was written"
+    )]
+    Checksum { recorded: String, computed: String },
 }
 
 /// The two files of a checkpoint.
@@ -83,13 +93,14 @@ impl CheckpointError {
             | CheckpointError::Domain { .. }
             | CheckpointError::Graph { .. }
             | CheckpointError::Layout { .. }
-            | CheckpointError::Model(_) => CheckpointPart::Description,
+            | CheckpointError::Model(_)
+            | CheckpointError::Checksum { .. } => CheckpointPart::Description,
         }
     }
 }
 
-/// What is wrong with a weights file, in words.
-fn weights_problem(e: &SafeTensorError) -> String {
+/// What is wrong with a safetensors file, in words.
+pub(crate) fn weights_problem(e: &SafeTensorError) -> String {
     use SafeTensorError as E;
     match e {
         E::HeaderTooSmall => "it is shorter than the 8 bytes that give its header's length".into(),
@@ -125,6 +136,23 @@ fn description(json: &str) -> Result<CheckpointMeta, CheckpointError> {
         return Err(CheckpointError::Format { found: meta.format });
     }
     Ok(meta)
+}
+
+/// Refuses `weights` and the description `json` of `meta` unless they are what the
+/// checksum `meta` records was computed over; a description without one passes.
+fn verify(weights: &[u8], json: &str, meta: &CheckpointMeta) -> Result<(), CheckpointError> {
+    let Some(recorded) = &meta.checksum else {
+        return Ok(());
+    };
+    let unsealed = checksum::unsealed(json, recorded).unwrap_or_else(|| json.to_string());
+    let computed = checksum::crc32([weights, unsealed.as_bytes()]);
+    if &computed != recorded {
+        return Err(CheckpointError::Checksum {
+            recorded: recorded.clone(),
+            computed,
+        });
+    }
+    Ok(())
 }
 
 /// Every tensor of `shapes` is in `tensors` as `F32` of its shape, and no other tensor is.
@@ -235,20 +263,24 @@ impl Checkpoint {
             })
             .collect::<Result<Vec<_>, _>>()?;
         let weights = safetensors::serialize(views, &None)?;
-        let meta = CheckpointMeta {
+        let mut meta = CheckpointMeta {
             format: FORMAT.to_string(),
             domain: layout.domain.clone(),
             model: policy.config,
             graph: layout.config,
             features: features(layout, actions),
             rewards,
+            checksum: None,
         };
+        let unsealed = serde_json::to_string_pretty(&meta)?;
+        meta.checksum = Some(checksum::crc32([&weights[..], unsealed.as_bytes()]));
         Ok((weights, serde_json::to_string_pretty(&meta)?))
     }
 
     /// A checkpoint checked without a domain: the description must be of this format and
-    /// describe a valid model, and the weights must hold exactly that model's tensors for the
-    /// feature widths the description lists, each `F32` of its shape and finite. The action
+    /// describe a valid model, the weights must hold exactly that model's tensors for the
+    /// feature widths the description lists, each `F32` of its shape and finite, and the
+    /// checksum the description records must be that of both files. The action
     /// arity is not in the description: it is the number of `action.w_arg{k}` tensors; the
     /// constants are the node features named [`CONSTANT_PREFIX`]`NAME`.
     pub fn inspect(weights: &[u8], json: &str) -> Result<CheckpointSummary, CheckpointError> {
@@ -279,6 +311,7 @@ impl Checkpoint {
         for s in &shapes {
             values(&tensors, s)?;
         }
+        verify(weights, json, &meta)?;
         Ok(CheckpointSummary {
             meta,
             tensors: shapes,
@@ -287,7 +320,8 @@ impl Checkpoint {
 
     /// The policy of a checkpoint, checked against the layout it is to read: the domain, the
     /// graph mode and every feature name must agree, and every parameter must be present
-    /// with its shape (and no other tensor) before the policy is allocated.
+    /// with its shape (and no other tensor) before the policy is allocated, and the checksum
+    /// the description records must be that of both files.
     pub fn from_bytes(
         weights: &[u8],
         json: &str,
@@ -348,6 +382,7 @@ impl Checkpoint {
                     detail: e.to_string(),
                 })?;
         }
+        verify(weights, json, &meta)?;
         Ok(policy)
     }
 }

@@ -41,9 +41,11 @@
 
 mod block;
 mod checkpoint;
+pub(crate) mod checksum;
 mod incremental;
 mod policy;
 
+pub(crate) use checkpoint::weights_problem;
 pub use checkpoint::{
     Checkpoint, CheckpointError, CheckpointMeta, CheckpointPart, CheckpointSummary,
 };

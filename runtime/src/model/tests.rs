@@ -276,13 +276,10 @@ fn checkpoints_round_trip_and_refuse_another_layout() {
         Checkpoint::to_bytes(&policy, &f.layout, &f.actions, Some(rewards)).unwrap();
     let summary = Checkpoint::inspect(&weights, &json).unwrap();
     assert_eq!(summary.meta.rewards, Some(rewards));
-    let (_, untrained) = Checkpoint::to_bytes(&policy, &f.layout, &f.actions, None).unwrap();
+    let (same, untrained) = Checkpoint::to_bytes(&policy, &f.layout, &f.actions, None).unwrap();
     assert!(!untrained.contains("rewards"));
     assert_eq!(
-        Checkpoint::inspect(&weights, &untrained)
-            .unwrap()
-            .meta
-            .rewards,
+        Checkpoint::inspect(&same, &untrained).unwrap().meta.rewards,
         None
     );
     let loaded = Checkpoint::from_bytes(&weights, &json, &f.layout, &f.actions).unwrap();
@@ -1176,5 +1173,48 @@ fn inference_refuses_inconsistent_batches() {
     assert_eq!(
         e.to_string(),
         "policy input: graph 0 has 4 nodes, fewer than the domain's 5 constants"
+    );
+}
+
+/// A bit flipped anywhere in either file of a policy checkpoint is refused by `inspect` and
+/// `from_bytes`; a description without a checksum (the shipped checkpoints') reads unchecked.
+#[test]
+fn a_flipped_bit_in_either_file_is_refused() {
+    let f = fixture(GraphConfig::default());
+    let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
+    let (weights, json) = Checkpoint::to_bytes(&policy, &f.layout, &f.actions, None).unwrap();
+    let refused = |weights: &[u8], json: &str| {
+        Checkpoint::inspect(weights, json).is_err()
+            && Checkpoint::from_bytes(weights, json, &f.layout, &f.actions).is_err()
+    };
+    for at in 0..weights.len() * 8 {
+        let mut damaged = weights.clone();
+        damaged[at / 8] ^= 1 << (at % 8);
+        assert!(refused(&damaged, &json), "bit {at} of the weights");
+    }
+    for at in 0..json.len() * 8 {
+        let mut damaged = json.clone().into_bytes();
+        damaged[at / 8] ^= 1 << (at % 8);
+        if let Ok(damaged) = String::from_utf8(damaged) {
+            assert!(refused(&weights, &damaged), "bit {at} of the description");
+        }
+    }
+    let meta: CheckpointMeta = serde_json::from_str(&json).unwrap();
+    let recorded = meta.checksum.unwrap();
+    let unchecked = super::checksum::unsealed(&json, &recorded).unwrap();
+    assert!(Checkpoint::inspect(&weights, &unchecked).is_ok());
+    let mut damaged = weights.clone();
+    let last = damaged.len() - 1;
+    damaged[last] ^= 1;
+    assert!(Checkpoint::inspect(&damaged, &unchecked).is_ok());
+    assert_eq!(
+        Checkpoint::inspect(&damaged, &json)
+            .unwrap_err()
+            .to_string(),
+        format!(
+            "the checksum it records ({recorded}) is not that of it and its weights file ({}): \
+             one of the two is damaged, or was changed after it was written",
+            super::checksum::crc32([&damaged[..], unchecked.as_bytes()])
+        )
     );
 }

@@ -293,13 +293,29 @@ impl TrainConfig {
         toml::Value::Table(merged).try_into().map_err(located)
     }
 
-    /// The configuration as TOML, every field written (a run's `config.toml`).
-    pub fn to_toml(&self) -> String {
-        toml::to_string(self).unwrap_or_else(|e| format!("# not representable as TOML: {e}\n"))
+    /// The configuration as TOML, every field written (a run's `config.toml`), read back
+    /// before it is returned: a text that would not read back as this very configuration is
+    /// an error, never written.
+    pub fn to_toml(&self) -> Result<String, String> {
+        if let Some((key, value)) = beyond_toml(self) {
+            return Err(beyond_toml_message(&key, value));
+        }
+        let text = toml::to_string(self)
+            .map_err(|e| format!("the configuration cannot be written as TOML: {e}"))?;
+        match TrainConfig::parse(&Source::new("config.toml", &text)) {
+            Ok(back) if back == *self => Ok(text),
+            Ok(_) => Err("the configuration written as TOML reads back differently".into()),
+            Err(e) => Err(format!(
+                "the configuration written as TOML does not read back: {e}"
+            )),
+        }
     }
 
     /// Refuses values out of their range, naming the key.
     pub fn validate(&self) -> Result<(), String> {
+        if let Some((key, value)) = beyond_toml(self) {
+            return Err(beyond_toml_message(&key, value));
+        }
         let positive = [
             ("iterations", self.iterations),
             ("episodes", self.episodes),
@@ -425,6 +441,37 @@ impl TrainConfig {
     }
 }
 
+/// The first whole number of `config` (as `key`, with its section) that TOML cannot hold:
+/// its integers are `i64`, a seed or a count is `u64` or `usize`.
+fn beyond_toml(config: &TrainConfig) -> Option<(String, u64)> {
+    fn find(value: &serde_json::Value, key: &str) -> Option<(String, u64)> {
+        match value {
+            serde_json::Value::Number(n) => n
+                .as_u64()
+                .filter(|&n| i64::try_from(n).is_err())
+                .map(|n| (key.to_string(), n)),
+            serde_json::Value::Object(fields) => fields.iter().find_map(|(k, v)| {
+                let key = if key.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{key}.{k}")
+                };
+                find(v, &key)
+            }),
+            _ => None,
+        }
+    }
+    find(&serde_json::to_value(config).ok()?, "")
+}
+
+fn beyond_toml_message(key: &str, value: u64) -> String {
+    format!(
+        "{key} = {value} is beyond what a run's config.toml can hold: TOML's whole numbers end \
+         at {}",
+        i64::MAX
+    )
+}
+
 /// `over`'s values over `base`, tables merged key by key.
 fn merge(base: &mut toml::Table, over: toml::Table) {
     for (key, value) in over {
@@ -518,8 +565,35 @@ mod tests {
         let mut c = TrainConfig::preset(Preset::Fast);
         c.seed = 9;
         c.curriculum.random_sizes = true;
-        let text = c.to_toml();
+        let text = c.to_toml().unwrap();
         assert_eq!(parse(&text).unwrap(), c);
         assert!(text.contains("random_sizes = true"), "{text}");
+    }
+
+    #[test]
+    fn a_value_toml_cannot_hold_is_refused_naming_it() {
+        let check = |set: fn(&mut TrainConfig), expected: &str| {
+            let mut c = TrainConfig::preset(Preset::Fast);
+            set(&mut c);
+            assert_eq!(c.validate(), Err(expected.to_string()));
+            assert_eq!(c.to_toml(), Err(expected.to_string()));
+        };
+        let end = "is beyond what a run's config.toml can hold: TOML's whole numbers end at \
+                   9223372036854775807";
+        check(
+            |c| c.seed = 1 << 63,
+            &format!("seed = 9223372036854775808 {end}"),
+        );
+        check(
+            |c| c.iterations = usize::MAX,
+            &format!("iterations = 18446744073709551615 {end}"),
+        );
+        check(
+            |c| c.model.seed = u64::MAX,
+            &format!("model.seed = 18446744073709551615 {end}"),
+        );
+        let mut largest = TrainConfig::preset(Preset::Fast);
+        largest.seed = i64::MAX as u64;
+        assert_eq!(parse(&largest.to_toml().unwrap()).unwrap(), largest);
     }
 }

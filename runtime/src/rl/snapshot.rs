@@ -3,8 +3,11 @@
 //!
 //! Tensors: `param.NAME` for every parameter, `adam.m.NAME` and `adam.v.NAME` for Adam's
 //! moments, `float32` of shape `(rows, cols)`, row-major. The header's metadata holds the
-//! format, the iteration, Adam's step count, the curriculum's state and the run's
-//! configuration (TOML), which a resume compares with its own.
+//! format, the iteration, Adam's step count, the curriculum's state, the run's configuration
+//! (TOML), which a resume compares with its own, and last a checksum: the CRC-32 of every
+//! tensor's name and bytes in name order and of the header without it
+//! ([`crate::model::checksum`]), verified before anything else is read (a checkpoint written
+//! before the checksum was recorded is read without).
 //!
 //! Rationale: one file, so replacing it by a rename is atomic and a checkpoint is never
 //! half old, half new. Randomness needs no saved state: every draw of a run comes from a
@@ -21,6 +24,8 @@ use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 
 use super::curriculum::Schedule;
 use super::train::TrainerState;
+use crate::model::checksum;
+use crate::model::weights_problem;
 use crate::nn::{Adam, AdamConfig, Matrix, NnError, ParamStore};
 
 pub const FORMAT: &str = "gasp-train/1";
@@ -41,6 +46,8 @@ struct Header {
     schedule: Schedule,
     /// The run's configuration as TOML.
     config: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    checksum: Option<String>,
 }
 
 /// The format alone, read first so another format's header is named as such.
@@ -51,8 +58,13 @@ struct Format {
 
 #[derive(Debug, thiserror::Error)]
 pub enum SnapshotError {
-    #[error("not a training checkpoint: {0}")]
+    #[error("not a readable training checkpoint: {}", weights_problem(.0))]
     Weights(#[from] safetensors::SafeTensorError),
+    #[error(
+        "the checksum it records ({recorded}) is not that of its contents ({computed}): the \
+         file is damaged"
+    )]
+    Checksum { recorded: String, computed: String },
     #[error("not a training checkpoint: its header has no `{0}` entry")]
     Missing(&'static str),
     #[error("unknown training checkpoint format `{found}` (this build reads `{FORMAT}`)")]
@@ -94,23 +106,78 @@ impl TrainerState {
                 TensorView::new(Dtype::F32, shape.clone(), bytes).map(|v| (name.clone(), v))
             })
             .collect::<Result<Vec<_>, _>>()?;
-        let header = Header {
+        let mut header = Header {
             format: FORMAT.to_string(),
             iteration: self.iteration,
             adam_steps: t,
             schedule: self.schedule,
             config: config.to_string(),
+            checksum: None,
         };
-        let header = serde_json::to_string(&header).map_err(|e| SnapshotError::Field {
-            key: KEY,
-            detail: e.to_string(),
-        })?;
-        let metadata = HashMap::from([(KEY.to_string(), header)]);
+        let json = |header: &Header| {
+            serde_json::to_string(header).map_err(|e| SnapshotError::Field {
+                key: KEY,
+                detail: e.to_string(),
+            })
+        };
+        let mut sorted: Vec<&(String, Vec<usize>, Vec<u8>)> = tensors.iter().collect();
+        sorted.sort_by(|a, b| a.0.cmp(&b.0));
+        let unsealed = json(&header)?;
+        let covered = sorted
+            .iter()
+            .flat_map(|(name, _, bytes)| [name.as_bytes(), bytes]);
+        header.checksum = Some(checksum::crc32(covered.chain([unsealed.as_bytes()])));
+        let metadata = HashMap::from([(KEY.to_string(), json(&header)?)]);
         Ok(safetensors::serialize(views, &Some(metadata))?)
     }
 }
 
+/// The tensors and the header of the checkpoint in `bytes`, its checksum verified.
+fn read(bytes: &[u8]) -> Result<(SafeTensors<'_>, Header), SnapshotError> {
+    let (_, metadata) = SafeTensors::read_metadata(bytes)?;
+    let tensors = SafeTensors::deserialize(bytes)?;
+    let text = metadata
+        .metadata()
+        .as_ref()
+        .and_then(|m| m.get(KEY))
+        .ok_or(SnapshotError::Missing(KEY))?;
+    let format: Format = serde_json::from_str(text).map_err(|e| SnapshotError::Field {
+        key: KEY,
+        detail: e.to_string(),
+    })?;
+    if format.format != FORMAT {
+        return Err(SnapshotError::Format {
+            found: format.format,
+        });
+    }
+    let header: Header = serde_json::from_str(text).map_err(|e| SnapshotError::Field {
+        key: KEY,
+        detail: e.to_string(),
+    })?;
+    if let Some(recorded) = &header.checksum {
+        let unsealed = checksum::unsealed(text, recorded).unwrap_or_else(|| text.clone());
+        let mut sorted = tensors.tensors();
+        sorted.sort_by(|a, b| a.0.cmp(&b.0));
+        let covered = sorted
+            .iter()
+            .flat_map(|(name, view)| [name.as_bytes(), view.data()]);
+        let computed = checksum::crc32(covered.chain([unsealed.as_bytes()]));
+        if &computed != recorded {
+            return Err(SnapshotError::Checksum {
+                recorded: recorded.clone(),
+                computed,
+            });
+        }
+    }
+    Ok((tensors, header))
+}
+
 impl Snapshot {
+    /// The configuration (TOML) of the run the checkpoint in `bytes` is of.
+    pub fn config_of(bytes: &[u8]) -> Result<String, SnapshotError> {
+        Ok(read(bytes)?.1.config)
+    }
+
     /// The checkpoint in `bytes`, read against `params` (the run's freshly built model,
     /// whose values it replaces) with Adam configured by `adam`.
     pub fn from_bytes(
@@ -118,26 +185,7 @@ impl Snapshot {
         params: &ParamStore,
         adam: AdamConfig,
     ) -> Result<Snapshot, SnapshotError> {
-        let (_, header) = SafeTensors::read_metadata(bytes)?;
-        let tensors = SafeTensors::deserialize(bytes)?;
-        let text = header
-            .metadata()
-            .as_ref()
-            .and_then(|m| m.get(KEY))
-            .ok_or(SnapshotError::Missing(KEY))?;
-        let format: Format = serde_json::from_str(text).map_err(|e| SnapshotError::Field {
-            key: KEY,
-            detail: e.to_string(),
-        })?;
-        if format.format != FORMAT {
-            return Err(SnapshotError::Format {
-                found: format.format,
-            });
-        }
-        let header: Header = serde_json::from_str(text).map_err(|e| SnapshotError::Field {
-            key: KEY,
-            detail: e.to_string(),
-        })?;
+        let (tensors, header) = read(bytes)?;
         let mut restored = params.clone();
         let (mut m, mut v) = (Vec::new(), Vec::new());
         let mut expected = Vec::new();
@@ -265,9 +313,14 @@ mod tests {
         check(
             &bytes[..bytes.len() - 4],
             &fresh,
-            "not a training checkpoint",
+            "not a readable training checkpoint: its length does not match the tensors its \
+             header lists (truncated, or bytes added at the end)",
         );
-        check(b"{}", &fresh, "not a training checkpoint");
+        check(
+            b"{}",
+            &fresh,
+            "not a readable training checkpoint: it is shorter than the 8 bytes",
+        );
         let policy_file = {
             let views = vec![(
                 "w".to_string(),
@@ -276,5 +329,37 @@ mod tests {
             safetensors::serialize(views, &None).unwrap()
         };
         check(&policy_file, &fresh, "its header has no `gasp` entry");
+    }
+
+    /// A bit flipped anywhere in a checkpoint is refused, in its tensors' bytes (which still
+    /// read as numbers) by its checksum; a checkpoint without a checksum (written before it was
+    /// recorded) reads.
+    #[test]
+    fn a_flipped_bit_anywhere_is_refused() {
+        let s = state();
+        let bytes = s.to_bytes("seed = 3\n").unwrap();
+        let fresh = state().params;
+        let (n, metadata) = SafeTensors::read_metadata(&bytes).unwrap();
+        for at in 0..bytes.len() * 8 {
+            let mut damaged = bytes.clone();
+            damaged[at / 8] ^= 1 << (at % 8);
+            match Snapshot::from_bytes(&damaged, &fresh, AdamConfig::default()) {
+                Ok(_) => panic!("bit {at} flipped reads"),
+                Err(SnapshotError::Checksum { .. }) => {}
+                Err(e) => assert!(at / 8 < 8 + n, "bit {at} of the tensors: {e}"),
+            }
+        }
+
+        let text = &metadata.metadata().as_ref().unwrap()[KEY];
+        let mut header: Header = serde_json::from_str(text).unwrap();
+        header.checksum = None;
+        let tensors = SafeTensors::deserialize(&bytes).unwrap();
+        let views: Vec<(String, TensorView)> = tensors.tensors();
+        let meta = HashMap::from([(KEY.to_string(), serde_json::to_string(&header).unwrap())]);
+        let old = safetensors::serialize(views, &Some(meta)).unwrap();
+        assert!(old.len() < bytes.len());
+        let back = Snapshot::from_bytes(&old, &fresh, AdamConfig::default()).unwrap();
+        assert_eq!(back.state.iteration, 7);
+        assert_eq!(Snapshot::config_of(&old).unwrap(), "seed = 3\n");
     }
 }
