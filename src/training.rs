@@ -313,11 +313,11 @@ impl<'a> Run<'a> {
     ) -> Result<Run<'a>, Error> {
         config.validate().map_err(Error::Usage)?;
         let config_text = config.to_toml().map_err(Error::Usage)?;
+        let trainer = Trainer::new(config, subject.setting(budget))?;
         inspect(dir, &config_text, how)?;
         let lock = lock(dir)?;
         let has_checkpoint = inspect(dir, &config_text, how)?;
         crate::files::remove_stale_temporaries(dir, &FILES)?;
-        let trainer = Trainer::new(config.clone(), subject.setting(budget))?;
         let mut run = Run {
             subject,
             budget,

@@ -13,9 +13,9 @@ use std::time::Instant;
 use gasp_compiler::{Domain, Problem};
 use rayon::prelude::*;
 
-use crate::budget::Budget;
+use crate::budget::{bytes_text, Budget};
 use crate::graph::{ActionLayout, FeatureLayout, GraphError, ProblemGraph, SpatialConfig};
-use crate::model::Policy;
+use crate::model::{InputWidths, Policy};
 use crate::nn::{Adam, NnError, ParamStore, SplitMix64};
 use crate::task::{GroundError, Task};
 
@@ -47,6 +47,17 @@ pub enum TrainError {
     Config(String),
     #[error("training stopped: {0}")]
     Budget(crate::budget::Exhausted),
+    #[error(
+        "{what} need {}, more than the memory limit of {} leaves",
+        needed.map_or("more bytes than 64 bits count".into(), |b| format!("at least {}", bytes_text(b))),
+        bytes_text(*limit)
+    )]
+    Memory {
+        what: String,
+        /// `None` when the count overflows.
+        needed: Option<u64>,
+        limit: u64,
+    },
 }
 
 impl From<RolloutError> for TrainError {
@@ -69,6 +80,68 @@ const CHUNK_STATES: usize = 32;
 
 /// Keeps the minibatches' shuffles apart from the episodes' streams of the same seed.
 const MINIBATCH_STREAM: u64 = 0x6d69_6e69_6261_7463;
+
+/// Bytes an iteration holds for each of its episodes at the least, before the episode's
+/// problem is generated: its draw, the played problem, its environment, inputs and game, the
+/// trajectory and its place in the update.
+const EPISODE_BYTES: u64 = (size_of::<(usize, u64)>()
+    + size_of::<Played>()
+    + size_of::<(&Played, Choice)>()
+    + size_of::<Environment<'static>>()
+    + 2 * size_of::<Inputs<'static>>()
+    + size_of::<Game<'static>>()
+    + size_of::<Trajectory>()
+    + size_of::<(&Inputs<'static>, &Trajectory)>()
+    + size_of::<bool>()) as u64;
+
+/// Copies of the parameters and of Adam's two moments a run holds while it writes a
+/// checkpoint: the live ones, the state cloned, its row-major bytes and the serialized file.
+const CHECKPOINT_COPIES: u64 = 4;
+
+/// Refuses a run whose model or episodes could not fit `budget`, naming the value, before
+/// any of it is allocated.
+fn check_memory(
+    config: &TrainConfig,
+    widths: InputWidths,
+    budget: &Budget,
+) -> Result<(), TrainError> {
+    let Some(limit) = budget.max_bytes else {
+        return Ok(());
+    };
+    let refuse = |what: String, needed: Option<u64>| match needed {
+        Some(bytes) if budget.check_memory(bytes).is_ok() => Ok(()),
+        _ => Err(TrainError::Memory {
+            what,
+            needed,
+            limit,
+        }),
+    };
+    let parameters = config.model().parameter_bytes(widths)?;
+    let m = &config.model;
+    refuse(
+        format!(
+            "model.hidden = {} ({} blocks of {} layers): its {} parameters, with Adam's two \
+             moments, {CHECKPOINT_COPIES} times over while a checkpoint is written,",
+            m.hidden,
+            m.blocks,
+            m.mlp_layers,
+            parameters / 4
+        ),
+        parameters.checked_mul(3 * CHECKPOINT_COPIES),
+    )?;
+    let (key, whose, episodes) = if config.eval.problems > config.episodes {
+        ("eval.problems", "an evaluation's", config.eval.problems)
+    } else {
+        ("episodes", "an iteration's", config.episodes)
+    };
+    refuse(
+        format!(
+            "{key} = {episodes}: {whose} episodes, {EPISODE_BYTES} bytes each before their \
+             problems are generated,"
+        ),
+        (episodes as u64).checked_mul(EPISODE_BYTES),
+    )
+}
 
 /// What one iteration did.
 #[derive(Clone, Debug, PartialEq)]
@@ -187,6 +260,8 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
     /// A run at its start: a new policy of the configuration's model, a new optimizer.
     pub fn new(config: TrainConfig, setting: Setting<'a, S>) -> Result<Trainer<'a, S>, TrainError> {
         config.validate().map_err(TrainError::Config)?;
+        let widths = InputWidths::of(setting.layout, setting.actions);
+        check_memory(&config, widths, &setting.budget)?;
         let schedule = config
             .schedule()
             .map_err(|e| TrainError::Config(e.to_string()))?;
@@ -265,9 +340,18 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
         let start = Instant::now();
         let i = self.iteration;
         self.adam.set_lr(self.config.learning_rate_at(i));
-        let draws: Vec<(usize, u64)> = (0..self.config.episodes as u64)
-            .map(|e| (self.schedule.size(i, e), self.episode_seed(i, e)))
-            .collect();
+        let mut draws: Vec<(usize, u64)> = Vec::new();
+        draws
+            .try_reserve_exact(self.config.episodes)
+            .map_err(|_| TrainError::Memory {
+                what: format!("the draws of {} episodes", self.config.episodes),
+                needed: (self.config.episodes as u64).checked_mul(size_of::<(usize, u64)>() as u64),
+                limit: self.setting.budget.max_bytes.unwrap_or(u64::MAX),
+            })?;
+        draws.extend(
+            (0..self.config.episodes as u64)
+                .map(|e| (self.schedule.size(i, e), self.episode_seed(i, e))),
+        );
         let played: Vec<Played> = draws
             .par_iter()
             .map(|&(size, seed)| self.setting.play(size, seed))

@@ -159,3 +159,75 @@ fn a_run_resumed_from_its_state_continues_exactly() {
         Err(TrainError::Config(_))
     ));
 }
+
+/// A model or a number of episodes that cannot fit the memory limit is refused before
+/// anything is allocated, naming the value and the size; a count beyond 64 bits of bytes too.
+#[test]
+fn a_run_beyond_the_memory_limit_is_refused_naming_the_value() {
+    let widths = InputWidths {
+        node: 10,
+        edge: 6,
+        global: 0,
+        action: 14,
+        arity: 2,
+        constants: 0,
+    };
+    let budget = Budget {
+        deadline: None,
+        max_bytes: Some(1 << 30),
+    };
+    let check = |set: fn(&mut TrainConfig), expected: Option<&str>| {
+        let mut c = config(0);
+        set(&mut c);
+        let result = check_memory(&c, widths, &budget).map_err(|e| e.to_string());
+        match expected {
+            None => assert_eq!(result, Ok(())),
+            Some(expected) => {
+                let message = result.unwrap_err();
+                assert!(message.starts_with(expected), "{message}");
+                assert!(
+                    message.ends_with("more than the memory limit of 1.00 GiB leaves"),
+                    "{message}"
+                );
+            }
+        }
+    };
+    check(|_| {}, None);
+    check(|c| c.episodes = 10_000, None);
+    check(
+        |c| c.episodes = 1_000_000_000,
+        Some("episodes = 1000000000: an iteration's episodes,"),
+    );
+    check(
+        |c| c.eval.problems = 1_000_000_000,
+        Some("eval.problems = 1000000000: an evaluation's episodes,"),
+    );
+    check(
+        |c| c.episodes = usize::MAX,
+        Some("episodes = 18446744073709551615: an iteration's episodes,"),
+    );
+    check(
+        |c| c.model.hidden = 1 << 16,
+        Some("model.hidden = 65536 (2 blocks of 2 layers): its "),
+    );
+    let mut huge = config(0);
+    huge.episodes = usize::MAX;
+    let message = check_memory(&huge, widths, &budget)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("need more bytes than 64 bits count"),
+        "{message}"
+    );
+    let mut wide = config(0);
+    wide.model.hidden = 1 << 16;
+    let message = check_memory(&wide, widths, &budget)
+        .unwrap_err()
+        .to_string();
+    let parameters = wide.model().parameter_bytes(widths).unwrap();
+    assert!(
+        message.contains(&format!("need at least {}", bytes_text(parameters * 12))),
+        "{message}"
+    );
+    assert!(check_memory(&huge, widths, &Budget::UNLIMITED).is_ok());
+}
