@@ -524,3 +524,48 @@ pub fn peak_rss_mb() -> Option<f64> {
     let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb / 1024.0)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A second lock of a held directory is refused until the first is dropped.
+    #[test]
+    fn a_directory_is_locked_once_at_a_time() {
+        let dir = tempfile::TempDir::new().unwrap();
+        let first = DirLock::try_lock(dir.path(), ".lock").unwrap();
+        assert!(first.is_some());
+        assert!(DirLock::try_lock(dir.path(), ".lock").unwrap().is_none());
+        drop(first);
+        assert!(DirLock::try_lock(dir.path(), ".lock").unwrap().is_some());
+    }
+
+    /// Only the names this process's atomic writes would give, of another process, are
+    /// stale temporaries.
+    #[test]
+    fn only_temporaries_of_the_named_files_are_removed() {
+        let dir = tempfile::TempDir::new().unwrap();
+        let mine = temporary_name("a.toml", std::process::id());
+        let stale = [".a.toml.tmp7", ".b.json.tmp4294967295"];
+        let kept = [
+            mine.as_str(),
+            ".a.toml.tmp",
+            ".a.toml.tmp7x",
+            ".a.toml.tmp+7",
+            ".a.toml.tmp07",
+            ".c.toml.tmp7",
+            "a.toml.tmp7",
+            "a.toml",
+        ];
+        for name in stale.iter().chain(&kept) {
+            std::fs::write(dir.path().join(name), "x").unwrap();
+        }
+        let mut removed = remove_stale_temporaries(dir.path(), &["a.toml", "b.json"]).unwrap();
+        removed.sort();
+        let expected: Vec<PathBuf> = stale.iter().map(|n| dir.path().join(n)).collect();
+        assert_eq!(removed, expected);
+        for name in kept {
+            assert!(dir.path().join(name).exists(), "{name}");
+        }
+    }
+}

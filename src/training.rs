@@ -584,6 +584,9 @@ fn inspect(dir: &Path, config_text: &str, how: Open) -> Result<bool, Error> {
             };
             for entry in std::fs::read_dir(dir).map_err(io)? {
                 if entry.map_err(io)?.file_name() != LOCK {
+                    if dir.join(LOCK).is_file() && DirLock::try_lock(dir, LOCK)?.is_none() {
+                        return Err(busy(dir));
+                    }
                     return Err(usage(format!(
                         "is not empty and holds no run ({CONFIG}): a directory is never \
                          overwritten"
@@ -613,14 +616,16 @@ fn lock(dir: &Path) -> Result<DirLock, Error> {
         }
         _ => {}
     }
-    DirLock::try_lock(dir, LOCK)?.ok_or_else(|| {
-        Error::Usage(format!(
-            "{}: another training is running in this run folder (it holds {}): wait for it \
-             to end, or choose another folder",
-            dir.display(),
-            dir.join(LOCK).display()
-        ))
-    })
+    DirLock::try_lock(dir, LOCK)?.ok_or_else(|| busy(dir))
+}
+
+fn busy(dir: &Path) -> Error {
+    Error::Usage(format!(
+        "{}: another training is running in this run folder (it holds {}): wait for it to \
+         end, or choose another folder",
+        dir.display(),
+        dir.join(LOCK).display()
+    ))
 }
 
 /// The first line where two configurations' TOML texts differ, with its section:

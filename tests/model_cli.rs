@@ -40,6 +40,67 @@ fn checkpoint() -> (TempDir, PathBuf, PathBuf, PathBuf) {
 // ---------------------------------------------------------------------------------------------
 // model info
 
+/// A bit flipped in a weight (still a finite number) or in the description is refused by
+/// the checksum wherever a checkpoint is read: `model info`, with `--domain`, and `plan
+/// --model`; the message names the description, where the checksum is.
+#[test]
+fn a_flipped_bit_in_a_checkpoint_is_refused_wherever_it_is_read() {
+    let (dir, stem, weights, json) = checkpoint();
+    let problem = dir.path().join("p.pddl");
+    let run = gasp(&[
+        "generate",
+        "--domain",
+        "droneworld_simple",
+        "--width",
+        "3",
+        "--seed",
+        "1",
+        "-o",
+        p(&problem),
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    let domain = simple();
+    let reads: [&[&str]; 3] = [
+        &["model", "info", p(&stem)],
+        &["model", "info", p(&stem), "--domain", p(&domain)],
+        &[
+            "plan",
+            p(&domain),
+            p(&problem),
+            "--search",
+            "policy",
+            "--model",
+            p(&stem),
+        ],
+    ];
+    let good = (
+        std::fs::read(&weights).unwrap(),
+        std::fs::read(&json).unwrap(),
+    );
+    let check = |file: &Path, flip: fn(&mut Vec<u8>)| {
+        let mut bytes = std::fs::read(file).unwrap();
+        flip(&mut bytes);
+        std::fs::write(file, bytes).unwrap();
+        for args in reads {
+            refused(args, "policy.json: the checksum it records (");
+        }
+        std::fs::write(&weights, &good.0).unwrap();
+        std::fs::write(&json, &good.1).unwrap();
+    };
+    check(&weights, |b| {
+        let at = b.len() - 5;
+        b[at] ^= 0x02;
+    });
+    check(&json, |b| {
+        let text = String::from_utf8(b.clone()).unwrap();
+        let at = text.find("\"seed\": 0").unwrap() + "\"seed\": ".len();
+        b[at] ^= 0x01;
+    });
+    for args in reads {
+        assert_ne!(gasp(args).code, 2, "{args:?}");
+    }
+}
+
 #[test]
 fn model_info_checks_the_weights_without_a_domain() {
     let (dir, stem, weights, json) = checkpoint();

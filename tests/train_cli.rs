@@ -54,6 +54,38 @@ fn metrics(dir: &Path) -> Vec<Value> {
         .collect()
 }
 
+/// The iteration the checkpoint of the run in `dir` holds, read from its safetensors header.
+fn checkpoint_iteration(dir: &Path) -> u64 {
+    let bytes = std::fs::read(dir.join("checkpoint.safetensors")).unwrap();
+    let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+    let header: Value = serde_json::from_slice(&bytes[8..8 + n]).unwrap();
+    let gasp: Value =
+        serde_json::from_str(header["__metadata__"]["gasp"].as_str().unwrap()).unwrap();
+    gasp["iteration"].as_u64().unwrap()
+}
+
+/// Starts `gasp train ARGS` in the background, its output discarded.
+fn spawn(args: &[&str]) -> std::process::Child {
+    Command::new(GASP)
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+/// Waits until the run in `dir` of `child` has logged `lines` iterations.
+fn wait_for_lines(child: &mut std::process::Child, dir: &Path, lines: usize) {
+    let started = Instant::now();
+    let logged =
+        || std::fs::read_to_string(dir.join("metrics.jsonl")).map_or(0, |t| t.lines().count());
+    while logged() < lines {
+        assert!(started.elapsed() < Duration::from_secs(120), "no progress");
+        assert!(child.try_wait().unwrap().is_none(), "the run ended early");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
 #[test]
 fn bad_input_is_refused_before_any_training() {
     let tmp = TempDir::new().unwrap();
@@ -63,8 +95,31 @@ fn bad_input_is_refused_before_any_training() {
     std::fs::write(&bad_key, "iterations = 2\nepisodez = 4\n").unwrap();
     let bad_type = tmp.path().join("bad_type.toml");
     std::fs::write(&bad_type, "[ppo]\nclip = \"wide\"\n").unwrap();
+    let wide = tmp.path().join("wide.toml");
+    std::fs::write(&wide, "preset = \"fast\"\n[model]\nhidden = 65536\n").unwrap();
     let o = p(&out);
+    let toml_counts = "must be a whole number from 1 to 9223372036854775807";
     let cases: &[(&[&str], &str)] = &[
+        (&["--episodes", "18446744073709551615"], toml_counts),
+        (&["--episodes", "9223372036854775808"], toml_counts),
+        (&["--iterations", "9223372036854775808"], toml_counts),
+        (&["--checkpoint-every", "18446744073709551615"], toml_counts),
+        (
+            &["--seed", "9223372036854775808"],
+            "must be a whole number from 0 to 9223372036854775807",
+        ),
+        (
+            &["--max-memory", "1G", "--episodes", "1000000000"],
+            "episodes = 1000000000: an iteration's episodes,",
+        ),
+        (
+            &["--max-memory", "1G", "--episodes", "9223372036854775807"],
+            "need more bytes than 64 bits count, more than the memory limit of 1.00 GiB leaves",
+        ),
+        (
+            &["--max-memory", "1G", "--config", p(&wide)],
+            "model.hidden = 65536 (2 blocks of 2 layers): its ",
+        ),
         (
             &["--domain", "nowhere"],
             "unknown domain `nowhere`: expected one of",
@@ -84,10 +139,7 @@ fn bad_input_is_refused_before_any_training() {
             &["--domain", "droneworld_scan", "--targets", "0..3"],
             "problems.min_targets must be at least 1",
         ),
-        (
-            &["--iterations", "0"],
-            "must be a whole number of at least 1",
-        ),
+        (&["--iterations", "0"], toml_counts),
         (&["--config", p(&bad_key)], "bad_key.toml:2:1"),
         (&["--config", p(&bad_type)], "bad_type.toml:2:8"),
         (
@@ -113,7 +165,95 @@ fn bad_input_is_refused_before_any_training() {
     );
     refused(
         &["train", "--resume", p(&tmp.path().join("missing"))],
-        "holds no run to resume",
+        "missing: does not exist: --resume continues a run folder",
+    );
+    refused(
+        &["train", "--resume", &config],
+        "tiny.toml: is a file, not a run folder",
+    );
+    std::fs::create_dir(&out).unwrap();
+    refused(
+        &["train", "--resume", o],
+        "holds no run to resume (no config.toml)",
+    );
+}
+
+/// A run's folder damaged in each way a resume can meet is refused, saying what is wrong with
+/// which file: exit 2, no panic.
+#[test]
+fn a_damaged_run_is_refused_saying_what_is_damaged() {
+    let tmp = TempDir::new().unwrap();
+    let config = tiny(tmp.path());
+    let whole = tmp.path().join("whole");
+    let run = gasp(&[
+        "train",
+        "--config",
+        &config,
+        "--out",
+        p(&whole),
+        "--iterations",
+        "2",
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    let check = |name: &str, damage: &dyn Fn(&Path), expected: &str| {
+        let dir = tmp.path().join(name);
+        std::fs::create_dir(&dir).unwrap();
+        for file in ["config.toml", "metrics.jsonl", "checkpoint.safetensors"] {
+            std::fs::copy(whole.join(file), dir.join(file)).unwrap();
+        }
+        damage(&dir);
+        let run = refused(&["train", "--resume", p(&dir)], expected);
+        assert!(!run.stderr.contains("tensor `"), "{run:?}");
+    };
+    let write = |file: &'static str, bytes: &'static [u8]| {
+        move |dir: &Path| std::fs::write(dir.join(file), bytes).unwrap()
+    };
+    let checkpoint = |edit: fn(&mut Vec<u8>)| {
+        move |dir: &Path| {
+            let path = dir.join("checkpoint.safetensors");
+            let mut bytes = std::fs::read(&path).unwrap();
+            edit(&mut bytes);
+            std::fs::write(&path, bytes).unwrap();
+        }
+    };
+    check(
+        "empty_config",
+        &write("config.toml", b""),
+        "config.toml: is empty: a run's config.toml holds its whole configuration",
+    );
+    check(
+        "broken_config",
+        &write("config.toml", b"[eval\n"),
+        "config.toml:1:6",
+    );
+    check(
+        "other_config",
+        &write("config.toml", b"preset = \"paper\"\n"),
+        "checkpoint.safetensors: the checkpoint is of another configuration than config.toml \
+         (`preset = \"fast\"` there, `preset = \"paper\"` here)",
+    );
+    check(
+        "truncated",
+        &checkpoint(|b| b.truncate(b.len() - 100)),
+        "checkpoint.safetensors: not a readable training checkpoint: its length does not match \
+         the tensors its header lists (truncated, or bytes added at the end)",
+    );
+    check(
+        "random",
+        &write(
+            "checkpoint.safetensors",
+            b"\xd3\x91\x07\xaa\x5c\x3e\x81\x62 and more",
+        ),
+        "checkpoint.safetensors: not a readable training checkpoint: its first 8 bytes give a \
+         header length beyond the 100 MB safetensors allows",
+    );
+    check(
+        "flipped",
+        &checkpoint(|b| {
+            let at = b.len() - 100;
+            b[at] ^= 0x10;
+        }),
+        "checkpoint.safetensors: the checksum it records (",
     );
 }
 
@@ -180,8 +320,116 @@ fn a_run_directory_is_never_overwritten() {
     std::fs::write(busy.join("checkpoint.safetensors"), b"half a checkpoint").unwrap();
     refused(
         &["train", "--resume", p(&busy)],
-        "not a training checkpoint",
+        "not a readable training checkpoint",
     );
+}
+
+/// A time limit reached while the evaluation after an iteration runs stops the run with the
+/// checkpoint of an earlier iteration: the message says which.
+#[test]
+fn a_time_limit_says_what_the_checkpoint_holds() {
+    let tmp = TempDir::new().unwrap();
+    let config = tmp.path().join("slow_eval.toml");
+    std::fs::write(
+        &config,
+        TINY.replace("episodes = 6", "episodes = 1")
+            .replace("checkpoint_every = 3", "checkpoint_every = 1000")
+            .replace(
+                "every = 2\nproblems = 3\nlarger_size = 5",
+                "every = 1\nproblems = 400\nlarger_size = 12",
+            ),
+    )
+    .unwrap();
+    let dir = tmp.path().join("run");
+    let run = refused(
+        &[
+            "--time-limit",
+            "3",
+            "train",
+            "--config",
+            p(&config),
+            "--iterations",
+            "9223372036854775807",
+            "--out",
+            p(&dir),
+        ],
+        "time limit reached while training, after ",
+    );
+    let kept = checkpoint_iteration(&dir);
+    let logged = metrics(&dir).len();
+    assert!(
+        run.stderr.contains(&format!(
+            "after {logged} of 9223372036854775807 iterations; its checkpoint holds the first \
+             {kept}: continue the run from there with `gasp \
+             train --resume {}`",
+            p(&dir)
+        )),
+        "{run:?}"
+    );
+    refused(
+        &["--time-limit", "1", "train", "--resume", p(&dir)],
+        "its checkpoint holds the first",
+    );
+}
+
+/// Two trainings started at once into one folder that does not exist yet: one trains, the
+/// other is refused (exit 2) naming the folder, whichever created it.
+#[test]
+fn of_two_trainings_into_one_folder_one_is_refused() {
+    let tmp = TempDir::new().unwrap();
+    let config = tiny(tmp.path());
+    for round in 0..5 {
+        let dir = tmp.path().join(format!("race{round}"));
+        let args = [
+            "train",
+            "--config",
+            &config,
+            "--iterations",
+            "9223372036854775807",
+            "--out",
+            p(&dir),
+        ];
+        let mut both: Vec<std::process::Child> = (0..2)
+            .map(|_| {
+                Command::new(GASP)
+                    .args(args)
+                    .stdout(Stdio::null())
+                    .stderr(Stdio::piped())
+                    .spawn()
+                    .unwrap()
+            })
+            .collect();
+        let started = Instant::now();
+        let loser = loop {
+            if let Some(k) = (0..2).find(|&k| both[k].try_wait().unwrap().is_some()) {
+                break k;
+            }
+            assert!(started.elapsed() < Duration::from_secs(120), "both train");
+            std::thread::sleep(Duration::from_millis(5));
+        };
+        let winner = &mut both[1 - loser];
+        assert!(winner.try_wait().unwrap().is_none(), "both ended");
+        if round == 0 {
+            let busy = format!(
+                "{}: another training is running in this run folder",
+                p(&dir)
+            );
+            refused(&args, &busy);
+            refused(&["train", "--resume", p(&dir)], &busy);
+        }
+        winner.kill().unwrap();
+        winner.wait().unwrap();
+        let out = both.swap_remove(loser).wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{stderr}");
+        assert!(
+            stderr.contains(&format!(
+                "{}: another training is running in this run folder",
+                p(&dir)
+            )),
+            "{stderr}"
+        );
+    }
 }
 
 #[test]
@@ -201,37 +449,43 @@ fn a_killed_run_resumes_to_the_same_model() {
     assert_eq!(run.code, 0, "{run:?}");
 
     let killed = tmp.path().join("killed");
-    let mut child = Command::new(GASP)
-        .args([
-            "train",
-            "--config",
-            &config,
-            "--out",
-            p(&killed),
-            "--threads",
-            "2",
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let started = Instant::now();
-    let lines = |dir: &Path| {
-        std::fs::read_to_string(dir.join("metrics.jsonl")).map_or(0, |t| t.lines().count())
-    };
-    while lines(&killed) < 4 {
-        assert!(started.elapsed() < Duration::from_secs(120), "no progress");
-        assert!(child.try_wait().unwrap().is_none(), "the run ended early");
-        std::thread::sleep(Duration::from_millis(1));
-    }
+    let k = p(&killed);
+    let mut child = spawn(&["train", "--config", &config, "--out", k, "--threads", "2"]);
+    wait_for_lines(&mut child, &killed, 4);
     child.kill().unwrap();
     child.wait().unwrap();
     assert!(
         !killed.join("model.safetensors").exists(),
         "killed before the end"
     );
-    let resumed = gasp(&["train", "--resume", p(&killed)]);
+    let logged = std::fs::read_to_string(killed.join("metrics.jsonl")).unwrap();
+    let kept = checkpoint_iteration(&killed) as usize;
+    assert!(kept >= 3, "{kept}");
+    let stale = [".checkpoint.safetensors.tmp4194304", ".metrics.jsonl.tmp1"];
+    let foreign = [
+        ".notes.txt.tmp12",
+        ".checkpoint.safetensors.tmp12x",
+        "model.json.tmp12",
+    ];
+    for name in stale.iter().chain(&foreign) {
+        std::fs::write(killed.join(name), "left over").unwrap();
+    }
+    let resumed = gasp(&["train", "--resume", k]);
     assert_eq!(resumed.code, 0, "{resumed:?}");
+    let rewritten = std::fs::read_to_string(killed.join("metrics.jsonl")).unwrap();
+    let first = |text: &str| -> Vec<String> {
+        text.split_inclusive('\n')
+            .take(kept)
+            .map(String::from)
+            .collect()
+    };
+    assert_eq!(first(&rewritten), first(&logged));
+    for name in stale {
+        assert!(!killed.join(name).exists(), "{name}");
+    }
+    for name in foreign {
+        assert!(killed.join(name).exists(), "{name}");
+    }
     assert_eq!(metrics(&killed), metrics(&whole));
     assert_eq!(metrics(&whole).len(), 10);
     for file in ["model.safetensors", "model.json", "checkpoint.safetensors"] {
@@ -264,12 +518,22 @@ fn a_time_limit_stops_training_with_a_checkpoint_to_resume() {
     };
     let first = refused(
         &args("2"),
-        "the run is checkpointed: continue it with `gasp train --resume",
+        "continue the run from there with `gasp train --resume",
     );
     assert!(first.elapsed < Duration::from_secs(10), "{first:?}");
     let done = metrics(&dir).len();
     assert!(done >= 1, "{first:?}");
+    let logged = std::fs::read_to_string(dir.join("metrics.jsonl")).unwrap();
+    let kept = checkpoint_iteration(&dir) as usize;
     let again = refused(&args("2"), "while training, after");
     assert!(metrics(&dir).len() > done, "{again:?}");
+    let rewritten = std::fs::read_to_string(dir.join("metrics.jsonl")).unwrap();
+    let first = |text: &str| -> Vec<String> {
+        text.split_inclusive('\n')
+            .take(kept)
+            .map(String::from)
+            .collect()
+    };
+    assert_eq!(first(&rewritten), first(&logged));
     assert!(!dir.join("model.safetensors").exists());
 }

@@ -138,7 +138,7 @@ pub fn train(run: &mut Run<'_>, dir: &Path, budget: Budget) -> Result<(), Error>
                     "{exhausted} while training, after {} of {total} iterations; its checkpoint \
                      holds the first {}: continue the run from there with `gasp train --resume \
                      {}`",
-                    run.iteration(),
+                    run.metrics().len(),
                     run.checkpointed(),
                     dir.display()
                 )));
