@@ -23,7 +23,7 @@ use gasp_compiler::{Domain, Problem};
 use gasp_runtime::budget::Budget;
 use gasp_runtime::graph::{ActionLayout, FeatureLayout, GraphConfig, SpatialConfig};
 use gasp_runtime::model::Checkpoint;
-use gasp_runtime::rl::train::{Setting, Trainer, EVALUATION_SEEDS};
+use gasp_runtime::rl::train::{Setting, Trainer, TrainerState, EVALUATION_SEEDS};
 use gasp_runtime::rl::{ProblemSource, Snapshot, TrainConfig};
 use serde::{Deserialize, Serialize};
 
@@ -434,19 +434,34 @@ impl<'a> Run<'a> {
 
     /// Plays the next iteration, evaluates when one is due (every `eval.every` iterations and
     /// after the last), logs its metrics and checkpoints when one is due (every
-    /// `checkpoint_every` iterations and after the last).
+    /// `checkpoint_every` iterations and after the last). A limit reached in the evaluation
+    /// leaves the checkpoint of the iterations before this one, whose metrics are all logged.
     pub fn step(&mut self) -> Result<&Metrics, Error> {
-        let report = self.trainer.iteration()?;
         let c = &self.trainer.config;
-        let done = report.iteration + 1;
+        let done = self.trainer.iteration + 1;
         let last = done >= c.iterations as u64;
-        let evaluation = if done % c.eval.every as u64 == 0 || last {
-            let size = report.sizes.1;
-            let larger = c.eval.larger_size;
-            Some((self.evaluate(size)?, self.evaluate(larger)?))
+        let evaluates = done % c.eval.every as u64 == 0 || last;
+        let before = (evaluates && self.checkpointed != self.trainer.iteration)
+            .then(|| self.trainer.state());
+        let report = self.trainer.iteration()?;
+        let evaluation = if evaluates {
+            let (size, larger) = (report.sizes.1, self.trainer.config.eval.larger_size);
+            match self
+                .evaluate(size)
+                .and_then(|e| Ok((e, self.evaluate(larger)?)))
+            {
+                Ok(both) => Some(both),
+                Err(e) => {
+                    if let Some(state) = before {
+                        self.write_checkpoint(&state)?;
+                    }
+                    return Err(e);
+                }
+            }
         } else {
             None
         };
+        let c = &self.trainer.config;
         let episodes = report.episodes.max(1) as f64;
         let u = &report.update;
         let elapsed_s = self.elapsed_before + self.started.elapsed().as_secs_f64();
@@ -515,7 +530,10 @@ impl<'a> Run<'a> {
         if self.checkpointed == self.trainer.iteration && self.dir.join(CHECKPOINT).is_file() {
             return Ok(());
         }
-        let state = self.trainer.state();
+        self.write_checkpoint(&self.trainer.state())
+    }
+
+    fn write_checkpoint(&mut self, state: &TrainerState) -> Result<(), Error> {
         let bytes = state
             .to_bytes(&self.config_text)
             .map_err(|e| Error::Usage(format!("cannot write the checkpoint: {e}")))?;

@@ -325,7 +325,8 @@ fn a_run_directory_is_never_overwritten() {
 }
 
 /// A time limit reached while the evaluation after an iteration runs stops the run with the
-/// checkpoint of an earlier iteration: the message says which.
+/// checkpoint of every iteration logged before it (though checkpoints are due only every
+/// 1,000), and the message says how many that is.
 #[test]
 fn a_time_limit_says_what_the_checkpoint_holds() {
     let tmp = TempDir::new().unwrap();
@@ -357,6 +358,7 @@ fn a_time_limit_says_what_the_checkpoint_holds() {
     );
     let kept = checkpoint_iteration(&dir);
     let logged = metrics(&dir).len();
+    assert_eq!(kept, logged as u64, "{run:?}");
     assert!(
         run.stderr.contains(&format!(
             "after {logged} of 9223372036854775807 iterations; its checkpoint holds the first \
