@@ -341,13 +341,12 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
         let i = self.iteration;
         self.adam.set_lr(self.config.learning_rate_at(i));
         let mut draws: Vec<(usize, u64)> = Vec::new();
-        draws
-            .try_reserve_exact(self.config.episodes)
-            .map_err(|_| TrainError::Memory {
-                what: format!("the draws of {} episodes", self.config.episodes),
-                needed: (self.config.episodes as u64).checked_mul(size_of::<(usize, u64)>() as u64),
-                limit: self.setting.budget.max_bytes.unwrap_or(u64::MAX),
-            })?;
+        draws.try_reserve_exact(self.config.episodes).map_err(|e| {
+            TrainError::Config(format!(
+                "episodes = {}: an iteration's draws cannot be held: {e}",
+                self.config.episodes
+            ))
+        })?;
         draws.extend(
             (0..self.config.episodes as u64)
                 .map(|e| (self.schedule.size(i, e), self.episode_seed(i, e))),
