@@ -1,7 +1,8 @@
 //! `gasp train` end to end: bad input refused before any training (exit 2, nothing written),
-//! run directories never overwritten, and a run killed with SIGKILL and resumed ending with
-//! the same metrics (wall-clock fields aside) and the same model bytes as an uninterrupted
-//! run on another thread count.
+//! run directories never overwritten nor trained by two processes at once, a damaged run
+//! refused naming the damage, and a run killed with SIGKILL and resumed keeping its metrics
+//! lines byte for byte and ending with the same metrics (wall-clock fields aside) and the same
+//! model bytes as an uninterrupted run on another thread count.
 
 mod common;
 
