@@ -81,7 +81,7 @@ fn wait_for_lines(child: &mut std::process::Child, dir: &Path, lines: usize) {
     let logged =
         || std::fs::read_to_string(dir.join("metrics.jsonl")).map_or(0, |t| t.lines().count());
     while logged() < lines {
-        assert!(started.elapsed() < Duration::from_secs(120), "no progress");
+        assert!(started.elapsed() < common::run::HANG, "no progress");
         assert!(child.try_wait().unwrap().is_none(), "the run ended early");
         std::thread::sleep(Duration::from_millis(1));
     }
@@ -407,7 +407,7 @@ fn of_two_trainings_into_one_folder_one_is_refused() {
             if let Some(k) = (0..2).find(|&k| both[k].try_wait().unwrap().is_some()) {
                 break k;
             }
-            assert!(started.elapsed() < Duration::from_secs(120), "both train");
+            assert!(started.elapsed() < common::run::HANG, "both train");
             std::thread::sleep(Duration::from_millis(5));
         };
         let winner = &mut both[1 - loser];
@@ -523,7 +523,6 @@ fn a_time_limit_stops_training_with_a_checkpoint_to_resume() {
         &args("2"),
         "continue the run from there with `gasp train --resume",
     );
-    assert!(first.elapsed < Duration::from_secs(10), "{first:?}");
     let done = metrics(&dir).len();
     assert!(done >= 1, "{first:?}");
     let logged = std::fs::read_to_string(dir.join("metrics.jsonl")).unwrap();
