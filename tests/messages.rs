@@ -430,6 +430,48 @@ fn a_byte_order_mark_inside_a_file_is_named() {
     );
 }
 
+/// A Unicode space that PDDL does not read as white space is pointed at and named, even
+/// where the grammar fails at the start of the list it is in (after `define`).
+#[test]
+fn a_no_break_space_is_pointed_at_and_named() {
+    let cases = [
+        (
+            "(define (domain",
+            "(define\u{a0}(domain",
+            1,
+            8,
+            "a no-break space (U+00A0)",
+        ),
+        (
+            "(:types block",
+            "(:types\u{a0}block",
+            3,
+            10,
+            "a no-break space (U+00A0)",
+        ),
+        (
+            ":effect (on",
+            ":effect\u{2003}(on",
+            9,
+            12,
+            "a Unicode space (U+2003)",
+        ),
+    ];
+    for (from, to, line, col, name) in cases {
+        let run = check(
+            Case::domain(with(DOMAIN, from, to)),
+            Bad::Domain,
+            2,
+            "syntax error: expected white space of PDDL (a space, a tab or a line end)",
+            line,
+            col,
+        );
+        assert!(run.stderr.contains(&format!("found {name}")), "{run:?}");
+    }
+    let comment = with(DOMAIN, "(:types", "; a\u{a0}comment\n  (:types");
+    check_ok(Case::domain(comment));
+}
+
 #[test]
 fn a_negated_atom_in_init_says_what_init_holds() {
     let p = with(

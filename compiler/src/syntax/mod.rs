@@ -363,6 +363,16 @@ fn syntax_error(
             );
         }
     }
+    if let Some((at, c)) = stray_space(text, pos) {
+        return Error::new(
+            ErrorKind::Syntax {
+                expected: "white space of PDDL (a space, a tab or a line end)".into(),
+            },
+            source.clone(),
+            Span::new(at, at + c.len_utf8()),
+            format!("found {}", space_name(c)),
+        );
+    }
     if let Some(error) = invalid_name(source, pos) {
         return error;
     }
@@ -433,6 +443,42 @@ fn skip_blank(text: &str, mut pos: usize) -> usize {
     pos
 }
 
+/// The first character outside comments that Unicode counts as white space and PDDL does
+/// not (a no-break space), at `pos` or inside the list that opens there.
+///
+/// Rationale: pest reports the failure of the construct the character broke, often at its
+/// start (`(define\u{a0}(domain` at the `(` of `define`), where the text looks right; the
+/// character itself is the error to show.
+fn stray_space(text: &str, pos: usize) -> Option<(usize, char)> {
+    let mut depth = 0usize;
+    let mut comment = false;
+    for (i, c) in text[pos.min(text.len())..].char_indices() {
+        match c {
+            '\n' => comment = false,
+            _ if comment => {}
+            ';' => comment = true,
+            '(' => depth += 1,
+            ')' if depth <= 1 => return None,
+            ')' => depth -= 1,
+            c if c.is_whitespace() && !c.is_ascii() => return Some((pos + i, c)),
+            _ if depth == 0 && i > 0 => return None,
+            _ => {}
+        }
+    }
+    None
+}
+
+/// A white-space character in words: `white space`, or the name of a Unicode one.
+fn space_name(c: char) -> String {
+    match c {
+        _ if c.is_ascii() => "white space".into(),
+        '\u{a0}' => "a no-break space (U+00A0)".into(),
+        '\u{202f}' => "a narrow no-break space (U+202F)".into(),
+        '\u{3000}' => "an ideographic space (U+3000)".into(),
+        _ => format!("a Unicode space (U+{:04X})", c as u32),
+    }
+}
+
 /// The token starting at `pos` (for "found ..."), and where it ends.
 fn token_at(text: &str, pos: usize) -> (String, usize) {
     let rest = &text[pos.min(text.len())..];
@@ -440,7 +486,7 @@ fn token_at(text: &str, pos: usize) -> (String, usize) {
         None => ("the end of the file".to_string(), pos),
         Some(c @ ('(' | ')')) => (format!("`{c}`"), pos + 1),
         Some(c @ '\u{feff}') => ("a byte order mark (U+FEFF)".into(), pos + c.len_utf8()),
-        Some(c) if c.is_whitespace() => ("white space".to_string(), pos + c.len_utf8()),
+        Some(c) if c.is_whitespace() => (space_name(c), pos + c.len_utf8()),
         Some(_) => {
             let len = rest
                 .find(|c: char| c.is_whitespace() || c == '(' || c == ')' || c == ';')
