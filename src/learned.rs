@@ -308,7 +308,7 @@ fn check_memory(
     let needed = size
         .graph_bytes(&model.layout)
         .saturating_add(size.batch_bytes(&model.layout, &model.actions))
-        .saturating_add(model.policy.config.forward_bytes(widths, size));
+        .saturating_add(model.policy.config.infer_bytes(widths, size));
     let used = Budget::used_bytes();
     let headroom = used.saturating_add(needed) / 2;
     within_budget(needed.saturating_add(headroom), budget, || {

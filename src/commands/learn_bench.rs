@@ -301,9 +301,9 @@ fn graph_size(layout: &FeatureLayout, s: &Sample, pg: &ProblemGraph) -> (usize, 
 /// pass and, in a second run over the same states, by an [`Incremental`] evaluator moved from
 /// the state before it, timed per state and compared. Refused before anything is generated
 /// when its estimated peak does not fit `budget`: the policy, the problem's graph and the
-/// state's, their batch, the forward pass's tape and the inference pass's workspace (at most
-/// as large), and the incremental evaluator's latents, workspace and graph (as large again),
-/// the state taken at the size [`state_size`] bounds.
+/// state's, their batch, the forward pass's tape, the inference pass's workspace (at most
+/// [`ModelConfig::infer_bytes`]), and the incremental evaluator's latents, workspace and graph
+/// (as large again), the state taken at the size [`state_size`] bounds.
 pub fn forward(args: BenchForwardArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     let which = match args.domain {
         RolloutDomain::DroneworldSimple => DroneDomain::Simple,
@@ -332,7 +332,8 @@ pub fn forward(args: BenchForwardArgs, budget: Budget) -> Result<CommandOutcome,
         .parameter_bytes(inputs)?
         .saturating_add(state.graph_bytes(&layout).saturating_mul(3))
         .saturating_add(state.batch_bytes(&layout, &action_layout))
-        .saturating_add(config.forward_bytes(inputs, state).saturating_mul(4));
+        .saturating_add(config.forward_bytes(inputs, state))
+        .saturating_add(config.infer_bytes(inputs, state).saturating_mul(3));
     super::within_budget(estimated, &budget, || describe(layout.config.mode, &state))?;
     let s = sample(&domain, &generated)?;
     let policy = Policy::new(config, &layout, &action_layout)?;

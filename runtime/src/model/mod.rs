@@ -36,8 +36,9 @@
 //! [`Workspace`](crate::nn::Workspace) (for the rollouts).
 //!
 //! Rationale: the first layer of every update is split by input part: each part is projected
-//! once where it lives (nodes, globals) and gathered and added per item ([`Tape::gather_add`]),
-//! so no per-edge concatenation `[e; v_src; v_dst; u]` is ever materialized.
+//! once where it lives (nodes, globals) and gathered and added per item
+//! ([`Tape::linear_gather_add`]), so no per-edge concatenation `[e; v_src; v_dst; u]` is ever
+//! materialized, and the tape keeps none of the projections.
 
 mod block;
 mod checkpoint;
@@ -212,10 +213,22 @@ impl ModelConfig {
 
     /// Bytes of the values a forward pass of the policy for inputs of `widths` records on its
     /// tape over a batch of `size`, as [`Tape::bytes`] counts them, every action taken to
-    /// have `widths.arity` arguments. A backward pass adds a gradient per recorded value (at
-    /// most as many bytes again) and the parameters' gradients; the workspace of an inference
-    /// pass over the same batch ([`Policy::infer`]) holds at most as many bytes.
+    /// have `widths.arity` arguments. A backward pass adds gradients (fewer bytes than these:
+    /// they reuse the buffers of the values the walk has passed) and the parameters'
+    /// gradients.
     pub fn forward_bytes(&self, widths: InputWidths, size: BatchSize) -> u64 {
+        self.pass_bytes(widths, size, false)
+    }
+
+    /// A bound on the bytes of the workspace of an inference pass ([`Policy::infer`]) over a
+    /// batch of `size`: the values [`ModelConfig::forward_bytes`] counts and the projection of
+    /// every part of every split layer, which the tape never keeps but a pass computes.
+    pub fn infer_bytes(&self, widths: InputWidths, size: BatchSize) -> u64 {
+        self.pass_bytes(widths, size, true)
+    }
+
+    /// The bytes of the values of a pass, with the split layers' projections or without.
+    fn pass_bytes(&self, widths: InputWidths, size: BatchSize, projections: bool) -> u64 {
         let u = |x: usize| x as u128;
         let (h, l) = (u(self.hidden), u(self.mlp_layers));
         let t = match self.activation {
@@ -232,9 +245,11 @@ impl ModelConfig {
             u(size.graphs),
             u(size.actions),
         );
+        let p = u128::from(projections);
         let inputs = u(widths.node) * n + u(widths.edge) * e + u(widths.global) * g;
         let block = |global_reads: u128| {
-            h * (e * (1 + l * t) + n * (3 + 2 * m + l * t) + g * (5 + global_reads + l * t))
+            let projected = e + n * (3 + m) + g * (3 + global_reads);
+            h * (e * l * t + n * (m + l * t) + g * (2 + l * t) + p * projected)
         };
         let blocks = block(2) + u(self.blocks - 1) * block(0);
         let (k, readout) = match widths.constants {
@@ -242,10 +257,10 @@ impl ModelConfig {
             c => (1, h * g * (u(c) + 1)),
         };
         let action = u(widths.action) * a
-            + h * a * (3 * u(widths.arity) + 1 + l * t)
-            + h * g * (1 + k)
+            + h * a * (2 * u(widths.arity) + l * t + p * (u(widths.arity) + 1))
+            + p * h * g * (1 + k)
             + 2 * a;
-        let value = h * g * (3 + k + l * t) + g;
+        let value = h * g * (1 + l * t + p * (2 + k)) + g;
         let words = inputs + blocks + readout + action + value;
         u64::try_from(words * u128::from(F32)).unwrap_or(u64::MAX)
     }
@@ -369,16 +384,17 @@ impl Split {
         parts: &[(Var, Arc<[u32]>)],
         activation: Activation,
     ) -> Result<Var, NnError> {
-        let mut terms = Vec::with_capacity(parts.len());
-        for (&w, (x, index)) in self.weights.iter().zip(parts) {
-            let w = tape.param(w);
-            terms.push((tape.matmul(w, *x)?, index.clone()));
-        }
+        let terms: Vec<_> = self
+            .weights
+            .iter()
+            .zip(parts)
+            .map(|(&w, (x, index))| (tape.param(w), *x, index.clone()))
+            .collect();
         let b = tape.param(self.bias);
         match activation {
-            Activation::Relu => tape.gather_add_relu(&terms, Some(b)),
+            Activation::Relu => tape.linear_gather_add_relu(&terms, Some(b)),
             Activation::Tanh => {
-                let pre = tape.gather_add(&terms, Some(b))?;
+                let pre = tape.linear_gather_add(&terms, Some(b))?;
                 tape.tanh(pre)
             }
         }

@@ -716,7 +716,10 @@ fn batch_and_forward_bytes_are_the_allocated_ones() {
             );
             let mut ws = Workspace::new();
             policy.infer(&mut ws, b, a).unwrap();
-            assert!(ws.bytes() <= tape.bytes(), "{mode:?} {config:?}");
+            assert!(
+                ws.bytes() as u64 <= config.infer_bytes(widths, size),
+                "{mode:?} {config:?}"
+            );
         }
     }
 }

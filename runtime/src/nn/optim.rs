@@ -201,8 +201,8 @@ mod tests {
         let diff = tape.sub(wx, y).unwrap();
         let sq = tape.square(diff).unwrap();
         let loss = tape.mean(sq).unwrap();
-        let grads = tape.backward(loss).unwrap();
-        (tape.value(loss)[0], grads)
+        let value = tape.value(loss)[0];
+        (value, tape.backward(loss).unwrap())
     }
 
     #[test]

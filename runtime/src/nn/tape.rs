@@ -8,15 +8,20 @@
 //!
 //! Memory: parameter leaves borrow the [`ParamStore`]; `detach` aliases its input; each op
 //! keeps only what its backward rule reads (inputs are on the tape anyway, activations such as
-//! ReLU read their own output, gathers keep only their index lists), and the fused ops
-//! ([`Tape::linear_relu`], [`Tape::gather_add_relu`]) never store their pre-activation.
-//! During `backward` each node's gradient buffer is created on its first contribution (moved
-//! in when possible), returned once the node is processed, and parameter gradients
-//! accumulate in place into one preallocated [`Gradients`].
+//! ReLU read their own output, gathers keep only their index lists), the fused ops
+//! ([`Tape::linear_relu`], [`Tape::gather_add_relu`], [`Tape::linear_gather_add_relu`])
+//! never store their pre-activation, and [`Tape::linear_gather_add`] never stores the
+//! projections it gathers (no backward rule reads them). During `backward`, which spends the
+//! tape, each node's gradient buffer is created on its first contribution (moved in when
+//! possible), and it and the node's value are returned to the spare buffers once the node is
+//! processed (no rule reads a value after its node: consumers come after their operands);
+//! parameter gradients accumulate in place into one preallocated [`Gradients`].
 //!
 //! Buffers: every value and node gradient a tape makes is drawn from its spare buffers, the
-//! smallest that is long enough (a new one, with an eighth more room, when none is), and a
-//! node gradient goes back to them once processed, for a later gradient of the same pass. A
+//! smallest that is long enough (a new one, with an eighth more room, when none is); the
+//! projections of [`Tape::linear_gather_add`] go back to them once gathered, for a later
+//! value, and a node's gradient and value once `backward` has processed the node, for a later
+//! gradient of the same pass. A
 //! dropped tape leaves to the next tape made on its thread the buffers it used, and those it
 //! inherited from a tape that used them but did not use itself (a small chunk between large
 //! ones); older ones are freed, and [`Tape::release_buffers`] frees them all. So a thread's
@@ -159,6 +164,11 @@ enum Op {
         bias: Option<Var>,
         relu: bool,
     },
+    LinearGatherAdd {
+        terms: Vec<(Var, Var, Arc<[u32]>)>,
+        bias: Option<Var>,
+        relu: bool,
+    },
     SegmentSum {
         x: Var,
         segment: Arc<[u32]>,
@@ -281,6 +291,9 @@ impl Spare {
 
     fn give(&mut self, m: Matrix) {
         let buffer = Vec::from(m.data);
+        if buffer.capacity() == 0 {
+            return;
+        }
         let i = self
             .free
             .partition_point(|b| b.capacity() < buffer.capacity());
@@ -302,7 +315,7 @@ impl Drop for Tape<'_> {
         let spare = std::mem::take(self.spare.get_mut());
         let mut used = spare.free;
         used.extend(self.nodes.drain(..).filter_map(|n| match n.value {
-            Value::Owned(m) => Some(Vec::from(m.data)),
+            Value::Owned(m) => Some(Vec::from(m.data)).filter(|b| b.capacity() > 0),
             Value::Param(_) | Value::Alias(_) => None,
         }));
         used.sort_by_key(Vec::capacity);
@@ -435,12 +448,18 @@ impl<'p> Tape<'p> {
     }
 
     /// Gradients of the 1x1 `loss` with respect to every parameter of the store: a parameter
-    /// the loss does not depend on gets zeros.
+    /// the loss does not depend on gets zeros. The tape is spent: read the values needed
+    /// before.
+    ///
+    /// The nodes are walked in reverse, and each node's value goes back to the spare buffers
+    /// once the walk has passed it (a value is read only by its own backward rule and those of
+    /// the nodes after it, its consumers), so the gradients of the earlier nodes reuse the
+    /// buffers of the later nodes' values.
     ///
     /// Fails with `NotScalar` unless the loss is 1x1, `NonFinite` if it is NaN or infinite,
     /// and `NotDifferentiable` if a gradient reaches a non-differentiable op whose input
     /// depends on a parameter (structurally, whatever the gradient's values).
-    pub fn backward(&self, loss: Var) -> Result<Gradients> {
+    pub fn backward(mut self, loss: Var) -> Result<Gradients> {
         let value = self.check("backward", loss)?;
         let (rows, cols) = value.shape();
         if (rows, cols) != (1, 1) {
@@ -455,9 +474,9 @@ impl<'p> Tape<'p> {
         let mut grads = Grads {
             nodes: (0..=loss.index()).map(|_| None).collect(),
             params: Gradients::zeros(self.params),
-            spare: self.spare.take(),
+            spare: std::mem::take(self.spare.get_mut()),
         };
-        grads.give(self, loss, Matrix::from_element(1, 1, 1.0));
+        grads.give(&self, loss, Matrix::from_element(1, 1, 1.0));
         let mut result = Ok(());
         for i in (0..=loss.index()).rev() {
             if let Some(g) = grads.nodes[i].take() {
@@ -466,11 +485,14 @@ impl<'p> Tape<'p> {
                     break;
                 }
             }
+            if let Value::Owned(m) = &mut self.nodes[i].value {
+                grads.spare.give(std::mem::replace(m, Matrix::zeros(0, 0)));
+            }
         }
         for g in grads.nodes.iter_mut().filter_map(Option::take) {
             grads.spare.give(g);
         }
-        *self.spare.borrow_mut() = grads.spare;
+        *self.spare.get_mut() = grads.spare;
         result.map(|()| grads.params)
     }
 
@@ -499,6 +521,9 @@ impl<'p> Tape<'p> {
             Op::GatherCols { x, index } => self.gather_cols_backward(*x, index, g, grads),
             Op::GatherAdd { terms, bias, relu } => {
                 self.gather_add_backward(terms, *bias, *relu, out, g, grads)
+            }
+            Op::LinearGatherAdd { terms, bias, relu } => {
+                self.linear_gather_add_backward(terms, *bias, *relu, out, g, grads)
             }
             Op::SegmentSum { x, segment } => self.segment_sum_backward(*x, segment, g, grads),
             Op::SegmentMean {
@@ -703,6 +728,23 @@ fn mask_and_sum(g: &mut Matrix, out: &Matrix, relu: bool, db: Option<&mut Matrix
         }
         if let Some(db) = db.as_deref_mut() {
             add_to(db, gj);
+        }
+    }
+}
+
+/// `out[:, j] = sum_t terms[t].0[:, terms[t].1[j]] (+ bias)`, then the ReLU if `relu`.
+fn gather_sum(out: &mut Matrix, terms: &[(&Matrix, &[u32])], bias: Option<&[f32]>, relu: bool) {
+    let ((first, first_index), rest) = terms.split_first().expect("a gather has terms");
+    for (j, oj) in columns_mut(out).enumerate() {
+        oj.copy_from_slice(col(first, first_index[j] as usize));
+        for (x, index) in rest {
+            add_to(oj, col(x, index[j] as usize));
+        }
+        if let Some(b) = bias {
+            add_to(oj, b);
+        }
+        if relu {
+            oj.iter_mut().for_each(|v| *v = v.max(0.0));
         }
     }
 }
@@ -1278,37 +1320,169 @@ impl Tape<'_> {
                 }
                 check_index(op, index, xv.ncols())?;
             }
-            let bias_value = match bias {
-                Some(b) => {
-                    let bv = self.check(op, b)?;
-                    if bv.shape() != (rows, 1) {
-                        return Err(shape_error(op, format!("bias {rows}x1"), bv.shape()));
-                    }
-                    Some(bv.as_slice())
-                }
-                None => None,
-            };
+            let bias_value = self.check_bias(op, bias, rows)?;
+            let values: Vec<(&Matrix, &[u32])> = terms
+                .iter()
+                .map(|(x, index)| (self.value(*x), &index[..]))
+                .collect();
             let mut out = self.output(rows, n);
-            let (first, rest) = terms.split_first().expect("checked above");
-            let first_value = self.value(first.0);
-            for (j, oj) in columns_mut(&mut out).enumerate() {
-                oj.copy_from_slice(col(first_value, first.1[j] as usize));
-                for (x, index) in rest {
-                    add_to(oj, col(self.value(*x), index[j] as usize));
-                }
-                if let Some(b) = bias_value {
-                    add_to(oj, b);
-                }
-                if relu {
-                    oj.iter_mut().for_each(|v| *v = v.max(0.0));
-                }
-            }
+            gather_sum(&mut out, &values, bias_value, relu);
             out
         };
         let grad = terms.iter().any(|(x, _)| self.requires_grad(*x))
             || bias.is_some_and(|b| self.requires_grad(b));
         let terms = terms.to_vec();
         Ok(self.push(out, Op::GatherAdd { terms, bias, relu }, grad))
+    }
+
+    /// The bias of a gather, `(rows, 1)`, as a slice.
+    fn check_bias(
+        &self,
+        op: &'static str,
+        bias: Option<Var>,
+        rows: usize,
+    ) -> Result<Option<&[f32]>> {
+        match bias {
+            Some(b) => {
+                let bv = self.check(op, b)?;
+                if bv.shape() != (rows, 1) {
+                    return Err(shape_error(op, format!("bias {rows}x1"), bv.shape()));
+                }
+                Ok(Some(bv.as_slice()))
+            }
+            None => Ok(None),
+        }
+    }
+
+    /// `out[:, j] = sum_t terms[t].0 terms[t].1[:, terms[t].2[j]] (+ bias)`: [`Tape::gather_add`]
+    /// over the products `w x` of its terms, as one node that never stores them (each is
+    /// computed into a spare buffer, gathered and given back); its backward rule computes
+    /// each product's gradient in turn, and a term through an identity index takes the
+    /// node's gradient itself. The results are those of [`Tape::matmul`] per term then
+    /// [`Tape::gather_add`], bit for bit.
+    pub fn linear_gather_add(
+        &mut self,
+        terms: &[(Var, Var, Arc<[u32]>)],
+        bias: Option<Var>,
+    ) -> Result<Var> {
+        self.linear_gather_add_op("linear_gather_add", terms, bias, false)
+    }
+
+    /// `relu(linear_gather_add(terms, bias))` as one node that stores only its output.
+    pub fn linear_gather_add_relu(
+        &mut self,
+        terms: &[(Var, Var, Arc<[u32]>)],
+        bias: Option<Var>,
+    ) -> Result<Var> {
+        self.linear_gather_add_op("linear_gather_add_relu", terms, bias, true)
+    }
+
+    fn linear_gather_add_op(
+        &mut self,
+        op: &'static str,
+        terms: &[(Var, Var, Arc<[u32]>)],
+        bias: Option<Var>,
+        relu: bool,
+    ) -> Result<Var> {
+        let out = {
+            let Some((first, _, first_index)) = terms.first() else {
+                return Err(NnError::Argument {
+                    op,
+                    detail: "no terms".into(),
+                });
+            };
+            let rows = self.check(op, *first)?.nrows();
+            let n = first_index.len();
+            for (w, x, index) in terms {
+                let wv = self.check(op, *w)?;
+                let xv = self.check(op, *x)?;
+                if wv.nrows() != rows {
+                    return Err(shape_error(op, format!("w with {rows} rows"), wv.shape()));
+                }
+                if wv.ncols() != xv.nrows() {
+                    return Err(shape_error(
+                        op,
+                        format!("x with {} rows (the columns of w)", wv.ncols()),
+                        xv.shape(),
+                    ));
+                }
+                if index.len() != n {
+                    return Err(shape_error(op, format!("{n} indices"), (index.len(), 1)));
+                }
+                check_index(op, index, xv.ncols())?;
+            }
+            let bias_value = self.check_bias(op, bias, rows)?;
+            let products: Vec<Matrix> = terms
+                .iter()
+                .map(|(w, x, _)| {
+                    let (wv, xv) = (self.value(*w), self.value(*x));
+                    let mut p = self.output(rows, xv.ncols());
+                    product(p.as_mut_slice(), wv, xv.as_slice(), xv.ncols(), false);
+                    p
+                })
+                .collect();
+            let mut out = self.output(rows, n);
+            let values: Vec<(&Matrix, &[u32])> = products
+                .iter()
+                .zip(terms)
+                .map(|(p, (_, _, index))| (p, &index[..]))
+                .collect();
+            gather_sum(&mut out, &values, bias_value, relu);
+            drop(values);
+            let mut spare = self.spare.borrow_mut();
+            products.into_iter().for_each(|p| spare.give(p));
+            out
+        };
+        let grad = terms
+            .iter()
+            .any(|(w, x, _)| self.requires_grad(*w) || self.requires_grad(*x))
+            || bias.is_some_and(|b| self.requires_grad(b));
+        let terms = terms.to_vec();
+        Ok(self.push(out, Op::LinearGatherAdd { terms, bias, relu }, grad))
+    }
+
+    /// Rationale: the terms are taken last to first, as the nodes of [`Tape::matmul`] per term
+    /// then [`Tape::gather_add`] would be walked, so each input's gradient receives its
+    /// contributions in the same order (two terms may read one input: a node's latents as
+    /// sender and as receiver).
+    fn linear_gather_add_backward(
+        &self,
+        terms: &[(Var, Var, Arc<[u32]>)],
+        bias: Option<Var>,
+        relu: bool,
+        out: &Matrix,
+        mut g: Matrix,
+        grads: &mut Grads,
+    ) {
+        let db = bias.and_then(|b| grads.slot(self, b)).map(Slot::cleared);
+        mask_and_sum(&mut g, out, relu, db);
+        for (w, x, index) in terms.iter().rev() {
+            if !self.requires_grad(*w) && !self.requires_grad(*x) {
+                continue;
+            }
+            let (wv, xv) = (self.value(*w), self.value(*x));
+            let (m, k, n) = (wv.nrows(), wv.ncols(), xv.ncols());
+            let scattered = (!is_identity(index, n)).then(|| {
+                let mut s = grads.spare.matrix(m, n);
+                s.as_mut_slice().fill(0.0);
+                for (gj, &i) in columns(&g).zip(index.iter()) {
+                    add_to(col_mut(&mut s, i as usize), gj);
+                }
+                s
+            });
+            let gk = scattered.as_ref().unwrap_or(&g);
+            if let Some(dw) = grads.slot(self, *w) {
+                let (dw, first) = (dw.m.as_mut_slice(), dw.first);
+                weight_gradient(dw, gk.as_slice(), xv.as_slice(), (m, k, n), !first);
+            }
+            if let Some(dx) = grads.slot(self, *x) {
+                input_gradient(dx.m.as_mut_slice(), wv, gk.as_slice(), n, !dx.first);
+            }
+            if let Some(s) = scattered {
+                grads.spare.give(s);
+            }
+        }
+        grads.spare.give(g);
     }
 
     /// Rationale: a term through an identity index (a part on the updated items themselves)

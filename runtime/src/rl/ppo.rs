@@ -82,7 +82,7 @@ pub struct StepReport {
     /// Sum of `log pi_old - log pi` (an estimate of the KL divergence, times the states).
     pub approx_kl: f64,
     /// The most bytes one chunk's tape held after its forward pass (the backward pass's
-    /// gradients come on top).
+    /// gradients come on top, in part in the buffers of the values it has passed).
     pub peak_tape_bytes: usize,
 }
 
@@ -227,7 +227,6 @@ fn chunk_gradient(
     let weighted_entropy = tape.scale(neg_entropy, config.entropy_coef)?;
     let with_value = tape.add(policy_loss, weighted_value)?;
     let loss = tape.add(with_value, weighted_entropy)?;
-    let grads = tape.backward(loss)?;
     let scalar = |v| f64::from(tape.value(v)[(0, 0)]);
     let ratios = tape.value(ratio);
     let report = StepReport {
@@ -247,6 +246,7 @@ fn chunk_gradient(
             .sum(),
         peak_tape_bytes: tape.bytes(),
     };
+    let grads = tape.backward(loss)?;
     Ok((grads, report))
 }
 

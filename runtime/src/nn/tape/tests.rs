@@ -185,6 +185,25 @@ gradient_checks! {
             &[(v[0], idx(&[3, 0, 0, 2, 1])), (v[1], idx(&[1, 1, 0, 0, 1]))],
             Some(v[2]),
         );
+    linear_gather_add: [
+        random(3, 2, 1), random(2, 4, 2), random(3, 3, 3), random(3, 6, 4), random(3, 1, 5),
+    ]
+        => |t, v| t.linear_gather_add(
+            &[
+                (v[2], v[3], idx(&[0, 1, 2, 3, 4, 5])),
+                (v[0], v[1], idx(&[3, 0, 0, 2, 1, 3])),
+                (v[2], v[3], idx(&[5, 5, 0, 1, 1, 2])),
+                (v[0], v[1], idx(&[0, 1, 2, 3, 0, 0])),
+            ],
+            Some(v[4]),
+        );
+    linear_gather_add_relu: [
+        random(3, 2, 1) * 0.2, random(2, 4, 2) * 0.2, random(2, 5, 3) * 0.2, away(3, 1, 4, 0.5),
+    ]
+        => |t, v| t.linear_gather_add_relu(
+            &[(v[0], v[1], idx(&[3, 0, 0, 2, 1])), (v[0], v[2], idx(&[0, 1, 2, 3, 4]))],
+            Some(v[3]),
+        );
     segment_sum: [random(3, 6, 1)] => |t, v| t.segment_sum(v[0], idx(&[0, 2, 2, 0, 3, 2]), 5);
     segment_mean: [random(3, 6, 1)] => |t, v| t.segment_mean(v[0], idx(&[0, 2, 2, 0, 3, 2]), 5);
     segment_log_softmax: [random(1, 7, 1) * 3.0]
@@ -279,10 +298,10 @@ fn matmul_kernels_match_a_reference_at_every_shape() {
         let gv = tape.constant(g.clone());
         let weighted = tape.mul(y, gv).unwrap();
         let loss = tape.sum(weighted).unwrap();
-        let grads = tape.backward(loss).unwrap();
         let what = format!("{m}x{k} * {k}x{n}");
         let (wm, xm) = (store.value(w), store.value(x));
         assert_close(tape.value(y), &naive_product(wm, xm), &what);
+        let grads = tape.backward(loss).unwrap();
         assert_close(grads.get(w), &naive_product(&g, &xm.transpose()), &what);
         assert_close(grads.get(x), &naive_product(&wm.transpose(), &g), &what);
     }
@@ -303,7 +322,7 @@ fn binary_ops_refuse_mismatched_shapes() {
     let b = t.constant(random(3, 2, 2));
     let col3 = t.constant(random(3, 1, 3));
     type Build = fn(&mut Tape, Var, Var, Var) -> Result<Var>;
-    let ops: [(&str, Build); 14] = [
+    let ops: [(&str, Build); 16] = [
         ("matmul", |t, a, _, _| t.matmul(a, a)),
         ("linear", |t, a, b, c| t.linear(a, b, Some(c))),
         ("add_bias", |t, a, _, c| t.add_bias(a, c)),
@@ -318,6 +337,12 @@ fn binary_ops_refuse_mismatched_shapes() {
         ("slice_rows", |t, a, _, _| t.slice_rows(a, 1, 2)),
         ("gather_add", |t, a, b, _| {
             t.gather_add(&[(a, idx(&[0])), (b, idx(&[0]))], None)
+        }),
+        ("linear_gather_add", |t, a, _, _| {
+            t.linear_gather_add(&[(a, a, idx(&[0]))], None)
+        }),
+        ("linear_gather_add_relu", |t, a, b, _| {
+            t.linear_gather_add_relu(&[(a, b, idx(&[0])), (b, a, idx(&[0]))], None)
         }),
         ("segment_sum", |t, a, _, _| {
             t.segment_sum(a, idx(&[0, 0]), 1)
@@ -362,6 +387,13 @@ fn indices_out_of_range_are_errors() {
     assert_eq!(
         index_error(expect_err(t.gather_add(&[(x, idx(&[7]))], None))),
         (7, 3)
+    );
+    let w = t.constant(random(4, 2, 3));
+    assert_eq!(
+        index_error(expect_err(
+            t.linear_gather_add(&[(w, x, idx(&[0, 3]))], None)
+        )),
+        (3, 3)
     );
     assert_eq!(
         index_error(expect_err(t.segment_sum(x, idx(&[0, 2, 1]), 2))),
@@ -425,6 +457,9 @@ fn a_gradient_through_a_comparison_is_an_error_unless_detached() {
         NnError::NotDifferentiable { op: "greater" }
     );
 
+    let mut t = Tape::new(&store);
+    let wv = t.param(w);
+    let zero = t.constant(Matrix::zeros(2, 3));
     let detached = t.detach(wv);
     let positive = t.greater(detached, zero).unwrap();
     let signs = t.sign(detached).unwrap();
@@ -520,6 +555,88 @@ fn composite_gradients(store: &ParamStore, ids: &[ParamId]) -> Gradients {
     let log_p = t.segment_log_softmax(logits, segment, 8).unwrap();
     let loss = t.mean(log_p).unwrap();
     t.backward(loss).unwrap()
+}
+
+/// The fused projections and gather give the values and gradients of a product node per term
+/// and a gather over them, bit for bit: with ReLU and without, through an identity index and
+/// gathering, two terms reading one input, an input without gradient, and inputs that are
+/// nodes (whose gradients' first contributions overwrite their buffers) as well as
+/// parameters.
+#[test]
+fn linear_gather_add_is_matmul_then_gather_add_bit_for_bit() {
+    let mut store = ParamStore::new();
+    let ids = [
+        store.add("we", Init::linear(24, 6, 1, 0)).unwrap(),
+        store.add("wv", Init::linear(24, 8, 1, 1)).unwrap(),
+        store.add("wd", Init::linear(24, 8, 1, 2)).unwrap(),
+        store.add("wu", Init::linear(24, 3, 1, 3)).unwrap(),
+        store.add("b", random(24, 1, 4)).unwrap(),
+        store.add("head", Init::linear(1, 24, 1, 5)).unwrap(),
+        store.add("nodes", random(8, 40, 6)).unwrap(),
+    ];
+    let senders = idx(&(0..90).map(|j| (j * 7 % 40) as u32).collect::<Vec<_>>());
+    let receivers = idx(&(0..90).map(|j| (j * 13 % 40) as u32).collect::<Vec<_>>());
+    let graph = idx(&(0..90).map(|j| (j / 30) as u32).collect::<Vec<_>>());
+    let edges = idx(&(0..90).collect::<Vec<_>>());
+    let run = |fused: bool, relu: bool, through_nodes: bool| {
+        let mut t = Tape::new(&store);
+        let [we, wv, wd, wu, b, head, nodes] = ids.map(|id| t.param(id));
+        let v = if through_nodes {
+            t.scale(nodes, 1.0).unwrap()
+        } else {
+            nodes
+        };
+        let e = t.constant(random(6, 90, 7));
+        let u = t.constant(random(3, 3, 8));
+        let parts = [
+            (we, e, edges.clone()),
+            (wv, v, senders.clone()),
+            (wd, v, receivers.clone()),
+            (wu, u, graph.clone()),
+        ];
+        let out = if fused {
+            if relu {
+                t.linear_gather_add_relu(&parts, Some(b))
+            } else {
+                t.linear_gather_add(&parts, Some(b))
+            }
+        } else {
+            let terms: Vec<_> = parts
+                .iter()
+                .map(|(w, x, index)| (t.matmul(*w, *x).unwrap(), index.clone()))
+                .collect();
+            if relu {
+                t.gather_add_relu(&terms, Some(b))
+            } else {
+                t.gather_add(&terms, Some(b))
+            }
+        }
+        .unwrap();
+        let messages = t.segment_sum(out, receivers.clone(), 40).unwrap();
+        let logits = t.linear(head, messages, None).unwrap();
+        let scores = t.sum(logits).unwrap();
+        let squared = t.square(v).unwrap();
+        let norm = t.sum(squared).unwrap();
+        let loss = t.add(scores, norm).unwrap();
+        let value: Vec<u32> = t.value(out).iter().map(|x| x.to_bits()).collect();
+        let grads = t.backward(loss).unwrap();
+        let grads: Vec<Vec<u32>> = ids
+            .iter()
+            .map(|&id| grads.get(id).iter().map(|x| x.to_bits()).collect())
+            .collect();
+        (value, grads)
+    };
+    for relu in [false, true] {
+        for through_nodes in [false, true] {
+            let fused = run(true, relu, through_nodes);
+            assert!(fused.1.iter().all(|g| g.iter().any(|&x| x != 0)));
+            assert_eq!(
+                fused,
+                run(false, relu, through_nodes),
+                "{relu} {through_nodes}"
+            );
+        }
+    }
 }
 
 #[test]
