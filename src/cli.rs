@@ -20,6 +20,8 @@ fn whole<const MIN: usize, const MAX: usize>(s: &str) -> Result<usize, String> {
 const HIDDEN: usize = ModelConfig::MAX_HIDDEN;
 const DEPTH: usize = ModelConfig::MAX_DEPTH;
 const ANY: usize = usize::MAX;
+/// The most passes a learning bench repeats: each pass's time is kept for the median.
+const REPEATS: usize = 1_000_000;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -625,7 +627,7 @@ pub struct BenchMemoryArgs {
     #[arg(
         long,
         default_value_t = 5,
-        value_parser = whole::<1, ANY>,
+        value_parser = whole::<1, REPEATS>,
         allow_negative_numbers = true
     )]
     pub repeats: usize,
@@ -710,7 +712,7 @@ pub struct BenchForwardArgs {
     #[arg(
         long,
         default_value_t = 20,
-        value_parser = whole::<1, ANY>,
+        value_parser = whole::<1, REPEATS>,
         allow_negative_numbers = true
     )]
     pub repeats: usize,

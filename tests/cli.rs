@@ -2223,6 +2223,34 @@ fn bench_memory_refuses_what_would_not_fit_and_bad_sizes() {
     );
 }
 
+/// Issue 20: a pass count of 2^64 - 1 made `bench memory` reserve room for as many pass times
+/// and panic with "capacity overflow"; it is refused as an argument, before any work.
+#[test]
+fn bench_memory_refuses_a_pass_count_beyond_its_bound() {
+    for repeats in ["18446744073709551615", "1000001"] {
+        let run = gasp(&[
+            "bench",
+            "memory",
+            "--width",
+            "10",
+            "--batch",
+            "4",
+            "--repeats",
+            repeats,
+        ]);
+        assert_eq!(run.code, 2, "{run:?}");
+        assert!(
+            run.stderr.contains(&format!(
+                "invalid value '{repeats}' for '--repeats <REPEATS>': must be a whole number \
+                 from 1 to 1000000"
+            )),
+            "{run:?}"
+        );
+        assert!(!run.stderr.contains("panicked"), "{run:?}");
+        assert!(run.stdout.is_empty(), "{run:?}");
+    }
+}
+
 #[test]
 fn bench_forward_times_one_state() {
     let (run, json) = bench_json(&[

@@ -172,7 +172,11 @@ fn numeric_arguments_are_refused_naming_the_flag() {
         (init("--max-memory", "NaN"), budget),
         (
             bench("forward", "--repeats", "0"),
-            "'--repeats <REPEATS>': must be a whole number of at least 1",
+            "'--repeats <REPEATS>': must be a whole number from 1 to 1000000",
+        ),
+        (
+            bench("forward", "--repeats", "1000001"),
+            "'--repeats <REPEATS>': must be a whole number from 1 to 1000000",
         ),
         (
             bench("forward", "--width", "1"),
@@ -196,7 +200,11 @@ fn numeric_arguments_are_refused_naming_the_flag() {
         ),
         (
             bench("memory", "--repeats", "0"),
-            "'--repeats <REPEATS>': must be a whole number of at least 1",
+            "'--repeats <REPEATS>': must be a whole number from 1 to 1000000",
+        ),
+        (
+            bench("memory", "--repeats", "18446744073709551615"),
+            "'--repeats <REPEATS>': must be a whole number from 1 to 1000000",
         ),
         (
             bench("memory", "--hidden", "1.5"),
