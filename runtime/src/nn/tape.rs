@@ -60,6 +60,17 @@
 //! instead of allocating cleared ones gained 15% on one thread (5x5 and 20x20) and 40% on two
 //! (20x20). What remains is mostly the products: at hidden 64 matrixmultiply's kernel takes 40
 //! to 46% of a pass and its packing of the operands 15 to 19%.
+//!
+//! Memory measured (2026-12-24, `gasp bench memory --mode sparse --width 20 --batch 200
+//! --hidden 512 --chunk-edges 16384 --repeats 1`, 2 threads, the paper's Table 1 row: chunks of
+//! 12 or 13 states, about 16,000 edges and 5,200 nodes): the tape of a chunk held 373.7 MB
+//! after its forward pass when every split layer's projections `W_k x_k` stayed on it (an
+//! edge-sized and two node-sized matrices per edge update, three node-sized per node update,
+//! at hidden 512 a 32 MB and 10 MB each), 208.5 MB since [`Tape::linear_gather_add`]; the
+//! buffers a dropped tape left its thread (values and the gradients drawn beside them) came
+//! to 536 MiB, and to 339 MiB since, `backward` handing the values back; the process's peak
+//! resident set went from 1.197 to 0.848 GB (`/usr/bin/time -v`), the pass's time unchanged
+//! (6.3 to 6.6 s both, alternated). Every row of the table is in the README.
 
 use std::cell::RefCell;
 use std::sync::Arc;
