@@ -1365,12 +1365,12 @@ impl Tape<'_> {
         }
     }
 
-    /// `out[:, j] = sum_t terms[t].0 terms[t].1[:, terms[t].2[j]] (+ bias)`: [`Tape::gather_add`]
-    /// over the products `w x` of its terms, as one node that never stores them (each is
-    /// computed into a spare buffer, gathered and given back); its backward rule computes
-    /// each product's gradient in turn, and a term through an identity index takes the
-    /// node's gradient itself. The results are those of [`Tape::matmul`] per term then
-    /// [`Tape::gather_add`], bit for bit.
+    /// `out[:, j] = sum_t (w_t x_t)[:, index_t[j]] (+ bias)` for `terms[t] = (w_t, x_t,
+    /// index_t)`: [`Tape::gather_add`] over the products of its terms, as one node that never
+    /// stores them (each is computed into a spare buffer, gathered and given back); its
+    /// backward rule computes each product's gradient in turn, and a term through an identity
+    /// index takes the node's gradient itself. The results are those of [`Tape::matmul`] per
+    /// term then [`Tape::gather_add`], bit for bit.
     pub fn linear_gather_add(
         &mut self,
         terms: &[(Var, Var, Arc<[u32]>)],
