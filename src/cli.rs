@@ -29,6 +29,9 @@ fn seed(s: &str) -> Result<u64, String> {
     whole::<0, TOML>(s).map(|n| n as u64)
 }
 
+/// The most passes a learning bench repeats: each pass's time is kept for the median.
+const REPEATS: usize = 1_000_000;
+
 #[derive(Parser, Debug)]
 #[command(
     name = "gasp",
@@ -634,7 +637,7 @@ pub struct BenchMemoryArgs {
     #[arg(
         long,
         default_value_t = 5,
-        value_parser = whole::<1, ANY>,
+        value_parser = whole::<1, REPEATS>,
         allow_negative_numbers = true
     )]
     pub repeats: usize,
@@ -719,7 +722,7 @@ pub struct BenchForwardArgs {
     #[arg(
         long,
         default_value_t = 20,
-        value_parser = whole::<1, ANY>,
+        value_parser = whole::<1, REPEATS>,
         allow_negative_numbers = true
     )]
     pub repeats: usize,
