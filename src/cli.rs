@@ -630,9 +630,14 @@ pub struct BenchMemoryArgs {
     )]
     pub chunk_states: usize,
     /// Edge budget of a chunk besides its states: a chunk holds at most this many edges in
-    /// all (a larger state is a chunk of its own); default: no budget, as in training.
-    #[arg(long, value_parser = whole::<1, ANY>, allow_negative_numbers = true)]
-    pub chunk_edges: Option<usize>,
+    /// all (a larger state is a chunk of its own); default: training's, 16384.
+    #[arg(
+        long,
+        default_value_t = gasp_runtime::rl::train::CHUNK_EDGES,
+        value_parser = whole::<1, ANY>,
+        allow_negative_numbers = true
+    )]
+    pub chunk_edges: usize,
     /// Passes over the batch, each a whole gradient; the figures are the median pass's.
     #[arg(
         long,

@@ -11,7 +11,7 @@ use gasp_runtime::graph::{
 };
 use gasp_runtime::model::{Incremental, InputWidths, ModelConfig, Policy};
 use gasp_runtime::nn::{NnError, SplitMix64, Tape, Workspace};
-use gasp_runtime::rl::{chunk_ranges, gradient_with, Chunk, PpoConfig, PpoTargets};
+use gasp_runtime::rl::{gradient_chunks, gradient_with, Chunk, PpoConfig, PpoTargets};
 use gasp_runtime::Task;
 use serde_json::json;
 
@@ -120,7 +120,7 @@ const PAIR_BYTES: u64 = 16;
 
 /// Forward + backward passes of the PPO loss on a generated batch, each as an update's
 /// gradient step runs it ([`gradient_with`]): the batch cut into chunks of consecutive states
-/// (at most `--chunk-states`, and at most `--chunk-edges` edges when given), each chunk
+/// (at most `--chunk-states` states and `--chunk-edges` edges, training's by default), each chunk
 /// encoded from its problems' graphs, its forward and backward pass run on one worker. The
 /// problems' graphs are built before the timer, as training builds a problem's graph once for
 /// all its states. The figures are the median pass's (`wall_s`, `states_per_s`) and the
@@ -139,9 +139,7 @@ pub fn memory(args: BenchMemoryArgs, budget: Budget) -> Result<CommandOutcome, E
     let config = args.model.config();
     let inputs = InputWidths::of(&layout, &action_layout);
     let state = state_size(layout.config.mode, &problem(args.width, args.seed))?;
-    let by_edges = args
-        .chunk_edges
-        .map_or(args.batch, |budget| budget / state.edges);
+    let by_edges = args.chunk_edges / state.edges.max(1);
     let per_chunk = args.chunk_states.min(by_edges).clamp(1, args.batch);
     let threads = crate::limits::worker_threads(args.threads);
     let workers = threads.min(args.batch.div_ceil(per_chunk)) as u64;
@@ -194,18 +192,8 @@ pub fn memory(args: BenchMemoryArgs, budget: Budget) -> Result<CommandOutcome, E
         .collect();
     let nodes: usize = sizes.iter().map(|s| s.0).sum();
     let edges: usize = sizes.iter().map(|s| s.1).sum();
-    let ranges: Vec<_> = chunk_ranges(
-        &sizes.iter().map(|s| s.1).collect::<Vec<_>>(),
-        args.chunk_edges.unwrap_or(usize::MAX),
-    )
-    .into_iter()
-    .flat_map(|range| {
-        range
-            .clone()
-            .step_by(args.chunk_states)
-            .map(move |start| start..(start + args.chunk_states).min(range.end))
-    })
-    .collect();
+    let edges_of: Vec<usize> = sizes.iter().map(|s| s.1).collect();
+    let ranges = gradient_chunks(&edges_of, args.chunk_edges, args.chunk_states);
     let threads = threads.min(ranges.len());
     let mut line = json!({
         "mode": layout.config.mode.name(),

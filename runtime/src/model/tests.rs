@@ -7,7 +7,7 @@ use crate::graph::{
 };
 use crate::nn::{Adam, AdamConfig};
 use crate::nn::{Tape, Workspace};
-use crate::rl::{chunk_ranges, gradient, step, Chunk, PpoConfig, PpoTargets};
+use crate::rl::{chunk_ranges, gradient, gradient_chunks, step, Chunk, PpoConfig, PpoTargets};
 use crate::{ActionId, Task};
 
 use crate::graph::fixtures::{SIMPLE, SIMPLE_3X2, SIMPLE_SIDECAR};
@@ -338,6 +338,28 @@ fn chunks_are_cut_by_the_edge_budget_alone() {
     assert_eq!(chunk_ranges(&[3, 3, 3, 3], 6), [0..2, 2..4]);
     assert_eq!(chunk_ranges(&[10, 1, 1], 5), [0..1, 1..3]);
     assert_eq!(chunk_ranges(&[], 5), Vec::<std::ops::Range<usize>>::new());
+}
+
+/// A gradient's chunks are as long as both budgets allow: runs of `max_states` where the
+/// edges never bind, cut earlier where they would.
+#[test]
+fn gradient_chunks_are_cut_by_the_states_or_the_edges() {
+    let check = |edges: &[usize],
+                 max_edges: usize,
+                 max_states: usize,
+                 expected: &[std::ops::Range<usize>]| {
+        assert_eq!(
+            gradient_chunks(edges, max_edges, max_states),
+            expected,
+            "{edges:?}"
+        );
+    };
+    check(&[1; 7], 100, 3, &[0..3, 3..6, 6..7]);
+    check(&[4; 7], 10, 3, &[0..2, 2..4, 4..6, 6..7]);
+    check(&[20, 1, 1, 1, 1], 10, 3, &[0..1, 1..4, 4..5]);
+    check(&[1, 1], usize::MAX, 0, &[0..1, 1..2]);
+    check(&[usize::MAX, 1], usize::MAX - 1, 2, &[0..1, 1..2]);
+    check(&[], 10, 3, &[]);
 }
 
 #[test]

@@ -24,5 +24,6 @@ pub use snapshot::{Snapshot, SnapshotError};
 pub use source::ProblemSource;
 
 pub use ppo::{
-    chunk_ranges, gradient, gradient_with, step, Chunk, PpoConfig, PpoTargets, StepReport,
+    chunk_ranges, gradient, gradient_chunks, gradient_with, step, Chunk, PpoConfig, PpoTargets,
+    StepReport,
 };

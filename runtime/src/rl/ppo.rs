@@ -251,20 +251,33 @@ fn chunk_gradient(
 }
 
 /// Cuts `edges` (per state, in batch order) into consecutive chunks of at most `max_edges`
-/// edges each (a state with more is a chunk of its own).
-pub fn chunk_ranges(edges: &[usize], max_edges: usize) -> Vec<std::ops::Range<usize>> {
+/// edges and `max_states` states each (a state with more edges is a chunk of its own),
+/// each as long as both allow: the chunks of a gradient, a function of the states alone,
+/// whatever the thread count. Without a binding edge budget they are runs of `max_states`.
+pub fn gradient_chunks(
+    edges: &[usize],
+    max_edges: usize,
+    max_states: usize,
+) -> Vec<std::ops::Range<usize>> {
+    let max_states = max_states.max(1);
     let mut out = Vec::new();
-    let (mut start, mut sum) = (0, 0);
+    let (mut start, mut sum) = (0, 0usize);
     for (i, &e) in edges.iter().enumerate() {
-        if i > start && sum + e > max_edges {
+        if i > start && (i - start == max_states || sum.saturating_add(e) > max_edges) {
             out.push(start..i);
             start = i;
             sum = 0;
         }
-        sum += e;
+        sum = sum.saturating_add(e);
     }
     if start < edges.len() {
         out.push(start..edges.len());
     }
     out
+}
+
+/// Cuts `edges` (per state, in batch order) into consecutive chunks of at most `max_edges`
+/// edges each (a state with more is a chunk of its own).
+pub fn chunk_ranges(edges: &[usize], max_edges: usize) -> Vec<std::ops::Range<usize>> {
+    gradient_chunks(edges, max_edges, usize::MAX)
 }

@@ -78,6 +78,10 @@ pub const EVALUATION_SEEDS: u64 = 1 << 63;
 /// the gradient's summation order never depends on the thread count.
 const CHUNK_STATES: usize = 32;
 
+/// Edges a chunk's states have at most: its tape's bound on large problems (see
+/// [`super::update`]).
+pub const CHUNK_EDGES: usize = 16384;
+
 /// Keeps the minibatches' shuffles apart from the episodes' streams of the same seed.
 const MINIBATCH_STREAM: u64 = 0x6d69_6e69_6261_7463;
 
@@ -330,6 +334,7 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
             target_kl: p.target_kl,
             batch: p.batch,
             chunk_states: CHUNK_STATES,
+            chunk_edges: CHUNK_EDGES,
             seed: SplitMix64::with_stream(self.config.seed ^ MINIBATCH_STREAM, self.iteration)
                 .next_u64(),
         }

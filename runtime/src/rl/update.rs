@@ -11,8 +11,13 @@
 //!
 //! Invariant: the update is a function of the episodes, the policy and `seed`, whatever the
 //! thread count: the shuffles are drawn from `(seed, epoch)`, a minibatch is cut into chunks
-//! of `chunk_states` in its order and the chunks' gradients summed in that order
-//! ([`super::ppo::gradient_with`]).
+//! of at most `chunk_states` states and `chunk_edges` edges in its order and the chunks'
+//! gradients summed in that order ([`super::ppo::gradient_with`]).
+//!
+//! Rationale: the edge budget bounds a chunk's tape whatever the problems' size. With 32
+//! states a chunk and no budget, a minibatch of 200 droneworld_simple 20x20 states at hidden
+//! 512 (`gasp bench memory` without `--chunk-edges`) peaked at 1.76 GB resident on 2
+//! threads; with 16,384 edges a chunk, at 0.85 GB (2026-12-24).
 //!
 //! Rationale: a chunk's tape draws its buffers from those the worker's previous tape left
 //! (see [`crate::nn::Tape`]), so after the first chunks an update's gradient steps allocate
@@ -26,7 +31,7 @@ use crate::model::Policy;
 use crate::nn::{Adam, NnError, SplitMix64, Tape};
 
 use super::gae::advantages;
-use super::ppo::{gradient_with, step, Chunk, PpoConfig, PpoTargets};
+use super::ppo::{gradient_chunks, gradient_with, step, Chunk, PpoConfig, PpoTargets};
 use super::rollout::{Inputs, Trajectory};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -38,8 +43,11 @@ pub struct UpdateConfig {
     pub target_kl: f32,
     /// States a gradient step's minibatch holds (all of the iteration's when fewer).
     pub batch: usize,
-    /// States a chunk holds (the unit of parallel work).
+    /// States a chunk holds at most (the unit of parallel work).
     pub chunk_states: usize,
+    /// Edges a chunk's states have at most, counted by their problems' state-independent
+    /// graphs (a state with more is a chunk of its own).
+    pub chunk_edges: usize,
     /// Seed of the minibatches' shuffles.
     pub seed: u64,
 }
@@ -54,6 +62,7 @@ impl Default for UpdateConfig {
             target_kl: 0.01,
             batch: 200,
             chunk_states: 32,
+            chunk_edges: 16384,
             seed: 0,
         }
     }
@@ -125,7 +134,15 @@ pub fn update(
     let mut batches = Minibatches::new(n, config.batch, config.seed);
     for k in 0..config.max_gradient_steps {
         let minibatch: Vec<Sample<'_>> = batches.next_batch().iter().map(|&i| samples[i]).collect();
-        let groups: Vec<&[Sample<'_>]> = minibatch.chunks(config.chunk_states.max(1)).collect();
+        let edges: Vec<usize> = minibatch
+            .iter()
+            .map(|s| s.inputs.graph.base().edges())
+            .collect();
+        let groups: Vec<&[Sample<'_>]> =
+            gradient_chunks(&edges, config.chunk_edges, config.chunk_states)
+                .into_iter()
+                .map(|range| &minibatch[range])
+                .collect();
         let encode = |group: &&[Sample<'_>]| -> Result<Cow<'_, Chunk>, NnError> {
             Ok(Cow::Owned(chunk(group, episodes)))
         };
