@@ -2193,7 +2193,7 @@ fn bench_memory_refuses_what_would_not_fit_and_bad_sizes() {
     assert!(
         run.stderr.contains(
             "a batch of 20 states, each a sparse graph of 401 nodes and up to 1522 edges, in \
-             chunks of 20 run"
+             chunks of 10 run"
         ),
         "{run:?}"
     );

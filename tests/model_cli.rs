@@ -366,11 +366,11 @@ fn benches_refuse_what_exceeds_the_budget_before_generating() {
         (
             &["bench", "memory", "--width", "3000", "--threads", "2"][..],
             "a batch of 200 states, each a sparse graph of 9000001 nodes and up to 35988002 \
-             edges, in chunks of 32 run 2 at a time needs about",
+             edges, in chunks of 1 run 2 at a time needs about",
         ),
         (
             &["bench", "memory", "--width", "3000", "--threads", "1"][..],
-            "in chunks of 32 run 1 at a time needs about",
+            "in chunks of 1 run 1 at a time needs about",
         ),
         (
             &["bench", "forward", "--width", "3000"][..],
