@@ -539,6 +539,35 @@ fn the_default_memory_limit_respects_the_address_space_limit() {
     }
 }
 
+/// An allocation the system refuses before the memory limit is reached (under `ulimit -v`,
+/// mappings the heap does not count, such as the allocator's arenas, take address space
+/// too) ends the command with a message naming the phase, not an abort.
+#[test]
+fn an_allocation_the_system_refuses_is_reported_not_an_abort() {
+    let dir = TempDir::new().unwrap();
+    let pr = generated(
+        &dir,
+        "p300.pddl",
+        &["--domain", "droneworld_simple", "--width", "300"],
+    );
+    let d = domain("droneworld_simple.pddl");
+    let run = common::run::gasp_within_address_space(
+        &["plan", p(&d), p(&pr), "--search", "gbfs-gnn"],
+        400 << 20,
+    );
+    let error = run
+        .stderr
+        .lines()
+        .find(|l| l.starts_with("error: "))
+        .unwrap_or("");
+    assert!(
+        error.starts_with("error: out of memory while ") && error.contains(": the system refused "),
+        "{run:?}"
+    );
+    let in_search = error.starts_with("error: out of memory while searching");
+    assert_eq!(run.code, if in_search { 1 } else { 2 }, "{run:?}");
+}
+
 #[test]
 fn parsing_is_bounded_by_the_time_limit_and_refused_beyond_the_memory_limit() {
     let dir = TempDir::new().unwrap();

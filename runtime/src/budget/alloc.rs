@@ -13,7 +13,10 @@
 //! the ceiling is the backstop that makes the limit hold for every allocation.
 //!
 //! Invariant: the hook runs inside an allocation; the ceiling is lifted before it is called,
-//! so the hook's own allocations (its message) are not refused again.
+//! so the hook's own allocations (its message) are not refused again, and a reserve the
+//! allocator set aside is freed first, so that they find memory after the system refused
+//! some. It is called once: another thread refused memory meanwhile waits for the process to
+//! end, and the hook's own thread, refused again, gets no memory.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicUsize, Ordering};
@@ -36,9 +39,23 @@ static CEILING: AtomicUsize = AtomicUsize::new(usize::MAX);
 static RESERVE: AtomicUsize = AtomicUsize::new(0);
 static INSTALLED: AtomicBool = AtomicBool::new(false);
 static HOOK: AtomicPtr<()> = AtomicPtr::new(std::ptr::null_mut());
+/// Memory set aside by [`CountingAllocator::set_ceiling`] for the hook, freed before it runs.
+/// Set once the hook was taken to report a refusal.
+static REPORTING: AtomicBool = AtomicBool::new(false);
+static EMERGENCY: AtomicPtr<u8> = AtomicPtr::new(std::ptr::null_mut());
+const EMERGENCY_BYTES: usize = 1 << 20;
+
+std::thread_local! {
+    /// Whether this thread is running the hook.
+    static IN_HOOK: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
 
 /// The system allocator, counting.
 pub struct CountingAllocator;
+
+fn emergency_layout() -> Layout {
+    Layout::from_size_align(EMERGENCY_BYTES, 16).expect("a valid layout")
+}
 
 /// Bytes the system allocator takes for a request of `size`: glibc's chunks (the size plus an
 /// 8-byte header, in 16-byte steps, at least 32) below its mmap threshold, whole pages above.
@@ -59,6 +76,11 @@ impl CountingAllocator {
     /// refuses allocations that would take the memory in use past `limit` (`None`: no
     /// ceiling), calling `hook` instead.
     pub fn set_ceiling(limit: Option<u64>, reserve: u64, hook: CeilingHook) {
+        if EMERGENCY.load(Ordering::SeqCst).is_null() {
+            // SAFETY: a non-zero size with a valid alignment; freed with the same layout.
+            let p = unsafe { System.alloc(emergency_layout()) };
+            EMERGENCY.store(p, Ordering::SeqCst);
+        }
         HOOK.store(hook as *mut (), Ordering::SeqCst);
         let reserve = usize::try_from(reserve).unwrap_or(usize::MAX);
         RESERVE.store(reserve, Ordering::SeqCst);
@@ -87,9 +109,21 @@ impl CountingAllocator {
     /// Calls the hook, if there is one, for an allocation of `size` refused.
     #[cold]
     fn refuse(why: Refusal, size: usize) {
-        let hook = HOOK.load(Ordering::SeqCst);
+        let hook = HOOK.swap(std::ptr::null_mut(), Ordering::SeqCst);
         if hook.is_null() {
+            if REPORTING.load(Ordering::SeqCst) && !IN_HOOK.with(std::cell::Cell::get) {
+                loop {
+                    std::thread::sleep(std::time::Duration::from_secs(3600));
+                }
+            }
             return;
+        }
+        REPORTING.store(true, Ordering::SeqCst);
+        IN_HOOK.with(|h| h.set(true));
+        let emergency = EMERGENCY.swap(std::ptr::null_mut(), Ordering::SeqCst);
+        if !emergency.is_null() {
+            // SAFETY: allocated by `set_ceiling` with this layout, freed once (swapped out).
+            unsafe { System.dealloc(emergency, emergency_layout()) };
         }
         let ceiling = CEILING.swap(usize::MAX, Ordering::SeqCst);
         // SAFETY: HOOK only ever holds a `CeilingHook` stored by `set_ceiling`.
