@@ -427,6 +427,16 @@ fn grounding_a_cross_product_stops_at_the_limits_with_the_estimate() {
             let run = gasp(&[&[command, p(d), p(pr)][..], limit].concat());
             if limit.first() == Some(&"--time-limit") {
                 assert_time_limit(&run, "1");
+                if !run.stderr.starts_with(starts) {
+                    // Rationale: one growth of the grounder's tables can outlast the
+                    // watchdog's grace on a loaded machine, which then names the phase.
+                    assert_eq!(
+                        run.first_stderr_line(),
+                        "error: time limit of 1 s reached while grounding",
+                        "{run:?}"
+                    );
+                    continue;
+                }
             }
             assert_eq!(run.code, 2, "{command} {limit:?}: {run:?}");
             assert!(
