@@ -357,6 +357,11 @@ pub struct PlanArgs {
     /// Write the search statistics as JSON.
     #[arg(long, value_name = "FILE")]
     pub stats_json: Option<PathBuf>,
+    /// Write the learned search's trace here: JSON lines, one per policy step or GBFS-GNN
+    /// expansion (the state's value, the action taken or that led there and its
+    /// probability, the policy's entropy and its five most probable actions).
+    #[arg(long, value_name = "FILE")]
+    pub trace: Option<PathBuf>,
     /// The policy checkpoint of `--search policy` and `gbfs-gnn` (path without extension, or
     /// ending in .safetensors or .json); default: the one shipped in models/ for the domain.
     #[arg(long, value_name = "CKPT")]

@@ -310,6 +310,7 @@ impl Planners<'_> {
                         ..NeighbourhoodConfig::default()
                     },
                     descent: true,
+                    trace: false,
                 };
                 learned::solve(self.model, self.domain, &parsed, &config)?.report
             }

@@ -28,6 +28,7 @@ use gasp_runtime::Task;
 use crate::engine::Report;
 use crate::error::within_budget;
 use crate::phase::{in_phase, Phase};
+use crate::trace::{TraceStep, Tracer};
 use crate::Error;
 
 /// `(weights, description)` paths of the checkpoint named by `path` (without extension, or
@@ -211,12 +212,16 @@ pub struct LearnedConfig {
     pub neighbourhood: NeighbourhoodConfig,
     /// GBFS-GNN's greedy descent ([`GbfsGnnConfig::descent`]).
     pub descent: bool,
+    /// Record every policy step or GBFS-GNN expansion ([`crate::trace`]).
+    pub trace: bool,
 }
 
 /// What a policy run reports beside the search's [`Report`].
 pub struct LearnedReport {
     pub report: Report,
     pub guide: GuideStats,
+    /// The records of the steps or expansions, when [`LearnedConfig::trace`] asked for them.
+    pub trace: Vec<TraceStep>,
 }
 
 /// Solves `problem` with `model`.
@@ -240,10 +245,10 @@ pub fn solve(
         actions: &model.actions,
         graph: &graph,
     };
-    let (status, plan, mut stats, guide) = match config.search {
+    let ((status, plan, mut stats, guide), trace) = match config.search {
         LearnedSearch::Policy => greedy(model, &inputs, problem, config)?,
         LearnedSearch::GbfsGnn => {
-            let mut guide = PolicyGuide::new(&model.policy, &inputs);
+            let guide = PolicyGuide::new(&model.policy, &inputs);
             let gbfs = GbfsGnnConfig {
                 limits: config.limits,
                 collected: Collected {
@@ -252,9 +257,18 @@ pub fn solve(
                 },
                 descent: config.descent,
             };
-            let (outcome, guided) =
-                in_phase(Phase::Searching, || gbfs_gnn(&task, &mut guide, &gbfs))?;
-            (outcome.status, outcome.plan, outcome.stats, guided)
+            let solved = |(outcome, guided): (search::Outcome<_>, GuideStats)| {
+                (outcome.status, outcome.plan, outcome.stats, guided)
+            };
+            if config.trace {
+                let mut tracer = Tracer::new(guide, &task);
+                let found = in_phase(Phase::Searching, || gbfs_gnn(&task, &mut tracer, &gbfs))?;
+                (solved(found), tracer.steps)
+            } else {
+                let mut guide = guide;
+                let found = in_phase(Phase::Searching, || gbfs_gnn(&task, &mut guide, &gbfs))?;
+                (solved(found), Vec::new())
+            }
         }
     };
     let found_length = plan.as_ref().map(Vec::len);
@@ -281,6 +295,7 @@ pub fn solve(
             state_words: task.state_words(),
         },
         guide,
+        trace,
     })
 }
 
@@ -336,7 +351,7 @@ fn greedy(
     inputs: &Inputs<'_>,
     problem: &Problem,
     config: &LearnedConfig,
-) -> Result<Solved, Error> {
+) -> Result<(Solved, Vec<TraceStep>), Error> {
     let env = Environment::new(
         inputs.task,
         problem,
@@ -390,5 +405,9 @@ fn greedy(
         gnn_evaluations: taken as u64,
         gnn_s: wall_s,
     };
-    Ok((status, plan, stats, guide))
+    let trace = match config.trace {
+        true => crate::trace::policy_steps(model, inputs, &steps)?,
+        false => Vec::new(),
+    };
+    Ok(((status, plan, stats, guide), trace))
 }

@@ -3,7 +3,7 @@
 //! ([`engine`]), the drone domains built in ([`builtin`]) and their problem generators
 //! ([`generators`]) and the problem sources of training built on them ([`sources`]), training
 //! runs in their directories ([`training`]), planning with a trained policy
-//! ([`learned`]), reading
+//! ([`learned`]) and its trace ([`trace`]), reading
 //! inputs and writing checked, atomic outputs ([`files`]), the
 //! phase a piece of work is in ([`phase`]), the figures of training runs ([`plots`]), and one
 //! error enum for all of it ([`Error`]).
@@ -22,6 +22,7 @@ pub mod learned;
 pub mod phase;
 pub mod plots;
 pub mod sources;
+pub mod trace;
 pub mod training;
 
 pub use error::Error;

@@ -860,3 +860,119 @@ fn a_problem_too_large_for_the_network_within_the_memory_limit_is_refused_before
         assert!(!run.stderr.contains("expanded"), "{run:?}");
     }
 }
+
+/// `plan --trace` writes one JSON line per policy step or GBFS-GNN expansion: the policy's
+/// lines name the plan's actions in order; GBFS-GNN's first line is the initial state (no action), every other names the action that
+/// led to its state. Every line's most probable actions come first and sum to at most 1.
+/// A classical search refuses the flag.
+#[test]
+fn plan_writes_a_trace_of_every_step_or_expansion() {
+    let dir = TempDir::new().unwrap();
+    let problem = dir.path().join("s10.pddl");
+    let run = gasp(&[
+        "generate",
+        "--domain",
+        "droneworld_scan",
+        "--width",
+        "10",
+        "--targets",
+        "2",
+        "--seed",
+        "3",
+        "-o",
+        p(&problem),
+    ]);
+    assert_eq!(run.code, 0, "{run:?}");
+    let domain = common::run::domain_file("droneworld_scan.pddl");
+    for search in ["policy", "gbfs-gnn"] {
+        let (trace, stats, plan) = (
+            dir.path().join(format!("{search}.jsonl")),
+            dir.path().join(format!("{search}.json")),
+            dir.path().join(format!("{search}.plan")),
+        );
+        let run = gasp(&[
+            "plan",
+            p(&domain),
+            p(&problem),
+            "--search",
+            search,
+            "--trace",
+            p(&trace),
+            "--stats-json",
+            p(&stats),
+            "-o",
+            p(&plan),
+        ]);
+        assert_eq!(run.code, 0, "{run:?}");
+        let stats: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        let lines: Vec<serde_json::Value> = std::fs::read_to_string(&trace)
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        assert_eq!(
+            lines.len() as u64,
+            stats["gnn_evaluations"].as_u64().unwrap(),
+            "{search}"
+        );
+        for (i, line) in lines.iter().enumerate() {
+            assert_eq!(line["step"], i, "{line}");
+            let top: Vec<f64> = line["top"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|r| r["probability"].as_f64().unwrap())
+                .collect();
+            assert!(!top.is_empty() && top.len() <= 5, "{line}");
+            assert!(top.windows(2).all(|w| w[0] >= w[1]), "{line}");
+            assert!(top.iter().sum::<f64>() <= 1.0 + 1e-5, "{line}");
+            assert!(line["entropy"].as_f64().unwrap() >= 0.0, "{line}");
+            assert!(line["value"].as_f64().unwrap().is_finite(), "{line}");
+            let first = search == "gbfs-gnn" && i == 0;
+            assert_eq!(line["action"].is_null(), first, "{line}");
+            if !first {
+                let p = line["probability"].as_f64().unwrap();
+                assert!(p > 0.0 && p <= 1.0, "{line}");
+            }
+        }
+        if search == "policy" {
+            let steps: Vec<String> = std::fs::read_to_string(&plan)
+                .unwrap()
+                .lines()
+                .filter(|l| l.starts_with('('))
+                .map(str::to_string)
+                .collect();
+            let traced: Vec<String> = lines
+                .iter()
+                .map(|l| l["action"].as_str().unwrap().to_string())
+                .collect();
+            assert_eq!(traced, steps);
+        }
+    }
+    refused(
+        &[
+            "plan",
+            p(&domain),
+            p(&problem),
+            "--trace",
+            p(&dir.path().join("t")),
+        ],
+        "--trace applies to --search policy and gbfs-gnn only",
+    );
+    let same = dir.path().join("same");
+    refused(
+        &[
+            "plan",
+            p(&domain),
+            p(&problem),
+            "--search",
+            "policy",
+            "--trace",
+            p(&same),
+            "-o",
+            p(&same),
+        ],
+        "-o and --trace are the same file",
+    );
+}

@@ -15,6 +15,7 @@ use super::CommandOutcome;
 use crate::cli::{PlanArgs, SearchKind};
 use gasp::files::{self, OutputFile, ResultKind};
 use gasp::phase::{in_phase, Phase};
+use gasp::trace::TraceStep;
 use gasp::Error;
 
 /// What finds the plan.
@@ -41,6 +42,11 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
         return Err(Error::Usage(
             "--engine, --evaluation, --ties and --landmarks apply to the classical searches only"
                 .into(),
+        ));
+    }
+    if learned.is_none() && args.trace.is_some() {
+        return Err(Error::Usage(
+            "--trace applies to --search policy and gbfs-gnn only".into(),
         ));
     }
     if learned == Some(LearnedSearch::Policy) {
@@ -70,6 +76,7 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
                     .unwrap_or(NeighbourhoodConfig::default().max_states),
             },
             descent: !s.no_descent,
+            trace: args.trace.is_some(),
         }),
         (None, Some(_)) => {
             return Err(Error::Usage(
@@ -92,9 +99,11 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
         .as_deref()
         .map(OutputFile::prepare)
         .transpose()?;
+    let trace = args.trace.as_deref().map(OutputFile::prepare).transpose()?;
     let outputs: Vec<(&str, &OutputFile)> = [
         ("-o", output.as_ref()),
         ("--stats-json", stats_json.as_ref()),
+        ("--trace", trace.as_ref()),
     ]
     .into_iter()
     .filter_map(|(flag, out)| out.map(|o| (flag, o)))
@@ -115,8 +124,13 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     let domain = files::load_domain(&args.domain, &budget)?;
     let problem = files::load_problem(&domain, &args.problem, &budget)?;
     let parse_s = start.elapsed().as_secs_f64();
-    let (report, guide, model) = match &planner {
-        Planner::Search(config) => (engine::solve(&domain, &problem, config)?, None, None),
+    let (report, guide, model, steps) = match &planner {
+        Planner::Search(config) => (
+            engine::solve(&domain, &problem, config)?,
+            None,
+            None,
+            Vec::new(),
+        ),
         Planner::Learned(config) => {
             let spatial = files::load_sidecar(&args.domain, &domain, &budget)?;
             let model = Model::load(args.model.as_deref(), &domain, spatial)?;
@@ -128,7 +142,12 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
                 );
             }
             let solved = learned::solve(&model, &domain, &problem, config)?;
-            (solved.report, Some(solved.guide), Some(model.origin))
+            (
+                solved.report,
+                Some(solved.guide),
+                Some(model.origin),
+                solved.trace,
+            )
         }
     };
     let solved = report.status == Status::Solved;
@@ -161,6 +180,7 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     });
     let plan_text = report.plan.as_deref().map(format_plan);
     let stats_text = format!("{stats:#}\n");
+    let trace_text = trace_lines(&steps)?;
     in_phase(Phase::Writing, || -> Result<(), Error> {
         let mut writes: Vec<(&OutputFile, &[u8])> = Vec::new();
         if let (Some(out), Some(text)) = (&output, &plan_text) {
@@ -168,6 +188,9 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
         }
         if let Some(out) = &stats_json {
             writes.push((out, stats_text.as_bytes()));
+        }
+        if let Some(out) = &trace {
+            writes.push((out, trace_text.as_bytes()));
         }
         files::write_all(&writes)?;
         match (&output, &plan_text) {
@@ -232,4 +255,19 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     } else {
         CommandOutcome::Failure
     })
+}
+
+/// The trace as JSON lines, each numbered by its step.
+fn trace_lines(steps: &[TraceStep]) -> Result<String, Error> {
+    let mut text = String::new();
+    for (i, step) in steps.iter().enumerate() {
+        let mut line = serde_json::to_value(step)
+            .map_err(|e| Error::Usage(format!("the trace cannot be written: {e}")))?;
+        if let serde_json::Value::Object(fields) = &mut line {
+            fields.insert("step".into(), i.into());
+        }
+        text.push_str(&line.to_string());
+        text.push('\n');
+    }
+    Ok(text)
 }
