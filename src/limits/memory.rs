@@ -9,24 +9,38 @@
 
 use std::path::Path;
 
-/// One bound on the process's memory and where it comes from.
+/// One bound on the process's memory and what sets it.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Ceiling {
     pub bytes: u64,
-    /// What sets it, in words: "this machine's memory", "the address-space limit (ulimit
-    /// -v)", ...
-    pub source: &'static str,
+    pub bound: Bound,
 }
 
-impl Ceiling {
+/// What bounds the process's memory.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Bound {
+    Machine,
+    AddressSpace,
+    DataSegment,
+    ControlGroup,
+}
+
+impl Bound {
     /// Whether going past it makes allocations fail (a limit of the process), rather than
     /// swapping (the machine's memory).
-    pub fn is_hard(&self) -> bool {
-        self.source != MACHINE
+    pub fn is_hard(self) -> bool {
+        self != Bound::Machine
+    }
+
+    pub fn describe(self) -> &'static str {
+        match self {
+            Bound::Machine => "this machine's memory",
+            Bound::AddressSpace => "the address-space limit (ulimit -v)",
+            Bound::DataSegment => "the data-segment limit (ulimit -d)",
+            Bound::ControlGroup => "the memory limit of the control group",
+        }
     }
 }
-
-const MACHINE: &str = "this machine's memory";
 
 /// The least of the bounds that apply to this process, `None` where none can be read.
 pub fn ceiling() -> Option<Ceiling> {
@@ -34,25 +48,13 @@ pub fn ceiling() -> Option<Ceiling> {
         .ok()
         .and_then(|groups| cgroup_limit(Path::new("/sys/fs/cgroup"), &groups));
     [
-        physical_memory().map(|bytes| Ceiling {
-            bytes,
-            source: MACHINE,
-        }),
-        rlimit(libc::RLIMIT_AS).map(|bytes| Ceiling {
-            bytes,
-            source: "the address-space limit (ulimit -v)",
-        }),
-        rlimit(libc::RLIMIT_DATA).map(|bytes| Ceiling {
-            bytes,
-            source: "the data-segment limit (ulimit -d)",
-        }),
-        cgroup.map(|bytes| Ceiling {
-            bytes,
-            source: "the memory limit of the control group",
-        }),
+        (physical_memory(), Bound::Machine),
+        (rlimit(libc::RLIMIT_AS), Bound::AddressSpace),
+        (rlimit(libc::RLIMIT_DATA), Bound::DataSegment),
+        (cgroup, Bound::ControlGroup),
     ]
     .into_iter()
-    .flatten()
+    .filter_map(|(bytes, bound)| bytes.map(|bytes| Ceiling { bytes, bound }))
     .min_by_key(|c| c.bytes)
 }
 

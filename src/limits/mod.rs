@@ -84,11 +84,11 @@ pub fn beyond_ceiling(max_memory: u64) -> Option<(u64, String)> {
     let ceiling = memory::ceiling().filter(|c| max_memory > c.bytes)?;
     let given = bytes_text(max_memory);
     let bound = bytes_text(ceiling.bytes);
-    Some(if ceiling.is_hard() {
+    Some(if ceiling.bound.is_hard() {
         let used = ceiling.bytes / 4 * 3;
         let warning = format!(
             "--max-memory {given} is more than {} allows ({bound}): using {}",
-            ceiling.source,
+            ceiling.bound.describe(),
             bytes_text(used)
         );
         (used, warning)
@@ -96,7 +96,7 @@ pub fn beyond_ceiling(max_memory: u64) -> Option<(u64, String)> {
         let warning = format!(
             "--max-memory {given} is more than {} ({bound}): the limit cannot prevent running \
              out of memory",
-            ceiling.source
+            ceiling.bound.describe()
         );
         (max_memory, warning)
     })

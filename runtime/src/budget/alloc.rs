@@ -40,7 +40,7 @@ static RESERVE: AtomicUsize = AtomicUsize::new(0);
 static INSTALLED: AtomicBool = AtomicBool::new(false);
 static HOOK: AtomicPtr<()> = AtomicPtr::new(std::ptr::null_mut());
 /// Memory set aside by [`CountingAllocator::set_ceiling`] for the hook, freed before it runs.
-/// Set once the hook was taken to report a refusal.
+/// Set by the one refusal that calls the hook.
 static REPORTING: AtomicBool = AtomicBool::new(false);
 static EMERGENCY: AtomicPtr<u8> = AtomicPtr::new(std::ptr::null_mut());
 const EMERGENCY_BYTES: usize = 1 << 20;
@@ -109,16 +109,18 @@ impl CountingAllocator {
     /// Calls the hook, if there is one, for an allocation of `size` refused.
     #[cold]
     fn refuse(why: Refusal, size: usize) {
-        let hook = HOOK.swap(std::ptr::null_mut(), Ordering::SeqCst);
+        let hook = HOOK.load(Ordering::SeqCst);
         if hook.is_null() {
-            if REPORTING.load(Ordering::SeqCst) && !IN_HOOK.with(std::cell::Cell::get) {
-                loop {
-                    std::thread::sleep(std::time::Duration::from_secs(3600));
-                }
-            }
             return;
         }
-        REPORTING.store(true, Ordering::SeqCst);
+        if REPORTING.swap(true, Ordering::SeqCst) {
+            if IN_HOOK.with(std::cell::Cell::get) {
+                return;
+            }
+            loop {
+                std::thread::sleep(std::time::Duration::from_secs(3600));
+            }
+        }
         IN_HOOK.with(|h| h.set(true));
         let emergency = EMERGENCY.swap(std::ptr::null_mut(), Ordering::SeqCst);
         if !emergency.is_null() {
