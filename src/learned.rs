@@ -1,7 +1,8 @@
 //! Planning with a trained policy, for `gasp plan`, `gasp eval` and `gasp demo`: reading a
 //! checkpoint against a domain (from a file, or the one shipped in `models/` for the
 //! domain), and solving a problem with it, greedily ([`LearnedSearch::Policy`]) or by
-//! GBFS-GNN ([`LearnedSearch::GbfsGnn`]), reported like any search.
+//! GBFS-GNN ([`LearnedSearch::GbfsGnn`]), reported like any search. Both evaluate each state
+//! incrementally from the one evaluated before it ([`PolicyGuide`]).
 //!
 //! Rationale: the shipped checkpoints are compiled into the binary, so `gasp plan --search
 //! gbfs-gnn` works wherever the binary is, with no path to find; `models/README.md` holds the
@@ -17,8 +18,8 @@ use gasp_runtime::model::{
     Checkpoint, CheckpointError, CheckpointMeta, CheckpointPart, InputWidths, Policy,
 };
 use gasp_runtime::rl::env::target_fluents;
-use gasp_runtime::rl::rollout::{rollout, Choice, Inputs, RolloutError};
-use gasp_runtime::rl::{Ending, EnvConfig, Environment, RewardConfig};
+use gasp_runtime::rl::rollout::Inputs;
+use gasp_runtime::rl::{EnvConfig, Environment, RewardConfig};
 use gasp_runtime::search::{
     self, gbfs_gnn, Collected, GbfsGnnConfig, GuideStats, Limits, NeighbourhoodConfig, PolicyGuide,
     ShortenConfig, Stats, Status,
@@ -344,8 +345,8 @@ type Solved = (
     GuideStats,
 );
 
-/// The greedy policy's episode, as a search's result: a step is an expansion and a network
-/// evaluation.
+/// The greedy policy's path ([`search::follow_policy`]), each state evaluated incrementally
+/// from the one before it: a step is an expansion and a network evaluation.
 fn greedy(
     model: &Model,
     inputs: &Inputs<'_>,
@@ -358,56 +359,22 @@ fn greedy(
         model.spatial.as_ref(),
         EnvConfig::default(),
     )?;
-    let steps = match config.limits.max_expansions {
-        Some(steps) => usize::try_from(steps).unwrap_or(usize::MAX),
-        None => env.step_limit().saturating_mul(1 + env.targets().count()),
-    };
-    let env = env.with_step_limit(steps);
-    let t = Instant::now();
-    let played = in_phase(Phase::Searching, || {
-        rollout(
-            &model.policy,
-            inputs,
-            &env,
-            Choice::Fresh,
-            &config.limits.budget,
-        )
+    let steps = config.limits.max_expansions.unwrap_or_else(|| {
+        let steps = env.step_limit().saturating_mul(1 + env.targets().count());
+        u64::try_from(steps).unwrap_or(u64::MAX)
     });
-    let wall_s = t.elapsed().as_secs_f64();
-    let (status, taken, steps) = match played {
-        Ok(trajectory) => (
-            match trajectory.ending {
-                Ending::Goal => Status::Solved,
-                Ending::DeadEnd if trajectory.steps.is_empty() => Status::Unsolvable,
-                Ending::DeadEnd => Status::DeadEnd,
-                Ending::StepLimit => Status::NodeLimit,
-            },
-            trajectory.steps.len(),
-            trajectory.steps,
-        ),
-        Err(RolloutError::Budget { exhausted, steps }) => {
-            (Status::from(exhausted), steps, Vec::new())
-        }
-        Err(e) => return Err(e.into()),
+    let limits = Limits {
+        max_expansions: Some(steps),
+        ..config.limits
     };
-    let plan = (status == Status::Solved)
-        .then(|| steps.iter().map(|s| s.actions[s.taken]).collect::<Vec<_>>());
-    let stats = Stats {
-        expanded: taken as u64,
-        generated: steps.iter().map(|s| s.actions.len() as u64).sum(),
-        evaluated: taken as u64,
-        states: taken as u64 + 1,
-        plan_length: None,
-        wall_s,
-        search_bytes: 0,
-    };
-    let guide = GuideStats {
-        gnn_evaluations: taken as u64,
-        gnn_s: wall_s,
-    };
-    let trace = match config.trace {
-        true => crate::trace::policy_steps(model, inputs, &steps)?,
-        false => Vec::new(),
-    };
-    Ok(((status, plan, stats, guide), trace))
+    let mut guide = PolicyGuide::new(&model.policy, inputs);
+    let mut trace = Vec::new();
+    let (outcome, guided) = in_phase(Phase::Searching, || {
+        search::follow_policy(inputs.task, &mut guide, limits, |step| {
+            if config.trace {
+                trace.push(crate::trace::policy_step(inputs.task, &step));
+            }
+        })
+    })?;
+    Ok(((outcome.status, outcome.plan, outcome.stats, guided), trace))
 }

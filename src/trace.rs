@@ -7,20 +7,14 @@
 //! expanded state (its parent in the search), with its probability under the parent's
 //! policy; for the policy it is the action taken from the state, with its probability.
 //!
-//! Rationale: the policy's records are computed again after the episode, one inference pass
-//! of a batch of one state per step, which gives the episode's own outputs bit for bit (a
-//! state's inference outputs do not depend on the batch it is in); GBFS-GNN's are taken from
-//! the guide as the search asks it, so tracing changes neither search.
+//! Rationale: the records are what the searches saw, taken as they go (the policy's from
+//! each step it observes, GBFS-GNN's from a guide wrapping its own), so tracing changes
+//! neither search.
 
 use std::collections::HashMap;
 
-use gasp_runtime::graph::{ActionBatch, ActionRef, Batch};
-use gasp_runtime::nn::{NnError, Workspace};
-use gasp_runtime::rl::rollout::{Inputs, Step};
-use gasp_runtime::search::Guide;
+use gasp_runtime::search::{Guide, PolicyStep};
 use gasp_runtime::{ActionId, Task};
-
-use crate::learned::Model;
 
 /// The most probable actions a record lists.
 pub const TOP: usize = 5;
@@ -77,38 +71,17 @@ fn record(
     }
 }
 
-/// The records of a greedy policy's episode `steps`, computed again from its states.
-pub fn policy_steps(
-    model: &Model,
-    inputs: &Inputs<'_>,
-    steps: &[Step],
-) -> Result<Vec<TraceStep>, NnError> {
-    let mut workspace = Workspace::new();
-    steps
-        .iter()
-        .map(|step| {
-            let graph = inputs
-                .graph
-                .encode(inputs.layout, inputs.task.true_atoms(&step.state));
-            let batch = Batch::new(&[&graph], inputs.layout.widths());
-            let refs: Vec<ActionRef> = step
-                .actions
-                .iter()
-                .map(|&a| ActionRef::of_task(inputs.task, a))
-                .collect();
-            let actions = ActionBatch::new(inputs.actions, &batch, &[refs.as_slice()]);
-            let out = model.policy.infer(&mut workspace, &batch, &actions)?;
-            let taken = step.actions[step.taken];
-            let p = out.log_probs[step.taken].exp();
-            Ok(record(
-                inputs.task,
-                out.values[0],
-                &step.actions,
-                out.log_probs,
-                Some((taken, p)),
-            ))
-        })
-        .collect()
+/// The record of a step of the greedy policy.
+pub fn policy_step(task: &Task, step: &PolicyStep<'_>) -> TraceStep {
+    let taken = step.actions[step.taken];
+    let p = step.log_probs[step.taken].exp();
+    record(
+        task,
+        step.value,
+        step.actions,
+        step.log_probs,
+        Some((taken, p)),
+    )
 }
 
 /// A guide that records each state the search asks it about.

@@ -9,6 +9,9 @@ mod best_first;
 mod bfs;
 pub mod gbfs_gnn;
 pub mod neighbourhood;
+#[cfg(test)]
+mod oracle;
+mod policy;
 mod shorten;
 
 use std::time::Instant;
@@ -19,6 +22,7 @@ pub use best_first::{astar, gbfs, lazy_alternating, Evaluation, GbfsConfig, TieB
 pub use bfs::{bfs, BfsConfig};
 pub use gbfs_gnn::{gbfs_gnn, Collected, GbfsGnnConfig, Guide, GuideStats, PolicyGuide};
 pub use neighbourhood::{improve, NeighbourhoodConfig};
+pub use policy::{follow_policy, PolicyStep};
 pub use shorten::{shorten, ShortenConfig};
 
 use crate::budget::{Budget, Exhausted};
