@@ -237,8 +237,11 @@ pub struct GraphArgs {
     /// Leave out the goal channels and goal-aware spatial features (the paper's ablation).
     #[arg(long)]
     pub no_goal_features: bool,
-    /// Measure offsets to the goal and the targets in cells, capped at this many, instead of
-    /// dividing them by the grid's side.
+    /// How the spatial features measure positions.
+    #[arg(long, value_enum, default_value = "side")]
+    pub spatial: ScaleArg,
+    /// With `--spatial cells`: offsets and distances are capped at this many cells (default
+    /// 8).
     #[arg(long, value_name = "CELLS", value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub horizon: Option<u32>,
 }
@@ -249,6 +252,15 @@ pub struct ModelInitArgs {
     /// Checkpoint path, without extension (or ending in .safetensors or .json).
     #[arg(short = 'o', long)]
     pub output: PathBuf,
+    /// The untrained network of this checkpoint: its configuration, seed, layout and rewards
+    /// (the trained network's initial weights when it was trained from that seed), the
+    /// baseline `gasp eval` runs beside it.
+    #[arg(
+        long,
+        value_name = "CKPT",
+        conflicts_with_all = ["hidden", "blocks", "mlp_layers", "model_seed", "mode", "no_goal_features", "spatial", "horizon"]
+    )]
+    pub like: Option<PathBuf>,
     #[command(flatten)]
     pub model: ModelArgs,
     #[command(flatten)]
@@ -557,6 +569,14 @@ impl GraphModeArg {
             GraphModeArg::Full => gasp_runtime::graph::GraphMode::Full,
         }
     }
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ScaleArg {
+    /// The paper's: coordinates and offsets divided by the grid's side.
+    Side,
+    /// Scale-free: offsets in cells capped at the horizon, their signs and their direction.
+    Cells,
 }
 
 /// The network's shape.

@@ -52,29 +52,62 @@ pub enum EvalDomain {
     Blocksworld,
 }
 
+/// A planner of the table.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Planner {
-    GbfsGnn,
-    Policy,
+    Learned(LearnedPlanner, Network),
     GbfsFf,
     Bfs,
     LamaFirst,
 }
 
+/// How a learned planner uses its network.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LearnedPlanner {
+    /// GBFS-GNN as `gasp plan --search gbfs-gnn` runs it: greedy descent, then the plan
+    /// shortened and improved by plan neighbourhood graph search.
+    GbfsGnn,
+    /// The paper's GBFS-GNN alone: no descent, the plan as found.
+    PureGbfsGnn,
+    /// The greedy policy.
+    Policy,
+}
+
+/// Which network a learned planner reads.
+///
+/// Rationale: an untrained network of the same shape (the trained one's initial weights:
+/// the same configuration and seed) under the same search is what the search achieves
+/// without learning, so the difference to it is the trained network's share; the classical
+/// machinery around GBFS-GNN (the plan's improvement, the descent's fallback to the open
+/// list) solves many problems whatever guides it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Network {
+    Trained,
+    Untrained,
+}
+
 impl Planner {
-    /// The learned search this planner is, if it is one.
-    pub fn learned(self) -> Option<LearnedSearch> {
-        match self {
-            Planner::GbfsGnn => Some(LearnedSearch::GbfsGnn),
-            Planner::Policy => Some(LearnedSearch::Policy),
-            _ => None,
-        }
-    }
+    /// The learned planners, each with the trained and the untrained network, then the
+    /// classical ones.
+    pub const LEARNED: [Planner; 6] = [
+        Planner::Learned(LearnedPlanner::GbfsGnn, Network::Trained),
+        Planner::Learned(LearnedPlanner::PureGbfsGnn, Network::Trained),
+        Planner::Learned(LearnedPlanner::Policy, Network::Trained),
+        Planner::Learned(LearnedPlanner::GbfsGnn, Network::Untrained),
+        Planner::Learned(LearnedPlanner::PureGbfsGnn, Network::Untrained),
+        Planner::Learned(LearnedPlanner::Policy, Network::Untrained),
+    ];
 
     pub fn name(self) -> &'static str {
+        use LearnedPlanner as L;
+        use Network::{Trained, Untrained};
         match self {
-            Planner::GbfsGnn => LearnedSearch::GbfsGnn.name(),
-            Planner::Policy => LearnedSearch::Policy.name(),
+            Planner::Learned(L::GbfsGnn, Trained) => "gbfs-gnn",
+            Planner::Learned(L::PureGbfsGnn, Trained) => "gbfs-gnn-pure",
+            Planner::Learned(L::Policy, Trained) => "policy",
+            Planner::Learned(L::GbfsGnn, Untrained) => "gbfs-gnn-untrained",
+            Planner::Learned(L::PureGbfsGnn, Untrained) => "gbfs-gnn-pure-untrained",
+            Planner::Learned(L::Policy, Untrained) => "policy-untrained",
             Planner::GbfsFf => "gbfs-ff",
             Planner::Bfs => "bfs",
             Planner::LamaFirst => "lama-first",
@@ -102,12 +135,8 @@ pub struct EvalConfig {
 impl EvalConfig {
     /// The planners, in the table's order.
     pub fn planners(&self) -> Vec<Planner> {
-        let mut planners = vec![
-            Planner::GbfsGnn,
-            Planner::Policy,
-            Planner::GbfsFf,
-            Planner::Bfs,
-        ];
+        let mut planners = Planner::LEARNED.to_vec();
+        planners.extend([Planner::GbfsFf, Planner::Bfs]);
         if self.fast_downward.is_some() {
             planners.push(Planner::LamaFirst);
         }
@@ -226,6 +255,8 @@ pub struct Planners<'a> {
     /// The domain file, for Fast Downward.
     pub domain_path: &'a Path,
     pub model: &'a Model,
+    /// `model` with its initial weights ([`Network::Untrained`], [`Model::untrained`]).
+    pub untrained: &'a Model,
     pub config: &'a EvalConfig,
 }
 
@@ -292,35 +323,18 @@ impl Planners<'_> {
         let text = &problem.text;
         files::check_parse_memory(text.name(), text.text().len() as u64, Pddl, &budget)?;
         let parsed = load_problem(self.domain, text)?;
-        let limits = Limits {
-            budget,
-            max_expansions: None,
-        };
-        let report = match planner.learned() {
-            Some(search) => {
-                let config = LearnedConfig {
-                    search,
-                    limits,
-                    shorten: ShortenConfig {
-                        budget,
-                        ..ShortenConfig::default()
-                    },
-                    neighbourhood: NeighbourhoodConfig {
-                        budget,
-                        ..NeighbourhoodConfig::default()
-                    },
-                    descent: true,
-                    trace: false,
-                };
-                learned::solve(self.model, self.domain, &parsed, &config)?.report
-            }
-            None => {
-                let algorithm = match planner {
-                    Planner::Bfs => Algorithm::Bfs,
-                    _ => Algorithm::GbfsFf,
-                };
-                engine::solve(self.domain, &parsed, &classical(algorithm, budget))?
-            }
+            let report = if let Planner::Learned(how, network) = planner {
+            let model = match network {
+                Network::Trained => self.model,
+                Network::Untrained => self.untrained,
+            };
+            learned::solve(model, self.domain, &parsed, &learned_config(how, budget))?.report
+        } else {
+            let algorithm = match planner {
+                Planner::Bfs => Algorithm::Bfs,
+                _ => Algorithm::GbfsFf,
+            };
+            engine::solve(self.domain, &parsed, &classical(algorithm, budget))?
         };
         Ok(Attempt {
             status: status_name(report.status),
@@ -564,6 +578,46 @@ pub(crate) fn limit_status(e: &Error) -> Option<&'static str> {
         Error::Limit(message) if message.starts_with("time limit") => Some("time-limit"),
         Error::Limit(_) => Some("memory-limit"),
         _ => None,
+    }
+}
+
+/// A learned planner's configuration within `budget`.
+fn learned_config(how: LearnedPlanner, budget: Budget) -> LearnedConfig {
+    let full = LearnedConfig {
+        search: LearnedSearch::GbfsGnn,
+        limits: Limits {
+            budget,
+            max_expansions: None,
+        },
+        shorten: ShortenConfig {
+            budget,
+            ..ShortenConfig::default()
+        },
+        neighbourhood: NeighbourhoodConfig {
+            budget,
+            ..NeighbourhoodConfig::default()
+        },
+        descent: true,
+        trace: false,
+    };
+    match how {
+        LearnedPlanner::GbfsGnn => full,
+        LearnedPlanner::PureGbfsGnn => LearnedConfig {
+            shorten: ShortenConfig {
+                depth: 0,
+                ..full.shorten
+            },
+            neighbourhood: NeighbourhoodConfig {
+                max_states: 0,
+                ..full.neighbourhood
+            },
+            descent: false,
+            ..full
+        },
+        LearnedPlanner::Policy => LearnedConfig {
+            search: LearnedSearch::Policy,
+            ..full
+        },
     }
 }
 

@@ -144,6 +144,20 @@ impl Model {
         })
     }
 
+    /// This model with its initial weights: an untrained network of the same configuration
+    /// and seed, reading the same layouts.
+    pub fn untrained(&self) -> Result<Model, Error> {
+        let policy = Policy::new(self.policy.config, &self.layout, &self.actions)?;
+        Ok(Model {
+            origin: PathBuf::from("untrained"),
+            policy,
+            layout: self.layout.clone(),
+            actions: self.actions.clone(),
+            spatial: self.spatial.clone(),
+            rewards: self.rewards,
+        })
+    }
+
     /// The checkpoint at `path`, or without one the checkpoint shipped for `domain` (an
     /// error naming the domain if there is none).
     pub fn load(

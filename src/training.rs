@@ -21,7 +21,7 @@ use std::time::Instant;
 
 use gasp_compiler::{Domain, Problem};
 use gasp_runtime::budget::Budget;
-use gasp_runtime::graph::{ActionLayout, FeatureLayout, GraphConfig, SpatialConfig};
+use gasp_runtime::graph::{ActionLayout, FeatureLayout, SpatialConfig};
 use gasp_runtime::model::Checkpoint;
 use gasp_runtime::rl::train::{Setting, Trainer, TrainerState, EVALUATION_SEEDS};
 use gasp_runtime::rl::{ProblemSource, Snapshot, TrainConfig};
@@ -152,11 +152,8 @@ impl Subject {
                 )));
             }
         }
-        let graph = GraphConfig {
-            horizon: config.model.horizon,
-            ..GraphConfig::default()
-        };
-        let layout = crate::engine::feature_layout(&domain, spatial.clone(), graph);
+        let layout =
+            crate::engine::feature_layout(&domain, spatial.clone(), config.model.graph());
         let actions = ActionLayout::new(&domain);
         Ok(Subject {
             domain,

@@ -79,6 +79,41 @@ fn bad_arguments_are_refused_before_anything_is_written() {
     );
 }
 
+/// The planners of an evaluation, in the table's order, and the `gasp plan` flags that run
+/// each alone (`UNTRAINED`: an untrained checkpoint of the shipped model's shape).
+const PLANNERS: [(&str, &[&str]); 8] = [
+    ("gbfs-gnn", &["--search", "gbfs-gnn"]),
+    ("gbfs-gnn-pure", &PURE),
+    ("policy", &["--search", "policy"]),
+    ("gbfs-gnn-untrained", &["--search", "gbfs-gnn", "--model", "UNTRAINED"]),
+    ("gbfs-gnn-pure-untrained", &PURE_UNTRAINED),
+    ("policy-untrained", &["--search", "policy", "--model", "UNTRAINED"]),
+    ("gbfs-ff", &["--search", "gbfs-ff"]),
+    ("bfs", &["--search", "bfs"]),
+];
+const PURE: [&str; 7] = [
+    "--search",
+    "gbfs-gnn",
+    "--no-descent",
+    "--shorten",
+    "0",
+    "--neighbourhood",
+    "0",
+];
+const PURE_UNTRAINED: [&str; 9] = [
+    "--search",
+    "gbfs-gnn",
+    "--no-descent",
+    "--shorten",
+    "0",
+    "--neighbourhood",
+    "0",
+    "--model",
+    "UNTRAINED",
+];
+
+/// Every planner's plans are the ones `gasp plan` finds with the same configuration: the
+/// untrained ones' are those of `gasp model init --like` the trained checkpoint.
 #[test]
 fn an_evaluation_runs_every_planner_on_every_problem_and_validates_the_plans() {
     let dir = TempDir::new().unwrap();
@@ -98,16 +133,32 @@ fn an_evaluation_runs_every_planner_on_every_problem_and_validates_the_plans() {
     ]);
     assert_eq!(run.code, 0, "{run:?}");
     let table: Vec<&str> = run.stdout.lines().collect();
-    assert_eq!(table.len(), 1 + 2 * 4, "{run:?}");
-    assert!(table[0].starts_with("size  planner   solved"), "{run:?}");
+    assert_eq!(table.len(), 1 + 2 * PLANNERS.len(), "{run:?}");
+    assert!(table[0].starts_with("size  planner "), "{run:?}");
+    let named: Vec<&str> = table[1..=PLANNERS.len()]
+        .iter()
+        .map(|l| l.split_whitespace().nth(1).unwrap())
+        .collect();
+    assert_eq!(named, PLANNERS.map(|(name, _)| name), "{run:?}");
     let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
     let lines: Vec<Vec<&str>> = runs
         .lines()
         .skip(1)
         .map(|l| l.split(',').collect())
         .collect();
-    assert_eq!(lines.len(), 4 * 4);
+    assert_eq!(lines.len(), 4 * PLANNERS.len());
     let domain = out.join("droneworld_scan.pddl");
+    let untrained = dir.path().join("untrained");
+    let init = gasp(&[
+        "model",
+        "init",
+        p(&domain),
+        "-o",
+        p(&untrained),
+        "--like",
+        concat!(env!("CARGO_MANIFEST_DIR"), "/models/droneworld_scan/model"),
+    ]);
+    assert_eq!(init.code, 0, "{init:?}");
     for line in &lines {
         let (planner, problem, solved) = (line[0], line[3], line[5]);
         if planner == "bfs" {
@@ -116,20 +167,13 @@ fn an_evaluation_runs_every_planner_on_every_problem_and_validates_the_plans() {
         assert!(std::path::Path::new(problem).is_file(), "{line:?}");
         if solved == "true" {
             let plan = dir.path().join("plan");
-            let search = if planner == "policy" {
-                "policy"
-            } else {
-                planner
-            };
-            let planned = gasp(&[
-                "plan",
-                p(&domain),
-                problem,
-                "--search",
-                search,
-                "-o",
-                p(&plan),
-            ]);
+            let (_, flags) = PLANNERS.iter().find(|(name, _)| *name == planner).unwrap();
+            let mut args = vec!["plan", p(&domain), problem, "-o", p(&plan)];
+            args.extend(flags.iter().map(|f| match *f {
+                "UNTRAINED" => p(&untrained),
+                f => f,
+            }));
+            let planned = gasp(&args);
             assert_eq!(planned.code, 0, "{line:?}: {planned:?}");
             let valid = gasp(&["validate", p(&domain), problem, p(&plan)]);
             assert_eq!(valid.code, 0, "{valid:?}");
@@ -142,7 +186,7 @@ fn an_evaluation_runs_every_planner_on_every_problem_and_validates_the_plans() {
         }
     }
     let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
-    assert_eq!(summary.lines().count(), 1 + 2 * 4);
+    assert_eq!(summary.lines().count(), 1 + 2 * PLANNERS.len());
     for png in ["success-vs-time.png", "success-vs-expanded.png"] {
         let bytes = std::fs::read(out.join(png)).unwrap();
         assert_eq!(&bytes[1..4], b"PNG", "{png}");
@@ -174,7 +218,7 @@ fn the_demo_trains_then_evaluates_and_quick_takes_the_shipped_checkpoint() {
             .contains(&format!("evaluating {}", p(&out.join("train/model")))),
         "{run:?}"
     );
-    assert_eq!(run.stdout.lines().count(), 1 + 4, "{run:?}");
+    assert_eq!(run.stdout.lines().count(), 1 + PLANNERS.len(), "{run:?}");
     let quick = dir.path().join("quick");
     let run = gasp(&[
         "demo",
@@ -223,7 +267,7 @@ fn limits_stop_runs_and_the_evaluation_keeps_what_it_did() {
             .skip(1)
             .filter(|l| l.contains(",time-limit,false,"))
             .count(),
-        4,
+        PLANNERS.len(),
         "{runs}"
     );
     // Rationale: the first problem's breadth-first search (droneworld_scan 100x100 with 12
@@ -254,9 +298,11 @@ fn limits_stop_runs_and_the_evaluation_keeps_what_it_did() {
     );
     let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
     let records: Vec<&str> = runs.lines().skip(1).collect();
-    assert_eq!(records.len(), 8, "{runs}");
+    assert_eq!(records.len(), 2 * PLANNERS.len(), "{runs}");
     assert!(
-        records[4..].iter().all(|r| r.contains(",not-run,")),
+        records[PLANNERS.len()..]
+            .iter()
+            .all(|r| r.contains(",not-run,")),
         "{runs}"
     );
     assert!(out.join("summary.csv").is_file());
@@ -410,7 +456,10 @@ fn a_fast_downward_on_path_adds_the_lama_first_column() {
         .unwrap();
     assert_eq!(run.status.code(), Some(0), "{run:?}");
     let stdout = String::from_utf8_lossy(&run.stdout);
-    assert!(stdout.contains("lama-first     2/2"), "{stdout}");
+    assert!(
+        stdout.lines().any(|l| l.split_whitespace().take(3).eq(["8", "lama-first", "2/2"])),
+        "{stdout}"
+    );
     let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
     let lama: Vec<&str> = runs
         .lines()

@@ -133,10 +133,12 @@ pub fn run(args: EvalArgs, budget: Budget) -> Result<CommandOutcome, Error> {
             None => String::new(),
         }
     );
+    let untrained = model.untrained()?;
     let planners = Planners {
         domain: &domain,
         domain_path: &domain_path,
         model: &model,
+        untrained: &untrained,
         config: &config,
     };
     let records = with_progress(&planners, &problems)?;

@@ -4,14 +4,16 @@
 use std::path::{Path, PathBuf};
 
 use gasp_compiler::Domain;
-use gasp_runtime::graph::{ActionLayout, FeatureLayout, GraphConfig};
+use gasp_runtime::graph::{ActionLayout, FeatureLayout, GraphConfig, SpatialScale};
+use gasp_runtime::rl::DEFAULT_HORIZON;
 use gasp_runtime::model::{Checkpoint, InputWidths, Policy};
+use gasp_runtime::rl::RewardConfig;
 use serde_json::json;
 
 use gasp_runtime::budget::Budget;
 
 use super::CommandOutcome;
-use crate::cli::{GraphArgs, ModelCommand, ModelInfoArgs, ModelInitArgs};
+use crate::cli::{GraphArgs, ModelCommand, ModelInfoArgs, ModelInitArgs, ScaleArg};
 use gasp::files::{self, OutputFile};
 use gasp::learned::{checkpoint_error, checkpoint_paths, read, Model};
 use gasp::Error;
@@ -23,12 +25,25 @@ pub fn run(cmd: ModelCommand, budget: Budget) -> Result<CommandOutcome, Error> {
     }
 }
 
-pub fn graph_config(args: &GraphArgs) -> GraphConfig {
-    GraphConfig {
+pub fn graph_config(args: &GraphArgs) -> Result<GraphConfig, Error> {
+    let spatial = match (args.spatial, args.horizon) {
+        (ScaleArg::Side, Some(_)) => {
+            return Err(Error::Usage(
+                "--horizon applies to --spatial cells only (the paper's scale divides by the \
+                 grid's side)"
+                    .into(),
+            ))
+        }
+        (ScaleArg::Side, None) => SpatialScale::Side,
+        (ScaleArg::Cells, horizon) => SpatialScale::Cells {
+            horizon: horizon.unwrap_or(DEFAULT_HORIZON),
+        },
+    };
+    Ok(GraphConfig {
         mode: args.mode.mode(),
         goal_aware: !args.no_goal_features,
-        horizon: args.horizon,
-    }
+        spatial,
+    })
 }
 
 /// The layouts of the domain file at `path` under `graph`.
@@ -72,8 +87,9 @@ impl CheckpointOutput {
         policy: &Policy,
         layout: &FeatureLayout,
         actions: &ActionLayout,
+        rewards: Option<RewardConfig>,
     ) -> Result<(), Error> {
-        let (weights, json) = Checkpoint::to_bytes(policy, layout, actions, None)
+        let (weights, json) = Checkpoint::to_bytes(policy, layout, actions, rewards)
             .map_err(|e| checkpoint_error(&self.path, e))?;
         files::write_all(&[
             (&self.weights, &weights[..]),
@@ -93,8 +109,15 @@ fn init(args: ModelInitArgs, budget: Budget) -> Result<CommandOutcome, Error> {
             ("domain's sidecar", &sidecar),
         ],
     )?;
-    let (_, layout, actions) = layouts(&args.domain, graph_config(&args.graph), budget)?;
-    let config = args.model.config();
+    let (domain, layout, actions) = layouts(&args.domain, graph_config(&args.graph)?, budget)?;
+    let (layout, actions, config, rewards) = match &args.like {
+        Some(like) => {
+            let spatial = files::load_sidecar(&args.domain, &domain, &budget)?;
+            let model = Model::load(Some(like), &domain, spatial)?;
+            (model.layout, model.actions, model.policy.config, Some(model.rewards))
+        }
+        None => (layout, actions, args.model.config(), None),
+    };
     let parameters = config.parameter_bytes(InputWidths::of(&layout, &actions))?;
     super::within_budget(parameters.saturating_mul(3), &budget, || {
         format!(
@@ -104,7 +127,7 @@ fn init(args: ModelInitArgs, budget: Budget) -> Result<CommandOutcome, Error> {
         )
     })?;
     let policy = Policy::new(config, &layout, &actions)?;
-    output.save(&policy, &layout, &actions)?;
+    output.save(&policy, &layout, &actions, rewards)?;
     let (w, j) = checkpoint_paths(&args.output);
     eprintln!(
         "wrote {} and {} ({} parameters)",

@@ -1,5 +1,8 @@
 use super::*;
 
+const GBFS_GNN: Planner = Planner::Learned(LearnedPlanner::GbfsGnn, Network::Trained);
+const POLICY: Planner = Planner::Learned(LearnedPlanner::Policy, Network::Trained);
+
 fn record(
     planner: Planner,
     seed: u64,
@@ -27,15 +30,15 @@ fn the_table_counts_validated_plans_and_divides_by_the_optimal_lengths() {
         record(Planner::Bfs, 1, true, 900, 0.5, 10),
         record(Planner::Bfs, 2, false, 5000, 2.0, 0),
         record(Planner::Bfs, 3, true, 800, 0.4, 20),
-        record(Planner::GbfsGnn, 1, true, 10, 0.1, 11),
-        record(Planner::GbfsGnn, 2, true, 30, 0.3, 40),
-        record(Planner::GbfsGnn, 3, false, 99, 2.0, 0),
+        record(GBFS_GNN, 1, true, 10, 0.1, 11),
+        record(GBFS_GNN, 2, true, 30, 0.3, 40),
+        record(GBFS_GNN, 3, false, 99, 2.0, 0),
     ];
-    let rows = summarize(&records, &[Planner::GbfsGnn, Planner::Bfs], &[25]);
+    let rows = summarize(&records, &[GBFS_GNN, Planner::Bfs], &[25]);
     let gnn = &rows[0];
     assert_eq!(
         (gnn.planner, gnn.problems, gnn.solved),
-        (Planner::GbfsGnn, 3, 2)
+        (GBFS_GNN, 3, 2)
     );
     assert_eq!(gnn.median_expanded, Some(20.0));
     assert_eq!(gnn.mean_expanded, Some(20.0));
@@ -69,12 +72,12 @@ fn a_success_curve_rises_by_each_solved_problem_over_all_problems() {
     ];
     let curve = success_curve(&records, Planner::GbfsFf, |r| Some(r.wall_s));
     assert_eq!(curve, [(0.1, 25.0), (0.2, 50.0), (0.3, 75.0)]);
-    assert!(success_curve(&records, Planner::Policy, |r| Some(r.wall_s)).is_empty());
+    assert!(success_curve(&records, POLICY, |r| Some(r.wall_s)).is_empty());
 }
 
 #[test]
 fn csv_fields_with_separators_are_quoted() {
-    let mut r = record(Planner::Policy, 7, false, 3, 0.25, 0);
+    let mut r = record(POLICY, 7, false, 3, 0.25, 0);
     r.problem = "a,\"b\".pddl".into();
     assert_eq!(
         runs_csv(&[r]).lines().nth(1),

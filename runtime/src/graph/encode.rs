@@ -11,7 +11,7 @@ use std::collections::HashMap;
 
 use gasp_compiler::{excerpt, Domain, GroundAtomRef, ObjectId, Problem};
 
-use super::layout::{FeatureLayout, GraphMode, TARGET_FEATURES};
+use super::layout::{FeatureLayout, GraphMode};
 use super::spatial::{Grid, GridError};
 
 /// One state's graph. Features are item-major: node `i`'s features are
@@ -145,21 +145,21 @@ impl ProblemGraph {
             grid,
             static_predicates,
         };
-        if let (Some(grid), Some(base)) = (&graph.grid, layout.spatial_base()) {
+        if let (Some(grid), Some(at)) = (&graph.grid, layout.spatial_columns()) {
             let w = layout.node_width;
-            let goal = grid.goal_cell.and_then(|c| grid.coords[c]);
-            let offsets = grid.offsets(layout.config.horizon);
             for (i, c) in grid.coords.iter().enumerate() {
-                let x = &mut graph.base.node_x[i * w + base..];
-                match c {
-                    Some((cx, cy)) => {
-                        x[0] = *cx;
-                        x[1] = *cy;
+                let x = &mut graph.base.node_x[i * w..][..w];
+                match (c, at.coordinates) {
+                    (Some((cx, cy)), Some(xy)) => {
+                        x[xy] = *cx;
+                        x[xy + 1] = *cy;
                     }
-                    None => x[2] = 1.0,
+                    (Some(_), None) => {}
+                    (None, _) => x[at.no_coordinates] = 1.0,
                 }
                 if layout.config.goal_aware {
-                    x[3..7].copy_from_slice(&offsets.towards(*c, goal));
+                    let goal = &mut x[at.goal..][..at.descriptors];
+                    grid.describe(layout.config.spatial, i, grid.goal_cell, goal);
                 }
             }
         }
@@ -222,9 +222,9 @@ impl ProblemGraph {
             }
         }
         sort_edges(&mut g, self.base.edges(), layout.edge_width);
-        if let (Some(grid), Some(base), true, Some(t)) = (
+        if let (Some(grid), Some(at), true, Some(t)) = (
             &self.grid,
-            layout.spatial_base(),
+            layout.spatial_columns(),
             layout.config.goal_aware,
             targets,
         ) {
@@ -243,17 +243,16 @@ impl ProblemGraph {
                 },
             );
             let w = layout.node_width;
-            let offsets = grid.offsets(layout.config.horizon);
             for slot in 0..t.slots {
                 let (done, cell) = match open.get(slot) {
                     None => (1.0, None),
-                    Some(cell) => (0.0, cell.and_then(|c| grid.coords[c])),
+                    Some(&cell) => (0.0, cell),
                 };
-                let at = base + 7 + slot * TARGET_FEATURES;
-                for (i, c) in grid.coords.iter().enumerate() {
-                    let x = &mut g.node_x[i * w + at..][..TARGET_FEATURES];
+                let first = at.target(slot);
+                for i in 0..grid.coords.len() {
+                    let x = &mut g.node_x[i * w + first..][..1 + at.descriptors];
                     x[0] = done;
-                    x[1..].copy_from_slice(&offsets.towards(*c, cell));
+                    grid.describe(layout.config.spatial, i, cell, &mut x[1..]);
                 }
             }
         }

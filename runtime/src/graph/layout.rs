@@ -7,11 +7,11 @@
 //! Node features, in order (the paper's `x_i = [s_i; rel_i; dist_i; tgt_i]`):
 //! - `s_i`: one column per domain type (the object is of that type), one per domain constant
 //!   (the object is that constant), the unary predicate columns (state, then goal), and, for
-//!   a spatial domain, `x`, `y` and `no-coordinates`;
-//! - `rel_i`, `dist_i`: the offset `(dx, dy)` to the goal cell, the distance and the angle
-//!   (scaled by the grid's side, or in cells up to a horizon: [`super::Offsets`]);
-//! - `tgt_i`: per target slot, `done` and the same four descriptors towards the target's
-//!   cell. The slots hold the targets whose goal atom does not hold yet, nearest the agent
+//!   a spatial domain, `x` and `y` (the paper's scale only) and `no-coordinates`;
+//! - `rel_i`, `dist_i`: the descriptors of the goal cell from the node: the paper's offset
+//!   `(dx, dy)`, distance and angle scaled by the grid's side, or the scale-free ones
+//!   ([`SpatialScale`]);
+//! - `tgt_i`: per target slot, `done` and the same descriptors of the target's cell. The slots hold the targets whose goal atom does not hold yet, nearest the agent
 //!   first, re-chosen in every state ([`super::Grid::open_targets`]); a slot with no target
 //!   left for it reads done and zeros, so a problem may have any number of targets.
 //!
@@ -54,10 +54,9 @@ pub struct GraphConfig {
     pub mode: GraphMode,
     /// Goal channels and the goal-aware spatial features (the paper's ablation turns them off).
     pub goal_aware: bool,
-    /// Offsets and distances to the goal and the targets measured in cells and capped at this
-    /// many, instead of the paper's division by the grid's side (see [`super::Offsets`]).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub horizon: Option<u32>,
+    /// How the spatial features measure positions (absent in a checkpoint: the paper's).
+    #[serde(default, skip_serializing_if = "SpatialScale::is_side")]
+    pub spatial: SpatialScale,
 }
 
 impl Default for GraphConfig {
@@ -65,16 +64,81 @@ impl Default for GraphConfig {
         GraphConfig {
             mode: GraphMode::Sparse,
             goal_aware: true,
-            horizon: None,
+            spatial: SpatialScale::Side,
         }
+    }
+}
+
+/// How the spatial features of a grid domain measure where a cell is and where the goal and
+/// the targets are from it ([`super::Grid::describe`]).
+///
+/// Rationale: the paper divides coordinates and offsets by the grid's side `W`, so one cell
+/// is `1/W`: a policy trained up to 15x15 reads the last steps to the goal at 100x100 as
+/// offsets seven times smaller than any it saw, and its plans fade with `W` although the
+/// distance is the same. Counted in cells, the neighbourhood of a point reads the same at
+/// every size; capped at a horizon, a far point reads as "at least this far, in this
+/// direction", which training on small grids shows often enough; and the signs of the
+/// offsets say which moves bring a cell nearer on each axis at any distance, where capped
+/// offsets alone read the same at a cell and its neighbour. The angle becomes its unit
+/// vector, which has no jump at the west.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase", tag = "scale")]
+pub enum SpatialScale {
+    /// The paper's: a node's `x`, `y`, and towards a point the offset `(dx, dy)`, the
+    /// Euclidean distance and the angle, all divided by the grid's side.
+    #[default]
+    Side,
+    /// Scale-free: no absolute coordinates; towards a point the signs of the offset, the
+    /// offset in cells capped at `horizon` on each axis and divided by it, the Manhattan
+    /// distance capped and divided likewise, and the unit vector of the direction.
+    Cells { horizon: u32 },
+}
+
+impl SpatialScale {
+    pub fn is_side(&self) -> bool {
+        *self == SpatialScale::Side
+    }
+
+    /// The names of the descriptors of a point ([`super::Grid::describe`]), in column order.
+    pub fn descriptors(self) -> &'static [&'static str] {
+        match self {
+            SpatialScale::Side => &["dx", "dy", "distance", "angle"],
+            SpatialScale::Cells { .. } => &["sx", "sy", "dx", "dy", "distance", "ux", "uy"],
+        }
+    }
+
+    /// The node features of where a cell is: its coordinates (the paper's only) and whether
+    /// it has any.
+    fn position(self) -> &'static [&'static str] {
+        match self {
+            SpatialScale::Side => &["x", "y", "no-coordinates"],
+            SpatialScale::Cells { .. } => &["no-coordinates"],
+        }
+    }
+}
+
+/// Where the spatial node features lie: the coordinates (`x`, `y`; the paper's scale only),
+/// the no-coordinates flag, the descriptors of the goal cell, then per target slot its done
+/// flag and the descriptors of its cell.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct SpatialColumns {
+    pub coordinates: Option<usize>,
+    pub no_coordinates: usize,
+    pub goal: usize,
+    pub targets: usize,
+    /// Descriptors of a point.
+    pub descriptors: usize,
+}
+
+impl SpatialColumns {
+    /// First column of target slot `slot`: its done flag, then its descriptors.
+    pub fn target(&self, slot: usize) -> usize {
+        self.targets + slot * (1 + self.descriptors)
     }
 }
 
 /// How the node feature of a domain constant's identity is named: `const:NAME`.
 pub const CONSTANT_PREFIX: &str = "const:";
-
-/// Spatial node features per target slot: done, dx, dy, distance, angle.
-pub const TARGET_FEATURES: usize = 5;
 
 #[derive(Clone, Debug)]
 pub struct FeatureLayout {
@@ -155,15 +219,13 @@ impl FeatureLayout {
             }
         }
         if let Some(s) = &spatial {
-            names[0].extend(["x", "y", "no-coordinates"].map(String::from));
+            let scale = config.spatial;
+            names[0].extend(scale.position().iter().map(|&n| String::from(n)));
             if config.goal_aware {
-                names[0].extend(
-                    ["goal:dx", "goal:dy", "goal:distance", "goal:angle"].map(String::from),
-                );
+                names[0].extend(scale.descriptors().iter().map(|d| format!("goal:{d}")));
                 for t in 0..s.targets.as_ref().map_or(0, |t| t.slots) {
-                    for f in ["done", "dx", "dy", "distance", "angle"] {
-                        names[0].push(format!("target{t}:{f}"));
-                    }
+                    names[0].push(format!("target{t}:done"));
+                    names[0].extend(scale.descriptors().iter().map(|d| format!("target{t}:{d}")));
                 }
             }
         }
@@ -209,10 +271,19 @@ impl FeatureLayout {
         self.types + self.constants
     }
 
-    /// First node column of the spatial features (`x`), if the domain has a sidecar.
-    pub(super) fn spatial_base(&self) -> Option<usize> {
-        self.spatial
-            .as_ref()
-            .map(|_| self.predicate_base() + self.node_column.iter().flatten().flatten().count())
+    /// Where the spatial node features lie, if the domain has a sidecar.
+    pub(super) fn spatial_columns(&self) -> Option<SpatialColumns> {
+        self.spatial.as_ref()?;
+        let base = self.predicate_base() + self.node_column.iter().flatten().flatten().count();
+        let scale = self.config.spatial;
+        let position = scale.position().len();
+        let descriptors = scale.descriptors().len();
+        Some(SpatialColumns {
+            coordinates: (position == 3).then_some(base),
+            no_coordinates: base + position - 1,
+            goal: base + position,
+            targets: base + position + descriptors,
+            descriptors,
+        })
     }
 }

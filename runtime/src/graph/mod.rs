@@ -12,9 +12,9 @@ pub mod spatial;
 
 pub use batch::{ActionBatch, ActionLayout, ActionRef, Batch};
 pub use encode::{Graph, GraphError, ProblemGraph};
-pub use layout::{FeatureLayout, GraphConfig, GraphMode, CONSTANT_PREFIX};
+pub use layout::{FeatureLayout, GraphConfig, GraphMode, SpatialScale, CONSTANT_PREFIX};
 pub use size::BatchSize;
-pub use spatial::{Grid, GridError, Offsets, SpatialConfig};
+pub use spatial::{Grid, GridError, SpatialConfig};
 
 #[cfg(test)]
 pub(crate) mod fixtures;

@@ -10,8 +10,9 @@
 //! component of the direction graph that holds the goal cell (else the first cell) is laid
 //! out; cells the facts do not reach from it get no coordinates.
 //!
-//! Rationale: coordinates and offsets are divided by the larger side of the laid-out
-//! component, so they lie in `[0, 1)` and `(-1, 1)` whatever the grid's size. That side is
+//! Rationale: the paper's coordinates and offsets are divided by the larger side of the
+//! laid-out component, so they lie in `[0, 1)` and `(-1, 1)` whatever the grid's size (the
+//! scale-free ones count cells, [`SpatialScale`]). That side is
 //! the grid's width `W` (the paper's normalizer) unless a whole border row or column lies
 //! outside the component (droneworld_simple leaves obstacle cells out of its direction
 //! facts), which the facts cannot tell apart from a smaller grid.
@@ -25,6 +26,8 @@ use gasp_compiler::{
 };
 use serde::Deserialize;
 use toml::Spanned;
+
+use super::layout::SpatialScale;
 
 /// A direction predicate, resolved against the domain.
 #[derive(Clone, Debug, PartialEq)]
@@ -359,11 +362,45 @@ impl Grid {
 }
 
 impl Grid {
-    /// The offsets between this grid's cells, capped at `horizon` cells if given.
-    pub fn offsets(&self, horizon: Option<u32>) -> Offsets {
-        Offsets {
-            side: self.side as f32,
-            horizon: horizon.map(|h| h as f32),
+    /// Writes the descriptors of cell `to` seen from object `from` under `scale` into `out`
+    /// ([`SpatialScale::descriptors`]), all zeros when either has no coordinates.
+    pub fn describe(
+        &self,
+        scale: SpatialScale,
+        from: ObjectId,
+        to: Option<ObjectId>,
+        out: &mut [f32],
+    ) {
+        out.fill(0.0);
+        match scale {
+            SpatialScale::Side => {
+                let (Some((x, y)), Some((tx, ty))) = (self.coords[from], to.and_then(|t| self.coords[t]))
+                else {
+                    return;
+                };
+                let (dx, dy) = (tx - x, ty - y);
+                out.copy_from_slice(&[dx, dy, (dx * dx + dy * dy).sqrt(), dy.atan2(dx)]);
+            }
+            SpatialScale::Cells { horizon } => {
+                let (Some((x, y)), Some((tx, ty))) = (self.cells[from], to.and_then(|t| self.cells[t]))
+                else {
+                    return;
+                };
+                let (dx, dy) = ((tx - x) as f32, (ty - y) as f32);
+                let h = horizon as f32;
+                let capped = |d: f32| d.clamp(-h, h) / h;
+                let length = (dx * dx + dy * dy).sqrt();
+                let unit = |d: f32| if length > 0.0 { d / length } else { 0.0 };
+                out.copy_from_slice(&[
+                    dx.signum() * f32::from(dx != 0.0),
+                    dy.signum() * f32::from(dy != 0.0),
+                    capped(dx),
+                    capped(dy),
+                    (dx.abs() + dy.abs()).min(h) / h,
+                    unit(dx),
+                    unit(dy),
+                ]);
+            }
         }
     }
 
@@ -423,46 +460,4 @@ fn goal_arguments(problem: &Problem, predicate: PredicateId, position: usize) ->
     objects.sort_unstable();
     objects.dedup();
     objects
-}
-
-/// How the offsets between cells are scaled.
-///
-/// Rationale: the paper divides offsets by the grid's side `W`, so one cell is `1/W`: at
-/// 100x100 the last steps to the goal read offsets seven times smaller than the smallest a
-/// policy trained up to 15x15 ever saw. With a horizon `H`, an offset is counted in cells and
-/// capped at `H` on each axis, then divided by `H` (the distance likewise, capped at `H`), so
-/// the neighbourhood of the goal reads the same at every size and a far goal reads as "at
-/// least `H` away, in this direction" (the angle is always the true one). It is not the
-/// default: trained the same way (600 fast iterations, curriculum 5..15), droneworld_simple
-/// with `H = 8` solved 16/20 and 8/20 greedily at 50x50 and 100x100 where the paper's scaling
-/// solved 20/20 and 18/20, and GBFS-GNN's plans before improvement were 1.124x and 1.296x
-/// optimal against 1.062x and 1.193x (`gasp eval --n 20`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Offsets {
-    /// The grid's side in cells, by which coordinates are scaled.
-    pub side: f32,
-    pub horizon: Option<f32>,
-}
-
-impl Offsets {
-    /// The paper's spatial descriptors of a node at `from` towards `to` (coordinates scaled
-    /// by the side): the offset `(dx, dy)`, the Euclidean distance and the angle in radians
-    /// (all zeros if either end has no coordinates).
-    pub fn towards(&self, from: Option<(f32, f32)>, to: Option<(f32, f32)>) -> [f32; 4] {
-        let (Some((x, y)), Some((tx, ty))) = (from, to) else {
-            return [0.0; 4];
-        };
-        let (dx, dy) = (tx - x, ty - y);
-        let angle = dy.atan2(dx);
-        match self.horizon {
-            None => [dx, dy, (dx * dx + dy * dy).sqrt(), angle],
-            Some(h) => {
-                let cells = |d: f32| (d * self.side).round();
-                let (cx, cy) = (cells(dx), cells(dy));
-                let capped = |d: f32| d.clamp(-h, h) / h;
-                let distance = (cx * cx + cy * cy).sqrt().min(h) / h;
-                [capped(cx), capped(cy), distance, angle]
-            }
-        }
-    }
 }

@@ -145,44 +145,58 @@ fn goal_aware_node_features_follow_the_direction_facts() {
     );
 }
 
-/// With a horizon, goal offsets count cells up to the horizon whatever the grid's side: the
-/// cells near the goal read the same at 10x10 and at 40x40, and far ones read the horizon.
+/// Scale-free, the goal's descriptors count cells up to the horizon whatever the grid's side:
+/// the cells near the goal read the same at 10x10 and at 40x40, far ones read the horizon,
+/// and the signs and the direction hold at any distance.
 #[test]
-fn a_horizon_measures_goal_offsets_in_cells() {
-    let with = |horizon| GraphConfig {
-        horizon,
+fn scale_free_descriptors_count_cells_up_to_the_horizon() {
+    let cells = GraphConfig {
+        spatial: SpatialScale::Cells { horizon: 4 },
         ..GraphConfig::default()
     };
-    let angle = |dx: f32, dy: f32| dy.atan2(dx);
     for width in [10, 40] {
         let (d, p) = load(SIMPLE, &super::fixtures::simple_grid(width));
-        let l = layout(&d, Some(SIMPLE_SIDECAR), with(Some(4)));
+        let l = layout(&d, Some(SIMPLE_SIDECAR), cells);
         let g = initial(&l, &d, &p);
         let far = format!("p_{}_1", width - 1);
         let w = width as f32;
+        let long = ((w - 1.0) * (w - 1.0) + 1.0).sqrt();
         check_nodes(
             &l,
             &p,
             &g,
             &[
+                ("p_1_0", "goal:sx", -1.0),
+                ("p_1_0", "goal:sy", 0.0),
                 ("p_1_0", "goal:dx", -0.25),
                 ("p_1_0", "goal:dy", 0.0),
                 ("p_1_0", "goal:distance", 0.25),
-                ("p_1_0", "goal:angle", std::f32::consts::PI),
+                ("p_1_0", "goal:ux", -1.0),
+                ("p_1_0", "goal:uy", 0.0),
+                ("p_3_2", "goal:sx", -1.0),
+                ("p_3_2", "goal:sy", -1.0),
                 ("p_3_2", "goal:dx", -0.75),
                 ("p_3_2", "goal:dy", -0.5),
-                ("p_3_2", "goal:distance", 13f32.sqrt() / 4.0),
-                ("p_3_2", "goal:angle", angle(-3.0, -2.0)),
+                ("p_3_2", "goal:distance", 1.0),
+                ("p_3_2", "goal:ux", -3.0 / 13f32.sqrt()),
+                ("p_3_2", "goal:uy", -2.0 / 13f32.sqrt()),
                 (far.as_str(), "goal:dx", -1.0),
                 (far.as_str(), "goal:dy", -0.25),
                 (far.as_str(), "goal:distance", 1.0),
-                (far.as_str(), "goal:angle", angle(1.0 - w, -1.0)),
+                (far.as_str(), "goal:ux", (1.0 - w) / long),
+                (far.as_str(), "goal:uy", -1.0 / long),
+                ("p_0_0", "goal:sx", 0.0),
                 ("p_0_0", "goal:distance", 0.0),
+                ("p_0_0", "goal:ux", 0.0),
+                ("drone", "no-coordinates", 1.0),
+                ("drone", "goal:sx", 0.0),
             ],
         );
-        let paper = layout(&d, Some(SIMPLE_SIDECAR), with(None));
+        let names = &l.feature_names()[0];
+        assert!(!names.iter().any(|n| n == "x" || n == "goal:angle"), "{names:?}");
+        let paper = layout(&d, Some(SIMPLE_SIDECAR), GraphConfig::default());
         let g = initial(&paper, &d, &p);
-        check_nodes(&paper, &p, &g, &[("p_1_0", "goal:dx", -1.0 / w)]);
+        check_nodes(&paper, &p, &g, &[("p_1_0", "goal:dx", -1.0 / w), ("p_1_0", "x", 1.0 / w)]);
     }
 }
 
@@ -211,7 +225,8 @@ fn sparse_edges_are_the_facts_and_full_edges_every_pair() {
         GraphConfig {
             mode: GraphMode::Full,
             goal_aware: true,
-            horizon: None,
+            spatial: SpatialScale::Side,
+
         },
     );
     let fg = initial(&full, &d, &p);
@@ -610,7 +625,8 @@ fn a_full_graph_beyond_32_bit_edge_ids_is_refused() {
         GraphConfig {
             mode: GraphMode::Full,
             goal_aware: true,
-            horizon: None,
+            spatial: SpatialScale::Side,
+
         },
     );
     assert_eq!(
@@ -646,7 +662,8 @@ fn graph_sizes_and_bytes_are_known_before_building() {
                 GraphConfig {
                     mode,
                     goal_aware,
-                    horizon: None,
+                    spatial: SpatialScale::Side,
+
                 },
             );
             let g = initial(&l, &d, &p);

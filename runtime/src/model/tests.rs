@@ -3,7 +3,7 @@ use gasp_compiler::{load_domain, load_problem, Domain, Problem, Source};
 use super::*;
 use crate::graph::{
     ActionBatch, ActionLayout, ActionRef, Batch, BatchSize, FeatureLayout, GraphConfig, GraphMode,
-    ProblemGraph, SpatialConfig,
+    ProblemGraph, SpatialConfig, SpatialScale,
 };
 use crate::nn::{Adam, AdamConfig};
 use crate::nn::{Tape, Workspace};
@@ -309,7 +309,8 @@ fn checkpoints_round_trip_and_refuse_another_layout() {
         GraphConfig {
             mode: GraphMode::Full,
             goal_aware: true,
-            horizon: None,
+            spatial: SpatialScale::Side,
+
         },
     );
     assert!(err(&weights, &json, &full).contains("trained on GraphConfig { mode: Sparse"));
@@ -480,7 +481,8 @@ fn layouts() -> Vec<(FeatureLayout, ActionLayout)> {
             let config = GraphConfig {
                 mode: GraphMode::Sparse,
                 goal_aware,
-                horizon: None,
+                spatial: SpatialScale::Side,
+
             };
             out.push((
                 FeatureLayout::new(&domain, None, spatial, config),
@@ -700,7 +702,8 @@ fn batch_and_forward_bytes_are_the_allocated_ones() {
         let f = fixture(GraphConfig {
             mode,
             goal_aware: true,
-            horizon: None,
+            spatial: SpatialScale::Side,
+
         });
         let widths = InputWidths::of(&f.layout, &f.actions);
         let s = states(&f, 3);

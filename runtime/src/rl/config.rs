@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 use super::curriculum::{CurriculumError, Schedule, SizeRange};
 use super::env::{EnvConfig, RewardConfig, StepLimit};
 use super::ppo::PpoConfig;
+use crate::graph::{GraphConfig, SpatialScale};
 use crate::model::ModelConfig;
 use crate::nn::AdamConfig;
 
@@ -145,9 +146,38 @@ pub struct ModelSection {
     pub mlp_layers: usize,
     /// Seed of the initial weights.
     pub seed: u64,
-    /// Goal and target offsets in cells capped at this many ([`crate::graph::Offsets`]);
-    /// without it, the paper's division by the grid's side.
-    pub horizon: Option<u32>,
+    /// How the spatial features measure positions: `side`, the paper's division by the
+    /// grid's side, or `cells`, scale-free ([`SpatialScale`]).
+    pub spatial: Scale,
+    /// With `cells`, the offsets and distances are capped at this many cells.
+    pub horizon: u32,
+}
+
+/// The cells the scale-free spatial features see before they cap ([`SpatialScale::Cells`]).
+pub const DEFAULT_HORIZON: u32 = 8;
+
+/// The name of a [`SpatialScale`] in a configuration file.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Scale {
+    #[default]
+    Side,
+    Cells,
+}
+
+impl ModelSection {
+    /// The graph the network reads.
+    pub fn graph(&self) -> GraphConfig {
+        GraphConfig {
+            spatial: match self.spatial {
+                Scale::Side => SpatialScale::Side,
+                Scale::Cells => SpatialScale::Cells {
+                    horizon: self.horizon,
+                },
+            },
+            ..GraphConfig::default()
+        }
+    }
 }
 
 impl Default for ModelSection {
@@ -158,7 +188,8 @@ impl Default for ModelSection {
             blocks: m.blocks,
             mlp_layers: m.mlp_layers,
             seed: m.seed,
-            horizon: None,
+            spatial: Scale::Side,
+            horizon: DEFAULT_HORIZON,
         }
     }
 }
@@ -382,7 +413,7 @@ impl TrainConfig {
         if let Some((key, v)) = finite.iter().find(|(_, v)| !v.is_finite()) {
             return Err(format!("{key} must be a finite number, got {v}"));
         }
-        if self.model.horizon == Some(0) {
+        if self.model.horizon == 0 {
             return Err("model.horizon must be at least 1 cell".into());
         }
         self.model().validate().map_err(|e| e.to_string())?;

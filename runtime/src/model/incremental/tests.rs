@@ -2,7 +2,9 @@ use gasp_compiler::{load_domain, load_problem, Source};
 
 use super::*;
 use crate::graph::fixtures::{scan_grid, simple_grid, SCAN, SCAN_SIDECAR, SIMPLE, SIMPLE_SIDECAR};
-use crate::graph::{ActionLayout, ActionRef, FeatureLayout, GraphConfig, GraphMode, SpatialConfig};
+use crate::graph::{
+    ActionLayout, ActionRef, FeatureLayout, GraphConfig, GraphMode, SpatialConfig, SpatialScale,
+};
 use crate::model::{Activation, ModelConfig};
 use crate::nn::SplitMix64;
 use crate::{ActionId, Task};
@@ -23,7 +25,8 @@ fn problem(pddl: &str, sidecar: &str, text: &str, mode: GraphMode) -> Problem {
     let config = GraphConfig {
         mode,
         goal_aware: true,
-        horizon: None,
+        spatial: SpatialScale::Side,
+
     };
     let layout = FeatureLayout::new(&domain, None, spatial, config);
     Problem {
