@@ -258,7 +258,7 @@ pub struct ModelInitArgs {
     #[arg(
         long,
         value_name = "CKPT",
-        conflicts_with_all = ["hidden", "blocks", "mlp_layers", "model_seed", "mode", "no_goal_features", "spatial", "horizon"]
+        conflicts_with_all = ["hidden", "blocks", "mlp_layers", "model_seed", "heads", "mode", "no_goal_features", "spatial", "horizon"]
     )]
     pub like: Option<PathBuf>,
     #[command(flatten)]
@@ -609,6 +609,17 @@ pub struct ModelArgs {
     /// Seed of the initial weights.
     #[arg(long, default_value_t = 0)]
     pub model_seed: u64,
+    /// What the action and value heads read besides the actions and the constants.
+    #[arg(long, value_enum, default_value = "global")]
+    pub heads: HeadsArg,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HeadsArg {
+    /// The last block's global too (the paper's).
+    Global,
+    /// Nothing else: only what lies within reach of the actions' arguments and the constants.
+    Local,
 }
 
 impl ModelArgs {
@@ -618,6 +629,10 @@ impl ModelArgs {
             blocks: self.blocks,
             mlp_layers: self.mlp_layers,
             seed: self.model_seed,
+            heads: match self.heads {
+                HeadsArg::Global => gasp_runtime::model::Heads::Global,
+                HeadsArg::Local => gasp_runtime::model::Heads::Local,
+            },
             ..Default::default()
         }
     }

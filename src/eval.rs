@@ -323,7 +323,7 @@ impl Planners<'_> {
         let text = &problem.text;
         files::check_parse_memory(text.name(), text.text().len() as u64, Pddl, &budget)?;
         let parsed = load_problem(self.domain, text)?;
-            let report = if let Planner::Learned(how, network) = planner {
+        let report = if let Planner::Learned(how, network) = planner {
             let model = match network {
                 Network::Trained => self.model,
                 Network::Untrained => self.untrained,

@@ -152,8 +152,7 @@ impl Subject {
                 )));
             }
         }
-        let layout =
-            crate::engine::feature_layout(&domain, spatial.clone(), config.model.graph());
+        let layout = crate::engine::feature_layout(&domain, spatial.clone(), config.model.graph());
         let actions = ActionLayout::new(&domain);
         Ok(Subject {
             domain,

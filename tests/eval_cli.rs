@@ -85,9 +85,15 @@ const PLANNERS: [(&str, &[&str]); 8] = [
     ("gbfs-gnn", &["--search", "gbfs-gnn"]),
     ("gbfs-gnn-pure", &PURE),
     ("policy", &["--search", "policy"]),
-    ("gbfs-gnn-untrained", &["--search", "gbfs-gnn", "--model", "UNTRAINED"]),
+    (
+        "gbfs-gnn-untrained",
+        &["--search", "gbfs-gnn", "--model", "UNTRAINED"],
+    ),
     ("gbfs-gnn-pure-untrained", &PURE_UNTRAINED),
-    ("policy-untrained", &["--search", "policy", "--model", "UNTRAINED"]),
+    (
+        "policy-untrained",
+        &["--search", "policy", "--model", "UNTRAINED"],
+    ),
     ("gbfs-ff", &["--search", "gbfs-ff"]),
     ("bfs", &["--search", "bfs"]),
 ];
@@ -457,7 +463,9 @@ fn a_fast_downward_on_path_adds_the_lama_first_column() {
     assert_eq!(run.status.code(), Some(0), "{run:?}");
     let stdout = String::from_utf8_lossy(&run.stdout);
     assert!(
-        stdout.lines().any(|l| l.split_whitespace().take(3).eq(["8", "lama-first", "2/2"])),
+        stdout
+            .lines()
+            .any(|l| l.split_whitespace().take(3).eq(["8", "lama-first", "2/2"])),
         "{stdout}"
     );
     let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();

@@ -5,9 +5,9 @@ use std::path::{Path, PathBuf};
 
 use gasp_compiler::Domain;
 use gasp_runtime::graph::{ActionLayout, FeatureLayout, GraphConfig, SpatialScale};
-use gasp_runtime::rl::DEFAULT_HORIZON;
 use gasp_runtime::model::{Checkpoint, InputWidths, Policy};
 use gasp_runtime::rl::RewardConfig;
+use gasp_runtime::rl::DEFAULT_HORIZON;
 use serde_json::json;
 
 use gasp_runtime::budget::Budget;
@@ -114,7 +114,12 @@ fn init(args: ModelInitArgs, budget: Budget) -> Result<CommandOutcome, Error> {
         Some(like) => {
             let spatial = files::load_sidecar(&args.domain, &domain, &budget)?;
             let model = Model::load(Some(like), &domain, spatial)?;
-            (model.layout, model.actions, model.policy.config, Some(model.rewards))
+            (
+                model.layout,
+                model.actions,
+                model.policy.config,
+                Some(model.rewards),
+            )
         }
         None => (layout, actions, args.model.config(), None),
     };

@@ -36,10 +36,7 @@ fn the_table_counts_validated_plans_and_divides_by_the_optimal_lengths() {
     ];
     let rows = summarize(&records, &[GBFS_GNN, Planner::Bfs], &[25]);
     let gnn = &rows[0];
-    assert_eq!(
-        (gnn.planner, gnn.problems, gnn.solved),
-        (GBFS_GNN, 3, 2)
-    );
+    assert_eq!((gnn.planner, gnn.problems, gnn.solved), (GBFS_GNN, 3, 2));
     assert_eq!(gnn.median_expanded, Some(20.0));
     assert_eq!(gnn.mean_expanded, Some(20.0));
     assert!((gnn.mean_wall_s.unwrap() - 0.2).abs() < 1e-12);

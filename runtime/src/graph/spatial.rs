@@ -374,7 +374,8 @@ impl Grid {
         out.fill(0.0);
         match scale {
             SpatialScale::Side => {
-                let (Some((x, y)), Some((tx, ty))) = (self.coords[from], to.and_then(|t| self.coords[t]))
+                let (Some((x, y)), Some((tx, ty))) =
+                    (self.coords[from], to.and_then(|t| self.coords[t]))
                 else {
                     return;
                 };
@@ -382,7 +383,8 @@ impl Grid {
                 out.copy_from_slice(&[dx, dy, (dx * dx + dy * dy).sqrt(), dy.atan2(dx)]);
             }
             SpatialScale::Cells { horizon } => {
-                let (Some((x, y)), Some((tx, ty))) = (self.cells[from], to.and_then(|t| self.cells[t]))
+                let (Some((x, y)), Some((tx, ty))) =
+                    (self.cells[from], to.and_then(|t| self.cells[t]))
                 else {
                     return;
                 };

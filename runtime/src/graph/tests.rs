@@ -193,10 +193,18 @@ fn scale_free_descriptors_count_cells_up_to_the_horizon() {
             ],
         );
         let names = &l.feature_names()[0];
-        assert!(!names.iter().any(|n| n == "x" || n == "goal:angle"), "{names:?}");
+        assert!(
+            !names.iter().any(|n| n == "x" || n == "goal:angle"),
+            "{names:?}"
+        );
         let paper = layout(&d, Some(SIMPLE_SIDECAR), GraphConfig::default());
         let g = initial(&paper, &d, &p);
-        check_nodes(&paper, &p, &g, &[("p_1_0", "goal:dx", -1.0 / w), ("p_1_0", "x", 1.0 / w)]);
+        check_nodes(
+            &paper,
+            &p,
+            &g,
+            &[("p_1_0", "goal:dx", -1.0 / w), ("p_1_0", "x", 1.0 / w)],
+        );
     }
 }
 
@@ -226,7 +234,6 @@ fn sparse_edges_are_the_facts_and_full_edges_every_pair() {
             mode: GraphMode::Full,
             goal_aware: true,
             spatial: SpatialScale::Side,
-
         },
     );
     let fg = initial(&full, &d, &p);
@@ -626,7 +633,6 @@ fn a_full_graph_beyond_32_bit_edge_ids_is_refused() {
             mode: GraphMode::Full,
             goal_aware: true,
             spatial: SpatialScale::Side,
-
         },
     );
     assert_eq!(
@@ -663,7 +669,6 @@ fn graph_sizes_and_bytes_are_known_before_building() {
                     mode,
                     goal_aware,
                     spatial: SpatialScale::Side,
-
                 },
             );
             let g = initial(&l, &d, &p);

@@ -99,6 +99,25 @@ pub enum NodeMessages {
     Both,
 }
 
+/// What the action and value heads read besides the actions, their arguments and the
+/// constants.
+///
+/// Rationale: the last block's global is a mean over every node and edge, so it moves with
+/// the grid whenever the features do: the scale-free spatial features cap at a horizon
+/// ([`crate::graph::SpatialScale::Cells`]), and on a 100x100 grid nearly every cell reads the
+/// cap, a mean no training grid had. Without it the heads read only what lies within the
+/// blocks' reach of the actions' arguments and the constants, which is the same on a small
+/// grid and a large one.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Heads {
+    /// The last block's global too (the paper's).
+    #[default]
+    Global,
+    /// Nothing else.
+    Local,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct ModelConfig {
     /// Width of every latent (paper: 512).
@@ -111,8 +130,17 @@ pub struct ModelConfig {
     pub activation: Activation,
     pub global_aggregation: Aggregation,
     pub node_messages: NodeMessages,
+    /// Absent in a checkpoint: the paper's.
+    #[serde(default, skip_serializing_if = "Heads::is_global")]
+    pub heads: Heads,
     /// Seed of the initial weights.
     pub seed: u64,
+}
+
+impl Heads {
+    pub fn is_global(&self) -> bool {
+        *self == Heads::Global
+    }
 }
 
 impl Default for ModelConfig {
@@ -124,6 +152,7 @@ impl Default for ModelConfig {
             activation: Activation::Relu,
             global_aggregation: Aggregation::Mean,
             node_messages: NodeMessages::Both,
+            heads: Heads::Global,
             seed: 0,
         }
     }

@@ -3,7 +3,9 @@
 use std::sync::Arc;
 
 use super::block::{Block, Identities, Latents};
-use super::{Builder, Dense, InputWidths, ModelConfig, Sink, Split, POLICY_GAIN, VALUE_GAIN};
+use super::{
+    Builder, Dense, Heads, InputWidths, ModelConfig, Sink, Split, POLICY_GAIN, VALUE_GAIN,
+};
 use crate::graph::{ActionBatch, ActionLayout, Batch, FeatureLayout};
 use crate::nn::infer::{Out, Pass, Value};
 use crate::nn::{NnError, ParamStore, Tape, Var, Workspace};
@@ -49,10 +51,11 @@ pub(super) fn layers(
     let constants = (widths.constants > 0).then_some(("constants".to_string(), latent.0));
     let mut parts: Vec<(String, usize)> = vec![("features".into(), widths.action)];
     parts.extend((0..widths.arity).map(|k| (format!("arg{k}"), latent.0)));
-    parts.push(("global".into(), latent.2));
+    let global = (config.heads == Heads::Global).then(|| ("global".to_string(), latent.2));
+    parts.extend(global.clone());
     parts.extend(constants.clone());
-    let mut value_parts: Vec<(String, usize)> =
-        vec![("global".into(), latent.2), ("actions".into(), h)];
+    let mut value_parts: Vec<(String, usize)> = global.into_iter().collect();
+    value_parts.push(("actions".into(), h));
     value_parts.extend(constants);
     let mut head = vec![h; config.mlp_layers];
     head.push(1);
@@ -127,13 +130,20 @@ impl Policy {
             let placed = tape.segment_sum(gathered, which.clone(), actions.actions)?;
             parts.push((placed, per_action.clone()));
         }
-        parts.push((x.u, actions.state.clone()));
+        let global = self.config.heads == Heads::Global;
+        if global {
+            parts.push((x.u, actions.state.clone()));
+        }
         parts.extend(constants.map(|k| (k, actions.state.clone())));
         let hidden = self.action.0.forward(tape, &parts, act)?;
         let scores = self.action.1.forward(tape, hidden, act, true)?;
         let log_probs = tape.segment_log_softmax(scores, actions.state.clone(), batch.graphs)?;
         let per_state = tape.segment_mean(hidden, actions.state.clone(), batch.graphs)?;
-        let mut parts = vec![(x.u, ids.graphs.clone()), (per_state, ids.graphs.clone())];
+        let mut parts = Vec::new();
+        if global {
+            parts.push((x.u, ids.graphs.clone()));
+        }
+        parts.push((per_state, ids.graphs.clone()));
         parts.extend(constants.map(|k| (k, ids.graphs.clone())));
         let hidden = self.value.0.forward(tape, &parts, act)?;
         let values = self.value.1.forward(tape, hidden, act, true)?;
@@ -209,14 +219,15 @@ impl Policy {
             acc = split.project(pass, params, 1 + k, placed.into(), Some(acc));
         }
         let state = &actions.state[..];
-        let gathered = [Some((u, state)), constants.map(|k| (k, state))];
+        let u = (self.config.heads == Heads::Global).then_some(u);
+        let gathered = [u.map(|u| (u, state)), constants.map(|k| (k, state))];
         let first = 1 + actions.args.len();
         let hidden = split.gather(pass, params, acc, first, gathered, act);
         let scores = dense.infer(pass, params, hidden, act, true);
         let log_probs = pass.segment_log_softmax(scores, state, graphs);
         let per_state = pass.segment_mean(hidden.into(), state, graphs);
         let (split, dense) = &self.value;
-        let parts = [Some(u), Some(per_state.into()), constants];
+        let parts = [u, Some(per_state.into()), constants];
         let hidden = split.infer(pass, params, &parts, [], act);
         let values = dense.infer(pass, params, hidden, act, true);
         (log_probs, values)

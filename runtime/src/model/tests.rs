@@ -88,6 +88,7 @@ fn small(activation: Activation) -> ModelConfig {
         activation,
         global_aggregation: Aggregation::Mean,
         node_messages: NodeMessages::Both,
+        heads: Heads::Global,
         seed: 7,
     }
 }
@@ -164,15 +165,20 @@ fn log_probabilities_are_a_distribution_per_state() {
 /// domain without constants and on one with.
 #[test]
 fn the_policy_gradient_matches_finite_differences() {
+    let local = ModelConfig {
+        heads: Heads::Local,
+        ..small(Activation::Tanh)
+    };
     for f in [fixture(GraphConfig::default()), scan_fixture()] {
-        finite_differences(&f);
+        finite_differences(&f, small(Activation::Tanh));
+        finite_differences(&f, local);
     }
 }
 
-fn finite_differences(f: &Fixture) {
+fn finite_differences(f: &Fixture, config: ModelConfig) {
     let s = states(f, 4);
     let c = chunks(f, &s, 2);
-    let mut policy = Policy::new(small(Activation::Tanh), &f.layout, &f.actions).unwrap();
+    let mut policy = Policy::new(config, &f.layout, &f.actions).unwrap();
     let (grads, _) = gradient(&policy, &c, &PpoConfig::default()).unwrap();
     let ids: Vec<_> = policy.params.ids().collect();
     let mut checked = 0;
@@ -310,7 +316,6 @@ fn checkpoints_round_trip_and_refuse_another_layout() {
             mode: GraphMode::Full,
             goal_aware: true,
             spatial: SpatialScale::Side,
-
         },
     );
     assert!(err(&weights, &json, &full).contains("trained on GraphConfig { mode: Sparse"));
@@ -405,6 +410,24 @@ fn incoming_only_messages_have_no_outgoing_weights() {
 }
 
 #[test]
+fn local_heads_have_no_weights_on_the_global() {
+    let f = scan_fixture();
+    let global = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
+    let local = ModelConfig {
+        heads: Heads::Local,
+        ..small(Activation::Relu)
+    };
+    let local = Policy::new(local, &f.layout, &f.actions).unwrap();
+    for head in ["action.w_global", "value.w_global"] {
+        assert!(global.params.get(head).is_some(), "{head}");
+        assert!(local.params.get(head).is_none(), "{head}");
+    }
+    assert!(local.params.get("value.w_actions").is_some());
+    assert!(local.params.get("action.w_constants").is_some());
+    assert_eq!(global.params.len(), local.params.len() + 2);
+}
+
+#[test]
 fn a_taken_action_of_another_state_is_refused() {
     let f = fixture(GraphConfig::default());
     let s = states(&f, 2);
@@ -482,7 +505,6 @@ fn layouts() -> Vec<(FeatureLayout, ActionLayout)> {
                 mode: GraphMode::Sparse,
                 goal_aware,
                 spatial: SpatialScale::Side,
-
             };
             out.push((
                 FeatureLayout::new(&domain, None, spatial, config),
@@ -703,7 +725,6 @@ fn batch_and_forward_bytes_are_the_allocated_ones() {
             mode,
             goal_aware: true,
             spatial: SpatialScale::Side,
-
         });
         let widths = InputWidths::of(&f.layout, &f.actions);
         let s = states(&f, 3);
@@ -1089,6 +1110,10 @@ fn inference_computes_the_forward_pass() {
             hidden: 16,
             blocks: 3,
             mlp_layers: 3,
+            ..small(Activation::Relu)
+        },
+        ModelConfig {
+            heads: Heads::Local,
             ..small(Activation::Relu)
         },
     ];

@@ -18,7 +18,7 @@ use super::curriculum::{CurriculumError, Schedule, SizeRange};
 use super::env::{EnvConfig, RewardConfig, StepLimit};
 use super::ppo::PpoConfig;
 use crate::graph::{GraphConfig, SpatialScale};
-use crate::model::ModelConfig;
+use crate::model::{Heads, ModelConfig};
 use crate::nn::AdamConfig;
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -151,6 +151,8 @@ pub struct ModelSection {
     pub spatial: Scale,
     /// With `cells`, the offsets and distances are capped at this many cells.
     pub horizon: u32,
+    /// What the heads read besides the actions and the constants ([`Heads`]).
+    pub heads: Heads,
 }
 
 /// The cells the scale-free spatial features see before they cap ([`SpatialScale::Cells`]).
@@ -190,6 +192,7 @@ impl Default for ModelSection {
             seed: m.seed,
             spatial: Scale::Side,
             horizon: DEFAULT_HORIZON,
+            heads: Heads::Global,
         }
     }
 }
@@ -440,6 +443,7 @@ impl TrainConfig {
             hidden: self.model.hidden,
             blocks: self.model.blocks,
             mlp_layers: self.model.mlp_layers,
+            heads: self.model.heads,
             seed: self.model.seed,
             ..ModelConfig::default()
         }

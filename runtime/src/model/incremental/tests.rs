@@ -5,7 +5,7 @@ use crate::graph::fixtures::{scan_grid, simple_grid, SCAN, SCAN_SIDECAR, SIMPLE,
 use crate::graph::{
     ActionLayout, ActionRef, FeatureLayout, GraphConfig, GraphMode, SpatialConfig, SpatialScale,
 };
-use crate::model::{Activation, ModelConfig};
+use crate::model::{Activation, Heads, ModelConfig};
 use crate::nn::SplitMix64;
 use crate::{ActionId, Task};
 
@@ -17,17 +17,22 @@ struct Problem {
     graph: ProblemGraph,
 }
 
-fn problem(pddl: &str, sidecar: &str, text: &str, mode: GraphMode) -> Problem {
+fn problem(
+    pddl: &str,
+    sidecar: &str,
+    text: &str,
+    mode: GraphMode,
+    spatial: SpatialScale,
+) -> Problem {
     let domain = load_domain(&Source::new("d.pddl", pddl)).unwrap();
     let problem = load_problem(&domain, &Source::new("p.pddl", text)).unwrap();
-    let spatial = (!sidecar.is_empty())
-        .then(|| SpatialConfig::parse(&Source::new("d.toml", sidecar), &domain).unwrap());
     let config = GraphConfig {
         mode,
         goal_aware: true,
-        spatial: SpatialScale::Side,
-
+        spatial,
     };
+    let spatial = (!sidecar.is_empty())
+        .then(|| SpatialConfig::parse(&Source::new("d.toml", sidecar), &domain).unwrap());
     let layout = FeatureLayout::new(&domain, None, spatial, config);
     Problem {
         task: Task::ground(&domain, &problem),
@@ -42,13 +47,13 @@ fn problem(pddl: &str, sidecar: &str, text: &str, mode: GraphMode) -> Problem {
 /// of it rather than an edge of its own).
 fn simple_problem(mode: GraphMode) -> Problem {
     let text = simple_grid(7).replace("(at drone p_0_0))", "(at drone p_3_4))");
-    problem(SIMPLE, SIMPLE_SIDECAR, &text, mode)
+    problem(SIMPLE, SIMPLE_SIDECAR, &text, mode, SpatialScale::Side)
 }
 
 /// droneworld_scan on a `width x width` grid with a second target in the corner `p_W-1_0`
 /// and the first moved next to the drone's start (west of it), so a walk scans both soon and
 /// the target slots are re-chosen as the drone moves.
-fn scan_problem(width: usize) -> Problem {
+fn scan_problem(width: usize, spatial: SpatialScale) -> Problem {
     let c = width / 2;
     let text = scan_grid(width)
         .replace("(:objects t1", "(:objects t1 t2")
@@ -57,7 +62,7 @@ fn scan_problem(width: usize) -> Problem {
             &format!("(at t1 p_{}_{c}) (at t2 p_{}_0)", c - 1, width - 1),
         )
         .replace("(scanned t1)", "(scanned t1) (scanned t2)");
-    problem(SCAN, SCAN_SIDECAR, &text, GraphMode::Sparse)
+    problem(SCAN, SCAN_SIDECAR, &text, GraphMode::Sparse, spatial)
 }
 
 impl Problem {
@@ -168,9 +173,17 @@ fn incremental_evaluation_is_the_full_one_along_random_walks() {
             blocks: 3,
             ..config(3, 16)
         },
+        ModelConfig {
+            heads: Heads::Local,
+            ..config(4, 16)
+        },
     ];
     let problems = [
-        ("scan", scan_problem(7)),
+        ("scan", scan_problem(7, SpatialScale::Side)),
+        (
+            "scan cells",
+            scan_problem(7, SpatialScale::Cells { horizon: 3 }),
+        ),
         ("simple", simple_problem(GraphMode::Sparse)),
         ("simple full", simple_problem(GraphMode::Full)),
     ];
@@ -187,7 +200,7 @@ fn incremental_evaluation_is_the_full_one_along_random_walks() {
                     assert!(stats.fallbacks.total() <= 10, "{case}");
                 }
                 goals_visited += goals;
-                if *name == "scan" {
+                if name.starts_with("scan") {
                     for kind in ["forward", "turn"] {
                         assert!(taken.iter().any(|s| s.contains(kind)), "{case} {kind}");
                     }
@@ -210,7 +223,13 @@ fn incremental_evaluation_is_the_full_one_along_random_walks() {
 /// pass, and no full pass.
 #[test]
 fn a_move_recomputes_only_what_it_reaches() {
-    let p = problem(SIMPLE, SIMPLE_SIDECAR, &simple_grid(12), GraphMode::Sparse);
+    let p = problem(
+        SIMPLE,
+        SIMPLE_SIDECAR,
+        &simple_grid(12),
+        GraphMode::Sparse,
+        SpatialScale::Side,
+    );
     let policy = p.policy(config(5, 16));
     let mut inc = Incremental::new(&policy, &p.graph);
     let state = p.task.init.clone();
@@ -237,7 +256,7 @@ fn a_move_recomputes_only_what_it_reaches() {
 /// The same state evaluated twice recomputes nothing and gives the same outputs.
 #[test]
 fn an_unchanged_state_recomputes_nothing() {
-    let p = scan_problem(5);
+    let p = scan_problem(5, SpatialScale::Side);
     let policy = p.policy(config(4, 16));
     let mut inc = Incremental::new(&policy, &p.graph);
     let (graph, actions) = p.graph(&p.task.init);
@@ -259,8 +278,8 @@ fn an_unchanged_state_recomputes_nothing() {
 /// state it held before them.
 #[test]
 fn inconsistent_inputs_are_refused() {
-    let p = scan_problem(5);
-    let other = scan_problem(7);
+    let p = scan_problem(5, SpatialScale::Side);
+    let other = scan_problem(7, SpatialScale::Side);
     let policy = p.policy(config(4, 16));
     let mut inc = Incremental::new(&policy, &p.graph);
     let (graph, actions) = p.graph(&p.task.init);
@@ -293,7 +312,7 @@ fn inconsistent_inputs_are_refused() {
 #[test]
 fn a_changed_input_global_falls_back_to_a_full_pass() {
     use crate::graph::fixtures::{BLOCKS, BLOCKS_4};
-    let p = problem(BLOCKS, "", BLOCKS_4, GraphMode::Sparse);
+    let p = problem(BLOCKS, "", BLOCKS_4, GraphMode::Sparse, SpatialScale::Side);
     let policy = p.policy(config(6, 16));
     let (_, stats, _) = walk(&p, &policy, 2, 20);
     assert!(stats.fallbacks.global >= 5, "{stats:?}");
