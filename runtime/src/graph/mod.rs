@@ -9,12 +9,14 @@ pub mod encode;
 pub mod layout;
 pub mod size;
 pub mod spatial;
+pub mod spatial_spec;
 
 pub use batch::{ActionBatch, ActionLayout, ActionRef, Batch};
 pub use encode::{Graph, GraphError, ProblemGraph};
 pub use layout::{FeatureLayout, GraphConfig, GraphMode, CONSTANT_PREFIX};
 pub use size::BatchSize;
 pub use spatial::{Grid, GridError, Offsets, SpatialConfig};
+pub use spatial_spec::{SpatialDifference, SpatialSpec, SpecError};
 
 #[cfg(test)]
 pub(crate) mod fixtures;

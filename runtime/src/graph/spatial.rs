@@ -102,7 +102,7 @@ struct RawTargets {
 }
 
 /// Most target slots a sidecar may ask for.
-const MAX_SLOTS: usize = 64;
+pub(super) const MAX_SLOTS: usize = 64;
 
 impl SpatialConfig {
     /// Parses and checks a sidecar against `domain`: every predicate must exist and every
