@@ -12,14 +12,25 @@
 //!
 //! Rationale: this module turns a policy into bytes and back; writing them (atomically) is
 //! the caller's job, so the library touches no files.
+//!
+//! Rationale: the description records the domain's structure and what its grid sidecar said
+//! ([`TrainedOn`]), not the domain's name or path. A policy reads its features by predicate
+//! names and its cells' coordinates from the sidecar's direction predicates, so it reads any
+//! domain file of that structure, named anything, with no sidecar beside it; a domain of
+//! another structure, or a sidecar that says otherwise, is refused naming the difference.
 
 use std::collections::BTreeMap;
 
+use gasp_compiler::analysis::fingerprint::{Structure, StructureDifference};
+use gasp_compiler::Domain;
 use safetensors::tensor::{Dtype, SafeTensorError, SafeTensors, TensorView};
 use serde::{Deserialize, Serialize};
 
 use super::{checksum, InputWidths, ModelConfig, ParamShape, Policy};
-use crate::graph::{ActionLayout, FeatureLayout, GraphConfig, CONSTANT_PREFIX};
+use crate::graph::{
+    ActionLayout, FeatureLayout, GraphConfig, SpatialConfig, SpatialDifference, SpatialSpec,
+    SpecError, CONSTANT_PREFIX,
+};
 use crate::nn::Matrix;
 use crate::rl::RewardConfig;
 
@@ -38,11 +49,60 @@ pub struct CheckpointMeta {
     /// untrained policy).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rewards: Option<RewardConfig>,
+    /// The domain it was trained on; absent in checkpoints written before it was recorded,
+    /// which read a domain only with its sidecar.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trained_on: Option<TrainedOn>,
     /// The CRC-32 of the weights file and of this description without it
     /// ([`super::checksum`]); absent in checkpoints written before it was recorded (the
     /// shipped ones), which are read unchecked.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub checksum: Option<String>,
+}
+
+/// What a checkpoint records of the domain it was trained on.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainedOn {
+    pub structure: Structure,
+    /// What the domain's grid sidecar said (`null`: trained without one).
+    pub spatial: Option<SpatialSpec>,
+}
+
+impl TrainedOn {
+    /// `domain` with the spatial configuration `spatial` parsed against it.
+    pub fn new(domain: &Domain, spatial: Option<&SpatialConfig>) -> TrainedOn {
+        TrainedOn {
+            structure: Structure::of(domain),
+            spatial: spatial.map(|s| SpatialSpec::of(s, domain)),
+        }
+    }
+
+    /// The spatial configuration a policy trained on this domain reads `domain` with:
+    /// `sidecar`, which must say what was recorded, or without one the recorded
+    /// specification resolved against `domain`. A domain of another structure is refused.
+    pub fn spatial_for(
+        &self,
+        domain: &Domain,
+        sidecar: Option<SpatialConfig>,
+    ) -> Result<Option<SpatialConfig>, CheckpointError> {
+        if let Some(difference) = Structure::of(domain).difference(&self.structure) {
+            return Err(CheckpointError::Structure(difference));
+        }
+        match sidecar {
+            Some(config) => {
+                match SpatialSpec::of(&config, domain).disagreement(self.spatial.as_ref()) {
+                    Some(difference) => Err(CheckpointError::Sidecar(difference)),
+                    None => Ok(Some(config)),
+                }
+            }
+            None => Ok(self
+                .spatial
+                .as_ref()
+                .map(|s| s.resolve(domain))
+                .transpose()?),
+        }
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -53,8 +113,15 @@ pub enum CheckpointError {
     Format { found: String },
     #[error("invalid weights file: {}", weights_problem(.0))]
     Weights(#[from] SafeTensorError),
-    #[error("the checkpoint was trained on domain `{found}`, not `{expected}`")]
-    Domain { expected: String, found: String },
+    #[error(
+        "the checkpoint was trained on a domain of another structure: {}",
+        .0.describe("the checkpoint's domain")
+    )]
+    Structure(StructureDifference),
+    #[error(transparent)]
+    Sidecar(SpatialDifference),
+    #[error("the checkpoint's {0}")]
+    Spec(#[from] SpecError),
     #[error("the checkpoint was trained on {found:?} graphs, not {expected:?}")]
     Graph {
         expected: GraphConfig,
@@ -90,7 +157,9 @@ impl CheckpointError {
             CheckpointError::Weights(_) | CheckpointError::Tensor { .. } => CheckpointPart::Weights,
             CheckpointError::Json(_)
             | CheckpointError::Format { .. }
-            | CheckpointError::Domain { .. }
+            | CheckpointError::Structure(_)
+            | CheckpointError::Sidecar(_)
+            | CheckpointError::Spec(_)
             | CheckpointError::Graph { .. }
             | CheckpointError::Layout { .. }
             | CheckpointError::Model(_)
@@ -232,17 +301,30 @@ fn features(layout: &FeatureLayout, actions: &ActionLayout) -> BTreeMap<String, 
     ])
 }
 
+/// What a checkpoint's description says of a policy besides its architecture.
+pub struct Description<'a> {
+    pub layout: &'a FeatureLayout,
+    pub actions: &'a ActionLayout,
+    /// The domain `layout` is of, with the spatial configuration it was built with.
+    pub trained_on: &'a TrainedOn,
+    /// The rewards of its training (`None`: untrained).
+    pub rewards: Option<RewardConfig>,
+}
+
 pub struct Checkpoint;
 
 impl Checkpoint {
-    /// The weights (safetensors) and the description (JSON) of `policy`, which reads `layout`
-    /// and `actions` and was trained with `rewards`.
+    /// The weights (safetensors) and the description (JSON) of `policy` as `described`.
     pub fn to_bytes(
         policy: &Policy,
-        layout: &FeatureLayout,
-        actions: &ActionLayout,
-        rewards: Option<RewardConfig>,
+        described: &Description<'_>,
     ) -> Result<(Vec<u8>, String), CheckpointError> {
+        let Description {
+            layout,
+            actions,
+            trained_on,
+            rewards,
+        } = *described;
         let store = &policy.params;
         let data: Vec<(String, Vec<usize>, Vec<u8>)> = store
             .ids()
@@ -270,6 +352,7 @@ impl Checkpoint {
             graph: layout.config,
             features: features(layout, actions),
             rewards,
+            trained_on: Some(trained_on.clone()),
             checksum: None,
         };
         let unsealed = serde_json::to_string_pretty(&meta)?;
@@ -318,10 +401,11 @@ impl Checkpoint {
         })
     }
 
-    /// The policy of a checkpoint, checked against the layout it is to read: the domain, the
-    /// graph mode and every feature name must agree, and every parameter must be present
-    /// with its shape (and no other tensor) before the policy is allocated, and the checksum
-    /// the description records must be that of both files.
+    /// The policy of a checkpoint, checked against the layout it is to read (built with
+    /// [`TrainedOn::spatial_for`] where the checkpoint records its domain): the graph mode and
+    /// every feature name must agree, and every parameter must be present with its shape (and
+    /// no other tensor) before the policy is allocated, and the checksum the description
+    /// records must be that of both files.
     pub fn from_bytes(
         weights: &[u8],
         json: &str,
@@ -329,12 +413,6 @@ impl Checkpoint {
         actions: &ActionLayout,
     ) -> Result<Policy, CheckpointError> {
         let meta = description(json)?;
-        if meta.domain != layout.domain {
-            return Err(CheckpointError::Domain {
-                expected: layout.domain.clone(),
-                found: meta.domain,
-            });
-        }
         if meta.graph != layout.config {
             return Err(CheckpointError::Graph {
                 expected: layout.config,

@@ -48,7 +48,8 @@ mod policy;
 
 pub(crate) use checkpoint::weights_problem;
 pub use checkpoint::{
-    Checkpoint, CheckpointError, CheckpointMeta, CheckpointPart, CheckpointSummary,
+    Checkpoint, CheckpointError, CheckpointMeta, CheckpointPart, CheckpointSummary, Description,
+    TrainedOn,
 };
 pub use incremental::{Fallbacks, Incremental, IncrementalStats};
 pub use policy::{Forward, Inferred, Policy};

@@ -17,6 +17,20 @@ struct Fixture {
     problem: Problem,
     layout: FeatureLayout,
     actions: ActionLayout,
+    trained_on: TrainedOn,
+}
+
+impl Fixture {
+    /// The checkpoint of `policy`, which reads the fixture's layout, trained with `rewards`.
+    fn save(&self, policy: &Policy, rewards: Option<crate::rl::RewardConfig>) -> (Vec<u8>, String) {
+        let described = Description {
+            layout: &self.layout,
+            actions: &self.actions,
+            trained_on: &self.trained_on,
+            rewards,
+        };
+        Checkpoint::to_bytes(policy, &described).unwrap()
+    }
 }
 
 fn fixture(config: GraphConfig) -> Fixture {
@@ -36,11 +50,13 @@ fn blocks_fixture() -> Fixture {
     let problem = load_problem(&domain, &Source::new("p.pddl", BLOCKS_4)).unwrap();
     let layout = FeatureLayout::new(&domain, None, None, GraphConfig::default());
     let actions = ActionLayout::new(&domain);
+    let trained_on = TrainedOn::new(&domain, None);
     Fixture {
         domain,
         problem,
         layout,
         actions,
+        trained_on,
     }
 }
 
@@ -48,6 +64,7 @@ fn fixture_of(pddl: &str, problem: &str, sidecar: &str, config: GraphConfig) -> 
     let domain = load_domain(&Source::new("d.pddl", pddl)).unwrap();
     let problem = load_problem(&domain, &Source::new("p.pddl", problem)).unwrap();
     let spatial = SpatialConfig::parse(&Source::new("d.toml", sidecar), &domain).unwrap();
+    let trained_on = TrainedOn::new(&domain, Some(&spatial));
     let layout = FeatureLayout::new(&domain, None, Some(spatial), config);
     let actions = ActionLayout::new(&domain);
     Fixture {
@@ -55,6 +72,7 @@ fn fixture_of(pddl: &str, problem: &str, sidecar: &str, config: GraphConfig) -> 
         problem,
         layout,
         actions,
+        trained_on,
     }
 }
 
@@ -272,11 +290,10 @@ fn checkpoints_round_trip_and_refuse_another_layout() {
         scan_bonus: 1.5,
         ..crate::rl::RewardConfig::default()
     };
-    let (weights, json) =
-        Checkpoint::to_bytes(&policy, &f.layout, &f.actions, Some(rewards)).unwrap();
+    let (weights, json) = f.save(&policy, Some(rewards));
     let summary = Checkpoint::inspect(&weights, &json).unwrap();
     assert_eq!(summary.meta.rewards, Some(rewards));
-    let (same, untrained) = Checkpoint::to_bytes(&policy, &f.layout, &f.actions, None).unwrap();
+    let (same, untrained) = f.save(&policy, None);
     assert!(!untrained.contains("rewards"));
     assert_eq!(
         Checkpoint::inspect(&same, &untrained).unwrap().meta.rewards,
@@ -319,8 +336,17 @@ fn checkpoints_round_trip_and_refuse_another_layout() {
         "the checkpoint's node features differ from this domain's: 3 here, 10 in the checkpoint; \
          the first difference is at column 3: `(none)` here, `x` there"
     );
-    let other = json.replace("droneworld_simple_dir", "elsewhere");
-    assert!(err(&weights, &other, &f.layout).contains("trained on domain `elsewhere`"));
+    let renamed = load_domain(&Source::new(
+        "copy.pddl",
+        &SIMPLE.replace("droneworld_simple_dir", "elsewhere"),
+    ))
+    .unwrap();
+    let spatial = f.trained_on.spatial_for(&renamed, None).unwrap();
+    let elsewhere = FeatureLayout::new(&renamed, None, spatial, GraphConfig::default());
+    assert!(
+        Checkpoint::from_bytes(&weights, &json, &elsewhere, &f.actions).is_ok(),
+        "a domain of the same structure under another name"
+    );
     assert!(err(&weights, "{", &f.layout).starts_with("invalid checkpoint description"));
     assert!(
         err(&weights[..weights.len() - 4], &json, &f.layout).starts_with("invalid weights file")
@@ -328,9 +354,69 @@ fn checkpoints_round_trip_and_refuse_another_layout() {
     let mut bigger = small(Activation::Relu);
     bigger.hidden = 8;
     let wide = Policy::new(bigger, &f.layout, &f.actions).unwrap();
-    let (wide_weights, _) = Checkpoint::to_bytes(&wide, &f.layout, &f.actions, None).unwrap();
+    let (wide_weights, _) = f.save(&wide, None);
     assert!(err(&wide_weights, &json, &f.layout)
         .contains("tensor `block0.edge.w_edge`: expected F32 [6, 6], found F32 [8, 6]"));
+}
+
+/// What a checkpoint records of its domain survives its description, and gives the spatial
+/// configuration of a copy of the domain under another name with no sidecar; a sidecar that
+/// agrees is taken, one that disagrees, a domain of another structure and a record that names
+/// a predicate the domain lacks are refused naming the difference.
+#[test]
+fn a_checkpoint_reads_any_domain_of_its_structure_with_the_layout_it_records() {
+    use crate::graph::fixtures::{SCAN, SCAN_SIDECAR};
+    let f = scan_fixture();
+    let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
+    let (_, json) = f.save(&policy, None);
+    let meta: CheckpointMeta = serde_json::from_str(&json).unwrap();
+    let trained = meta.trained_on.expect("recorded");
+    assert_eq!(trained, f.trained_on);
+    let parse = |domain: &Domain, sidecar: &str| {
+        SpatialConfig::parse(&Source::new("d.toml", sidecar), domain).unwrap()
+    };
+    let copy = load_domain(&Source::new(
+        "copy.pddl",
+        &SCAN.replace("(domain droneworld_scan)", "(domain my-scan)"),
+    ))
+    .unwrap();
+    let expected = parse(&copy, SCAN_SIDECAR);
+    assert_eq!(
+        trained.spatial_for(&copy, None).unwrap(),
+        Some(expected.clone())
+    );
+    assert_eq!(
+        trained.spatial_for(&copy, Some(expected)).unwrap(),
+        Some(parse(&copy, SCAN_SIDECAR))
+    );
+    let refused = |domain: &Domain, sidecar: Option<SpatialConfig>, record: &TrainedOn| {
+        record.spatial_for(domain, sidecar).unwrap_err().to_string()
+    };
+    let flipped = SCAN_SIDECAR.replacen("dy = 1", "dy = -1", 1);
+    assert_eq!(
+        refused(&copy, Some(parse(&copy, &flipped)), &trained),
+        "the sidecar says step `adjacent-north` from 0 to 1 is (0, -1); the checkpoint was \
+         trained with (0, 1)"
+    );
+    let bare = TrainedOn::new(&copy, None);
+    assert_eq!(bare.spatial_for(&copy, None).unwrap(), None);
+    assert_eq!(
+        refused(&copy, Some(parse(&copy, SCAN_SIDECAR)), &bare),
+        "the sidecar lays the domain out on a grid; the checkpoint was trained without a sidecar"
+    );
+    let simple = load_domain(&Source::new("d.pddl", SIMPLE)).unwrap();
+    assert_eq!(
+        refused(&simple, None, &trained),
+        "the checkpoint was trained on a domain of another structure: the checkpoint's domain \
+         declares type `direction`, which this domain does not"
+    );
+    let mut renamed = trained.clone();
+    renamed.spatial.as_mut().unwrap().step[0].predicate = "north-of".into();
+    assert_eq!(
+        refused(&copy, None, &renamed),
+        "the checkpoint's spatial specification names predicate `north-of`, which domain \
+         `my-scan` does not declare"
+    );
 }
 
 #[test]
@@ -429,7 +515,7 @@ fn a_taken_action_of_another_state_is_refused() {
 fn checkpoints_with_bad_contents_are_refused() {
     let f = fixture(GraphConfig::default());
     let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
-    let (weights, json) = Checkpoint::to_bytes(&policy, &f.layout, &f.actions, None).unwrap();
+    let (weights, json) = f.save(&policy, None);
     let err = |weights: &[u8], json: &str| {
         Checkpoint::from_bytes(weights, json, &f.layout, &f.actions)
             .err()
@@ -448,7 +534,7 @@ fn checkpoints_with_bad_contents_are_refused() {
     let mut poisoned = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
     let id = poisoned.params.get("value.b_1").unwrap();
     poisoned.params.value_mut(id)[0] = f32::NAN;
-    let (bad, _) = Checkpoint::to_bytes(&poisoned, &f.layout, &f.actions, None).unwrap();
+    let (bad, _) = f.save(&poisoned, None);
     assert_eq!(
         err(&bad, &json),
         "tensor `value.b_1`: holds a NaN or an infinity"
@@ -459,7 +545,7 @@ fn checkpoints_with_bad_contents_are_refused() {
         .params
         .add("stray", crate::nn::Matrix::zeros(1, 1))
         .unwrap();
-    let (more, _) = Checkpoint::to_bytes(&extra, &f.layout, &f.actions, None).unwrap();
+    let (more, _) = f.save(&extra, None);
     assert_eq!(
         err(&more, &json),
         "tensor `stray`: is not a parameter of this model"
@@ -577,7 +663,7 @@ fn the_largest_model_is_measured_without_being_built() {
 fn a_checkpoint_is_checked_without_its_domain() {
     let f = fixture(GraphConfig::default());
     let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
-    let (weights, json) = Checkpoint::to_bytes(&policy, &f.layout, &f.actions, None).unwrap();
+    let (weights, json) = f.save(&policy, None);
     let summary = Checkpoint::inspect(&weights, &json).unwrap();
     assert_eq!(summary.meta.model, policy.config);
     assert_eq!(summary.tensors.len(), policy.params.len());
@@ -640,7 +726,7 @@ fn a_checkpoint_is_checked_without_its_domain() {
         .params
         .add("action.w_arg4", crate::nn::Matrix::zeros(6, 6))
         .unwrap();
-    let (more, _) = Checkpoint::to_bytes(&extra, &f.layout, &f.actions, None).unwrap();
+    let (more, _) = f.save(&extra, None);
     assert_eq!(
         err(&more, &json),
         (
@@ -651,7 +737,7 @@ fn a_checkpoint_is_checked_without_its_domain() {
     let mut poisoned = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
     let id = poisoned.params.get("block1.node.b_0").unwrap();
     poisoned.params.value_mut(id)[2] = f32::INFINITY;
-    let (bad, _) = Checkpoint::to_bytes(&poisoned, &f.layout, &f.actions, None).unwrap();
+    let (bad, _) = f.save(&poisoned, None);
     assert_eq!(
         err(&bad, &json).1,
         "tensor `block1.node.b_0`: holds a NaN or an infinity"
@@ -1207,7 +1293,7 @@ fn inference_refuses_inconsistent_batches() {
 fn a_flipped_bit_in_either_file_is_refused() {
     let f = fixture(GraphConfig::default());
     let policy = Policy::new(small(Activation::Relu), &f.layout, &f.actions).unwrap();
-    let (weights, json) = Checkpoint::to_bytes(&policy, &f.layout, &f.actions, None).unwrap();
+    let (weights, json) = f.save(&policy, None);
     let refused = |weights: &[u8], json: &str| {
         Checkpoint::inspect(weights, json).is_err()
             && Checkpoint::from_bytes(weights, json, &f.layout, &f.actions).is_err()

@@ -4,7 +4,9 @@
 //! Tensors: `param.NAME` for every parameter, `adam.m.NAME` and `adam.v.NAME` for Adam's
 //! moments, `float32` of shape `(rows, cols)`, row-major. The header's metadata holds the
 //! format, the iteration, Adam's step count, the curriculum's state, the run's configuration
-//! (TOML), which a resume compares with its own, and last a checksum: the CRC-32 of every
+//! (TOML), which a resume compares with its own, the domain trained on (its structure and
+//! grid layout, [`TrainedOn`], with which a resume reads a domain file that moved), and last a
+//! checksum: the CRC-32 of every
 //! tensor's name and bytes in name order and of the header without it
 //! ([`crate::model::checksum`]), verified before anything else is read (a checkpoint written
 //! before the checksum was recorded is read without).
@@ -26,6 +28,7 @@ use super::curriculum::Schedule;
 use super::train::TrainerState;
 use crate::model::checksum;
 use crate::model::weights_problem;
+use crate::model::TrainedOn;
 use crate::nn::{Adam, AdamConfig, Matrix, NnError, ParamStore};
 
 pub const FORMAT: &str = "gasp-train/1";
@@ -46,6 +49,9 @@ struct Header {
     schedule: Schedule,
     /// The run's configuration as TOML.
     config: String,
+    /// Absent in checkpoints written before it was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    trained_on: Option<TrainedOn>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     checksum: Option<String>,
 }
@@ -82,11 +88,12 @@ pub struct Snapshot {
     pub state: TrainerState,
     /// The run's configuration as TOML.
     pub config: String,
+    pub trained_on: Option<TrainedOn>,
 }
 
 impl TrainerState {
-    /// The state as a checkpoint of a run of `config` (its TOML).
-    pub fn to_bytes(&self, config: &str) -> Result<Vec<u8>, SnapshotError> {
+    /// The state as a checkpoint of a run of `config` (its TOML) on the domain `trained_on`.
+    pub fn to_bytes(&self, config: &str, trained_on: &TrainedOn) -> Result<Vec<u8>, SnapshotError> {
         let (t, m, v) = self.adam.state();
         let store = &self.params;
         let mut tensors: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
@@ -112,6 +119,7 @@ impl TrainerState {
             adam_steps: t,
             schedule: self.schedule,
             config: config.to_string(),
+            trained_on: Some(trained_on.clone()),
             checksum: None,
         };
         let json = |header: &Header| {
@@ -178,6 +186,12 @@ impl Snapshot {
         Ok(read(bytes)?.1.config)
     }
 
+    /// The domain the run whose checkpoint is in `bytes` trains on, if the checkpoint records
+    /// it.
+    pub fn trained_on_of(bytes: &[u8]) -> Result<Option<TrainedOn>, SnapshotError> {
+        Ok(read(bytes)?.1.trained_on)
+    }
+
     /// The checkpoint in `bytes`, read against `params` (the run's freshly built model,
     /// whose values it replaces) with Adam configured by `adam`.
     pub fn from_bytes(
@@ -211,6 +225,7 @@ impl Snapshot {
                 iteration: header.iteration,
             },
             config: header.config,
+            trained_on: header.trained_on,
         })
     }
 }
@@ -256,6 +271,12 @@ mod tests {
     use crate::nn::{Gradients, Init};
     use crate::rl::curriculum::SizeRange;
 
+    fn domain() -> TrainedOn {
+        let text = "(define (domain d) (:predicates (p ?x)))";
+        let domain = gasp_compiler::load_domain(&gasp_compiler::Source::new("d.pddl", text));
+        TrainedOn::new(&domain.unwrap(), None)
+    }
+
     fn state() -> TrainerState {
         let mut params = ParamStore::new();
         params.add("a.w_1", Init::linear(3, 2, 1, 1)).unwrap();
@@ -279,10 +300,12 @@ mod tests {
     #[test]
     fn a_state_reads_back_bit_for_bit() {
         let s = state();
-        let bytes = s.to_bytes("seed = 3\n").unwrap();
+        let bytes = s.to_bytes("seed = 3\n", &domain()).unwrap();
         let fresh = state().params;
         let back = Snapshot::from_bytes(&bytes, &fresh, AdamConfig::default()).unwrap();
         assert_eq!(back.config, "seed = 3\n");
+        assert_eq!(back.trained_on, Some(domain()));
+        assert_eq!(Snapshot::trained_on_of(&bytes).unwrap(), Some(domain()));
         assert_eq!(back.state.iteration, 7);
         assert_eq!(back.state.schedule, s.schedule);
         let (t, m, v) = s.adam.state();
@@ -291,12 +314,12 @@ mod tests {
         for id in s.params.ids() {
             assert_eq!(s.params.value(id), back.state.params.value(id));
         }
-        assert_eq!(back.state.to_bytes("seed = 3\n").unwrap(), bytes);
+        assert_eq!(back.state.to_bytes("seed = 3\n", &domain()).unwrap(), bytes);
     }
 
     #[test]
     fn a_checkpoint_of_another_model_or_a_damaged_one_is_refused() {
-        let bytes = state().to_bytes("").unwrap();
+        let bytes = state().to_bytes("", &domain()).unwrap();
         let check = |bytes: &[u8], params: &ParamStore, expected: &str| {
             let e = Snapshot::from_bytes(bytes, params, AdamConfig::default())
                 .err()
@@ -337,7 +360,7 @@ mod tests {
     #[test]
     fn a_flipped_bit_anywhere_is_refused() {
         let s = state();
-        let bytes = s.to_bytes("seed = 3\n").unwrap();
+        let bytes = s.to_bytes("seed = 3\n", &domain()).unwrap();
         let fresh = state().params;
         let (n, metadata) = SafeTensors::read_metadata(&bytes).unwrap();
         for at in 0..bytes.len() * 8 {
@@ -353,6 +376,7 @@ mod tests {
         let text = &metadata.metadata().as_ref().unwrap()[KEY];
         let mut header: Header = serde_json::from_str(text).unwrap();
         header.checksum = None;
+        header.trained_on = None;
         let tensors = SafeTensors::deserialize(&bytes).unwrap();
         let views: Vec<(String, TensorView)> = tensors.tensors();
         let meta = HashMap::from([(KEY.to_string(), serde_json::to_string(&header).unwrap())]);
@@ -361,5 +385,6 @@ mod tests {
         let back = Snapshot::from_bytes(&old, &fresh, AdamConfig::default()).unwrap();
         assert_eq!(back.state.iteration, 7);
         assert_eq!(Snapshot::config_of(&old).unwrap(), "seed = 3\n");
+        assert_eq!(Snapshot::trained_on_of(&old).unwrap(), None);
     }
 }
