@@ -6,6 +6,7 @@ use gasp_compiler::{Domain, Source};
 use gasp_runtime::graph::SpatialConfig;
 
 use crate::error::Error;
+use crate::files::Sidecar;
 use crate::generators::droneworld::DroneDomain;
 
 /// `(path, PDDL text, sidecar text)` of a built-in domain.
@@ -30,10 +31,14 @@ pub fn domain(domain: DroneDomain) -> Result<Domain, Error> {
 }
 
 /// The domain's spatial sidecar, checked against `parsed`.
-pub fn sidecar(domain: DroneDomain, parsed: &Domain) -> Result<SpatialConfig, Error> {
+pub fn sidecar(domain: DroneDomain, parsed: &Domain) -> Result<Sidecar, Error> {
     let (path, _, toml) = texts(domain);
     let path = path.replace(".pddl", ".toml");
-    Ok(SpatialConfig::parse(&Source::new(path, toml), parsed)?)
+    let config = SpatialConfig::parse(&Source::new(path.clone(), toml), parsed)?;
+    Ok(Sidecar {
+        path: path.into(),
+        config,
+    })
 }
 
 /// The text of `domains/blocksworld.pddl`.

@@ -176,9 +176,14 @@ pub enum PresetArg {
 #[command(group = clap::ArgGroup::new("run").required(true).args(["out", "resume"]))]
 pub struct TrainArgs {
     /// The domain: droneworld_simple, droneworld_scan, blocksworld, or a PDDL domain file
-    /// (with --problems).
+    /// (with --problems). With --resume, a file of the run's domain that moved: it must have
+    /// the structure its checkpoint records.
     #[arg(long)]
     pub domain: Option<String>,
+    /// A domain file's grid sidecar (default: DOMAIN with extension .toml, if it exists;
+    /// resuming without one, the grid layout the run's checkpoint records).
+    #[arg(long, value_name = "FILE")]
+    pub sidecar: Option<PathBuf>,
     /// A folder of problems of the domain, trained on smallest first (size k is the k-th).
     #[arg(long, value_name = "DIR")]
     pub problems: Option<PathBuf>,
@@ -221,11 +226,12 @@ pub struct TrainArgs {
 #[derive(Subcommand, Debug)]
 pub enum ModelCommand {
     /// Write an untrained policy for a domain: PATH.safetensors (weights) and PATH.json
-    /// (model config and feature layout). A grid domain's sidecar is DOMAIN with extension
-    /// `.toml`, read when it exists.
+    /// (model config, feature layout, the domain's structure and grid layout). A grid
+    /// domain's sidecar is --sidecar, else DOMAIN with extension `.toml`, read when it exists.
     #[command(allow_negative_numbers = true)]
     Init(ModelInitArgs),
-    /// Describe a checkpoint as JSON; with --domain, check that it can read that domain.
+    /// Describe a checkpoint as JSON; with --domain, check that it can read that domain
+    /// (without a checkpoint: the one shipped for the domain's structure).
     #[command(allow_negative_numbers = true)]
     Info(ModelInfoArgs),
 }
@@ -246,6 +252,9 @@ pub struct GraphArgs {
 #[derive(Args, Debug)]
 pub struct ModelInitArgs {
     pub domain: PathBuf,
+    /// The domain's grid sidecar (default: DOMAIN with extension .toml, if it exists).
+    #[arg(long, value_name = "FILE")]
+    pub sidecar: Option<PathBuf>,
     /// Checkpoint path, without extension (or ending in .safetensors or .json).
     #[arg(short = 'o', long)]
     pub output: PathBuf,
@@ -257,11 +266,16 @@ pub struct ModelInitArgs {
 
 #[derive(Args, Debug)]
 pub struct ModelInfoArgs {
-    /// Checkpoint path, without extension (or ending in .safetensors or .json).
-    pub checkpoint: PathBuf,
-    /// A domain file the checkpoint must fit (same layout of features).
+    /// Checkpoint path, without extension (or ending in .safetensors or .json); default, with
+    /// --domain: the one shipped in models/ for the domain's structure.
+    pub checkpoint: Option<PathBuf>,
+    /// A domain file the checkpoint must fit (same structure and layout of features).
     #[arg(long)]
     pub domain: Option<PathBuf>,
+    /// The domain's grid sidecar (default: DOMAIN with extension .toml if it exists, else the
+    /// grid layout the checkpoint records).
+    #[arg(long, value_name = "FILE", requires = "domain")]
+    pub sidecar: Option<PathBuf>,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -275,12 +289,12 @@ pub enum SearchKind {
     /// Greedy best-first search with h_FF and preferred operators.
     GbfsFf,
     /// Follow a trained policy's most probable action into a state not yet visited (`plan`
-    /// only; `--model`, else the checkpoint shipped for the domain), at most
+    /// only; `--model`, else the checkpoint shipped for the domain's structure), at most
     /// `--max-expansions` steps (default: the training environment's step limit, 8 per unit
     /// of the grid's side, once for each target and once for the goal).
     Policy,
     /// GBFS-GNN: greedy best-first search guided by a trained policy and value (`plan` only;
-    /// `--model`, else the checkpoint shipped for the domain).
+    /// `--model`, else the checkpoint shipped for the domain's structure).
     GbfsGnn,
 }
 
@@ -363,9 +377,15 @@ pub struct PlanArgs {
     #[arg(long, value_name = "FILE")]
     pub trace: Option<PathBuf>,
     /// The policy checkpoint of `--search policy` and `gbfs-gnn` (path without extension, or
-    /// ending in .safetensors or .json); default: the one shipped in models/ for the domain.
+    /// ending in .safetensors or .json); default: the one shipped in models/ for the domain's
+    /// structure, whatever the file's or the domain's name.
     #[arg(long, value_name = "CKPT")]
     pub model: Option<PathBuf>,
+    /// The domain's grid sidecar for `--search policy` and `gbfs-gnn` (default: DOMAIN with
+    /// extension .toml if it exists, else the grid layout the checkpoint records); it must
+    /// say what the checkpoint records.
+    #[arg(long, value_name = "FILE")]
+    pub sidecar: Option<PathBuf>,
     /// Print timings and sizes of each phase on standard error.
     #[arg(short, long)]
     pub verbose: bool,

@@ -28,6 +28,18 @@ pub enum Error {
         path: PathBuf,
         source: gasp_runtime::model::CheckpointError,
     },
+    /// A sidecar that says otherwise than the checkpoint records of the layout it was
+    /// trained with.
+    #[error(
+        "{} disagrees with the checkpoint {}: {difference}",
+        sidecar.display(),
+        checkpoint.display()
+    )]
+    Sidecar {
+        sidecar: PathBuf,
+        checkpoint: PathBuf,
+        difference: gasp_runtime::graph::SpatialDifference,
+    },
     #[error(
         "{what} needs about {} GiB, more than the memory limit of {} GiB allows (--max-memory)",
         gib(*needed),

@@ -103,21 +103,34 @@ pub fn load_problem(domain: &Domain, path: &Path, budget: &Budget) -> Result<Pro
     })?)
 }
 
-/// The spatial sidecar of the domain file at `path` (the same path with extension `.toml`),
-/// checked against `domain`, if the file exists.
+/// A grid sidecar, read for a domain, and the file it came from.
+#[derive(Clone, Debug)]
+pub struct Sidecar {
+    pub path: PathBuf,
+    pub config: gasp_runtime::graph::SpatialConfig,
+}
+
+/// The spatial sidecar of the domain file at `path`, checked against `domain`: the file
+/// `given` (`--sidecar`), else the domain's path with extension `.toml` if that exists.
 pub fn load_sidecar(
     path: &Path,
+    given: Option<&Path>,
     domain: &Domain,
     budget: &Budget,
-) -> Result<Option<gasp_runtime::graph::SpatialConfig>, Error> {
-    let sidecar = path.with_extension("toml");
-    if !sidecar.exists() {
+) -> Result<Option<Sidecar>, Error> {
+    let sidecar = match given {
+        Some(file) => file.to_path_buf(),
+        None => path.with_extension("toml"),
+    };
+    if given.is_none() && !sidecar.exists() {
         return Ok(None);
     }
     let source = read_source(&sidecar, budget)?;
-    Ok(Some(gasp_runtime::graph::SpatialConfig::parse(
-        &source, domain,
-    )?))
+    let config = gasp_runtime::graph::SpatialConfig::parse(&source, domain)?;
+    Ok(Some(Sidecar {
+        path: sidecar,
+        config,
+    }))
 }
 
 /// Temporary files of atomic writes in progress, removed by the limits' backstops when they

@@ -1,20 +1,23 @@
 //! Planning with a trained policy, for `gasp plan`, `gasp eval` and `gasp demo`: reading a
 //! checkpoint against a domain (from a file, or the one shipped in `models/` for the
-//! domain), and solving a problem with it, greedily ([`LearnedSearch::Policy`]) or by
+//! domain's structure), and solving a problem with it, greedily ([`LearnedSearch::Policy`]) or by
 //! GBFS-GNN ([`LearnedSearch::GbfsGnn`]), reported like any search.
 //!
 //! Rationale: the shipped checkpoints are compiled into the binary, so `gasp plan --search
 //! gbfs-gnn` works wherever the binary is, with no path to find; `models/README.md` holds the
-//! command that made each.
+//! command that made each. One is found by the structure of the user's domain, which its
+//! description records, so a copy of a shipped domain anywhere, under any name, with or
+//! without its sidecar, uses it.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use gasp_compiler::analysis::fingerprint::Structure;
 use gasp_compiler::{Domain, Problem};
 use gasp_runtime::budget::Budget;
 use gasp_runtime::graph::{ActionLayout, BatchSize, FeatureLayout, ProblemGraph, SpatialConfig};
 use gasp_runtime::model::{
-    Checkpoint, CheckpointError, CheckpointMeta, CheckpointPart, InputWidths, Policy,
+    Checkpoint, CheckpointError, CheckpointMeta, CheckpointPart, InputWidths, Policy, TrainedOn,
 };
 use gasp_runtime::rl::env::target_fluents;
 use gasp_runtime::rl::rollout::{rollout, Choice, Inputs, RolloutError};
@@ -27,6 +30,7 @@ use gasp_runtime::Task;
 
 use crate::engine::Report;
 use crate::error::within_budget;
+use crate::files::Sidecar;
 use crate::phase::{in_phase, Phase};
 use crate::trace::{TraceStep, Tracer};
 use crate::Error;
@@ -72,8 +76,6 @@ pub fn read(path: &Path) -> Result<(Vec<u8>, String), Error> {
 
 /// A checkpoint shipped in `models/`, compiled in.
 pub struct Shipped {
-    /// The PDDL name of the domain it was trained on.
-    pub domain: &'static str,
     /// Where it lives in the repository.
     pub path: &'static str,
     pub weights: &'static [u8],
@@ -81,9 +83,8 @@ pub struct Shipped {
 }
 
 macro_rules! shipped {
-    ($domain:literal, $dir:literal) => {
+    ($dir:literal) => {
         Shipped {
-            domain: $domain,
             path: concat!("models/", $dir, "/model"),
             weights: include_bytes!(concat!("../models/", $dir, "/model.safetensors")),
             json: include_str!(concat!("../models/", $dir, "/model.json")),
@@ -93,17 +94,87 @@ macro_rules! shipped {
 
 /// The shipped checkpoints.
 pub const SHIPPED: &[Shipped] = &[
-    shipped!("droneworld_simple_dir", "droneworld_simple"),
-    shipped!("droneworld_scan", "droneworld_scan"),
-    shipped!("blocks", "blocksworld"),
+    shipped!("droneworld_simple"),
+    shipped!("droneworld_scan"),
+    shipped!("blocksworld"),
 ];
 
-/// The checkpoint shipped for the domain named `domain`, if any.
-pub fn shipped(domain: &str) -> Option<&'static Shipped> {
-    SHIPPED.iter().find(|s| s.domain == domain)
+impl Shipped {
+    pub fn meta(&self) -> Result<CheckpointMeta, Error> {
+        serde_json::from_str(self.json)
+            .map_err(|e| checkpoint_error(Path::new(self.path), e.into()))
+    }
+
+    /// The checkpoint shipped for domains of the structure of `domain`, whatever their name;
+    /// without one, an error naming the domains there are checkpoints of, or how `domain`
+    /// differs from the domain of its name one was trained on.
+    pub fn for_domain(domain: &Domain) -> Result<&'static Shipped, Error> {
+        let structure = Structure::of(domain);
+        let mut names = Vec::new();
+        let mut namesake = None;
+        for shipped in SHIPPED {
+            let meta = shipped.meta()?;
+            if let Some(trained) = &meta.trained_on {
+                if trained.structure.fingerprint == structure.fingerprint {
+                    return Ok(shipped);
+                }
+                if meta.domain == domain.name {
+                    namesake = structure
+                        .difference(&trained.structure)
+                        .map(|d| (shipped.path, d));
+                }
+            }
+            names.push(format!("`{}`", meta.domain));
+        }
+        let why = match namesake {
+            Some((path, difference)) => format!(
+                ": {path} was trained on a domain of that name and another structure ({})",
+                difference.describe("its domain")
+            ),
+            None => format!(" (models/ has checkpoints of {})", names.join(", ")),
+        };
+        Err(Error::Usage(format!(
+            "no checkpoint is shipped for the structure of domain `{}`{why}; give one with \
+             --model CKPT",
+            domain.name
+        )))
+    }
 }
 
-/// A policy read from a checkpoint, with the layouts it reads and the domain's sidecar.
+/// The spatial configuration a policy reads `domain` with, from the record `trained_on` of
+/// its checkpoint (the file `checkpoint`) and the domain's sidecar
+/// ([`TrainedOn::spatial_for`]); a checkpoint that records no domain reads it with the
+/// sidecar, as it was trained.
+pub fn spatial_for(
+    checkpoint: &Path,
+    trained_on: Option<&TrainedOn>,
+    domain: &Domain,
+    sidecar: Option<Sidecar>,
+) -> Result<Option<SpatialConfig>, Error> {
+    let Some(trained_on) = trained_on else {
+        return Ok(sidecar.map(|s| s.config));
+    };
+    let (path, config) = match sidecar {
+        Some(s) => (Some(s.path), Some(s.config)),
+        None => (None, None),
+    };
+    trained_on
+        .spatial_for(domain, config)
+        .map_err(|e| match (e, path) {
+            (CheckpointError::Sidecar(difference), Some(sidecar)) => Error::Sidecar {
+                sidecar,
+                checkpoint: checkpoint.to_path_buf(),
+                difference,
+            },
+            (source, _) => Error::Checkpoint {
+                path: checkpoint.to_path_buf(),
+                source,
+            },
+        })
+}
+
+/// A policy read from a checkpoint, with the layouts it reads and the grid layout of the
+/// domain.
 pub struct Model {
     /// The checkpoint's path (a shipped one's path in the repository).
     pub origin: PathBuf,
@@ -118,17 +189,19 @@ pub struct Model {
 
 impl Model {
     /// The checkpoint `weights` and `json` (named `origin` in errors) checked against
-    /// `domain` and its sidecar: a checkpoint of another domain or layout is refused naming
-    /// the first difference.
+    /// `domain` and its sidecar (see [`spatial_for`]): a checkpoint of another structure or
+    /// layout is refused naming the first difference.
     pub fn from_bytes(
         origin: &Path,
         weights: &[u8],
         json: &str,
         domain: &Domain,
-        spatial: Option<SpatialConfig>,
+        sidecar: Option<Sidecar>,
     ) -> Result<Model, Error> {
         let meta: CheckpointMeta =
             serde_json::from_str(json).map_err(|e| checkpoint_error(origin, e.into()))?;
+        let (_, description) = checkpoint_paths(origin);
+        let spatial = spatial_for(&description, meta.trained_on.as_ref(), domain, sidecar)?;
         let layout = crate::engine::feature_layout(domain, spatial.clone(), meta.graph);
         let actions = ActionLayout::new(domain);
         let policy = Checkpoint::from_bytes(weights, json, &layout, &actions)
@@ -143,37 +216,26 @@ impl Model {
         })
     }
 
-    /// The checkpoint at `path`, or without one the checkpoint shipped for `domain` (an
-    /// error naming the domain if there is none).
+    /// The checkpoint at `path`, or without one the checkpoint shipped for the structure of
+    /// `domain` ([`Shipped::for_domain`]).
     pub fn load(
         path: Option<&Path>,
         domain: &Domain,
-        spatial: Option<SpatialConfig>,
+        sidecar: Option<Sidecar>,
     ) -> Result<Model, Error> {
         match path {
             Some(path) => {
                 let (weights, json) = read(path)?;
-                Model::from_bytes(path, &weights, &json, domain, spatial)
+                Model::from_bytes(path, &weights, &json, domain, sidecar)
             }
             None => {
-                let shipped = shipped(&domain.name).ok_or_else(|| {
-                    Error::Usage(format!(
-                        "no checkpoint is shipped for domain `{}` (models/ has {}); give one \
-                         with --model CKPT",
-                        domain.name,
-                        SHIPPED
-                            .iter()
-                            .map(|s| format!("`{}`", s.domain))
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ))
-                })?;
+                let shipped = Shipped::for_domain(domain)?;
                 Model::from_bytes(
                     Path::new(shipped.path),
                     shipped.weights,
                     shipped.json,
                     domain,
-                    spatial,
+                    sidecar,
                 )
             }
         }

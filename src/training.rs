@@ -15,6 +15,12 @@
 //!
 //! Rationale: the checkpoint of iteration 0 is written when the run starts, so a run is
 //! resumable from its first moment, and a directory without a checkpoint is not a run.
+//!
+//! Rationale: a run on a domain file goes on with the file moved, renamed or without its
+//! sidecar (`--resume RUN --domain NEW`): the checkpoint records the domain's structure and
+//! grid layout ([`TrainedOn`]), which the new file must have and which stands in for a missing
+//! sidecar, so the configurations of the run and of the resume may differ in the domain's and
+//! the sidecar's paths alone, and `config.toml` then names the new ones.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -22,13 +28,13 @@ use std::time::Instant;
 use gasp_compiler::{Domain, Problem};
 use gasp_runtime::budget::Budget;
 use gasp_runtime::graph::{ActionLayout, FeatureLayout, GraphConfig, SpatialConfig};
-use gasp_runtime::model::Checkpoint;
+use gasp_runtime::model::{Checkpoint, Description, TrainedOn};
 use gasp_runtime::rl::train::{Setting, Trainer, TrainerState, EVALUATION_SEEDS};
 use gasp_runtime::rl::{ProblemSource, Snapshot, TrainConfig};
 use serde::{Deserialize, Serialize};
 
 use crate::error::Error;
-use crate::files::{DirLock, OutputFile};
+use crate::files::{DirLock, OutputFile, Sidecar};
 use crate::generators::droneworld::DroneDomain;
 use crate::sources::{Folder, Generated};
 
@@ -69,20 +75,76 @@ impl ProblemSource for Problems {
     }
 }
 
-/// What a run trains on: the domain, its sidecar, the layouts the policy reads and the
+/// What a run trains on: the domain, its grid layout, the layouts the policy reads and the
 /// problem source, as the configuration's `[problems]` section names them.
 pub struct Subject {
     pub domain: Domain,
     pub spatial: Option<SpatialConfig>,
+    /// What the run's checkpoints record of the domain.
+    pub trained_on: TrainedOn,
     pub layout: FeatureLayout,
     pub actions: ActionLayout,
     pub problems: Problems,
 }
 
+/// What the checkpoint of a run records of its domain, and the checkpoint's path.
+pub struct Recorded {
+    pub checkpoint: PathBuf,
+    pub trained_on: TrainedOn,
+}
+
+/// Whether `problems.domain` names a domain file rather than a built-in domain.
+fn names_file(domain: &str) -> bool {
+    domain.ends_with(".pddl")
+}
+
+/// What the checkpoint in `dir` records of its domain, when `dir` holds a run that `config`
+/// continues; `None` for a new run, a checkpoint that records nothing (written before it was
+/// recorded) or a folder of another run (which [`Run::open`] refuses, naming the difference).
+pub fn recorded(dir: &Path, config: &TrainConfig) -> Result<Option<Recorded>, Error> {
+    let checkpoint = dir.join(CHECKPOINT);
+    if !dir.is_dir() || !checkpoint.is_file() {
+        return Ok(None);
+    }
+    let Some(saved) = Run::saved_config(dir)? else {
+        return Ok(None);
+    };
+    let ours = config.to_toml().map_err(Error::Usage)?;
+    if relocated(saved, config).to_toml().map_err(Error::Usage)? != ours {
+        return Ok(None);
+    }
+    let bytes = std::fs::read(&checkpoint).map_err(|source| Error::Io {
+        path: checkpoint.clone(),
+        source,
+    })?;
+    let trained_on = Snapshot::trained_on_of(&bytes)
+        .map_err(|e| Error::Usage(format!("{}: {e}", checkpoint.display())))?;
+    Ok(trained_on.map(|trained_on| Recorded {
+        checkpoint,
+        trained_on,
+    }))
+}
+
+/// `saved` with the domain and sidecar files of `ours` when both train on a domain file: the
+/// paths a run may go on with changed.
+fn relocated(mut saved: TrainConfig, ours: &TrainConfig) -> TrainConfig {
+    if names_file(&saved.problems.domain) && names_file(&ours.problems.domain) {
+        saved.problems.domain.clone_from(&ours.problems.domain);
+        saved.problems.sidecar.clone_from(&ours.problems.sidecar);
+    }
+    saved
+}
+
 impl Subject {
     /// The subject of `config`: a built-in domain with its generator, or a domain file with
-    /// the folder of problems it names.
-    pub fn new(config: &TrainConfig, budget: &Budget) -> Result<Subject, Error> {
+    /// the folder of problems it names. A run that goes on (`recorded`, its checkpoint's
+    /// record) must be of a domain of the recorded structure, whose sidecar, if it has one,
+    /// says what the record says; without a sidecar the record's grid layout is taken.
+    pub fn new(
+        config: &TrainConfig,
+        budget: &Budget,
+        recorded: Option<&Recorded>,
+    ) -> Result<Subject, Error> {
         let p = &config.problems;
         let drone = match p.domain.as_str() {
             "droneworld_simple" => Some(DroneDomain::Simple),
@@ -96,18 +158,25 @@ impl Subject {
                 p.domain
             )));
         }
-        let (domain, spatial) = match drone {
+        if !p.sidecar.is_empty() && !names_file(&p.domain) {
+            return Err(Error::Usage(format!(
+                "a sidecar is for a domain file; the built-in {} has its own",
+                p.domain
+            )));
+        }
+        let (domain, sidecar): (Domain, Option<Sidecar>) = match drone {
             Some(which) => {
                 let domain = crate::builtin::domain(which)?;
-                let spatial = crate::builtin::sidecar(which, &domain)?;
-                (domain, Some(spatial))
+                let sidecar = crate::builtin::sidecar(which, &domain)?;
+                (domain, Some(sidecar))
             }
             None if p.domain == "blocksworld" => (crate::builtin::blocksworld()?, None),
-            None if p.domain.ends_with(".pddl") => {
+            None if names_file(&p.domain) => {
                 let path = Path::new(&p.domain);
                 let domain = crate::files::load_domain(path, budget)?;
-                let spatial = crate::files::load_sidecar(path, &domain, budget)?;
-                (domain, spatial)
+                let given = (!p.sidecar.is_empty()).then(|| Path::new(&p.sidecar));
+                let sidecar = crate::files::load_sidecar(path, given, &domain, budget)?;
+                (domain, sidecar)
             }
             None => {
                 return Err(Error::Usage(format!(
@@ -116,6 +185,12 @@ impl Subject {
                     BUILT_IN.join(", ")
                 )))
             }
+        };
+        let spatial = match recorded {
+            Some(r) => {
+                crate::learned::spatial_for(&r.checkpoint, Some(&r.trained_on), &domain, sidecar)?
+            }
+            None => sidecar.map(|s| s.config),
         };
         let problems = if !p.folder.is_empty() {
             Problems::Folder(Folder::read(Path::new(&p.folder), &domain, budget)?)
@@ -158,9 +233,11 @@ impl Subject {
         };
         let layout = crate::engine::feature_layout(&domain, spatial.clone(), graph);
         let actions = ActionLayout::new(&domain);
+        let trained_on = TrainedOn::new(&domain, spatial.as_ref());
         Ok(Subject {
             domain,
             spatial,
+            trained_on,
             layout,
             actions,
             problems,
@@ -258,6 +335,9 @@ pub struct Run<'a> {
     elapsed_before: f64,
     started: Instant,
     checkpointed: u64,
+    /// The domain file the run was trained on until this session, when it goes on with
+    /// another file of that domain.
+    moved_from: Option<String>,
     _lock: DirLock,
 }
 
@@ -314,9 +394,9 @@ impl<'a> Run<'a> {
         config.validate().map_err(Error::Usage)?;
         let config_text = config.to_toml().map_err(Error::Usage)?;
         let trainer = Trainer::new(config, subject.setting(budget))?;
-        inspect(dir, &config_text, how)?;
+        inspect(dir, &trainer.config, &config_text, how)?;
         let lock = lock(dir)?;
-        let has_checkpoint = inspect(dir, &config_text, how)?;
+        let has_checkpoint = inspect(dir, &trainer.config, &config_text, how)?;
         crate::files::remove_stale_temporaries(dir, &FILES)?;
         let mut run = Run {
             subject,
@@ -329,10 +409,16 @@ impl<'a> Run<'a> {
             elapsed_before: 0.0,
             started: Instant::now(),
             checkpointed: 0,
+            moved_from: None,
             _lock: lock,
         };
         if has_checkpoint {
             run.restore(&dir.join(CHECKPOINT))?;
+            let saved = Run::saved_config(dir)?;
+            if let Some(saved) = saved.filter(|s| s.problems != run.trainer.config.problems) {
+                run.moved_from = Some(saved.problems.domain);
+                run.write(CONFIG, run.config_text.as_bytes())?;
+            }
         } else {
             run.write(CONFIG, run.config_text.as_bytes())?;
             run.write_metrics()?;
@@ -347,7 +433,14 @@ impl<'a> Run<'a> {
             source,
         })?;
         let damaged = |e| Error::Usage(format!("{}: {e}", path.display()));
-        let saved = Snapshot::config_of(&bytes).map_err(damaged)?;
+        let text = Snapshot::config_of(&bytes).map_err(damaged)?;
+        let saved =
+            TrainConfig::parse(&gasp_compiler::Source::new(path.display().to_string(), &text))?;
+        let trained_with = saved.problems.domain.clone();
+        let moved = trained_with != self.trainer.config.problems.domain;
+        let saved = relocated(saved, &self.trainer.config)
+            .to_toml()
+            .map_err(Error::Usage)?;
         if let Some(difference) = first_difference(&saved, &self.config_text) {
             return Err(Error::Usage(format!(
                 "{}: the checkpoint is of another configuration than {CONFIG} ({difference})",
@@ -357,6 +450,14 @@ impl<'a> Run<'a> {
         let config = self.trainer.config.clone();
         let snapshot = Snapshot::from_bytes(&bytes, &self.trainer.policy.params, config.adam())
             .map_err(damaged)?;
+        if moved && snapshot.trained_on.is_none() {
+            return Err(Error::Usage(format!(
+                "{}: the checkpoint predates recording its domain's structure, so the run goes \
+                 on only with the domain file it was trained on ({})",
+                path.display(),
+                trained_with
+            )));
+        }
         let iteration = snapshot.state.iteration;
         let setting = self.subject.setting(self.budget);
         self.trainer = Trainer::resume(config, setting, snapshot.state)?;
@@ -420,6 +521,12 @@ impl<'a> Run<'a> {
     /// Iterations the checkpoint holds.
     pub fn checkpointed(&self) -> u64 {
         self.checkpointed
+    }
+
+    /// The domain file the run was trained on before this session, if it now goes on with
+    /// another file of that domain (`config.toml` names the new one).
+    pub fn moved_from(&self) -> Option<&str> {
+        self.moved_from.as_deref()
     }
 
     /// Whether every iteration of the configuration is done.
@@ -535,7 +642,7 @@ impl<'a> Run<'a> {
 
     fn write_checkpoint(&mut self, state: &TrainerState) -> Result<(), Error> {
         let bytes = state
-            .to_bytes(&self.config_text)
+            .to_bytes(&self.config_text, &self.subject.trained_on)
             .map_err(|e| Error::Usage(format!("cannot write the checkpoint: {e}")))?;
         self.write(CHECKPOINT, &bytes)?;
         self.checkpointed = state.iteration;
@@ -547,12 +654,13 @@ impl<'a> Run<'a> {
     pub fn write_model(&self) -> Result<PathBuf, Error> {
         let weights = self.dir.join(MODEL);
         let json = self.dir.join(MODEL_JSON);
-        let (bytes, description) = Checkpoint::to_bytes(
-            &self.trainer.policy,
-            &self.subject.layout,
-            &self.subject.actions,
-            Some(self.trainer.config.rewards),
-        )
+        let described = Description {
+            layout: &self.subject.layout,
+            actions: &self.subject.actions,
+            trained_on: &self.subject.trained_on,
+            rewards: Some(self.trainer.config.rewards),
+        };
+        let (bytes, description) = Checkpoint::to_bytes(&self.trainer.policy, &described)
         .map_err(|source| Error::Checkpoint {
             path: weights.clone(),
             source,
@@ -571,10 +679,11 @@ impl<'a> Run<'a> {
     }
 }
 
-/// Refuses to open `dir` as `how` with the configuration `config_text` unless it is missing
-/// (for `--out`), empty but for the lock file, or holds a run of this very configuration (with
-/// a checkpoint, for `--resume`); returns whether it holds a checkpoint.
-fn inspect(dir: &Path, config_text: &str, how: Open) -> Result<bool, Error> {
+/// Refuses to open `dir` as `how` with the configuration `ours` (as TOML, `config_text`)
+/// unless it is missing (for `--out`), empty but for the lock file, or holds a run of this very
+/// configuration but for the domain file's paths ([`relocated`]) (with a checkpoint, for
+/// `--resume`); returns whether it holds a checkpoint.
+fn inspect(dir: &Path, ours: &TrainConfig, config_text: &str, how: Open) -> Result<bool, Error> {
     let usage = |why: String| Error::Usage(format!("{}: {why}", dir.display()));
     if how == Open::Resume {
         check_run_folder(dir)?;
@@ -587,7 +696,7 @@ fn inspect(dir: &Path, config_text: &str, how: Open) -> Result<bool, Error> {
     }
     match Run::saved_config(dir)? {
         Some(saved) => {
-            let saved = saved.to_toml().map_err(Error::Usage)?;
+            let saved = relocated(saved, ours).to_toml().map_err(Error::Usage)?;
             if let Some(difference) = first_difference(&saved, config_text) {
                 return Err(usage(format!(
                     "holds a run of another configuration ({difference}); \
@@ -690,7 +799,7 @@ mod tests {
         config.curriculum.base = 5;
         config.curriculum.max = 6;
         let budget = Budget::default();
-        let subject = Subject::new(&config, &budget).unwrap();
+        let subject = Subject::new(&config, &budget, None).unwrap();
         let setting = subject.setting(budget);
         let mut trainer = Trainer::new(config.clone(), subject.setting(budget)).unwrap();
         let problems = 20;

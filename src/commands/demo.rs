@@ -37,7 +37,8 @@ pub fn run(args: DemoArgs, budget: Budget) -> Result<CommandOutcome, Error> {
         config.problems.domain = "droneworld_simple".into();
         config.iterations = args.iterations;
         config.validate().map_err(Error::Usage)?;
-        let subject = Subject::new(&config, &budget)?;
+        let recorded = gasp::training::recorded(&dir, &config)?;
+        let subject = Subject::new(&config, &budget, recorded.as_ref())?;
         let mut run = Run::open(&dir, config, &subject, budget, Open::Out)?;
         in_phase(Phase::Training, || {
             super::train::train(&mut run, &dir, budget)

@@ -6,19 +6,18 @@ use std::path::{Path, PathBuf};
 
 use gasp_compiler::Domain;
 use gasp_runtime::budget::Budget;
-use gasp_runtime::graph::SpatialConfig;
 
 use super::CommandOutcome;
 use crate::cli::{EvalArgs, GenerateDomain};
 use crate::report::print;
 use gasp::eval::{self, EvalConfig, EvalDomain, Planners, RunRecord, Summary};
-use gasp::files::{self, OutputFile};
+use gasp::files::{self, OutputFile, Sidecar};
 use gasp::generators::droneworld::DroneDomain;
 use gasp::learned::Model;
 use gasp::Error;
 
 /// The domain of `which`, its sidecar and its file name in the output directory.
-pub fn builtin(which: EvalDomain) -> Result<(Domain, Option<SpatialConfig>, &'static str), Error> {
+pub fn builtin(which: EvalDomain) -> Result<(Domain, Option<Sidecar>, &'static str), Error> {
     Ok(match which {
         EvalDomain::Drones(d) => {
             let domain = gasp::builtin::domain(d)?;
@@ -88,8 +87,8 @@ pub fn run(args: EvalArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     let config = config(&args, budget)?;
     let which = config.domain;
     let problems = eval::problems(&config, &args.out.join("problems"))?;
-    let (domain, spatial, domain_file) = builtin(which)?;
-    let model = Model::load(args.model.as_deref(), &domain, spatial)?;
+    let (domain, sidecar, domain_file) = builtin(which)?;
+    let model = Model::load(args.model.as_deref(), &domain, sidecar)?;
     let written = Written::prepare(&args.out)?;
     let domain_path = args.out.join(domain_file);
     let (pddl, toml) = builtin_texts(which);

@@ -103,7 +103,7 @@ fn describe(mode: GraphMode, size: &BatchSize) -> String {
 }
 
 fn layout(domain: &Domain, which: DroneDomain, graph: GraphMode) -> Result<FeatureLayout, Error> {
-    let spatial = gasp::builtin::sidecar(which, domain)?;
+    let spatial = gasp::builtin::sidecar(which, domain)?.config;
     Ok(gasp::engine::feature_layout(
         domain,
         Some(spatial),

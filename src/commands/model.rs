@@ -3,9 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
-use gasp_compiler::Domain;
 use gasp_runtime::graph::{ActionLayout, FeatureLayout, GraphConfig};
-use gasp_runtime::model::{Checkpoint, InputWidths, Policy};
+use gasp_runtime::model::{Checkpoint, Description, InputWidths, Policy, TrainedOn};
 use serde_json::json;
 
 use gasp_runtime::budget::Budget;
@@ -13,7 +12,7 @@ use gasp_runtime::budget::Budget;
 use super::CommandOutcome;
 use crate::cli::{GraphArgs, ModelCommand, ModelInfoArgs, ModelInitArgs};
 use gasp::files::{self, OutputFile};
-use gasp::learned::{checkpoint_error, checkpoint_paths, read, Model};
+use gasp::learned::{checkpoint_error, checkpoint_paths, read, Model, Shipped};
 use gasp::Error;
 
 pub fn run(cmd: ModelCommand, budget: Budget) -> Result<CommandOutcome, Error> {
@@ -31,17 +30,20 @@ pub fn graph_config(args: &GraphArgs) -> GraphConfig {
     }
 }
 
-/// The layouts of the domain file at `path` under `graph`.
+/// The layouts of the domain file at `path` with the sidecar `sidecar` (default: the one
+/// beside it) under `graph`, and what a checkpoint records of the domain.
 fn layouts(
     path: &Path,
+    sidecar: Option<&Path>,
     graph: GraphConfig,
     budget: Budget,
-) -> Result<(Domain, FeatureLayout, ActionLayout), Error> {
+) -> Result<(TrainedOn, FeatureLayout, ActionLayout), Error> {
     let domain = files::load_domain(path, &budget)?;
-    let spatial = files::load_sidecar(path, &domain, &budget)?;
+    let spatial = files::load_sidecar(path, sidecar, &domain, &budget)?.map(|s| s.config);
+    let trained_on = TrainedOn::new(&domain, spatial.as_ref());
     let layout = gasp::engine::feature_layout(&domain, spatial, graph);
     let actions = ActionLayout::new(&domain);
-    Ok((domain, layout, actions))
+    Ok((trained_on, layout, actions))
 }
 
 /// The two files of a checkpoint, checked as outputs before the work.
@@ -67,13 +69,9 @@ impl CheckpointOutput {
         Ok(output)
     }
 
-    pub fn save(
-        &self,
-        policy: &Policy,
-        layout: &FeatureLayout,
-        actions: &ActionLayout,
-    ) -> Result<(), Error> {
-        let (weights, json) = Checkpoint::to_bytes(policy, layout, actions, None)
+    /// Writes the untrained `policy` as `described`.
+    pub fn save(&self, policy: &Policy, described: &Description<'_>) -> Result<(), Error> {
+        let (weights, json) = Checkpoint::to_bytes(policy, described)
             .map_err(|e| checkpoint_error(&self.path, e))?;
         files::write_all(&[
             (&self.weights, &weights[..]),
@@ -85,15 +83,20 @@ impl CheckpointOutput {
 /// Writes an untrained policy, refused before anything is allocated when the policy, the
 /// row-major copy of its weights and the weights file would not fit `budget`.
 fn init(args: ModelInitArgs, budget: Budget) -> Result<CommandOutcome, Error> {
-    let sidecar = args.domain.with_extension("toml");
+    let sidecar = match &args.sidecar {
+        Some(file) => ("--sidecar", file.clone()),
+        None => ("domain's sidecar", args.domain.with_extension("toml")),
+    };
     let output = CheckpointOutput::prepare(
         &args.output,
-        &[
-            ("domain file", &args.domain),
-            ("domain's sidecar", &sidecar),
-        ],
+        &[("domain file", &args.domain), (sidecar.0, &sidecar.1)],
     )?;
-    let (_, layout, actions) = layouts(&args.domain, graph_config(&args.graph), budget)?;
+    let (trained_on, layout, actions) = layouts(
+        &args.domain,
+        args.sidecar.as_deref(),
+        graph_config(&args.graph),
+        budget,
+    )?;
     let config = args.model.config();
     let parameters = config.parameter_bytes(InputWidths::of(&layout, &actions))?;
     super::within_budget(parameters.saturating_mul(3), &budget, || {
@@ -104,7 +107,13 @@ fn init(args: ModelInitArgs, budget: Budget) -> Result<CommandOutcome, Error> {
         )
     })?;
     let policy = Policy::new(config, &layout, &actions)?;
-    output.save(&policy, &layout, &actions)?;
+    let described = Description {
+        layout: &layout,
+        actions: &actions,
+        trained_on: &trained_on,
+        rewards: None,
+    };
+    output.save(&policy, &described)?;
     let (w, j) = checkpoint_paths(&args.output);
     eprintln!(
         "wrote {} and {} ({} parameters)",
@@ -115,12 +124,36 @@ fn init(args: ModelInitArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     Ok(CommandOutcome::Success)
 }
 
+/// Describes a checkpoint (given, or the one shipped for `--domain`'s structure) and, with
+/// `--domain`, checks that it reads that domain.
 fn info(args: ModelInfoArgs, budget: Budget) -> Result<CommandOutcome, Error> {
-    let (weights, json) = read(&args.checkpoint)?;
+    let domain = args
+        .domain
+        .as_deref()
+        .map(|path| files::load_domain(path, &budget))
+        .transpose()?;
+    let (origin, weights, json) = match (&args.checkpoint, &domain) {
+        (Some(path), _) => {
+            let (weights, json) = read(path)?;
+            (path.clone(), weights, json)
+        }
+        (None, Some(domain)) => {
+            let shipped = Shipped::for_domain(domain)?;
+            let (weights, json) = (shipped.weights.to_vec(), shipped.json.to_string());
+            (PathBuf::from(shipped.path), weights, json)
+        }
+        (None, None) => {
+            return Err(Error::Usage(
+                "give a checkpoint, or --domain DOMAIN for the one shipped for its structure"
+                    .into(),
+            ))
+        }
+    };
     let summary =
-        Checkpoint::inspect(&weights, &json).map_err(|e| checkpoint_error(&args.checkpoint, e))?;
+        Checkpoint::inspect(&weights, &json).map_err(|e| checkpoint_error(&origin, e))?;
     let meta = &summary.meta;
     let mut out = json!({
+        "checkpoint": origin.display().to_string(),
         "format": meta.format,
         "domain": meta.domain,
         "model": meta.model,
@@ -129,12 +162,15 @@ fn info(args: ModelInfoArgs, budget: Budget) -> Result<CommandOutcome, Error> {
         "parameters": summary.parameters(),
         "tensors": summary.tensors.len(),
         "weights_bytes": weights.len(),
+        "structure": meta.trained_on.as_ref().map(|t| &t.structure.fingerprint),
+        "spatial": meta.trained_on.as_ref().map(|t| &t.spatial),
     });
-    if let Some(path) = &args.domain {
-        let domain = files::load_domain(path, &budget)?;
-        let spatial = files::load_sidecar(path, &domain, &budget)?;
-        Model::from_bytes(&args.checkpoint, &weights, &json, &domain, spatial)?;
+    if let (Some(path), Some(domain)) = (&args.domain, &domain) {
+        let sidecar = files::load_sidecar(path, args.sidecar.as_deref(), domain, &budget)?;
+        let sidecar_path = sidecar.as_ref().map(|s| s.path.display().to_string());
+        Model::from_bytes(&origin, &weights, &json, domain, sidecar)?;
         out["fits_domain"] = json!(path.display().to_string());
+        out["sidecar"] = json!(sidecar_path);
     }
     crate::report::print(&format!("{out}\n"))?;
     Ok(CommandOutcome::Success)

@@ -21,7 +21,8 @@ use gasp::Error;
 /// What finds the plan.
 enum Planner {
     Search(gasp::engine::SearchConfig),
-    /// A trained policy: a checkpoint's, or without one the checkpoint shipped for the domain.
+    /// A trained policy: a checkpoint's, or without one the checkpoint shipped for the
+    /// domain's structure.
     Learned(LearnedConfig),
 }
 
@@ -47,6 +48,11 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     if learned.is_none() && args.trace.is_some() {
         return Err(Error::Usage(
             "--trace applies to --search policy and gbfs-gnn only".into(),
+        ));
+    }
+    if learned.is_none() && args.sidecar.is_some() {
+        return Err(Error::Usage(
+            "--sidecar applies to --search policy and gbfs-gnn only".into(),
         ));
     }
     if learned == Some(LearnedSearch::Policy) {
@@ -108,13 +114,12 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     .into_iter()
     .filter_map(|(flag, out)| out.map(|o| (flag, o)))
     .collect();
-    files::check_distinct(
-        &outputs,
-        &[
-            ("domain file", &args.domain),
-            ("problem file", &args.problem),
-        ],
-    )?;
+    let mut inputs = vec![
+        ("domain file", args.domain.as_path()),
+        ("problem file", args.problem.as_path()),
+    ];
+    inputs.extend(args.sidecar.as_deref().map(|s| ("--sidecar", s)));
+    files::check_distinct(&outputs, &inputs)?;
     if let Some(out) = &output {
         out.replaced_on_success(ResultKind::Plan);
     }
@@ -132,11 +137,12 @@ pub fn run(args: PlanArgs, budget: Budget) -> Result<CommandOutcome, Error> {
             Vec::new(),
         ),
         Planner::Learned(config) => {
-            let spatial = files::load_sidecar(&args.domain, &domain, &budget)?;
-            let model = Model::load(args.model.as_deref(), &domain, spatial)?;
+            let sidecar =
+                files::load_sidecar(&args.domain, args.sidecar.as_deref(), &domain, &budget)?;
+            let model = Model::load(args.model.as_deref(), &domain, sidecar)?;
             if args.model.is_none() {
                 eprintln!(
-                    "using {}, the checkpoint shipped for domain `{}`",
+                    "using {}, the checkpoint shipped for the structure of domain `{}`",
                     model.origin.display(),
                     domain.name
                 );

@@ -27,7 +27,7 @@ pub fn run(args: BenchRolloutArgs, budget: Budget) -> Result<CommandOutcome, Err
         RolloutDomain::DroneworldScan => DroneDomain::Scan,
     };
     let domain = gasp::builtin::domain(which)?;
-    let spatial = gasp::builtin::sidecar(which, &domain)?;
+    let spatial = gasp::builtin::sidecar(which, &domain)?.config;
     let layout =
         gasp::engine::feature_layout(&domain, Some(spatial.clone()), GraphConfig::default());
     let actions = ActionLayout::new(&domain);

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use gasp::files::read_source;
 use gasp::phase::{in_phase, Phase};
-use gasp::training::{check_run_folder, Metrics, Open, Run, Subject};
+use gasp::training::{check_run_folder, recorded, Metrics, Open, Run, Subject};
 use gasp::Error;
 use gasp_runtime::budget::Budget;
 use gasp_runtime::rl::train::TrainError;
@@ -31,8 +31,17 @@ pub fn run(args: TrainArgs, budget: Budget) -> Result<CommandOutcome, Error> {
         .num_threads(threads)
         .build()
         .map_err(|e| Error::Usage(format!("--threads: {e}")))?;
-    let subject = Subject::new(&config, &budget)?;
+    let recorded = recorded(&dir, &config)?;
+    let subject = Subject::new(&config, &budget, recorded.as_ref())?;
     let mut run = Run::open(&dir, config, &subject, budget, how)?;
+    if let Some(before) = run.moved_from() {
+        eprintln!(
+            "note: the run goes on with the domain file {} (it was {}); its config.toml names \
+             the new one",
+            run.config().problems.domain,
+            before
+        );
+    }
     pool.install(|| in_phase(Phase::Training, || train(&mut run, &dir, budget)))?;
     crate::report::print(&summary(&run))?;
     Ok(CommandOutcome::Success)
@@ -74,6 +83,10 @@ fn resolve(args: &TrainArgs, dir: &Path, how: Open, budget: &Budget) -> Result<T
         } else {
             domain.clone()
         };
+        c.problems.sidecar.clear();
+    }
+    if let Some(sidecar) = &args.sidecar {
+        c.problems.sidecar = absolute(sidecar)?;
     }
     if let Some(folder) = &args.problems {
         c.problems.folder = absolute(folder)?;

@@ -169,6 +169,9 @@ impl Default for ModelSection {
 pub struct ProblemsSection {
     /// The domain: a built-in one's name or a PDDL domain file.
     pub domain: String,
+    /// A domain file's grid sidecar; empty for the one beside it (the domain file's path with
+    /// extension `.toml`), if there is one.
+    pub sidecar: String,
     /// A folder of problems ordered by size; empty for the domain's generator.
     pub folder: String,
     /// Fraction of a generated grid's cells that are obstacles.
@@ -183,6 +186,7 @@ impl Default for ProblemsSection {
     fn default() -> ProblemsSection {
         ProblemsSection {
             domain: "droneworld_simple".into(),
+            sidecar: String::new(),
             folder: String::new(),
             obstacles: 0.1,
             min_targets: 1,
