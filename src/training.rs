@@ -434,8 +434,10 @@ impl<'a> Run<'a> {
         })?;
         let damaged = |e| Error::Usage(format!("{}: {e}", path.display()));
         let text = Snapshot::config_of(&bytes).map_err(damaged)?;
-        let saved =
-            TrainConfig::parse(&gasp_compiler::Source::new(path.display().to_string(), &text))?;
+        let saved = TrainConfig::parse(&gasp_compiler::Source::new(
+            path.display().to_string(),
+            &text,
+        ))?;
         let trained_with = saved.problems.domain.clone();
         let moved = trained_with != self.trainer.config.problems.domain;
         let saved = relocated(saved, &self.trainer.config)
@@ -447,10 +449,7 @@ impl<'a> Run<'a> {
                 path.display()
             )));
         }
-        let config = self.trainer.config.clone();
-        let snapshot = Snapshot::from_bytes(&bytes, &self.trainer.policy.params, config.adam())
-            .map_err(damaged)?;
-        if moved && snapshot.trained_on.is_none() {
+        if moved && Snapshot::trained_on_of(&bytes).map_err(damaged)?.is_none() {
             return Err(Error::Usage(format!(
                 "{}: the checkpoint predates recording its domain's structure, so the run goes \
                  on only with the domain file it was trained on ({})",
@@ -458,6 +457,9 @@ impl<'a> Run<'a> {
                 trained_with
             )));
         }
+        let config = self.trainer.config.clone();
+        let snapshot = Snapshot::from_bytes(&bytes, &self.trainer.policy.params, config.adam())
+            .map_err(damaged)?;
         let iteration = snapshot.state.iteration;
         let setting = self.subject.setting(self.budget);
         self.trainer = Trainer::resume(config, setting, snapshot.state)?;
@@ -660,11 +662,13 @@ impl<'a> Run<'a> {
             trained_on: &self.subject.trained_on,
             rewards: Some(self.trainer.config.rewards),
         };
-        let (bytes, description) = Checkpoint::to_bytes(&self.trainer.policy, &described)
-        .map_err(|source| Error::Checkpoint {
-            path: weights.clone(),
-            source,
-        })?;
+        let (bytes, description) =
+            Checkpoint::to_bytes(&self.trainer.policy, &described).map_err(|source| {
+                Error::Checkpoint {
+                    path: weights.clone(),
+                    source,
+                }
+            })?;
         let (w, j) = (OutputFile::prepare(&weights)?, OutputFile::prepare(&json)?);
         crate::files::write_all(&[(&w, &bytes), (&j, description.as_bytes())])?;
         Ok(weights)

@@ -2304,6 +2304,9 @@ fn model_init_writes_a_safetensors_checkpoint_that_fits_its_domain() {
     );
 }
 
+/// A checkpoint is refused by a domain of another structure; one written before checkpoints
+/// recorded their domain reads a domain only with its sidecar, and without it is refused by
+/// its layout; a damaged or missing file is named.
 #[test]
 fn a_checkpoint_is_refused_by_another_domain_or_layout() {
     let dir = TempDir::new().unwrap();
@@ -2317,8 +2320,18 @@ fn a_checkpoint_is_refused_by_another_domain_or_layout() {
     };
     check(
         &simple(),
-        "trained on domain `droneworld_scan`, not `droneworld_simple_dir`",
+        "policy.json: the checkpoint was trained on a domain of another structure: the \
+         checkpoint's domain declares type `direction`, which this domain does not",
     );
+    let json = dir.path().join("policy.json");
+    let mut old: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    for key in ["trained_on", "checksum"] {
+        old.as_object_mut().unwrap().remove(key);
+    }
+    std::fs::write(&json, serde_json::to_string_pretty(&old).unwrap()).unwrap();
+    let fits = gasp(&["model", "info", p(&stem), "--domain", p(&scan())]);
+    assert_eq!(fits.code, 0, "{fits:?}");
     let bare = write(&dir, "scan.pddl", std::fs::read(scan()).unwrap());
     check(
         &bare,

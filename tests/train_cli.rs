@@ -539,3 +539,187 @@ fn a_time_limit_stops_training_with_a_checkpoint_to_resume() {
     assert_eq!(first(&rewritten), first(&logged));
     assert!(!dir.join("model.safetensors").exists());
 }
+
+/// Rewrites the training checkpoint at `path` as one written before checkpoints recorded
+/// their domain: without its `trained_on` and `checksum` entries.
+fn strip_record(path: &Path) {
+    let bytes = std::fs::read(path).unwrap();
+    let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+    let mut header: Value = serde_json::from_slice(&bytes[8..8 + n]).unwrap();
+    let text = header["__metadata__"]["gasp"].as_str().unwrap();
+    let mut gasp: Value = serde_json::from_str(text).unwrap();
+    for key in ["trained_on", "checksum"] {
+        assert!(gasp.as_object_mut().unwrap().remove(key).is_some(), "{key}");
+    }
+    header["__metadata__"]["gasp"] = Value::String(gasp.to_string());
+    let header = header.to_string().into_bytes();
+    let mut old = (header.len() as u64).to_le_bytes().to_vec();
+    old.extend(header);
+    old.extend(&bytes[8 + n..]);
+    std::fs::write(path, old).unwrap();
+}
+
+/// A run on a domain file goes on with a copy of its domain in another folder, under another
+/// file name and domain name, with no sidecar beside it (`--resume RUN --domain NEW`): it
+/// trains on with the grid layout its checkpoint records, says so, and its `config.toml` then
+/// names the new file. A sidecar beside the new file or given with `--sidecar` that says
+/// otherwise than the checkpoint, and a domain of another structure, are refused naming the
+/// difference; a checkpoint that predates the record goes on only with its own domain file.
+#[test]
+fn a_run_goes_on_with_its_domain_file_moved() {
+    let tmp = TempDir::new().unwrap();
+    let root = std::fs::canonicalize(tmp.path()).unwrap();
+    let config = tiny(&root);
+    let folder = |name: &str| {
+        let dir = root.join(name);
+        std::fs::create_dir(&dir).unwrap();
+        dir
+    };
+    let simple =
+        std::fs::read_to_string(common::run::domain_file("droneworld_simple.pddl")).unwrap();
+    let sidecar =
+        std::fs::read_to_string(common::run::domain_file("droneworld_simple.toml")).unwrap();
+    let first = folder("first").join("dw.pddl");
+    std::fs::write(&first, &simple).unwrap();
+    std::fs::write(first.with_extension("toml"), &sidecar).unwrap();
+    let problems = folder("problems");
+    for (k, width) in ["3", "3", "4", "4", "5"].into_iter().enumerate() {
+        let seed = (k + 1).to_string();
+        let out = problems.join(format!("p{k}.pddl"));
+        let generate = [
+            "generate",
+            "--domain",
+            "droneworld_simple",
+            "--width",
+            width,
+            "--seed",
+            &seed,
+            "-o",
+            p(&out),
+        ];
+        assert_eq!(gasp(&generate).code, 0);
+    }
+    let dir = root.join("run");
+    let d = p(&dir);
+    let stopped = "continue the run from there with `gasp train --resume";
+    refused(
+        &[
+            "--time-limit",
+            "3",
+            "train",
+            "--config",
+            &config,
+            "--iterations",
+            "100000",
+            "--domain",
+            p(&first),
+            "--problems",
+            p(&problems),
+            "--out",
+            d,
+        ],
+        stopped,
+    );
+    let before = metrics(&dir).len();
+
+    let rename = |text: &str, from: &str, to: &str| {
+        let renamed = text.replacen(from, to, 1);
+        assert_ne!(renamed, text, "{from}");
+        renamed
+    };
+    let moved = folder("second").join("other.pddl");
+    let copy = rename(&simple, "(domain droneworld_simple_dir)", "(domain my-dw)");
+    std::fs::write(&moved, copy).unwrap();
+    for entry in std::fs::read_dir(&problems).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let renamed = rename(&text, "(:domain droneworld_simple_dir)", "(:domain my-dw)");
+        std::fs::write(&path, renamed).unwrap();
+    }
+    std::fs::remove_dir_all(root.join("first")).unwrap();
+    let resumed = refused(
+        &[
+            "--time-limit",
+            "3",
+            "train",
+            "--resume",
+            d,
+            "--domain",
+            p(&moved),
+        ],
+        stopped,
+    );
+    assert!(
+        resumed.stderr.contains(&format!(
+            "note: the run goes on with the domain file {} (it was {}); its config.toml names \
+             the new one",
+            p(&moved),
+            p(&first)
+        )),
+        "{resumed:?}"
+    );
+    assert!(metrics(&dir).len() > before, "{resumed:?}");
+    let saved = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+    assert!(
+        saved.contains(&format!("domain = \"{}\"", p(&moved))),
+        "{saved}"
+    );
+
+    let checkpoint = format!("the checkpoint {}/checkpoint.safetensors", d);
+    let beside = moved.with_extension("toml");
+    let flipped = rename(&sidecar, "dy = 1", "dy = -1");
+    std::fs::write(&beside, &flipped).unwrap();
+    refused(
+        &["train", "--resume", d],
+        &format!(
+            "{} disagrees with {checkpoint}: the sidecar says step `north-of` from 1 to 0 is \
+             (0, -1); the checkpoint was trained with (0, 1)",
+            p(&beside)
+        ),
+    );
+    std::fs::remove_file(&beside).unwrap();
+    let given = root.join("given.toml");
+    std::fs::write(&given, rename(&sidecar, "cell = 1", "cell = 0")).unwrap();
+    refused(
+        &["train", "--resume", d, "--sidecar", p(&given)],
+        &format!(
+            "{} disagrees with {checkpoint}: the sidecar says `[goal] cell = 0`; the checkpoint \
+             was trained with `cell = 1`",
+            p(&given)
+        ),
+    );
+    let scan = folder("third").join("scan.pddl");
+    std::fs::copy(common::run::domain_file("droneworld_scan.pddl"), &scan).unwrap();
+    refused(
+        &["train", "--resume", d, "--domain", p(&scan)],
+        &format!(
+            "{d}/checkpoint.safetensors: the checkpoint was trained on a domain of another \
+             structure: this domain declares type `direction`, which the checkpoint's domain \
+             does not"
+        ),
+    );
+    refused(
+        &[
+            "train",
+            "--resume",
+            d,
+            "--domain",
+            "blocksworld",
+            "--sidecar",
+            p(&given),
+        ],
+        "a sidecar is for a domain file; the built-in blocksworld has its own",
+    );
+
+    strip_record(&dir.join("checkpoint.safetensors"));
+    let again = folder("fourth").join("again.pddl");
+    std::fs::copy(&moved, &again).unwrap();
+    refused(
+        &["train", "--resume", d, "--domain", p(&again)],
+        &format!(
+            "{d}/checkpoint.safetensors: the checkpoint predates recording its domain's \
+             structure, so the run goes on only with the domain file it was trained on ({})",
+            p(&moved)
+        ),
+    );
+}

@@ -71,8 +71,8 @@ impl CheckpointOutput {
 
     /// Writes the untrained `policy` as `described`.
     pub fn save(&self, policy: &Policy, described: &Description<'_>) -> Result<(), Error> {
-        let (weights, json) = Checkpoint::to_bytes(policy, described)
-            .map_err(|e| checkpoint_error(&self.path, e))?;
+        let (weights, json) =
+            Checkpoint::to_bytes(policy, described).map_err(|e| checkpoint_error(&self.path, e))?;
         files::write_all(&[
             (&self.weights, &weights[..]),
             (&self.description, json.as_bytes()),
@@ -149,8 +149,7 @@ fn info(args: ModelInfoArgs, budget: Budget) -> Result<CommandOutcome, Error> {
             ))
         }
     };
-    let summary =
-        Checkpoint::inspect(&weights, &json).map_err(|e| checkpoint_error(&origin, e))?;
+    let summary = Checkpoint::inspect(&weights, &json).map_err(|e| checkpoint_error(&origin, e))?;
     let meta = &summary.meta;
     let mut out = json!({
         "checkpoint": origin.display().to_string(),

@@ -88,7 +88,6 @@ pub struct Snapshot {
     pub state: TrainerState,
     /// The run's configuration as TOML.
     pub config: String,
-    pub trained_on: Option<TrainedOn>,
 }
 
 impl TrainerState {
@@ -225,7 +224,6 @@ impl Snapshot {
                 iteration: header.iteration,
             },
             config: header.config,
-            trained_on: header.trained_on,
         })
     }
 }
@@ -304,7 +302,6 @@ mod tests {
         let fresh = state().params;
         let back = Snapshot::from_bytes(&bytes, &fresh, AdamConfig::default()).unwrap();
         assert_eq!(back.config, "seed = 3\n");
-        assert_eq!(back.trained_on, Some(domain()));
         assert_eq!(Snapshot::trained_on_of(&bytes).unwrap(), Some(domain()));
         assert_eq!(back.state.iteration, 7);
         assert_eq!(back.state.schedule, s.schedule);
