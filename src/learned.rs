@@ -1,7 +1,7 @@
 //! Planning with a trained policy, for `gasp plan`, `gasp eval` and `gasp demo`: reading a
 //! checkpoint against a domain (from a file, or the one shipped in `models/` for the
-//! domain's structure), and solving a problem with it, greedily ([`LearnedSearch::Policy`]) or by
-//! GBFS-GNN ([`LearnedSearch::GbfsGnn`]), reported like any search.
+//! domain's structure), and solving a problem with it, greedily ([`LearnedSearch::Policy`])
+//! or by GBFS-GNN ([`LearnedSearch::GbfsGnn`]), reported like any search.
 //!
 //! Rationale: the shipped checkpoints are compiled into the binary, so `gasp plan --search
 //! gbfs-gnn` works wherever the binary is, with no path to find; `models/README.md` holds the
@@ -100,6 +100,7 @@ pub const SHIPPED: &[Shipped] = &[
 ];
 
 impl Shipped {
+    /// Its description.
     pub fn meta(&self) -> Result<CheckpointMeta, Error> {
         serde_json::from_str(self.json)
             .map_err(|e| checkpoint_error(Path::new(self.path), e.into()))

@@ -30,7 +30,7 @@ use gasp_runtime::budget::Budget;
 use gasp_runtime::graph::{ActionLayout, FeatureLayout, GraphConfig, SpatialConfig};
 use gasp_runtime::model::{Checkpoint, Description, TrainedOn};
 use gasp_runtime::rl::train::{Setting, Trainer, TrainerState, EVALUATION_SEEDS};
-use gasp_runtime::rl::{ProblemSource, Snapshot, TrainConfig};
+use gasp_runtime::rl::{ProblemSource, ProblemsSection, Snapshot, TrainConfig};
 use serde::{Deserialize, Serialize};
 
 use crate::error::Error;
@@ -335,9 +335,9 @@ pub struct Run<'a> {
     elapsed_before: f64,
     started: Instant,
     checkpointed: u64,
-    /// The domain file the run was trained on until this session, when it goes on with
-    /// another file of that domain.
-    moved_from: Option<String>,
+    /// The `[problems]` the run was trained with until this session, when it goes on with
+    /// other files of its domain.
+    moved_from: Option<ProblemsSection>,
     _lock: DirLock,
 }
 
@@ -416,7 +416,7 @@ impl<'a> Run<'a> {
             run.restore(&dir.join(CHECKPOINT))?;
             let saved = Run::saved_config(dir)?;
             if let Some(saved) = saved.filter(|s| s.problems != run.trainer.config.problems) {
-                run.moved_from = Some(saved.problems.domain);
+                run.moved_from = Some(saved.problems);
                 run.write(CONFIG, run.config_text.as_bytes())?;
             }
         } else {
@@ -525,10 +525,10 @@ impl<'a> Run<'a> {
         self.checkpointed
     }
 
-    /// The domain file the run was trained on before this session, if it now goes on with
-    /// another file of that domain (`config.toml` names the new one).
-    pub fn moved_from(&self) -> Option<&str> {
-        self.moved_from.as_deref()
+    /// The `[problems]` the run was trained with before this session, if it now goes on
+    /// with another domain file or sidecar of its domain (`config.toml` names the new ones).
+    pub fn moved_from(&self) -> Option<&ProblemsSection> {
+        self.moved_from.as_ref()
     }
 
     /// Whether every iteration of the configuration is done.

@@ -781,8 +781,10 @@ fn the_shipped_checkpoints_solve_unseen_problems() {
                     p(&plan),
                 ]);
                 assert_eq!(run.code, 0, "{search} on {domain} seed {seed}: {run:?}");
-                let shipped =
-                    format!("using models/{domain}/model, the checkpoint shipped for the structure of domain");
+                let shipped = format!(
+                    "using models/{domain}/model, the checkpoint shipped for the structure of \
+                     domain"
+                );
                 assert!(run.stderr.starts_with(&shipped), "{run:?}");
                 let valid = gasp(&["validate", p(&pddl), p(&problem), p(&plan)]);
                 assert_eq!(valid.code, 0, "{valid:?}");

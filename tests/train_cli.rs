@@ -651,8 +651,8 @@ fn a_run_goes_on_with_its_domain_file_moved() {
     );
     assert!(
         resumed.stderr.contains(&format!(
-            "note: the run goes on with the domain file {} (it was {}); its config.toml names \
-             the new one",
+            "note: the run goes on with the domain file {} (it was trained with the domain \
+             file {}); its config.toml names them",
             p(&moved),
             p(&first)
         )),

@@ -10,7 +10,7 @@ use gasp::training::{check_run_folder, recorded, Metrics, Open, Run, Subject};
 use gasp::Error;
 use gasp_runtime::budget::Budget;
 use gasp_runtime::rl::train::TrainError;
-use gasp_runtime::rl::{Preset, TrainConfig};
+use gasp_runtime::rl::{Preset, ProblemsSection, TrainConfig};
 
 use super::CommandOutcome;
 use crate::cli::{PresetArg, TrainArgs};
@@ -36,10 +36,9 @@ pub fn run(args: TrainArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     let mut run = Run::open(&dir, config, &subject, budget, how)?;
     if let Some(before) = run.moved_from() {
         eprintln!(
-            "note: the run goes on with the domain file {} (it was {}); its config.toml names \
-             the new one",
-            run.config().problems.domain,
-            before
+            "note: the run goes on with {} (it was trained with {}); its config.toml names them",
+            files_of(&run.config().problems),
+            files_of(before)
         );
     }
     pool.install(|| in_phase(Phase::Training, || train(&mut run, &dir, budget)))?;
@@ -114,6 +113,17 @@ fn resolve(args: &TrainArgs, dir: &Path, how: Open, budget: &Budget) -> Result<T
     }
     c.validate().map_err(Error::Usage)?;
     Ok(c)
+}
+
+/// The domain file of `problems`, and its sidecar if it names one.
+fn files_of(problems: &ProblemsSection) -> String {
+    match problems.sidecar.as_str() {
+        "" => format!("the domain file {}", problems.domain),
+        sidecar => format!(
+            "the domain file {} and the sidecar {sidecar}",
+            problems.domain
+        ),
+    }
 }
 
 /// `path` made absolute, so the run's configuration names it from any directory.

@@ -137,7 +137,10 @@ pub enum SpatialDifference {
         section: &'static str,
         trained: String,
     },
-    #[error("the sidecar has `[{section}] {sidecar}`; the checkpoint was trained without a `[{section}]`")]
+    #[error(
+        "the sidecar has `[{section}] {sidecar}`; the checkpoint was trained without a \
+         `[{section}]`"
+    )]
     SectionExtra {
         section: &'static str,
         sidecar: String,
