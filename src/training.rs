@@ -160,7 +160,8 @@ impl Subject {
         }
         if !p.sidecar.is_empty() && !names_file(&p.domain) {
             return Err(Error::Usage(format!(
-                "a sidecar is for a domain file; the built-in {} has its own",
+                "a sidecar (--sidecar, problems.sidecar) is for a domain file, not the \
+                 built-in {}",
                 p.domain
             )));
         }

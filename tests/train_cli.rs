@@ -708,7 +708,8 @@ fn a_run_goes_on_with_its_domain_file_moved() {
             "--sidecar",
             p(&given),
         ],
-        "a sidecar is for a domain file; the built-in blocksworld has its own",
+        "a sidecar (--sidecar, problems.sidecar) is for a domain file, not the built-in \
+         blocksworld",
     );
 
     strip_record(&dir.join("checkpoint.safetensors"));

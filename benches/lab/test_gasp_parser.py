@@ -81,8 +81,8 @@ GASP_LIMIT_LOGS = {
     # scan70.pddl --search policy --max-memory 64M
     "network refused": (
         "memory-limit",
-        "using models/droneworld_scan/model, the checkpoint shipped for domain "
-        "`droneworld_scan`\n"
+        "using models/droneworld_scan/model, the checkpoint shipped for the structure of "
+        "domain `droneworld_scan`\n"
         "error: on top of the 0.031 GiB in use, evaluating the policy on a state of 4908 "
         "nodes and 19325 edges (its graph, batch and inference workspace, and the search's "
         "room to grow) needs about 0.0578 GiB, more than the memory limit of 0.0625 GiB "
