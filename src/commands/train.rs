@@ -6,11 +6,11 @@ use std::path::{Path, PathBuf};
 
 use gasp::files::read_source;
 use gasp::phase::{in_phase, Phase};
-use gasp::training::{check_run_folder, Metrics, Open, Run, Subject};
+use gasp::training::{check_run_folder, recorded, Metrics, Open, Run, Subject};
 use gasp::Error;
 use gasp_runtime::budget::Budget;
 use gasp_runtime::rl::train::TrainError;
-use gasp_runtime::rl::{Preset, TrainConfig};
+use gasp_runtime::rl::{Preset, ProblemsSection, TrainConfig};
 
 use super::CommandOutcome;
 use crate::cli::{PresetArg, TrainArgs};
@@ -31,8 +31,16 @@ pub fn run(args: TrainArgs, budget: Budget) -> Result<CommandOutcome, Error> {
         .num_threads(threads)
         .build()
         .map_err(|e| Error::Usage(format!("--threads: {e}")))?;
-    let subject = Subject::new(&config, &budget)?;
+    let recorded = recorded(&dir, &config)?;
+    let subject = Subject::new(&config, &budget, recorded.as_ref())?;
     let mut run = Run::open(&dir, config, &subject, budget, how)?;
+    if let Some(before) = run.moved_from() {
+        eprintln!(
+            "note: the run goes on with {} (it was trained with {}); its config.toml names them",
+            files_of(&run.config().problems),
+            files_of(before)
+        );
+    }
     pool.install(|| in_phase(Phase::Training, || train(&mut run, &dir, budget)))?;
     crate::report::print(&summary(&run))?;
     Ok(CommandOutcome::Success)
@@ -74,6 +82,10 @@ fn resolve(args: &TrainArgs, dir: &Path, how: Open, budget: &Budget) -> Result<T
         } else {
             domain.clone()
         };
+        c.problems.sidecar.clear();
+    }
+    if let Some(sidecar) = &args.sidecar {
+        c.problems.sidecar = absolute(sidecar)?;
     }
     if let Some(folder) = &args.problems {
         c.problems.folder = absolute(folder)?;
@@ -101,6 +113,17 @@ fn resolve(args: &TrainArgs, dir: &Path, how: Open, budget: &Budget) -> Result<T
     }
     c.validate().map_err(Error::Usage)?;
     Ok(c)
+}
+
+/// The domain file of `problems`, and its sidecar if it names one.
+fn files_of(problems: &ProblemsSection) -> String {
+    match problems.sidecar.as_str() {
+        "" => format!("the domain file {}", problems.domain),
+        sidecar => format!(
+            "the domain file {} and the sidecar {sidecar}",
+            problems.domain
+        ),
+    }
 }
 
 /// `path` made absolute, so the run's configuration names it from any directory.
