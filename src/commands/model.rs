@@ -113,11 +113,21 @@ fn init(args: ModelInitArgs, budget: Budget) -> Result<CommandOutcome, Error> {
             let model = Model::load(Some(like), &domain, sidecar)?;
             let trained_on = TrainedOn::new(&domain, model.spatial.as_ref());
             let config = model.policy.config;
-            (trained_on, model.layout, model.actions, config, Some(model.rewards))
+            (
+                trained_on,
+                model.layout,
+                model.actions,
+                config,
+                Some(model.rewards),
+            )
         }
         None => {
-            let (trained_on, layout, actions) =
-                layouts(&args.domain, args.sidecar.as_deref(), graph_config(&args.graph)?, budget)?;
+            let (trained_on, layout, actions) = layouts(
+                &args.domain,
+                args.sidecar.as_deref(),
+                graph_config(&args.graph)?,
+                budget,
+            )?;
             (trained_on, layout, actions, args.model.config(), None)
         }
     };

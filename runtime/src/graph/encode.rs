@@ -11,7 +11,7 @@ use std::collections::HashMap;
 
 use gasp_compiler::{excerpt, Domain, GroundAtomRef, ObjectId, Problem};
 
-use super::layout::{FeatureLayout, GraphMode};
+use super::layout::{FeatureLayout, GraphMode, SpatialScale};
 use super::spatial::{Grid, GridError};
 
 /// One state's graph. Features are item-major: node `i`'s features are
@@ -211,17 +211,36 @@ impl ProblemGraph {
         let targets = layout.spatial.as_ref().and_then(|s| s.targets.as_ref());
         for atom in atoms {
             set(layout, &mut g, &self.pairs, &mut dynamic_pairs, atom, 0);
-            if let (Some(t), Some(grid)) = (targets, &self.grid) {
-                if atom.predicate == t.predicate {
-                    targets_done.push(atom.args[t.object]);
-                }
-                if atom.predicate == t.located_by {
-                    target_cells.push((atom.args[t.located_object], atom.args[t.located_cell]));
-                }
+            if let Some(grid) = &self.grid {
                 agent = agent.or_else(|| grid.agent_cell(atom));
+                if let Some(t) = targets {
+                    if atom.predicate == t.predicate {
+                        targets_done.push(atom.args[t.object]);
+                    }
+                    if atom.predicate == t.located_by {
+                        target_cells.push((atom.args[t.located_object], atom.args[t.located_cell]));
+                    }
+                }
             }
         }
         sort_edges(&mut g, self.base.edges(), layout.edge_width);
+        let stepping = matches!(layout.config.spatial, SpatialScale::Cells { .. });
+        if let (Some(grid), Some(at), true, true, Some(agent)) = (
+            &self.grid,
+            layout.spatial_columns(),
+            layout.config.goal_aware,
+            stepping,
+            agent,
+        ) {
+            if let Some(goal) = grid.goal_cell {
+                let column = at.goal + at.descriptors - 1;
+                for &next in &grid.neighbours[agent] {
+                    if let Some(step) = grid.step(agent, next, goal) {
+                        g.node_x[next * layout.node_width + column] = step;
+                    }
+                }
+            }
+        }
         if let (Some(grid), Some(at), true, Some(t)) = (
             &self.grid,
             layout.spatial_columns(),
@@ -253,6 +272,13 @@ impl ProblemGraph {
                     let x = &mut g.node_x[i * w + first..][..1 + at.descriptors];
                     x[0] = done;
                     grid.describe(layout.config.spatial, i, cell, &mut x[1..]);
+                }
+                if let (true, Some(agent), Some(cell)) = (stepping, agent, cell) {
+                    for &next in &grid.neighbours[agent] {
+                        if let Some(step) = grid.step(agent, next, cell) {
+                            g.node_x[next * w + first + at.descriptors] = step;
+                        }
+                    }
                 }
             }
         }

@@ -81,6 +81,13 @@ impl Default for GraphConfig {
 /// offsets say which moves bring a cell nearer on each axis at any distance, where capped
 /// offsets alone read the same at a cell and its neighbour. The angle becomes its unit
 /// vector, which has no jump at the west.
+///
+/// Rationale: `step` is what a move's score needs at any distance: the cell a move leads to
+/// reads whether it is nearer the goal than the agent's, by the same one cell on a 15x15
+/// grid and on a 300x300 one, where capped offsets read the same at both cells and the
+/// signs say it only through the move's direction, which the heads would have to learn to
+/// combine with them. It is set at the agent's neighbours only, so a move changes it at a
+/// few cells and an incremental evaluation stays local.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase", tag = "scale")]
 pub enum SpatialScale {
@@ -90,7 +97,9 @@ pub enum SpatialScale {
     Side,
     /// Scale-free: no absolute coordinates; towards a point the signs of the offset, the
     /// offset in cells capped at `horizon` on each axis and divided by it, the Manhattan
-    /// distance capped and divided likewise, and the unit vector of the direction.
+    /// distance capped and divided likewise, the unit vector of the direction, and `step`:
+    /// at the cells one step from the agent's, how much nearer to the point (in cells, -1 or
+    /// 1) the step brings the agent (zero at every other cell).
     Cells { horizon: u32 },
 }
 
@@ -103,7 +112,7 @@ impl SpatialScale {
     pub fn descriptors(self) -> &'static [&'static str] {
         match self {
             SpatialScale::Side => &["dx", "dy", "distance", "angle"],
-            SpatialScale::Cells { .. } => &["sx", "sy", "dx", "dy", "distance", "ux", "uy"],
+            SpatialScale::Cells { .. } => &["sx", "sy", "dx", "dy", "distance", "ux", "uy", "step"],
         }
     }
 

@@ -251,6 +251,8 @@ pub struct Grid {
     pub targets: Vec<ObjectId>,
     /// Each target's cell in the initial state (where a static locator keeps it).
     pub target_cells: Vec<Option<ObjectId>>,
+    /// Per object: the cells one step away from it by the direction facts.
+    pub neighbours: Vec<Vec<ObjectId>>,
 }
 
 impl Grid {
@@ -349,6 +351,15 @@ impl Grid {
             .iter()
             .map(|p| p.map(|(x, y)| (x - min_x, y - min_y)))
             .collect();
+        let neighbours = adjacent
+            .into_iter()
+            .map(|a| {
+                let mut cells: Vec<ObjectId> = a.into_iter().map(|(c, _, _)| c).collect();
+                cells.sort_unstable();
+                cells.dedup();
+                cells
+            })
+            .collect();
         Ok(Grid {
             coords,
             side,
@@ -357,13 +368,15 @@ impl Grid {
             agent,
             targets,
             target_cells,
+            neighbours,
         })
     }
 }
 
 impl Grid {
     /// Writes the descriptors of cell `to` seen from object `from` under `scale` into `out`
-    /// ([`SpatialScale::descriptors`]), all zeros when either has no coordinates.
+    /// ([`SpatialScale::descriptors`]), all zeros when either has no coordinates; the
+    /// scale-free `step` is left at zero ([`Grid::step`] belongs to the agent's state).
     pub fn describe(
         &self,
         scale: SpatialScale,
@@ -401,9 +414,21 @@ impl Grid {
                     (dx.abs() + dy.abs()).min(h) / h,
                     unit(dx),
                     unit(dy),
+                    0.0,
                 ]);
             }
         }
+    }
+
+    /// How much nearer to cell `to` (in Manhattan cells, positive when nearer) a step from
+    /// the agent's cell `agent` to its neighbour `next` brings the agent, if both have
+    /// coordinates.
+    pub fn step(&self, agent: ObjectId, next: ObjectId, to: ObjectId) -> Option<f32> {
+        let manhattan = |a: ObjectId| {
+            let ((x, y), (tx, ty)) = (self.cells[a]?, self.cells[to]?);
+            Some(x.abs_diff(tx) + y.abs_diff(ty))
+        };
+        Some(manhattan(agent)? as f32 - manhattan(next)? as f32)
     }
 
     /// The agent's cell if `atom` places it: it agrees with the goal atom that names the goal

@@ -147,7 +147,8 @@ fn goal_aware_node_features_follow_the_direction_facts() {
 
 /// Scale-free, the goal's descriptors count cells up to the horizon whatever the grid's side:
 /// the cells near the goal read the same at 10x10 and at 40x40, far ones read the horizon,
-/// and the signs and the direction hold at any distance.
+/// the signs and the direction hold at any distance, and the agent's neighbours read
+/// whether a step to them nears the goal.
 #[test]
 fn scale_free_descriptors_count_cells_up_to_the_horizon() {
     let cells = GraphConfig {
@@ -190,6 +191,30 @@ fn scale_free_descriptors_count_cells_up_to_the_horizon() {
                 ("p_0_0", "goal:ux", 0.0),
                 ("drone", "no-coordinates", 1.0),
                 ("drone", "goal:sx", 0.0),
+            ],
+        );
+        let (x, y) = (width / 2, width / 2);
+        let at = |dx: i64, dy: i64| format!("p_{}_{}", x as i64 + dx, y as i64 + dy);
+        let (west, east, north, south, here, beyond) = (
+            at(-1, 0),
+            at(1, 0),
+            at(0, 1),
+            at(0, -1),
+            at(0, 0),
+            at(-2, 0),
+        );
+        check_nodes(
+            &l,
+            &p,
+            &g,
+            &[
+                (west.as_str(), "goal:step", 1.0),
+                (south.as_str(), "goal:step", 1.0),
+                (east.as_str(), "goal:step", -1.0),
+                (north.as_str(), "goal:step", -1.0),
+                (here.as_str(), "goal:step", 0.0),
+                (beyond.as_str(), "goal:step", 0.0),
+                ("p_1_0", "goal:step", 0.0),
             ],
         );
         let names = &l.feature_names()[0];
