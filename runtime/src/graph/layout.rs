@@ -265,6 +265,11 @@ impl FeatureLayout {
         &self.feature_names
     }
 
+    /// Whether the domain is laid out on a grid (it has a sidecar).
+    pub fn is_spatial(&self) -> bool {
+        self.spatial.is_some()
+    }
+
     /// The domain's constants: nodes `0..constants()` of every graph.
     pub fn constants(&self) -> usize {
         self.constants

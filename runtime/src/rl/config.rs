@@ -27,9 +27,11 @@ pub enum Preset {
     /// The paper's values: hidden 512, 100 iterations of 100 episodes.
     #[default]
     Paper,
-    /// Small and quick, for a laptop: hidden 32, 300 iterations of 32 episodes, minibatches of
-    /// 128 states, the learning rate 1e-3 decaying linearly, a looser KL stop (0.05) and a
-    /// curriculum that grows after 16 successes in a row.
+    /// Small and quick, for a laptop, and scale-free: hidden 32, the scale-free spatial
+    /// features and heads that read no global (they generalize from small grids to large
+    /// ones, [`crate::graph::SpatialScale`], [`Heads`]), 300 iterations of 32 episodes,
+    /// minibatches of 128 states, the learning rate 1e-3 decaying linearly, a looser KL stop
+    /// (0.05) and a curriculum that grows after 16 successes in a row.
     Fast,
 }
 
@@ -151,8 +153,20 @@ pub struct ModelSection {
     pub spatial: Scale,
     /// With `cells`, the offsets and distances are capped at this many cells.
     pub horizon: u32,
-    /// What the heads read besides the actions and the constants ([`Heads`]).
-    pub heads: Heads,
+    /// What the heads read besides the actions and the constants ([`Heads`]): `global`,
+    /// `local`, or `auto`, local on a grid domain (whose global is a mean over its cells)
+    /// and global on any other.
+    pub heads: HeadsChoice,
+}
+
+/// [`ModelSection::heads`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum HeadsChoice {
+    #[default]
+    Global,
+    Local,
+    Auto,
 }
 
 /// The cells the scale-free spatial features see before they cap ([`SpatialScale::Cells`]).
@@ -192,7 +206,7 @@ impl Default for ModelSection {
             seed: m.seed,
             spatial: Scale::Side,
             horizon: DEFAULT_HORIZON,
-            heads: Heads::Global,
+            heads: HeadsChoice::Global,
         }
     }
 }
@@ -279,6 +293,8 @@ impl TrainConfig {
                 checkpoint_every: 25,
                 model: ModelSection {
                     hidden: 32,
+                    spatial: Scale::Cells,
+                    heads: HeadsChoice::Auto,
                     ..ModelSection::default()
                 },
                 ppo: PpoSection {
@@ -423,7 +439,7 @@ impl TrainConfig {
         if self.model.horizon == 0 {
             return Err("model.horizon must be at least 1 cell".into());
         }
-        self.model().validate().map_err(|e| e.to_string())?;
+        self.model(false).validate().map_err(|e| e.to_string())?;
         self.schedule().map_err(|e| e.to_string())?;
         Ok(())
     }
@@ -442,12 +458,16 @@ impl TrainConfig {
         }
     }
 
-    pub fn model(&self) -> ModelConfig {
+    /// The network of the run, on a grid domain if `grid`.
+    pub fn model(&self, grid: bool) -> ModelConfig {
         ModelConfig {
             hidden: self.model.hidden,
             blocks: self.model.blocks,
             mlp_layers: self.model.mlp_layers,
-            heads: self.model.heads,
+            heads: match (self.model.heads, grid) {
+                (HeadsChoice::Global, _) | (HeadsChoice::Auto, false) => Heads::Global,
+                (HeadsChoice::Local, _) | (HeadsChoice::Auto, true) => Heads::Local,
+            },
             seed: self.model.seed,
             ..ModelConfig::default()
         }

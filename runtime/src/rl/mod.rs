@@ -15,7 +15,9 @@ pub mod source;
 pub mod train;
 pub mod update;
 
-pub use config::{LrSchedule, Preset, ProblemsSection, Scale, TrainConfig, DEFAULT_HORIZON};
+pub use config::{
+    HeadsChoice, LrSchedule, Preset, ProblemsSection, Scale, TrainConfig, DEFAULT_HORIZON,
+};
 pub use curriculum::{CurriculumError, Schedule, SizeRange};
 pub use env::{
     Ending, EnvConfig, EnvError, Environment, Episode, RewardConfig, StepLimit, Transition,

@@ -15,7 +15,7 @@ use rayon::prelude::*;
 
 use crate::budget::{bytes_text, Budget};
 use crate::graph::{ActionLayout, FeatureLayout, GraphError, ProblemGraph, SpatialConfig};
-use crate::model::{InputWidths, Policy};
+use crate::model::{InputWidths, ModelConfig, Policy};
 use crate::nn::{Adam, NnError, ParamStore, SplitMix64};
 use crate::task::{GroundError, Task};
 
@@ -106,6 +106,7 @@ const CHECKPOINT_COPIES: u64 = 4;
 /// any of it is allocated.
 fn check_memory(
     config: &TrainConfig,
+    model: &ModelConfig,
     widths: InputWidths,
     budget: &Budget,
 ) -> Result<(), TrainError> {
@@ -120,7 +121,7 @@ fn check_memory(
             limit,
         }),
     };
-    let parameters = config.model().parameter_bytes(widths)?;
+    let parameters = model.parameter_bytes(widths)?;
     let m = &config.model;
     refuse(
         format!(
@@ -265,11 +266,12 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
     pub fn new(config: TrainConfig, setting: Setting<'a, S>) -> Result<Trainer<'a, S>, TrainError> {
         config.validate().map_err(TrainError::Config)?;
         let widths = InputWidths::of(setting.layout, setting.actions);
-        check_memory(&config, widths, &setting.budget)?;
+        let model = config.model(setting.layout.is_spatial());
+        check_memory(&config, &model, widths, &setting.budget)?;
         let schedule = config
             .schedule()
             .map_err(|e| TrainError::Config(e.to_string()))?;
-        let policy = Policy::new(config.model(), setting.layout, setting.actions)?;
+        let policy = Policy::new(model, setting.layout, setting.actions)?;
         let adam = Adam::new(config.adam(), &policy.params);
         Ok(Trainer {
             config,

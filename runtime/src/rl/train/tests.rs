@@ -179,7 +179,7 @@ fn a_run_beyond_the_memory_limit_is_refused_naming_the_value() {
     let check = |set: fn(&mut TrainConfig), expected: Option<&str>| {
         let mut c = config(0);
         set(&mut c);
-        let result = check_memory(&c, widths, &budget).map_err(|e| e.to_string());
+        let result = check_memory(&c, &c.model(false), widths, &budget).map_err(|e| e.to_string());
         match expected {
             None => assert_eq!(result, Ok(())),
             Some(expected) => {
@@ -212,7 +212,7 @@ fn a_run_beyond_the_memory_limit_is_refused_naming_the_value() {
     );
     let mut huge = config(0);
     huge.episodes = usize::MAX;
-    let message = check_memory(&huge, widths, &budget)
+    let message = check_memory(&huge, &huge.model(false), widths, &budget)
         .unwrap_err()
         .to_string();
     assert!(
@@ -221,13 +221,13 @@ fn a_run_beyond_the_memory_limit_is_refused_naming_the_value() {
     );
     let mut wide = config(0);
     wide.model.hidden = 1 << 16;
-    let message = check_memory(&wide, widths, &budget)
+    let message = check_memory(&wide, &wide.model(false), widths, &budget)
         .unwrap_err()
         .to_string();
-    let parameters = wide.model().parameter_bytes(widths).unwrap();
+    let parameters = wide.model(false).parameter_bytes(widths).unwrap();
     assert!(
         message.contains(&format!("need at least {}", bytes_text(parameters * 12))),
         "{message}"
     );
-    assert!(check_memory(&huge, widths, &Budget::UNLIMITED).is_ok());
+    assert!(check_memory(&huge, &huge.model(false), widths, &Budget::UNLIMITED).is_ok());
 }
