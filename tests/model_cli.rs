@@ -1119,7 +1119,7 @@ fn a_copy_of_a_shipped_domain_anywhere_under_any_name_uses_its_shipped_checkpoin
             "droneworld_simple_dir",
             &simple_12[..],
             &["gbfs-gnn", "policy"][..],
-            10,
+            12,
             true,
         ),
         (
