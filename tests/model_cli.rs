@@ -1111,7 +1111,7 @@ fn a_copy_of_a_shipped_domain_anywhere_under_any_name_uses_its_shipped_checkpoin
             "droneworld_scan",
             SCAN_8X8,
             &["gbfs-gnn", "policy"][..],
-            41,
+            59,
             true,
         ),
         (
