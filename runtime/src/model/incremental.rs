@@ -48,6 +48,12 @@
 //! successors, 39.7 ms and 0.56 ms (a mean of 3.7 ms: six re-chosen target slots fell back to
 //! full passes), the encoding 2.4 ms. The evaluator held 22.5 MB and 27.7 MB; the outputs
 //! differed from the inference pass's by at most 9.2e-7 of their size.
+//!
+//! Measured at 300x300 (`gasp bench forward --width 300 --hidden 32 --repeats 5 --walk 20`,
+//! quiet, 2026-12-24): an incremental evaluation 0.40 ms (median; 0.87 ms before the states
+//! were compared a block of items at a time, [`differing`]), the encoding 0.65 ms, a full
+//! pass 94.5 ms; the greedy policy walked a 300x300 droneworld_simple problem in 230 steps
+//! with 0.43 s of network time, its first full pass included.
 
 use crate::graph::{ActionBatch, Batch, Graph, ProblemGraph};
 use crate::nn::infer::Value;
@@ -309,8 +315,6 @@ impl<'p> Incremental<'p> {
         count("edge features", graph.edge_x.len(), edges * w.edge)?;
         count("global features", graph.global_x.len(), w.global)?;
         count("edge targets", graph.dst.len(), edges)?;
-        index(&graph.src, nodes)?;
-        index(&graph.dst, nodes)?;
         let b = self.base_src.len();
         if edges < b || graph.src[..b] != self.base_src[..] || graph.dst[..b] != self.base_dst[..] {
             return Err(NnError::Argument {
@@ -318,6 +322,8 @@ impl<'p> Incremental<'p> {
                 detail: "the graph does not begin with its problem's edges".into(),
             });
         }
+        index(&graph.src[b..], nodes)?;
+        index(&graph.dst[b..], nodes)?;
         if nodes < w.constants {
             return Err(missing_constants(0, nodes, w.constants));
         }
@@ -330,28 +336,12 @@ impl<'p> Incremental<'p> {
         let w = self.policy.widths;
         let differ =
             |a: &[f32], b: &[f32]| a.iter().zip(b).any(|(x, y)| x.to_bits() != y.to_bits());
-        let nodes: Vec<u32> = (0..new.nodes)
-            .filter(|&i| {
-                differ(
-                    column(&old.node_x, w.node, i),
-                    column(&new.node_x, w.node, i),
-                )
-            })
-            .map(|i| i as u32)
-            .collect();
+        let nodes = differing(&old.node_x, &new.node_x, w.node, new.nodes);
         if 2 * nodes.len() > new.nodes {
             return None;
         }
         let b = self.base_src.len();
-        let mut edges: Vec<u32> = (0..b)
-            .filter(|&e| {
-                differ(
-                    column(&old.edge_x, w.edge, e),
-                    column(&new.edge_x, w.edge, e),
-                )
-            })
-            .map(|e| e as u32)
-            .collect();
+        let mut edges = differing(&old.edge_x, &new.edge_x, w.edge, b);
         let pair = |g: &Graph, e: usize| (g.src[e], g.dst[e]);
         let sorted = |g: &Graph| (b + 1..g.edges()).all(|e| pair(g, e - 1) < pair(g, e));
         if !sorted(old) || !sorted(new) {
@@ -612,6 +602,31 @@ impl<'p> Incremental<'p> {
 }
 
 /// Column `i` of the item-major `values` of `rows` rows.
+/// The items `0..items` (columns of `rows` values) whose values differ bit for bit between
+/// `a` and `b`, compared a block of items at a time.
+///
+/// Rationale: nearly every item of a state is its predecessor's, so a block compared as bytes
+/// in one go (at 300x300, 90,000 nodes and 290,000 edges a state) is what the comparison
+/// costs; only a block that differs is looked into item by item.
+fn differing(a: &[f32], b: &[f32], rows: usize, items: usize) -> Vec<u32> {
+    const BLOCK: usize = 64;
+    let (a, b): (&[u8], &[u8]) = (bytemuck::cast_slice(a), bytemuck::cast_slice(b));
+    let w = rows * 4;
+    let mut out = Vec::new();
+    for start in (0..items).step_by(BLOCK) {
+        let end = (start + BLOCK).min(items);
+        if a[start * w..end * w] == b[start * w..end * w] {
+            continue;
+        }
+        out.extend(
+            (start..end)
+                .filter(|&i| a[i * w..(i + 1) * w] != b[i * w..(i + 1) * w])
+                .map(|i| i as u32),
+        );
+    }
+    out
+}
+
 fn column(values: &[f32], rows: usize, i: usize) -> &[f32] {
     &values[i * rows..(i + 1) * rows]
 }
