@@ -198,6 +198,62 @@ fn a_description_of_a_huge_model_is_refused_before_it_is_built() {
 // ---------------------------------------------------------------------------------------------
 // Numeric arguments
 
+/// `model init` refuses spatial and shape flags that would be dropped: a horizon without the
+/// scale-free features, and shape flags beside `--like` (whose checkpoint gives the shape);
+/// `--like` writes the checkpoint's untrained network, refused for another structure.
+#[test]
+fn model_init_refuses_flags_it_would_drop() {
+    let dir = TempDir::new().unwrap();
+    let out = dir.path().join("x");
+    let shipped = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/models/droneworld_simple/model"
+    );
+    let domain = simple();
+    let init = |extra: &[&str]| {
+        let mut args = vec!["model", "init", p(&domain), "-o", p(&out)];
+        args.extend_from_slice(extra);
+        args.into_iter().map(String::from).collect::<Vec<_>>()
+    };
+    for (args, expected) in [
+        (
+            init(&["--horizon", "4"]),
+            "error: --horizon applies to --spatial cells only",
+        ),
+        (
+            init(&["--like", shipped, "--hidden", "8"]),
+            "the argument '--like <CKPT>' cannot be used with '--hidden <HIDDEN>'",
+        ),
+        (
+            init(&["--like", shipped, "--spatial", "cells"]),
+            "the argument '--like <CKPT>' cannot be used with '--spatial <SPATIAL>'",
+        ),
+    ] {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        refused(&args, expected);
+        assert!(!out.with_extension("json").exists(), "{args:?}");
+    }
+    let run = gasp(
+        &init(&["--like", shipped])
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+    );
+    assert_eq!(run.code, 0, "{run:?}");
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.with_extension("json")).unwrap())
+            .unwrap();
+    let like: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(format!("{shipped}.json")).unwrap()).unwrap();
+    for key in ["model", "graph", "features", "rewards", "trained_on"] {
+        assert_eq!(written[key], like[key], "{key}");
+    }
+    assert_ne!(
+        std::fs::read(out.with_extension("safetensors")).unwrap(),
+        std::fs::read(format!("{shipped}.safetensors")).unwrap()
+    );
+}
+
 /// NaN, negative, zero where it means nothing, and out-of-range sizes are refused at parsing,
 /// naming the flag, before anything runs.
 #[test]
