@@ -317,3 +317,28 @@ fn a_changed_input_global_falls_back_to_a_full_pass() {
     let (_, stats, _) = walk(&p, &policy, 2, 20);
     assert!(stats.fallbacks.global >= 5, "{stats:?}");
 }
+
+/// The items that differ bit for bit, found block by block: at a block's edges, across
+/// blocks, in a last partial block, and a negative zero against a zero.
+#[test]
+fn differing_items_are_found_in_every_block() {
+    let check = |items: usize, rows: usize, changed: &[(usize, f32)], expected: &[u32]| {
+        let a: Vec<f32> = (0..items * rows).map(|k| k as f32).collect();
+        let mut b = a.clone();
+        for &(k, v) in changed {
+            b[k] = v;
+        }
+        assert_eq!(
+            super::differing(&a, &b, rows, items),
+            expected,
+            "{items} items of {rows}: {changed:?}"
+        );
+    };
+    check(200, 3, &[], &[]);
+    check(200, 3, &[(0, -1.0)], &[0]);
+    check(200, 3, &[(63 * 3 + 2, -1.0), (64 * 3, -1.0)], &[63, 64]);
+    check(200, 3, &[(199 * 3 + 1, 0.5)], &[199]);
+    check(130, 1, &[(0, -0.0), (129, f32::NAN)], &[0, 129]);
+    check(130, 1, &[(5, 5.0)], &[]);
+    check(0, 4, &[], &[]);
+}
