@@ -720,3 +720,36 @@ fn graph_sizes_and_bytes_are_known_before_building() {
     );
     assert_eq!(BatchSize::full(65_535, 0).unwrap().edges, 65_535 * 65_535);
 }
+
+/// Scale-free, droneworld_scan's agent neighbours read whether a step to them nears the goal
+/// and each target slot's target: the target lies south-west of the drone and the goal
+/// north-east, and a slot with no target left reads done with no step.
+#[test]
+fn the_step_descriptor_is_set_towards_the_goal_and_every_target() {
+    let cells = GraphConfig {
+        spatial: SpatialScale::Cells { horizon: 4 },
+        ..GraphConfig::default()
+    };
+    let (d, p) = load(SCAN, &super::fixtures::scan_grid(9));
+    let l = layout(&d, Some(SCAN_SIDECAR), cells);
+    let g = initial(&l, &d, &p);
+    let mut expected = Vec::new();
+    for (cell, towards_goal) in [
+        ("p_5_4", 1.0),
+        ("p_4_5", 1.0),
+        ("p_3_4", -1.0),
+        ("p_4_3", -1.0),
+    ] {
+        expected.push((cell, "goal:step", towards_goal));
+        expected.push((cell, "target0:step", -towards_goal));
+        expected.push((cell, "target1:step", 0.0));
+        expected.push((cell, "target1:done", 1.0));
+    }
+    expected.extend([
+        ("p_4_4", "goal:step", 0.0),
+        ("p_4_4", "target0:step", 0.0),
+        ("p_2_4", "target0:step", 0.0),
+        ("p_4_4", "target0:done", 0.0),
+    ]);
+    check_nodes(&l, &p, &g, &expected);
+}
