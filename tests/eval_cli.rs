@@ -79,24 +79,21 @@ fn bad_arguments_are_refused_before_anything_is_written() {
     );
 }
 
-/// The planners of an evaluation, in the table's order, and the `gasp plan` flags that run
-/// each alone (`UNTRAINED`: an untrained checkpoint of the shipped model's shape).
-const PLANNERS: [(&str, &[&str]); 8] = [
-    ("gbfs-gnn", &["--search", "gbfs-gnn"]),
-    ("gbfs-gnn-pure", &PURE),
-    ("policy", &["--search", "policy"]),
-    (
-        "gbfs-gnn-untrained",
-        &["--search", "gbfs-gnn", "--model", "UNTRAINED"],
-    ),
-    ("gbfs-gnn-pure-untrained", &PURE_UNTRAINED),
-    (
-        "policy-untrained",
-        &["--search", "policy", "--model", "UNTRAINED"],
-    ),
-    ("gbfs-ff", &["--search", "gbfs-ff"]),
-    ("bfs", &["--search", "bfs"]),
+/// The planners of an evaluation, in the table's order, the `gasp plan` flags that run each
+/// alone, and whether it reads the untrained network (`gasp model init --like` the shipped
+/// model, given with `--model`).
+const PLANNERS: [(&str, &[&str], bool); 8] = [
+    ("gbfs-gnn", &GBFS_GNN, false),
+    ("gbfs-gnn-pure", &PURE, false),
+    ("policy", &POLICY, false),
+    ("gbfs-gnn-untrained", &GBFS_GNN, true),
+    ("gbfs-gnn-pure-untrained", &PURE, true),
+    ("policy-untrained", &POLICY, true),
+    ("gbfs-ff", &["--search", "gbfs-ff"], false),
+    ("bfs", &["--search", "bfs"], false),
 ];
+const GBFS_GNN: [&str; 2] = ["--search", "gbfs-gnn"];
+const POLICY: [&str; 2] = ["--search", "policy"];
 const PURE: [&str; 7] = [
     "--search",
     "gbfs-gnn",
@@ -105,17 +102,6 @@ const PURE: [&str; 7] = [
     "0",
     "--neighbourhood",
     "0",
-];
-const PURE_UNTRAINED: [&str; 9] = [
-    "--search",
-    "gbfs-gnn",
-    "--no-descent",
-    "--shorten",
-    "0",
-    "--neighbourhood",
-    "0",
-    "--model",
-    "UNTRAINED",
 ];
 
 /// Every planner's plans are the ones `gasp plan` finds with the same configuration: the
@@ -145,7 +131,7 @@ fn an_evaluation_runs_every_planner_on_every_problem_and_validates_the_plans() {
         .iter()
         .map(|l| l.split_whitespace().nth(1).unwrap())
         .collect();
-    assert_eq!(named, PLANNERS.map(|(name, _)| name), "{run:?}");
+    assert_eq!(named, PLANNERS.map(|(name, _, _)| name), "{run:?}");
     let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
     let lines: Vec<Vec<&str>> = runs
         .lines()
@@ -173,12 +159,15 @@ fn an_evaluation_runs_every_planner_on_every_problem_and_validates_the_plans() {
         assert!(std::path::Path::new(problem).is_file(), "{line:?}");
         if solved == "true" {
             let plan = dir.path().join("plan");
-            let (_, flags) = PLANNERS.iter().find(|(name, _)| *name == planner).unwrap();
+            let (_, flags, reads_untrained) = PLANNERS
+                .iter()
+                .find(|(name, _, _)| *name == planner)
+                .unwrap();
             let mut args = vec!["plan", p(&domain), problem, "-o", p(&plan)];
-            args.extend(flags.iter().map(|f| match *f {
-                "UNTRAINED" => p(&untrained),
-                f => f,
-            }));
+            args.extend_from_slice(flags);
+            if *reads_untrained {
+                args.extend(["--model", p(&untrained)]);
+            }
             let planned = gasp(&args);
             assert_eq!(planned.code, 0, "{line:?}: {planned:?}");
             let valid = gasp(&["validate", p(&domain), problem, p(&plan)]);

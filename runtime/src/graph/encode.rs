@@ -234,10 +234,8 @@ impl ProblemGraph {
         ) {
             if let Some(goal) = grid.goal_cell {
                 let column = at.goal + at.descriptors - 1;
-                for &next in &grid.neighbours[agent] {
-                    if let Some(step) = grid.step(agent, next, goal) {
-                        g.node_x[next * layout.node_width + column] = step;
-                    }
+                for (next, step) in grid.steps(agent, goal) {
+                    g.node_x[next * layout.node_width + column] = step;
                 }
             }
         }
@@ -274,10 +272,8 @@ impl ProblemGraph {
                     grid.describe(layout.config.spatial, i, cell, &mut x[1..]);
                 }
                 if let (true, Some(agent), Some(cell)) = (stepping, agent, cell) {
-                    for &next in &grid.neighbours[agent] {
-                        if let Some(step) = grid.step(agent, next, cell) {
-                            g.node_x[next * w + first + at.descriptors] = step;
-                        }
+                    for (next, step) in grid.steps(agent, cell) {
+                        g.node_x[next * w + first + at.descriptors] = step;
                     }
                 }
             }

@@ -376,7 +376,7 @@ impl Grid {
 impl Grid {
     /// Writes the descriptors of cell `to` seen from object `from` under `scale` into `out`
     /// ([`SpatialScale::descriptors`]), all zeros when either has no coordinates; the
-    /// scale-free `step` is left at zero ([`Grid::step`] belongs to the agent's state).
+    /// scale-free `step` is left at zero ([`Grid::steps`] belongs to the agent's state).
     pub fn describe(
         &self,
         scale: SpatialScale,
@@ -420,15 +420,21 @@ impl Grid {
         }
     }
 
-    /// How much nearer to cell `to` (in Manhattan cells, positive when nearer) a step from
-    /// the agent's cell `agent` to its neighbour `next` brings the agent, if both have
-    /// coordinates.
-    pub fn step(&self, agent: ObjectId, next: ObjectId, to: ObjectId) -> Option<f32> {
-        let manhattan = |a: ObjectId| {
+    /// Per neighbour of the agent's cell `agent` with coordinates: how much nearer to cell
+    /// `to` (in Manhattan cells, positive when nearer) a step to it brings the agent.
+    pub fn steps(
+        &self,
+        agent: ObjectId,
+        to: ObjectId,
+    ) -> impl Iterator<Item = (ObjectId, f32)> + '_ {
+        let manhattan = move |a: ObjectId| {
             let ((x, y), (tx, ty)) = (self.cells[a]?, self.cells[to]?);
-            Some(x.abs_diff(tx) + y.abs_diff(ty))
+            Some((x.abs_diff(tx) + y.abs_diff(ty)) as f32)
         };
-        Some(manhattan(agent)? as f32 - manhattan(next)? as f32)
+        let from = manhattan(agent);
+        self.neighbours[agent]
+            .iter()
+            .filter_map(move |&next| Some((next, from? - manhattan(next)?)))
     }
 
     /// The agent's cell if `atom` places it: it agrees with the goal atom that names the goal

@@ -334,7 +334,10 @@ fn most_probable(log_probs: &[f32]) -> usize {
 }
 
 /// The most probable of the actions `keep` accepts (the first of equals), if it accepts any.
-fn most_probable_of(log_probs: &[f32], mut keep: impl FnMut(usize) -> bool) -> Option<usize> {
+pub(crate) fn most_probable_of(
+    log_probs: &[f32],
+    mut keep: impl FnMut(usize) -> bool,
+) -> Option<usize> {
     let mut best: Option<usize> = None;
     for (i, &p) in log_probs.iter().enumerate() {
         if best.map_or(true, |b| p > log_probs[b]) && keep(i) {

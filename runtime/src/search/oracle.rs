@@ -104,10 +104,7 @@ impl Guide for Oracle<'_> {
                 -(self.distance[&next] as f32) / self.temperature
             })
             .collect();
-        let max = scores.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-        let log_sum = scores.iter().map(|s| (s - max).exp()).sum::<f32>().ln() + max;
-        log_probs.clear();
-        log_probs.extend(scores.iter().map(|s| s - log_sum));
+        log_softmax(&scores, log_probs);
         let to_come = match self.pending {
             Some(f) if !bitset::get(state, f) => self.bonus,
             _ => 0.0,
@@ -121,6 +118,14 @@ impl Guide for Oracle<'_> {
     fn bytes(&self) -> usize {
         0
     }
+}
+
+/// `log_probs` (cleared first): the log-softmax of `scores`.
+pub(crate) fn log_softmax(scores: &[f32], log_probs: &mut Vec<f32>) {
+    let max = scores.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let log_sum = scores.iter().map(|s| (s - max).exp()).sum::<f32>().ln() + max;
+    log_probs.clear();
+    log_probs.extend(scores.iter().map(|s| s - log_sum));
 }
 
 pub(crate) fn valid(task: &Task, plan: &[ActionId]) -> bool {

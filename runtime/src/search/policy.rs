@@ -19,6 +19,7 @@ use std::time::Instant;
 
 use super::gbfs_gnn::{Guide, GuideStats};
 use super::{Clock, Limits, Outcome, Stats, Status};
+use crate::rl::rollout::most_probable_of;
 use crate::task::{ActionId, Task};
 
 /// What the policy said in one step: its state, the actions offered, their
@@ -75,8 +76,8 @@ pub fn follow_policy<G: Guide>(
             task.apply(&state, a, &mut successor);
             !visited.contains(successor.as_slice())
         };
-        let taken = most_probable(&log_probs, |i| fresh(actions[i]))
-            .or_else(|| most_probable(&log_probs, |_| true))
+        let taken = most_probable_of(&log_probs, |i| fresh(actions[i]))
+            .or_else(|| most_probable_of(&log_probs, |_| true))
             .unwrap_or(0);
         observe(PolicyStep {
             state: &state,
@@ -103,17 +104,6 @@ pub fn follow_policy<G: Guide>(
         },
         guided,
     ))
-}
-
-/// The index of the most probable of the actions `keep` accepts (the first of equals).
-fn most_probable(log_probs: &[f32], mut keep: impl FnMut(usize) -> bool) -> Option<usize> {
-    let mut best: Option<usize> = None;
-    for (i, &lp) in log_probs.iter().enumerate() {
-        if best.is_none_or(|b| lp > log_probs[b]) && keep(i) {
-            best = Some(i);
-        }
-    }
-    best
 }
 
 #[cfg(test)]

@@ -9,7 +9,7 @@ use crate::graph::{
 use crate::model::{ModelConfig, Policy};
 use crate::nn::Workspace;
 use crate::rl::rollout::Inputs;
-use crate::search::oracle::{scan_task, valid, Oracle};
+use crate::search::oracle::{log_softmax, scan_task, valid, Oracle};
 use crate::search::PolicyGuide;
 
 /// A guide whose score of an action is `score(action text)`, softmaxed, and whose value is 0.
@@ -31,9 +31,7 @@ impl<F: Fn(&str) -> f32> Guide for Scores<'_, F> {
             .iter()
             .map(|&a| (self.score)(&self.task.action_text(a)))
             .collect();
-        let log_sum = scores.iter().map(|s| s.exp()).sum::<f32>().ln();
-        log_probs.clear();
-        log_probs.extend(scores.iter().map(|s| s - log_sum));
+        log_softmax(&scores, log_probs);
         Ok(0.0)
     }
 
