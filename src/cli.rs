@@ -250,6 +250,10 @@ pub struct GraphArgs {
     /// 8).
     #[arg(long, value_name = "CELLS", value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub horizon: Option<u32>,
+    /// With `--spatial cells`: the domain's heading constants do not read the step in their
+    /// direction.
+    #[arg(long)]
+    pub no_headings: bool,
 }
 
 #[derive(Args, Debug)]
@@ -267,7 +271,7 @@ pub struct ModelInitArgs {
     #[arg(
         long,
         value_name = "CKPT",
-        conflicts_with_all = ["hidden", "blocks", "mlp_layers", "model_seed", "heads", "mode", "no_goal_features", "spatial", "horizon"]
+        conflicts_with_all = ["hidden", "blocks", "mlp_layers", "model_seed", "heads", "mode", "no_goal_features", "spatial", "horizon", "no_headings"]
     )]
     pub like: Option<PathBuf>,
     #[command(flatten)]

@@ -276,6 +276,9 @@ pub struct Metrics {
     pub value_loss: f64,
     pub kl: f64,
     pub entropy: f64,
+    /// The imitation term (absent in runs before it).
+    #[serde(default)]
+    pub imitation_loss: f64,
     pub grad_norm: f64,
     pub gradient_steps: usize,
     pub env_steps: usize,
@@ -591,6 +594,7 @@ impl<'a> Run<'a> {
             value_loss: u.value_loss,
             kl: u.approx_kl,
             entropy: u.entropy,
+            imitation_loss: u.imitation,
             grad_norm: f64::from(u.grad_norm),
             gradient_steps: u.gradient_steps,
             env_steps: report.env_steps,

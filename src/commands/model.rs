@@ -24,17 +24,25 @@ pub fn run(cmd: ModelCommand, budget: Budget) -> Result<CommandOutcome, Error> {
 }
 
 pub fn graph_config(args: &GraphArgs) -> Result<GraphConfig, Error> {
-    let spatial = match (args.spatial, args.horizon) {
-        (ScaleArg::Side, Some(_)) => {
+    let spatial = match (args.spatial, args.horizon, args.no_headings) {
+        (ScaleArg::Side, Some(_), _) => {
             return Err(Error::Usage(
                 "--horizon applies to --spatial cells only (the paper's scale divides by the \
                  grid's side)"
                     .into(),
             ))
         }
-        (ScaleArg::Side, None) => SpatialScale::Side,
-        (ScaleArg::Cells, horizon) => SpatialScale::Cells {
+        (ScaleArg::Side, None, true) => {
+            return Err(Error::Usage(
+                "--no-headings applies to --spatial cells only (the paper's scale has no step \
+                 feature)"
+                    .into(),
+            ))
+        }
+        (ScaleArg::Side, None, false) => SpatialScale::Side,
+        (ScaleArg::Cells, horizon, no_headings) => SpatialScale::Cells {
             horizon: horizon.unwrap_or(DEFAULT_HORIZON),
+            headings: !no_headings,
         },
     };
     Ok(GraphConfig {

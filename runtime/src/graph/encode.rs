@@ -234,7 +234,8 @@ impl ProblemGraph {
         ) {
             if let Some(goal) = grid.goal_cell {
                 let column = at.goal + at.descriptors - 1;
-                for (next, step) in grid.steps(agent, goal) {
+                let steps = grid.steps(agent, goal);
+                for (next, step) in steps.chain(grid.heading_steps(agent, goal, &layout.headings)) {
                     g.node_x[next * layout.node_width + column] = step;
                 }
             }
@@ -272,7 +273,10 @@ impl ProblemGraph {
                     grid.describe(layout.config.spatial, i, cell, &mut x[1..]);
                 }
                 if let (true, Some(agent), Some(cell)) = (stepping, agent, cell) {
-                    for (next, step) in grid.steps(agent, cell) {
+                    let steps = grid.steps(agent, cell);
+                    for (next, step) in
+                        steps.chain(grid.heading_steps(agent, cell, &layout.headings))
+                    {
                         g.node_x[next * w + first + at.descriptors] = step;
                     }
                 }

@@ -26,7 +26,7 @@
 //! policy that generalizes across problems must not depend on which is which.
 
 use gasp_compiler::analysis::layout::{columns, Column, Scope};
-use gasp_compiler::Domain;
+use gasp_compiler::{Domain, ObjectId};
 
 use super::spatial::SpatialConfig;
 
@@ -88,6 +88,14 @@ impl Default for GraphConfig {
 /// signs say it only through the move's direction, which the heads would have to learn to
 /// combine with them. It is set at the agent's neighbours only, so a move changes it at a
 /// few cells and an incremental evaluation stays local.
+///
+/// Rationale: `headings` gives a turn its direction. A domain constant that guards the
+/// agent's moves in one direction (droneworld_scan's `north` ... `west`,
+/// [`super::SpatialConfig::headings`]) reads, in its own `step` columns, the `step` of the
+/// agent's neighbour in that direction: a turn adds the heading it turns to, so the action
+/// head, which reads the constants' embeddings, sees whether the turn faces a step nearer.
+/// Without it a heading is in no fact with a cell, and the policy trained on scan turned
+/// right or left with the same probability whatever its heading.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase", tag = "scale")]
 pub enum SpatialScale {
@@ -99,8 +107,13 @@ pub enum SpatialScale {
     /// offset in cells capped at `horizon` on each axis and divided by it, the Manhattan
     /// distance capped and divided likewise, the unit vector of the direction, and `step`:
     /// at the cells one step from the agent's, how much nearer to the point (in cells, -1 or
-    /// 1) the step brings the agent (zero at every other cell).
-    Cells { horizon: u32 },
+    /// 1) the step brings the agent (zero at every other cell); with `headings`, also at
+    /// each heading constant, the `step` of the neighbour in its direction.
+    Cells {
+        horizon: u32,
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        headings: bool,
+    },
 }
 
 impl SpatialScale {
@@ -162,6 +175,8 @@ pub struct FeatureLayout {
     pub(super) types: usize,
     /// The domain's constants, the first objects of every problem.
     pub(super) constants: usize,
+    /// The headings whose `step` the graph carries ([`SpatialScale::Cells`]).
+    pub(super) headings: Vec<(ObjectId, (i32, i32))>,
     pub node_width: usize,
     pub edge_width: usize,
     pub global_width: usize,
@@ -238,8 +253,15 @@ impl FeatureLayout {
                 }
             }
         }
+        let headings = match (&spatial, config.spatial) {
+            (Some(s), SpatialScale::Cells { headings: true, .. }) if config.goal_aware => {
+                s.headings(domain)
+            }
+            _ => Vec::new(),
+        };
         FeatureLayout {
             config,
+            headings,
             domain: domain.name.clone(),
             spatial,
             node_column,

@@ -21,8 +21,8 @@ use std::collections::VecDeque;
 use std::sync::Arc;
 
 use gasp_compiler::{
-    excerpt, Domain, Error, ErrorKind, GroundAtom, GroundAtomRef, ObjectId, PredicateId, Problem,
-    Source, Span,
+    excerpt, Domain, Error, ErrorKind, GroundAtom, GroundAtomRef, Literal, ObjectId, PredicateId,
+    Problem, Schema, Source, Span, Term,
 };
 use serde::Deserialize;
 use toml::Spanned;
@@ -223,6 +223,98 @@ impl SpatialConfig {
     }
 }
 
+impl SpatialConfig {
+    /// The domain's headings: per domain constant that guards the agent's moves in one
+    /// direction only, that direction `(dx, dy)`, in constant order. A schema moves the agent
+    /// when it deletes the goal cell's atom at cell `?from` and adds it at `?to`, the same on
+    /// every other argument, and a step fact of its precondition puts `?to` one step from
+    /// `?from`; every constant of its other positive preconditions guards that step.
+    ///
+    /// Rationale: droneworld_scan's `north` ... `west` are such constants: `heading-north-forward`
+    /// needs `(drone-to north)` and `(adjacent-north ?from ?to)`. A constant that guards moves
+    /// in several directions (the drone itself, in `(at drone ?from)`) is no heading.
+    pub fn headings(&self, domain: &Domain) -> Vec<(ObjectId, (i32, i32))> {
+        let Some(goal) = &self.goal else {
+            return Vec::new();
+        };
+        let mut seen: Vec<Vec<(i32, i32)>> = vec![Vec::new(); domain.constants.len()];
+        for schema in &domain.schemas {
+            let Some((from, to)) = agent_move(schema, goal) else {
+                continue;
+            };
+            let positive = || {
+                schema.precondition.iter().filter_map(|l| match l {
+                    Literal::Atom {
+                        atom,
+                        positive: true,
+                    } => Some(atom),
+                    _ => None,
+                })
+            };
+            let mut directions: Vec<(i32, i32)> = positive()
+                .flat_map(|atom| {
+                    self.steps
+                        .iter()
+                        .filter(move |s| s.predicate == atom.predicate)
+                        .filter_map(move |s| {
+                            let (a, b) = (atom.args[s.from], atom.args[s.to]);
+                            if (a, b) == (from, to) {
+                                Some((s.dx, s.dy))
+                            } else if (a, b) == (to, from) {
+                                Some((-s.dx, -s.dy))
+                            } else {
+                                None
+                            }
+                        })
+                })
+                .collect();
+            directions.sort_unstable();
+            directions.dedup();
+            let [direction] = directions[..] else {
+                continue;
+            };
+            for atom in
+                positive().filter(|a| !self.steps.iter().any(|s| s.predicate == a.predicate))
+            {
+                for term in &atom.args {
+                    if let Term::Object(c) = *term {
+                        seen[c].push(direction);
+                    }
+                }
+            }
+        }
+        seen.into_iter()
+            .enumerate()
+            .filter_map(|(c, mut d)| {
+                d.sort_unstable();
+                d.dedup();
+                match d[..] {
+                    [one] => Some((c, one)),
+                    _ => None,
+                }
+            })
+            .collect()
+    }
+}
+
+/// The cells `(?from, ?to)` between which `schema` moves the agent: it deletes the goal
+/// cell's atom with `?from` at the cell and adds it with `?to`, the same on every other
+/// argument.
+fn agent_move(schema: &Schema, goal: &GoalCell) -> Option<(Term, Term)> {
+    schema
+        .delete
+        .iter()
+        .filter(|d| d.predicate == goal.predicate)
+        .find_map(|d| {
+            let a = schema.add.iter().find(|a| {
+                a.predicate == goal.predicate
+                    && a.args[goal.cell] != d.args[goal.cell]
+                    && (0..a.args.len()).all(|i| i == goal.cell || a.args[i] == d.args[i])
+            })?;
+            Some((d.args[goal.cell], a.args[goal.cell]))
+        })
+}
+
 /// Why a problem cannot be laid out on a grid.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum GridError {
@@ -395,7 +487,7 @@ impl Grid {
                 let (dx, dy) = (tx - x, ty - y);
                 out.copy_from_slice(&[dx, dy, (dx * dx + dy * dy).sqrt(), dy.atan2(dx)]);
             }
-            SpatialScale::Cells { horizon } => {
+            SpatialScale::Cells { horizon, .. } => {
                 let (Some((x, y)), Some((tx, ty))) =
                     (self.cells[from], to.and_then(|t| self.cells[t]))
                 else {
@@ -435,6 +527,26 @@ impl Grid {
         self.neighbours[agent]
             .iter()
             .filter_map(move |&next| Some((next, from? - manhattan(next)?)))
+    }
+
+    /// Per heading `(constant, (dx, dy))` ([`SpatialConfig::headings`]) whose neighbour of
+    /// the agent's cell lies in the grid: the constant, and how much nearer to cell `to` a
+    /// step to that neighbour brings the agent ([`Grid::steps`]).
+    pub fn heading_steps<'a>(
+        &'a self,
+        agent: ObjectId,
+        to: ObjectId,
+        headings: &'a [(ObjectId, (i32, i32))],
+    ) -> impl Iterator<Item = (ObjectId, f32)> + 'a {
+        let steps: Vec<(ObjectId, f32)> = self.steps(agent, to).collect();
+        headings.iter().filter_map(move |&(c, (dx, dy))| {
+            let (x, y) = self.cells[agent]?;
+            let at = (x + i64::from(dx), y + i64::from(dy));
+            steps
+                .iter()
+                .find(|&&(next, _)| self.cells[next] == Some(at))
+                .map(|&(_, step)| (c, step))
+        })
     }
 
     /// The agent's cell if `atom` places it: it agrees with the goal atom that names the goal

@@ -152,7 +152,10 @@ fn goal_aware_node_features_follow_the_direction_facts() {
 #[test]
 fn scale_free_descriptors_count_cells_up_to_the_horizon() {
     let cells = GraphConfig {
-        spatial: SpatialScale::Cells { horizon: 4 },
+        spatial: SpatialScale::Cells {
+            horizon: 4,
+            headings: true,
+        },
         ..GraphConfig::default()
     };
     for width in [10, 40] {
@@ -723,33 +726,72 @@ fn graph_sizes_and_bytes_are_known_before_building() {
 
 /// Scale-free, droneworld_scan's agent neighbours read whether a step to them nears the goal
 /// and each target slot's target: the target lies south-west of the drone and the goal
-/// north-east, and a slot with no target left reads done with no step.
+/// north-east, and a slot with no target left reads done with no step. With `headings`, each
+/// heading constant reads the step of the neighbour in its direction; without, zero.
 #[test]
 fn the_step_descriptor_is_set_towards_the_goal_and_every_target() {
-    let cells = GraphConfig {
-        spatial: SpatialScale::Cells { horizon: 4 },
-        ..GraphConfig::default()
-    };
     let (d, p) = load(SCAN, &super::fixtures::scan_grid(9));
-    let l = layout(&d, Some(SCAN_SIDECAR), cells);
-    let g = initial(&l, &d, &p);
-    let mut expected = Vec::new();
-    for (cell, towards_goal) in [
-        ("p_5_4", 1.0),
-        ("p_4_5", 1.0),
-        ("p_3_4", -1.0),
-        ("p_4_3", -1.0),
-    ] {
-        expected.push((cell, "goal:step", towards_goal));
-        expected.push((cell, "target0:step", -towards_goal));
-        expected.push((cell, "target1:step", 0.0));
-        expected.push((cell, "target1:done", 1.0));
+    for headings in [false, true] {
+        let cells = GraphConfig {
+            spatial: SpatialScale::Cells {
+                horizon: 4,
+                headings,
+            },
+            ..GraphConfig::default()
+        };
+        let l = layout(&d, Some(SCAN_SIDECAR), cells);
+        let g = initial(&l, &d, &p);
+        let mut expected = Vec::new();
+        for (cell, heading, towards_goal) in [
+            ("p_5_4", "east", 1.0),
+            ("p_4_5", "north", 1.0),
+            ("p_3_4", "west", -1.0),
+            ("p_4_3", "south", -1.0),
+        ] {
+            expected.push((cell, "goal:step", towards_goal));
+            expected.push((cell, "target0:step", -towards_goal));
+            expected.push((cell, "target1:step", 0.0));
+            expected.push((cell, "target1:done", 1.0));
+            let read = if headings { towards_goal } else { 0.0 };
+            expected.push((heading, "goal:step", read));
+            expected.push((heading, "target0:step", -read));
+            expected.push((heading, "target1:step", 0.0));
+        }
+        expected.extend([
+            ("p_4_4", "goal:step", 0.0),
+            ("p_4_4", "target0:step", 0.0),
+            ("p_2_4", "target0:step", 0.0),
+            ("p_4_4", "target0:done", 0.0),
+            ("drone", "goal:step", 0.0),
+            ("drone", "target0:step", 0.0),
+        ]);
+        check_nodes(&l, &p, &g, &expected);
     }
-    expected.extend([
-        ("p_4_4", "goal:step", 0.0),
-        ("p_4_4", "target0:step", 0.0),
-        ("p_2_4", "target0:step", 0.0),
-        ("p_4_4", "target0:done", 0.0),
-    ]);
-    check_nodes(&l, &p, &g, &expected);
+}
+
+/// A heading is a constant that guards the agent's moves in one direction: droneworld_scan's
+/// four, not its drone (in every move); droneworld_simple has none.
+#[test]
+fn headings_are_the_constants_that_guard_one_direction_of_moves() {
+    let check = |domain: &str, sidecar: &str, expected: &[(&str, (i32, i32))]| {
+        let d = load_domain(&Source::new("d.pddl", domain)).unwrap();
+        let s = SpatialConfig::parse(&Source::new("d.toml", sidecar), &d).unwrap();
+        let found: Vec<(&str, (i32, i32))> = s
+            .headings(&d)
+            .into_iter()
+            .map(|(c, dir)| (d.constants[c].name.as_str(), dir))
+            .collect();
+        assert_eq!(found, expected, "{}", d.name);
+    };
+    check(
+        SCAN,
+        SCAN_SIDECAR,
+        &[
+            ("north", (0, 1)),
+            ("south", (0, -1)),
+            ("east", (1, 0)),
+            ("west", (-1, 0)),
+        ],
+    );
+    check(SIMPLE, SIMPLE_SIDECAR, &[]);
 }

@@ -71,6 +71,11 @@ pub struct PpoSection {
     pub target_kl: f32,
     /// States a gradient step's minibatch holds (paper: 200).
     pub batch: usize,
+    /// Weight of the imitation term (0: the paper's PPO alone; [`super::imitation`]).
+    pub imitation: f32,
+    /// The imitation term labels the states of problems with at most this many reachable
+    /// states; larger problems train by PPO alone.
+    pub imitation_states: usize,
 }
 
 impl Default for PpoSection {
@@ -88,6 +93,8 @@ impl Default for PpoSection {
             max_gradient_steps: 20,
             target_kl: 0.01,
             batch: 200,
+            imitation: 0.0,
+            imitation_states: DEFAULT_IMITATION_STATES,
         }
     }
 }
@@ -153,6 +160,9 @@ pub struct ModelSection {
     pub spatial: Scale,
     /// With `cells`, the offsets and distances are capped at this many cells.
     pub horizon: u32,
+    /// With `cells`, the domain's heading constants read the `step` of the agent's neighbour
+    /// in their direction ([`SpatialScale::Cells`]).
+    pub headings: bool,
     /// What the heads read besides the actions and the constants ([`Heads`]): `global`,
     /// `local`, or `auto`, local on a grid domain (whose global is a mean over its cells)
     /// and global on any other.
@@ -168,6 +178,11 @@ pub enum HeadsChoice {
     Local,
     Auto,
 }
+
+/// Reachable states of a problem the imitation term explores at most
+/// ([`PpoSection::imitation_states`]): a 15x15 droneworld_scan problem with three targets has
+/// 7,200.
+pub const DEFAULT_IMITATION_STATES: usize = 100_000;
 
 /// The cells the scale-free spatial features see before they cap ([`SpatialScale::Cells`]).
 pub const DEFAULT_HORIZON: u32 = 8;
@@ -189,6 +204,7 @@ impl ModelSection {
                 Scale::Side => SpatialScale::Side,
                 Scale::Cells => SpatialScale::Cells {
                     horizon: self.horizon,
+                    headings: self.headings,
                 },
             },
             ..GraphConfig::default()
@@ -206,6 +222,7 @@ impl Default for ModelSection {
             seed: m.seed,
             spatial: Scale::Side,
             horizon: DEFAULT_HORIZON,
+            headings: true,
             heads: HeadsChoice::Global,
         }
     }
@@ -376,6 +393,7 @@ impl TrainConfig {
             ("checkpoint_every", self.checkpoint_every),
             ("ppo.max_gradient_steps", self.ppo.max_gradient_steps),
             ("ppo.batch", self.ppo.batch),
+            ("ppo.imitation_states", self.ppo.imitation_states),
             ("eval.every", self.eval.every),
             ("eval.problems", self.eval.problems),
             ("eval.larger_size", self.eval.larger_size),
@@ -420,6 +438,7 @@ impl TrainConfig {
             ("ppo.value_coef", self.ppo.value_coef),
             ("ppo.entropy_coef", self.ppo.entropy_coef),
             ("ppo.max_grad_norm", self.ppo.max_grad_norm),
+            ("ppo.imitation", self.ppo.imitation),
             ("rewards.move_penalty", self.rewards.move_penalty),
             ("step_limit.per_size", self.step_limit.per_size),
         ];

@@ -1,6 +1,6 @@
 //! Reinforcement learning: episodes with the paper's rewards, the size curriculum, the
 //! training configuration and its presets, problem sources, episodes played by a policy, generalized advantage
-//! estimation, the PPO objective, its batched, deterministic gradient, the clipped update
+//! estimation, the PPO objective and its imitation term, its batched, deterministic gradient, the clipped update
 //! step, an iteration's update from its episodes, the training iterations themselves, and
 //! their checkpoints.
 
@@ -8,6 +8,7 @@ pub mod config;
 pub mod curriculum;
 pub mod env;
 pub mod gae;
+pub mod imitation;
 pub mod ppo;
 pub mod rollout;
 pub mod snapshot;

@@ -4,7 +4,8 @@
 //! Per state `s` with taken action `a`: ratio `r = exp(log pi(a|s) - log pi_old(a|s))`,
 //! policy loss `-min(r A, clip(r, 1-eps, 1+eps) A)`, value loss `(V(s) - R)^2` and entropy
 //! bonus `H(pi(.|s))`; the loss is their mean over the batch, weighted
-//! `policy + value_coef * value - entropy_coef * entropy`.
+//! `policy + value_coef * value - entropy_coef * entropy`, plus `imitation` times the
+//! imitation term where the states have labels ([`super::imitation`]).
 //!
 //! An update [`step`] clips the gradient to a global norm (`max_grad_norm`) and applies it
 //! with Adam.
@@ -22,7 +23,7 @@ use rayon::prelude::*;
 
 use crate::graph::{ActionBatch, Batch};
 use crate::model::Policy;
-use crate::nn::{Adam, Gradients, Matrix, NnError, Tape};
+use crate::nn::{Adam, Gradients, Matrix, NnError, Tape, Var};
 
 /// Bound on `|log r|` before the exponential: a ratio beyond `e^20` is clipped by the objective
 /// anyway, and unbounded it overflows to infinity (and to NaN with a zero advantage).
@@ -39,6 +40,10 @@ pub struct PpoConfig {
     /// to it (0.5 by default, as in common PPO implementations); `None` leaves gradients as
     /// they are.
     pub max_grad_norm: Option<f32>,
+    /// Weight of the imitation term ([`super::imitation`]): `-log` of the probability of the
+    /// actions that start an optimal plan, summed over the states that have labels.
+    #[serde(default)]
+    pub imitation: f32,
 }
 
 impl Default for PpoConfig {
@@ -48,6 +53,7 @@ impl Default for PpoConfig {
             value_coef: 0.5,
             entropy_coef: 0.01,
             max_grad_norm: Some(0.5),
+            imitation: 0.0,
         }
     }
 }
@@ -60,6 +66,9 @@ pub struct PpoTargets {
     pub old_log_prob: Vec<f32>,
     pub advantage: Vec<f32>,
     pub returns: Vec<f32>,
+    /// Per action of the chunk's [`ActionBatch`]: 1 where it starts an optimal plan from its
+    /// state, else 0; empty when no state of the chunk has labels.
+    pub optimal: Vec<f32>,
 }
 
 /// A chunk of a batch: its graphs, their actions and their targets.
@@ -77,6 +86,8 @@ pub struct StepReport {
     pub policy_loss: f64,
     pub value_loss: f64,
     pub entropy: f64,
+    /// The imitation term, unweighted.
+    pub imitation: f64,
     /// States whose ratio left the clip range.
     pub clipped: u64,
     /// Sum of `log pi_old - log pi` (an estimate of the KL divergence, times the states).
@@ -132,6 +143,7 @@ where
             report.policy_loss += r.policy_loss;
             report.value_loss += r.value_loss;
             report.entropy += r.entropy;
+            report.imitation += r.imitation;
             report.clipped += r.clipped;
             report.approx_kl += r.approx_kl;
             report.peak_tape_bytes = report.peak_tape_bytes.max(r.peak_tape_bytes);
@@ -226,7 +238,14 @@ fn chunk_gradient(
     let weighted_value = tape.scale(value_loss, config.value_coef)?;
     let weighted_entropy = tape.scale(neg_entropy, config.entropy_coef)?;
     let with_value = tape.add(policy_loss, weighted_value)?;
-    let loss = tape.add(with_value, weighted_entropy)?;
+    let mut loss = tape.add(with_value, weighted_entropy)?;
+    let mut imitation = None;
+    if config.imitation != 0.0 && !t.optimal.is_empty() {
+        let term = imitation_term(&mut tape, chunk, probs)?;
+        let weighted = tape.scale(term, config.imitation)?;
+        loss = tape.add(loss, weighted)?;
+        imitation = Some(term);
+    }
     let scalar = |v| f64::from(tape.value(v)[(0, 0)]);
     let ratios = tape.value(ratio);
     let report = StepReport {
@@ -234,6 +253,7 @@ fn chunk_gradient(
         policy_loss: scalar(policy_loss),
         value_loss: scalar(value_loss),
         entropy: -scalar(neg_entropy),
+        imitation: imitation.map_or(0.0, scalar),
         clipped: ratios
             .iter()
             .filter(|&&r| (r - 1.0).abs() > config.clip)
@@ -249,6 +269,41 @@ fn chunk_gradient(
     let grads = tape.backward(loss)?;
     Ok((grads, report))
 }
+
+/// The imitation term of `chunk` from its actions' probabilities `probs`: the sum over its
+/// states with labels of `-log` of the probability of their optimal actions together.
+fn imitation_term(tape: &mut Tape, chunk: &Chunk, probs: Var) -> Result<Var, NnError> {
+    let optimal = &chunk.targets.optimal;
+    let (n, actions) = (chunk.batch.graphs, chunk.actions.actions);
+    if optimal.len() != actions {
+        return Err(NnError::Argument {
+            op: "ppo targets",
+            detail: format!(
+                "optimal has {} entries for {actions} actions",
+                optimal.len()
+            ),
+        });
+    }
+    let mut labelled = vec![0.0; n];
+    for (&o, &s) in optimal.iter().zip(chunk.actions.state.iter()) {
+        if o > 0.0 {
+            labelled[s as usize] = 1.0;
+        }
+    }
+    let mask = tape.constant(row(optimal));
+    let chosen = tape.mul(probs, mask)?;
+    let per_state = tape.segment_sum(chosen, chunk.actions.state.clone(), n)?;
+    let floored = tape.clamp(per_state, MIN_OPTIMAL_PROBABILITY, 1.0)?;
+    let log = tape.log(floored)?;
+    let weights = tape.constant(row(&labelled));
+    let weighted = tape.mul(log, weights)?;
+    let sum = tape.sum(weighted)?;
+    tape.neg(sum)
+}
+
+/// Floor of the optimal actions' probability before its logarithm: the unlabelled states'
+/// zero, and no labelled state's in float32 practice.
+const MIN_OPTIMAL_PROBABILITY: f32 = 1e-30;
 
 /// Cuts `edges` (per state, in batch order) into consecutive chunks of at most `max_edges`
 /// edges and `max_states` states each (a state with more edges is a chunk of its own),

@@ -87,6 +87,9 @@ pub struct Step {
     /// `V(state)`.
     pub value: f32,
     pub reward: f32,
+    /// Per action of `actions`: whether it starts an optimal plan from `state`; empty where
+    /// that is not known ([`super::imitation`]).
+    pub optimal: Vec<bool>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -301,6 +304,7 @@ fn lockstep(
                 log_prob: log_probs[taken],
                 value,
                 reward: transition.reward,
+                optimal: Vec::new(),
             });
         }
     }

@@ -22,6 +22,7 @@ use crate::task::{GroundError, Task};
 use super::config::TrainConfig;
 use super::curriculum::Schedule;
 use super::env::{Ending, EnvConfig, EnvError, Environment};
+use super::imitation::GoalDistances;
 use super::ppo::PpoConfig;
 use super::rollout::{rollouts, Choice, Game, Inputs, RolloutError, Trajectory};
 use super::source::ProblemSource;
@@ -329,6 +330,7 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
                 value_coef: p.value_coef,
                 entropy_coef: p.entropy_coef,
                 max_grad_norm: (p.max_grad_norm > 0.0).then_some(p.max_grad_norm),
+                imitation: p.imitation,
             },
             gamma: p.gamma,
             gae_lambda: p.gae_lambda,
@@ -367,9 +369,16 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
             .zip(&draws)
             .map(|(p, &(_, seed))| (p, Choice::Sample { seed }))
             .collect();
-        let trajectories = self
+        let mut trajectories = self
             .setting
             .episodes(&self.policy, &games, self.config.env())?;
+        if self.config.ppo.imitation != 0.0 {
+            let limit = self.config.ppo.imitation_states;
+            played
+                .par_iter()
+                .zip(&mut trajectories)
+                .for_each(|(p, t)| label(&p.task, limit, t));
+        }
         let inputs: Vec<Inputs<'_>> = played.iter().map(|p| self.setting.inputs(p)).collect();
         let pairs: Vec<(&Inputs<'_>, &Trajectory)> = inputs.iter().zip(&trajectories).collect();
         let config = self.update_config();
@@ -420,6 +429,16 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
         let mean_length =
             solved.iter().map(|t| t.steps.len() as f64).sum::<f64>() / solved.len().max(1) as f64;
         Ok((solved.len(), mean_return, mean_length))
+    }
+}
+
+/// Labels the steps of `trajectory` with the actions that start an optimal plan from their
+/// states, if `task` has at most `max_states` reachable states.
+fn label(task: &Task, max_states: usize, trajectory: &mut Trajectory) {
+    if let Some(distances) = GoalDistances::new(task, max_states) {
+        for step in &mut trajectory.steps {
+            step.optimal = distances.optimal(task, &step.state, &step.actions);
+        }
     }
 }
 

@@ -76,6 +76,8 @@ pub struct UpdateReport {
     pub policy_loss: f64,
     pub value_loss: f64,
     pub entropy: f64,
+    /// The imitation term ([`super::imitation`]), unweighted.
+    pub imitation: f64,
     /// The approximate KL divergence at the last gradient pass.
     pub approx_kl: f64,
     /// The gradient's global norm at the first step, before clipping.
@@ -151,6 +153,7 @@ pub fn update(
         report.policy_loss = r.policy_loss / states;
         report.value_loss = r.value_loss / states;
         report.entropy = r.entropy / states;
+        report.imitation = r.imitation / states;
         report.approx_kl = r.approx_kl / states;
         if k > 0 && report.approx_kl > f64::from(config.target_kl) {
             break;
@@ -236,11 +239,21 @@ fn chunk(group: &[Sample<'_>], episodes: &[(&Inputs<'_>, &Trajectory)]) -> Chunk
     let actions = ActionBatch::new(group[0].inputs.actions, &batch, &slices);
     let mut targets = PpoTargets::default();
     let mut first = 0u32;
+    let labelled = steps.iter().any(|s| !s.optimal.is_empty());
     for (s, step) in group.iter().zip(&steps) {
         targets.taken.push(first + step.taken as u32);
         targets.old_log_prob.push(step.log_prob);
         targets.advantage.push(s.advantage);
         targets.returns.push(s.returns);
+        if labelled && step.optimal.is_empty() {
+            targets
+                .optimal
+                .extend(std::iter::repeat(0.0).take(step.actions.len()));
+        } else if labelled {
+            targets
+                .optimal
+                .extend(step.optimal.iter().map(|&o| f32::from(u8::from(o))));
+        }
         first += step.actions.len() as u32;
     }
     Chunk {

@@ -182,7 +182,13 @@ fn incremental_evaluation_is_the_full_one_along_random_walks() {
         ("scan", scan_problem(7, SpatialScale::Side)),
         (
             "scan cells",
-            scan_problem(11, SpatialScale::Cells { horizon: 3 }),
+            scan_problem(
+                11,
+                SpatialScale::Cells {
+                    horizon: 3,
+                    headings: true,
+                },
+            ),
         ),
         ("simple", simple_problem(GraphMode::Sparse)),
         ("simple full", simple_problem(GraphMode::Full)),

@@ -33,7 +33,7 @@ fn a_perfect_guide_with_negative_values_walks_straight_to_the_goal() {
     for width in [3, 4, 5] {
         let (_, _, task) = scan_task(width);
         let mut oracle = Oracle::new(&task);
-        let optimal = oracle.distance[&task.init] as usize;
+        let optimal = oracle.distance(&task.init) as usize;
         let (outcome, guided) = gbfs_gnn(&task, &mut oracle, &GbfsGnnConfig::default()).unwrap();
         assert_eq!(outcome.status, Status::Solved);
         let plan = outcome.plan.unwrap();
@@ -50,7 +50,7 @@ fn a_perfect_guide_with_negative_values_walks_straight_to_the_goal() {
 fn walk(task: &Task, guide: impl FnOnce(&mut Oracle), config: GbfsGnnConfig) -> (u64, u64, u64) {
     let mut oracle = Oracle::new(task);
     guide(&mut oracle);
-    let optimal = oracle.distance[&task.init] as u64;
+    let optimal = oracle.distance(&task.init) as u64;
     let (outcome, _) = gbfs_gnn(task, &mut oracle, &config).unwrap();
     assert_eq!(outcome.status, Status::Solved);
     let plan = outcome.plan.unwrap();

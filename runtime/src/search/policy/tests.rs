@@ -63,7 +63,7 @@ fn a_guide_that_knows_the_distances_walks_a_shortest_path() {
     for width in [3, 4, 5] {
         let (_, _, task) = scan_task(width);
         let mut oracle = Oracle::new(&task);
-        let optimal = oracle.distance[&task.init] as usize;
+        let optimal = oracle.distance(&task.init) as usize;
         let (outcome, guided, seen) = follow(&task, &mut oracle, Limits::default());
         assert_eq!(outcome.status, Status::Solved, "width {width}");
         let plan = outcome.plan.unwrap();
