@@ -623,6 +623,14 @@ mod tests {
         );
         check("[ppo]\ngamma = 1.5", "ppo.gamma must be in [0, 1], got 1.5");
         check(
+            "[ppo]\nimitation = -1.0",
+            "ppo.imitation must be a number of at least 0, got -1",
+        );
+        check(
+            "[ppo]\nimitation_states = 0",
+            "ppo.imitation_states must be at least 1",
+        );
+        check(
             "[ppo]\nlearning_rate = 0.0",
             "ppo.learning_rate must be a positive number, got 0",
         );
