@@ -538,14 +538,12 @@ impl Grid {
         to: ObjectId,
         headings: &'a [(ObjectId, (i32, i32))],
     ) -> impl Iterator<Item = (ObjectId, f32)> + 'a {
-        let steps: Vec<(ObjectId, f32)> = self.steps(agent, to).collect();
         headings.iter().filter_map(move |&(c, (dx, dy))| {
             let (x, y) = self.cells[agent]?;
             let at = (x + i64::from(dx), y + i64::from(dy));
-            steps
-                .iter()
-                .find(|&&(next, _)| self.cells[next] == Some(at))
-                .map(|&(_, step)| (c, step))
+            self.steps(agent, to)
+                .find(|&(next, _)| self.cells[next] == Some(at))
+                .map(|(_, step)| (c, step))
         })
     }
 

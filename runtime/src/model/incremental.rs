@@ -601,7 +601,6 @@ impl<'p> Incremental<'p> {
     }
 }
 
-/// Column `i` of the item-major `values` of `rows` rows.
 /// The items `0..items` (columns of `rows` values) whose values differ bit for bit between
 /// `a` and `b`, compared a block of items at a time.
 ///
@@ -627,6 +626,7 @@ fn differing(a: &[f32], b: &[f32], rows: usize, items: usize) -> Vec<u32> {
     out
 }
 
+/// Column `i` of the item-major `values` of `rows` rows.
 fn column(values: &[f32], rows: usize, i: usize) -> &[f32] {
     &values[i * rows..(i + 1) * rows]
 }

@@ -22,7 +22,10 @@ use crate::task::{ActionId, Task};
 /// reachable states are at most `max_states`; `None` beyond.
 #[derive(Clone, Debug)]
 pub struct GoalDistances {
-    distance: HashMap<Vec<u64>, u32>,
+    /// Per reachable state, its index into `distance`.
+    index: HashMap<Vec<u64>, usize>,
+    /// Per state, its distance; `u32::MAX` where no goal is reachable.
+    distance: Vec<u32>,
 }
 
 impl GoalDistances {
@@ -71,15 +74,14 @@ impl GoalDistances {
                 }
             }
         }
-        Some(GoalDistances {
-            distance: seen.into_iter().zip(distance).collect(),
-        })
+        Some(GoalDistances { index, distance })
     }
 
     /// The distance of `state` to the goal, `None` if no goal is reachable from it or it was
     /// not reached.
     pub fn of(&self, state: &[u64]) -> Option<u32> {
-        self.distance.get(state).copied().filter(|&d| d != u32::MAX)
+        let &i = self.index.get(state)?;
+        Some(self.distance[i]).filter(|&d| d != u32::MAX)
     }
 
     /// Per action of `actions` (applicable in `state`): whether it starts an optimal plan

@@ -245,14 +245,11 @@ fn chunk(group: &[Sample<'_>], episodes: &[(&Inputs<'_>, &Trajectory)]) -> Chunk
         targets.old_log_prob.push(step.log_prob);
         targets.advantage.push(s.advantage);
         targets.returns.push(s.returns);
-        if labelled && step.optimal.is_empty() {
+        if labelled {
+            let optimal = |i: usize| step.optimal.get(i).is_some_and(|&o| o);
             targets
                 .optimal
-                .extend(std::iter::repeat(0.0).take(step.actions.len()));
-        } else if labelled {
-            targets
-                .optimal
-                .extend(step.optimal.iter().map(|&o| f32::from(u8::from(o))));
+                .extend((0..step.actions.len()).map(|i| f32::from(u8::from(optimal(i)))));
         }
         first += step.actions.len() as u32;
     }

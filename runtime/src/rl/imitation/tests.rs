@@ -207,3 +207,36 @@ fn the_imitation_term_is_the_optimal_actions_log_probability_and_descends() {
     let after = expected(&policy);
     assert!(after < 0.2 * before, "before {before}, after {after}");
 }
+
+/// Labels that are not one per action of the chunk are refused, naming both counts, before
+/// any pass; with no weight on the term they are not read.
+#[test]
+fn labels_of_another_length_are_refused() {
+    let (d, p, task) = ground(SCAN, &scan_grid(5));
+    let layout = FeatureLayout::new(&d, None, None, GraphConfig::default());
+    let actions = ActionLayout::new(&d);
+    let graph = ProblemGraph::new(&layout, &d, &p).unwrap();
+    let mut chunk = labelled_chunk(&task, &layout, &actions, &graph);
+    let count = chunk.actions.actions;
+    chunk.targets.optimal.pop();
+    let policy = Policy::new(
+        ModelConfig {
+            hidden: 8,
+            ..ModelConfig::default()
+        },
+        &layout,
+        &actions,
+    )
+    .unwrap();
+    let weighted = PpoConfig {
+        imitation: 1.0,
+        ..PpoConfig::default()
+    };
+    let error = gradient(&policy, std::slice::from_ref(&chunk), &weighted)
+        .err()
+        .unwrap()
+        .to_string();
+    let expected = format!("optimal has {} entries for {count} actions", count - 1);
+    assert!(error.contains(&expected), "{error}");
+    assert!(gradient(&policy, std::slice::from_ref(&chunk), &PpoConfig::default()).is_ok());
+}
