@@ -254,6 +254,9 @@ pub struct GraphArgs {
     /// direction.
     #[arg(long)]
     pub no_headings: bool,
+    /// With `--spatial cells`: `step` counts Manhattan cells, not the agent's moves.
+    #[arg(long)]
+    pub no_paths: bool,
 }
 
 #[derive(Args, Debug)]
@@ -271,7 +274,7 @@ pub struct ModelInitArgs {
     #[arg(
         long,
         value_name = "CKPT",
-        conflicts_with_all = ["hidden", "blocks", "mlp_layers", "model_seed", "heads", "mode", "no_goal_features", "spatial", "horizon", "no_headings"]
+        conflicts_with_all = ["hidden", "blocks", "mlp_layers", "model_seed", "heads", "mode", "no_goal_features", "spatial", "horizon", "no_headings", "no_paths"]
     )]
     pub like: Option<PathBuf>,
     #[command(flatten)]

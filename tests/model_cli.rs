@@ -199,7 +199,7 @@ fn a_description_of_a_huge_model_is_refused_before_it_is_built() {
 // Numeric arguments
 
 /// `model init` refuses spatial and shape flags that would be dropped: a horizon or
-/// `--no-headings` without the scale-free features, and shape flags beside `--like` (whose checkpoint gives the shape);
+/// `--no-headings` or `--no-paths` without the scale-free features, and shape flags beside `--like` (whose checkpoint gives the shape);
 /// `--like` writes the checkpoint's untrained network, refused for another structure.
 #[test]
 fn model_init_refuses_flags_it_would_drop() {
@@ -223,6 +223,14 @@ fn model_init_refuses_flags_it_would_drop() {
         (
             init(&["--no-headings"]),
             "error: --no-headings applies to --spatial cells only",
+        ),
+        (
+            init(&["--no-paths"]),
+            "error: --no-paths applies to --spatial cells only",
+        ),
+        (
+            init(&["--like", shipped, "--no-paths"]),
+            "the argument '--like <CKPT>' cannot be used with '--no-paths'",
         ),
         (
             init(&["--like", shipped, "--no-headings"]),

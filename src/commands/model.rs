@@ -24,25 +24,28 @@ pub fn run(cmd: ModelCommand, budget: Budget) -> Result<CommandOutcome, Error> {
 }
 
 pub fn graph_config(args: &GraphArgs) -> Result<GraphConfig, Error> {
-    let spatial = match (args.spatial, args.horizon, args.no_headings) {
-        (ScaleArg::Side, Some(_), _) => {
-            return Err(Error::Usage(
-                "--horizon applies to --spatial cells only (the paper's scale divides by the \
-                 grid's side)"
-                    .into(),
-            ))
+    let spatial = match args.spatial {
+        ScaleArg::Side => {
+            let cells_only = [
+                (
+                    args.horizon.is_some(),
+                    "--horizon",
+                    "divides by the grid's side",
+                ),
+                (args.no_headings, "--no-headings", "has no step feature"),
+                (args.no_paths, "--no-paths", "has no step feature"),
+            ];
+            if let Some((_, flag, why)) = cells_only.iter().find(|c| c.0) {
+                return Err(Error::Usage(format!(
+                    "{flag} applies to --spatial cells only (the paper's scale {why})"
+                )));
+            }
+            SpatialScale::Side
         }
-        (ScaleArg::Side, None, true) => {
-            return Err(Error::Usage(
-                "--no-headings applies to --spatial cells only (the paper's scale has no step \
-                 feature)"
-                    .into(),
-            ))
-        }
-        (ScaleArg::Side, None, false) => SpatialScale::Side,
-        (ScaleArg::Cells, horizon, no_headings) => SpatialScale::Cells {
-            horizon: horizon.unwrap_or(DEFAULT_HORIZON),
-            headings: !no_headings,
+        ScaleArg::Cells => SpatialScale::Cells {
+            horizon: args.horizon.unwrap_or(DEFAULT_HORIZON),
+            headings: !args.no_headings,
+            paths: !args.no_paths,
         },
     };
     Ok(GraphConfig {

@@ -78,11 +78,21 @@ impl ProblemGraph {
             });
         }
         let n = problem.objects.len();
-        let grid = layout
+        let static_predicates = domain.static_predicates();
+        let mut grid = layout
             .spatial
             .as_ref()
             .map(|s| Grid::new(s, problem))
             .transpose()?;
+        if let Some(grid) = &mut grid {
+            let cells: Vec<ObjectId> = grid
+                .goal_cell
+                .iter()
+                .chain(grid.target_cells.iter().flatten())
+                .copied()
+                .collect();
+            grid.lay_paths(&layout.entries, problem, &cells);
+        }
         let mut base = Graph {
             nodes: n,
             node_x: vec![0.0; n * layout.node_width],
@@ -114,7 +124,6 @@ impl ProblemGraph {
                 x[layout.constant_base() + i] = 1.0;
             }
         }
-        let static_predicates = domain.static_predicates();
         let none = HashMap::new();
         let mut pairs = HashMap::new();
         for atom in problem

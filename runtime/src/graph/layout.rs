@@ -28,7 +28,7 @@
 use gasp_compiler::analysis::layout::{columns, Column, Scope};
 use gasp_compiler::{Domain, ObjectId};
 
-use super::spatial::SpatialConfig;
+use super::spatial::{Entry, SpatialConfig};
 
 /// How the graph of a state is built (see [`super::encode`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -96,6 +96,13 @@ impl Default for GraphConfig {
 /// head, which reads the constants' embeddings, sees whether the turn faces a step nearer.
 /// Without it a heading is in no fact with a cell, and the policy trained on scan turned
 /// right or left with the same probability whatever its heading.
+///
+/// Rationale: `paths` makes `step` count moves. In Manhattan cells every move towards an
+/// obstacle's far side reads nearer, and the policy walks into the pocket in front of it;
+/// in moves of the agent (through the cells its moves may enter, [`super::Grid::lay_paths`])
+/// exactly the moves that start a shortest path read 1, at any size and around any
+/// obstacle. The cost is one breadth-first pass over the cells per goal cell and per
+/// target, once per problem.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase", tag = "scale")]
 pub enum SpatialScale {
@@ -113,6 +120,10 @@ pub enum SpatialScale {
         horizon: u32,
         #[serde(default, skip_serializing_if = "std::ops::Not::not")]
         headings: bool,
+        /// `step` counts the agent's moves instead of Manhattan cells
+        /// ([`super::Grid::lay_paths`]).
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        paths: bool,
     },
 }
 
@@ -177,6 +188,8 @@ pub struct FeatureLayout {
     pub(super) constants: usize,
     /// The headings whose `step` the graph carries ([`SpatialScale::Cells`]).
     pub(super) headings: Vec<(ObjectId, (i32, i32))>,
+    /// The agent's moves whose distances `step` counts ([`SpatialScale::Cells`]).
+    pub(super) entries: Vec<Entry>,
     pub node_width: usize,
     pub edge_width: usize,
     pub global_width: usize,
@@ -259,9 +272,16 @@ impl FeatureLayout {
             }
             _ => Vec::new(),
         };
+        let entries = match (&spatial, config.spatial) {
+            (Some(s), SpatialScale::Cells { paths: true, .. }) if config.goal_aware => {
+                s.entries(domain)
+            }
+            _ => Vec::new(),
+        };
         FeatureLayout {
             config,
             headings,
+            entries,
             domain: domain.name.clone(),
             spatial,
             node_column,

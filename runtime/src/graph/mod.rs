@@ -15,7 +15,7 @@ pub use batch::{ActionBatch, ActionLayout, ActionRef, Batch};
 pub use encode::{Graph, GraphError, ProblemGraph};
 pub use layout::{FeatureLayout, GraphConfig, GraphMode, SpatialScale, CONSTANT_PREFIX};
 pub use size::BatchSize;
-pub use spatial::{Grid, GridError, SpatialConfig};
+pub use spatial::{Entry, Grid, GridError, SpatialConfig};
 pub use spatial_spec::{SpatialDifference, SpatialSpec, SpecError};
 
 #[cfg(test)]

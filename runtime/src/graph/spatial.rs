@@ -21,8 +21,8 @@ use std::collections::VecDeque;
 use std::sync::Arc;
 
 use gasp_compiler::{
-    excerpt, Domain, Error, ErrorKind, GroundAtom, GroundAtomRef, Literal, ObjectId, PredicateId,
-    Problem, Schema, Source, Span, Term,
+    excerpt, Atom, Domain, Error, ErrorKind, GroundAtom, GroundAtomRef, Literal, ObjectId,
+    PredicateId, Problem, Schema, Source, Span, Term,
 };
 use serde::Deserialize;
 use toml::Spanned;
@@ -234,48 +234,12 @@ impl SpatialConfig {
     /// needs `(drone-to north)` and `(adjacent-north ?from ?to)`. A constant that guards moves
     /// in several directions (the drone itself, in `(at drone ?from)`) is no heading.
     pub fn headings(&self, domain: &Domain) -> Vec<(ObjectId, (i32, i32))> {
-        let Some(goal) = &self.goal else {
-            return Vec::new();
-        };
         let mut seen: Vec<Vec<(i32, i32)>> = vec![Vec::new(); domain.constants.len()];
         for schema in &domain.schemas {
-            let Some((from, to)) = agent_move(schema, goal) else {
+            let Some((_, _, direction)) = self.agent_step(schema) else {
                 continue;
             };
-            let positive = || {
-                schema.precondition.iter().filter_map(|l| match l {
-                    Literal::Atom {
-                        atom,
-                        positive: true,
-                    } => Some(atom),
-                    _ => None,
-                })
-            };
-            let mut directions: Vec<(i32, i32)> = positive()
-                .flat_map(|atom| {
-                    self.steps
-                        .iter()
-                        .filter(move |s| s.predicate == atom.predicate)
-                        .filter_map(move |s| {
-                            let (a, b) = (atom.args[s.from], atom.args[s.to]);
-                            if (a, b) == (from, to) {
-                                Some((s.dx, s.dy))
-                            } else if (a, b) == (to, from) {
-                                Some((-s.dx, -s.dy))
-                            } else {
-                                None
-                            }
-                        })
-                })
-                .collect();
-            directions.sort_unstable();
-            directions.dedup();
-            let [direction] = directions[..] else {
-                continue;
-            };
-            for atom in
-                positive().filter(|a| !self.steps.iter().any(|s| s.predicate == a.predicate))
-            {
+            for atom in positive(schema).filter(|a| !self.is_step(a.predicate)) {
                 for term in &atom.args {
                     if let Term::Object(c) = *term {
                         seen[c].push(direction);
@@ -295,6 +259,92 @@ impl SpatialConfig {
             })
             .collect()
     }
+
+    /// What each of the domain's moves of the agent ([`SpatialConfig::headings`]) asks of
+    /// the cell it enters, in schema order: its direction, and its positive preconditions of
+    /// static predicates whose arguments are `?to` and domain constants (droneworld_scan's
+    /// `(safe-at ?to)`). Preconditions that also name another parameter, or that a state
+    /// changes, are left out, so a cell that passes may still be closed in some states.
+    pub fn entries(&self, domain: &Domain) -> Vec<Entry> {
+        let fixed = domain.static_predicates();
+        domain
+            .schemas
+            .iter()
+            .filter_map(|schema| {
+                let (_, to, direction) = self.agent_step(schema)?;
+                let guards = positive(schema)
+                    .filter(|a| fixed[a.predicate] && !self.is_step(a.predicate))
+                    .filter(|a| a.args.contains(&to))
+                    .filter_map(|a| {
+                        let args = a
+                            .args
+                            .iter()
+                            .map(|&t| match t {
+                                Term::Object(c) => Some(Some(c)),
+                                t if t == to => Some(None),
+                                Term::Param(_) => None,
+                            })
+                            .collect::<Option<Vec<_>>>()?;
+                        Some((a.predicate, args))
+                    })
+                    .collect();
+                Some(Entry { direction, guards })
+            })
+            .collect()
+    }
+
+    fn is_step(&self, predicate: PredicateId) -> bool {
+        self.steps.iter().any(|s| s.predicate == predicate)
+    }
+
+    /// The cells `(?from, ?to)` between which `schema` moves the agent ([`agent_move`]) and
+    /// the direction of the one step fact of its precondition between them.
+    fn agent_step(&self, schema: &Schema) -> Option<(Term, Term, (i32, i32))> {
+        let (from, to) = agent_move(schema, self.goal.as_ref()?)?;
+        let mut directions: Vec<(i32, i32)> = positive(schema)
+            .flat_map(|atom| {
+                self.steps
+                    .iter()
+                    .filter(move |s| s.predicate == atom.predicate)
+                    .filter_map(move |s| {
+                        let (a, b) = (atom.args[s.from], atom.args[s.to]);
+                        if (a, b) == (from, to) {
+                            Some((s.dx, s.dy))
+                        } else if (a, b) == (to, from) {
+                            Some((-s.dx, -s.dy))
+                        } else {
+                            None
+                        }
+                    })
+            })
+            .collect();
+        directions.sort_unstable();
+        directions.dedup();
+        match directions[..] {
+            [direction] => Some((from, to, direction)),
+            _ => None,
+        }
+    }
+}
+
+/// The positive atoms of `schema`'s precondition.
+fn positive(schema: &Schema) -> impl Iterator<Item = &Atom> {
+    schema.precondition.iter().filter_map(|l| match l {
+        Literal::Atom {
+            atom,
+            positive: true,
+        } => Some(atom),
+        _ => None,
+    })
+}
+
+/// What a move of the agent in `direction` asks of the cell it enters
+/// ([`SpatialConfig::entries`]): every atom of `guards` holds in the initial state, with the
+/// entered cell at the arguments that are `None`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Entry {
+    pub direction: (i32, i32),
+    pub guards: Vec<(PredicateId, Vec<Option<ObjectId>>)>,
 }
 
 /// The cells `(?from, ?to)` between which `schema` moves the agent: it deletes the goal
@@ -345,7 +395,22 @@ pub struct Grid {
     pub target_cells: Vec<Option<ObjectId>>,
     /// Per object: the cells one step away from it by the direction facts.
     pub neighbours: Vec<Vec<ObjectId>>,
+    /// The moves' distances to some cells, once [`Grid::lay_paths`] laid them.
+    paths: Option<Paths>,
 }
+
+/// Distances in moves of the agent ([`Grid::lay_paths`]).
+#[derive(Clone, Debug, PartialEq)]
+struct Paths {
+    /// Per object: the neighbours the agent may step to from it.
+    exits: Vec<Vec<ObjectId>>,
+    /// Per cell distances were laid to: per object, the fewest moves from it to a neighbour of
+    /// the cell or onto it ([`UNREACHED`] if none).
+    to: Vec<(ObjectId, Vec<u32>)>,
+}
+
+/// The distance of a cell from which no moves lead to the point.
+const UNREACHED: u32 = u32::MAX;
 
 impl Grid {
     pub fn new(config: &SpatialConfig, problem: &Problem) -> Result<Grid, GridError> {
@@ -461,6 +526,7 @@ impl Grid {
             targets,
             target_cells,
             neighbours,
+            paths: None,
         })
     }
 }
@@ -512,26 +578,120 @@ impl Grid {
         }
     }
 
+    /// Lays the distances in moves of the agent ([`SpatialConfig::entries`], whose guards
+    /// are read in `problem`'s initial state) from every cell to each cell of `cells`: a
+    /// move from a cell to its neighbour in a direction is open when the guards of some move
+    /// in that direction hold at the neighbour; the distance to a cell is the fewest open
+    /// moves to the cell or to one of its neighbours (a target is scanned from beside it, and
+    /// may lie where the agent cannot go). Nothing is laid without entries.
+    ///
+    /// Rationale: counted in cells, `step` says a move nearer is one that leaves an obstacle
+    /// between the agent and its goal, and a policy that follows it walks into the pocket
+    /// behind the obstacle; counted in moves it says which neighbour starts a shortest path,
+    /// at any size. Each distance is one breadth-first pass over the problem's cells, laid
+    /// once per problem.
+    pub fn lay_paths(&mut self, entries: &[Entry], problem: &Problem, cells: &[ObjectId]) {
+        if entries.is_empty() {
+            return;
+        }
+        let guards: std::collections::HashSet<GroundAtomRef<'_>> = problem
+            .init
+            .iter()
+            .filter(|a| {
+                entries
+                    .iter()
+                    .flat_map(|e| &e.guards)
+                    .any(|g| g.0 == a.predicate)
+            })
+            .collect();
+        let open = |next: ObjectId, (dx, dy): (i64, i64)| {
+            entries
+                .iter()
+                .filter(|e| (i64::from(e.direction.0), i64::from(e.direction.1)) == (dx, dy))
+                .any(|e| {
+                    e.guards.iter().all(|(predicate, args)| {
+                        let args: Vec<ObjectId> = args.iter().map(|a| a.unwrap_or(next)).collect();
+                        guards.contains(&GroundAtomRef {
+                            predicate: *predicate,
+                            args: &args,
+                        })
+                    })
+                })
+        };
+        let exits: Vec<Vec<ObjectId>> = (0..self.cells.len())
+            .map(|from| {
+                let Some((x, y)) = self.cells[from] else {
+                    return Vec::new();
+                };
+                self.neighbours[from]
+                    .iter()
+                    .copied()
+                    .filter(|&next| {
+                        self.cells[next].is_some_and(|(nx, ny)| open(next, (nx - x, ny - y)))
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut to: Vec<(ObjectId, Vec<u32>)> = Vec::new();
+        for &cell in cells {
+            if to.iter().any(|&(c, _)| c == cell) {
+                continue;
+            }
+            let mut distance = vec![UNREACHED; self.cells.len()];
+            distance[cell] = 0;
+            let mut queue = VecDeque::from([cell]);
+            while let Some(c) = queue.pop_front() {
+                for &from in &self.neighbours[c] {
+                    if distance[from] == UNREACHED && (c == cell || exits[from].contains(&c)) {
+                        distance[from] = distance[c] + 1;
+                        queue.push_back(from);
+                    }
+                }
+            }
+            to.push((cell, distance));
+        }
+        self.paths = Some(Paths { exits, to });
+    }
+
+    /// How much nearer to cell `to` a step of the agent from cell `agent` to its neighbour
+    /// `next` brings it: in moves when [`Grid::lay_paths`] laid `to` and reaches it from
+    /// `agent` (`-1` for a move that is not open), else in Manhattan cells; `None` when the
+    /// cells have no coordinates.
+    fn step(&self, agent: ObjectId, next: ObjectId, to: ObjectId) -> Option<f32> {
+        let laid = self.paths.as_ref().and_then(|p| {
+            let (_, distance) = p.to.iter().find(|&&(c, _)| c == to)?;
+            (distance[agent] != UNREACHED).then_some((p, distance))
+        });
+        if let Some((paths, distance)) = laid {
+            let open = paths.exits[agent].contains(&next) && distance[next] != UNREACHED;
+            return Some(if open {
+                distance[agent] as f32 - distance[next] as f32
+            } else {
+                -1.0
+            });
+        }
+        let manhattan = |a: ObjectId| {
+            let ((x, y), (tx, ty)) = (self.cells[a]?, self.cells[to]?);
+            Some((x.abs_diff(tx) + y.abs_diff(ty)) as f32)
+        };
+        Some(manhattan(agent)? - manhattan(next)?)
+    }
+
     /// Per neighbour of the agent's cell `agent` with coordinates: how much nearer to cell
-    /// `to` (in Manhattan cells, positive when nearer) a step to it brings the agent.
+    /// `to` a step to it brings the agent ([`Grid::step`]).
     pub fn steps(
         &self,
         agent: ObjectId,
         to: ObjectId,
     ) -> impl Iterator<Item = (ObjectId, f32)> + '_ {
-        let manhattan = move |a: ObjectId| {
-            let ((x, y), (tx, ty)) = (self.cells[a]?, self.cells[to]?);
-            Some((x.abs_diff(tx) + y.abs_diff(ty)) as f32)
-        };
-        let from = manhattan(agent);
         self.neighbours[agent]
             .iter()
-            .filter_map(move |&next| Some((next, from? - manhattan(next)?)))
+            .filter_map(move |&next| Some((next, self.step(agent, next, to)?)))
     }
 
     /// Per heading `(constant, (dx, dy))` ([`SpatialConfig::headings`]) whose neighbour of
     /// the agent's cell lies in the grid: the constant, and how much nearer to cell `to` a
-    /// step to that neighbour brings the agent ([`Grid::steps`]).
+    /// step to that neighbour brings the agent ([`Grid::step`]).
     pub fn heading_steps<'a>(
         &'a self,
         agent: ObjectId,
@@ -541,9 +701,10 @@ impl Grid {
         headings.iter().filter_map(move |&(c, (dx, dy))| {
             let (x, y) = self.cells[agent]?;
             let at = (x + i64::from(dx), y + i64::from(dy));
-            self.steps(agent, to)
-                .find(|&(next, _)| self.cells[next] == Some(at))
-                .map(|(_, step)| (c, step))
+            let next = *self.neighbours[agent]
+                .iter()
+                .find(|&&next| self.cells[next] == Some(at))?;
+            Some((c, self.step(agent, next, to)?))
         })
     }
 
@@ -558,8 +719,9 @@ impl Grid {
     }
 
     /// The cells of the targets that are not `done`, nearest first from `agent`'s cell
-    /// (Manhattan distance in cells; `cell_of` gives a target's cell), ties and targets
-    /// without a distance in the order of `targets`.
+    /// (in moves where [`Grid::lay_paths`] laid the target's cell, else in Manhattan cells;
+    /// `cell_of` gives a target's cell), ties and targets without a distance in the order of
+    /// `targets`.
     ///
     /// Rationale: a policy that reads the nearest open targets in fixed slots reads a mission
     /// of any number of targets the way it read its training missions, and the slot it should
@@ -579,8 +741,15 @@ impl Grid {
             .filter(|&(_, &t)| !done(t))
             .map(|(i, _)| {
                 let cell = cell_of(i);
-                let distance = match (from, cell.and_then(|c| self.cells[c])) {
-                    (Some((x, y)), Some((tx, ty))) => x.abs_diff(tx) + y.abs_diff(ty),
+                let laid = self.paths.as_ref().and_then(|p| {
+                    let (agent, cell) = (agent?, cell?);
+                    let (_, distance) = p.to.iter().find(|&&(c, _)| c == cell)?;
+                    Some(distance[agent])
+                });
+                let distance = match (laid, from, cell.and_then(|c| self.cells[c])) {
+                    (Some(UNREACHED), _, _) => u64::MAX,
+                    (Some(d), _, _) => u64::from(d),
+                    (None, Some((x, y)), Some((tx, ty))) => x.abs_diff(tx) + y.abs_diff(ty),
                     _ => u64::MAX,
                 };
                 (distance, i, cell)

@@ -155,6 +155,7 @@ fn scale_free_descriptors_count_cells_up_to_the_horizon() {
         spatial: SpatialScale::Cells {
             horizon: 4,
             headings: true,
+            paths: true,
         },
         ..GraphConfig::default()
     };
@@ -727,15 +728,17 @@ fn graph_sizes_and_bytes_are_known_before_building() {
 /// Scale-free, droneworld_scan's agent neighbours read whether a step to them nears the goal
 /// and each target slot's target: the target lies south-west of the drone and the goal
 /// north-east, and a slot with no target left reads done with no step. With `headings`, each
-/// heading constant reads the step of the neighbour in its direction; without, zero.
+/// heading constant reads the step of the neighbour in its direction; without, zero. Without
+/// obstacles, moves and Manhattan cells count the same steps.
 #[test]
 fn the_step_descriptor_is_set_towards_the_goal_and_every_target() {
     let (d, p) = load(SCAN, &super::fixtures::scan_grid(9));
-    for headings in [false, true] {
+    for (headings, paths) in [(false, false), (true, false), (true, true)] {
         let cells = GraphConfig {
             spatial: SpatialScale::Cells {
                 horizon: 4,
                 headings,
+                paths,
             },
             ..GraphConfig::default()
         };
@@ -767,6 +770,104 @@ fn the_step_descriptor_is_set_towards_the_goal_and_every_target() {
         ]);
         check_nodes(&l, &p, &g, &expected);
     }
+}
+
+/// Counted in moves, `step` goes around what the agent cannot enter, and the target slots
+/// hold the targets nearest in moves. On droneworld_scan 5x5 the drone at p_2_2 has unsafe
+/// cells east (p_3_1 ... p_3_3) and north (p_2_3, p_1_3, p_0_3) of it: the goal p_4_4 is
+/// 2+2 Manhattan cells north-east but 8 moves away by the south, and target t2 at p_2_4 is 2
+/// cells north but 10 moves away (to p_3_4 beside it), so t1 in the corner p_0_0 (4 either
+/// way) comes first.
+#[test]
+fn steps_in_moves_go_around_cells_the_agent_cannot_enter() {
+    let mut text = super::fixtures::scan_grid(5)
+        .replace("t1 - unit", "t1 t2 - unit")
+        .replace("(at t1 p_0_0)", "(at t1 p_0_0) (at t2 p_2_4)")
+        .replace("(scanned t1)", "(scanned t1) (scanned t2)");
+    for wall in ["p_3_1", "p_3_2", "p_3_3", "p_2_3", "p_1_3", "p_0_3"] {
+        text = text.replace(&format!("(safe-at {wall})\n"), "");
+    }
+    let (d, p) = load(SCAN, &text);
+    for paths in [false, true] {
+        let cells = GraphConfig {
+            spatial: SpatialScale::Cells {
+                horizon: 4,
+                headings: true,
+                paths,
+            },
+            ..GraphConfig::default()
+        };
+        let l = layout(&d, Some(SCAN_SIDECAR), cells);
+        let g = initial(&l, &d, &p);
+        let (by_moves, by_cells) = (f32::from(paths), f32::from(!paths));
+        let mut expected = Vec::new();
+        for (cell, heading, goal, first) in [
+            ("p_2_1", "south", 2.0 * by_moves - 1.0, 2.0 * by_moves - 1.0),
+            ("p_1_2", "west", -1.0, 2.0 * by_moves - 1.0),
+            ("p_3_2", "east", 2.0 * by_cells - 1.0, -1.0),
+            ("p_2_3", "north", 2.0 * by_cells - 1.0, 1.0 - 2.0 * by_moves),
+        ] {
+            expected.extend([
+                (cell, "goal:step", goal),
+                (heading, "goal:step", goal),
+                (cell, "target0:step", first),
+                (heading, "target0:step", first),
+            ]);
+        }
+        expected.extend([
+            ("p_2_2", "target0:sx", -by_moves),
+            ("p_2_2", "target0:sy", by_cells - by_moves),
+            ("p_2_2", "target1:sx", -by_cells),
+            ("p_2_2", "target1:sy", by_moves - by_cells),
+        ]);
+        check_nodes(&l, &p, &g, &expected);
+    }
+}
+
+/// What the agent's moves ask of the cell they enter: droneworld_scan's forward moves
+/// `(safe-at ?to)` (not `(drone-to north)`, which a state changes, nor the step fact);
+/// droneworld_simple's nothing.
+#[test]
+fn entries_are_the_static_guards_of_the_cell_a_move_enters() {
+    let check = |domain: &str, sidecar: &str, expected: &[((i32, i32), &[&str])]| {
+        let d = load_domain(&Source::new("d.pddl", domain)).unwrap();
+        let s = SpatialConfig::parse(&Source::new("d.toml", sidecar), &d).unwrap();
+        let found: Vec<((i32, i32), Vec<String>)> = s
+            .entries(&d)
+            .into_iter()
+            .map(|e| {
+                let guards = e.guards.iter().map(|(predicate, args)| {
+                    let args: Vec<&str> = args
+                        .iter()
+                        .map(|a| a.map_or("?to", |c| d.constants[c].name.as_str()))
+                        .collect();
+                    format!("({} {})", d.predicates[*predicate].name, args.join(" "))
+                });
+                (e.direction, guards.collect())
+            })
+            .collect();
+        let expected: Vec<((i32, i32), Vec<String>)> = expected
+            .iter()
+            .map(|(dir, g)| (*dir, g.iter().map(|s| s.to_string()).collect()))
+            .collect();
+        assert_eq!(found, expected, "{}", d.name);
+    };
+    let safe: &[&str] = &["(safe-at ?to)"];
+    check(
+        SCAN,
+        SCAN_SIDECAR,
+        &[
+            ((0, 1), safe),
+            ((1, 0), safe),
+            ((0, -1), safe),
+            ((-1, 0), safe),
+        ],
+    );
+    check(
+        SIMPLE,
+        SIMPLE_SIDECAR,
+        &[((0, 1), &[]), ((0, -1), &[]), ((1, 0), &[]), ((-1, 0), &[])],
+    );
 }
 
 /// A heading is a constant that guards the agent's moves in one direction: droneworld_scan's

@@ -163,6 +163,9 @@ pub struct ModelSection {
     /// With `cells`, the domain's heading constants read the `step` of the agent's neighbour
     /// in their direction ([`SpatialScale::Cells`]).
     pub headings: bool,
+    /// With `cells`, `step` counts the agent's moves around what its moves cannot enter,
+    /// not Manhattan cells ([`SpatialScale::Cells`]).
+    pub paths: bool,
     /// What the heads read besides the actions and the constants ([`Heads`]): `global`,
     /// `local`, or `auto`, local on a grid domain (whose global is a mean over its cells)
     /// and global on any other.
@@ -205,6 +208,7 @@ impl ModelSection {
                 Scale::Cells => SpatialScale::Cells {
                     horizon: self.horizon,
                     headings: self.headings,
+                    paths: self.paths,
                 },
             },
             ..GraphConfig::default()
@@ -223,6 +227,7 @@ impl Default for ModelSection {
             spatial: Scale::Side,
             horizon: DEFAULT_HORIZON,
             headings: true,
+            paths: true,
             heads: HeadsChoice::Global,
         }
     }

@@ -187,6 +187,7 @@ fn incremental_evaluation_is_the_full_one_along_random_walks() {
                 SpatialScale::Cells {
                     horizon: 3,
                     headings: true,
+                    paths: true,
                 },
             ),
         ),
