@@ -118,8 +118,8 @@ pub struct Folder {
 }
 
 impl Folder {
-    /// Reads every `*.pddl` file of `dir` but `domain.pddl` as a problem of `domain`.
-    pub fn read(dir: &Path, domain: &Domain, budget: &Budget) -> Result<Folder, Error> {
+    /// The problem files of `dir`: every `*.pddl` file but `domain.pddl`, refused if none.
+    pub fn files_of(dir: &Path) -> Result<Vec<PathBuf>, Error> {
         let io = |source| Error::Io {
             path: dir.into(),
             source,
@@ -132,19 +132,24 @@ impl Folder {
             p.extension().is_some_and(|e| e == "pddl")
                 && p.file_name().is_some_and(|n| n != "domain.pddl")
         });
-        let mut problems = paths
+        if paths.is_empty() {
+            return Err(Error::Usage(format!(
+                "{} holds no problem files (*.pddl)",
+                dir.display()
+            )));
+        }
+        Ok(paths)
+    }
+
+    /// Reads every problem file of `dir` ([`Folder::files_of`]) as a problem of `domain`.
+    pub fn read(dir: &Path, domain: &Domain, budget: &Budget) -> Result<Folder, Error> {
+        let mut problems = Folder::files_of(dir)?
             .into_iter()
             .map(|p| {
                 let problem = crate::files::load_problem(domain, &p, budget)?;
                 Ok((p, problem))
             })
             .collect::<Result<Vec<_>, Error>>()?;
-        if problems.is_empty() {
-            return Err(Error::Usage(format!(
-                "{} holds no problem files (*.pddl)",
-                dir.display()
-            )));
-        }
         problems.sort_by(|(pa, a), (pb, b)| (a.objects.len(), pa).cmp(&(b.objects.len(), pb)));
         Ok(Folder { problems })
     }

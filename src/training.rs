@@ -538,7 +538,7 @@ impl<'a> Run<'a> {
 
     /// The size the next iteration trains on (its first episode's).
     pub fn size(&self) -> usize {
-        self.trainer.schedule.size(self.trainer.iteration, 0)
+        self.trainer.schedule.current()
     }
 
     /// Plays the next iteration, evaluates when one is due (every `eval.every` iterations and

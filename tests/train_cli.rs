@@ -724,3 +724,56 @@ fn a_run_goes_on_with_its_domain_file_moved() {
         ),
     );
 }
+
+/// A new run on a folder of problems without `--config` trains on the whole folder: the
+/// curriculum from its smallest problem (size 1) to its largest (size 5 of 5), half of the
+/// episodes replaying sizes before the current one, the larger evaluation at the largest; a
+/// `--curriculum` still sets the range, and `--config` keeps the file's sections.
+#[test]
+fn a_folder_of_problems_is_trained_whole_by_default() {
+    let tmp = TempDir::new().unwrap();
+    let root = std::fs::canonicalize(tmp.path()).unwrap();
+    let domain = root.join("dw.pddl");
+    std::fs::copy(common::run::domain_file("droneworld_simple.pddl"), &domain).unwrap();
+    std::fs::copy(
+        common::run::domain_file("droneworld_simple.toml"),
+        domain.with_extension("toml"),
+    )
+    .unwrap();
+    let problems = root.join("problems");
+    std::fs::create_dir(&problems).unwrap();
+    for (k, width) in ["3", "3", "4", "4", "5"].into_iter().enumerate() {
+        let seed = (k + 1).to_string();
+        let out = problems.join(format!("p{k}.pddl"));
+        let generate = [
+            "generate",
+            "--domain",
+            "droneworld_simple",
+            "--width",
+            width,
+        ];
+        let args = [&generate[..], &["--seed", &seed, "-o", p(&out)]].concat();
+        assert_eq!(gasp(&args).code, 0);
+    }
+    let config = tiny(&root);
+    let check = |name: &str, extra: &[&str], expected: (i64, i64, f64, i64)| {
+        let dir = root.join(name);
+        let mut args = vec!["train", "--domain", p(&domain), "--problems", p(&problems)];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--iterations", "1", "--episodes", "4", "--out", p(&dir)]);
+        let run = gasp(&args);
+        assert_eq!(run.code, 0, "{run:?}");
+        let text = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+        let c: toml::Value = toml::from_str(&text).unwrap();
+        let read = (
+            c["curriculum"]["base"].as_integer().unwrap(),
+            c["curriculum"]["max"].as_integer().unwrap(),
+            c["curriculum"]["replay"].as_float().unwrap(),
+            c["eval"]["larger_size"].as_integer().unwrap(),
+        );
+        assert_eq!(read, expected, "{name}");
+    };
+    check("whole", &[], (1, 5, 0.5, 5));
+    check("range", &["--curriculum", "2..3"], (2, 3, 0.5, 5));
+    check("config", &["--config", &config], (3, 4, 0.0, 5));
+}

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use gasp::files::read_source;
 use gasp::phase::{in_phase, Phase};
+use gasp::sources::Folder;
 use gasp::training::{check_run_folder, recorded, Metrics, Open, Run, Subject};
 use gasp::Error;
 use gasp_runtime::budget::Budget;
@@ -46,8 +47,15 @@ pub fn run(args: TrainArgs, budget: Budget) -> Result<CommandOutcome, Error> {
     Ok(CommandOutcome::Success)
 }
 
+/// The share of episodes a run on a folder of problems replays at earlier sizes by default
+/// ([`gasp_runtime::rl::Replay`]).
+const FOLDER_REPLAY: f32 = 0.5;
+
 /// The run's configuration: a `--resume` without `--config` or `--preset` starts from the
-/// run's own, anything else from the file or the preset (fast by default); then the flags.
+/// run's own, anything else from the file or the preset (fast by default); then the flags. A
+/// new run on a folder of problems without `--config` trains on the whole folder: the
+/// curriculum from its smallest problem to its largest, half of the episodes replaying the
+/// sizes before the current one, and the larger evaluation at the largest.
 fn resolve(args: &TrainArgs, dir: &Path, how: Open, budget: &Budget) -> Result<TrainConfig, Error> {
     let preset = args.preset.map(|p| match p {
         PresetArg::Paper => Preset::Paper,
@@ -89,6 +97,12 @@ fn resolve(args: &TrainArgs, dir: &Path, how: Open, budget: &Budget) -> Result<T
     }
     if let Some(folder) = &args.problems {
         c.problems.folder = absolute(folder)?;
+        if args.config.is_none() && how != Open::Resume {
+            let n = Folder::files_of(folder)?.len();
+            (c.curriculum.base, c.curriculum.max) = (1, n);
+            c.curriculum.replay = FOLDER_REPLAY;
+            c.eval.larger_size = n;
+        }
     }
     if let Some(r) = args.curriculum {
         (c.curriculum.base, c.curriculum.max) = (r.0, r.1);

@@ -14,7 +14,7 @@ use std::sync::Arc;
 use gasp_compiler::{Error, ErrorKind, Source, Span};
 use serde::{Deserialize, Serialize};
 
-use super::curriculum::{CurriculumError, Schedule, SizeRange};
+use super::curriculum::{CurriculumError, Replay, Schedule, SizeRange};
 use super::env::{EnvConfig, RewardConfig, StepLimit};
 use super::ppo::PpoConfig;
 use crate::graph::{GraphConfig, SpatialScale};
@@ -109,6 +109,9 @@ pub struct CurriculumSection {
     pub threshold: usize,
     /// The baseline: every episode's size uniform in `base..=max`.
     pub random_sizes: bool,
+    /// The share of episodes that play a size drawn uniformly from `base` up to the size the
+    /// curriculum has reached, so earlier sizes are not forgotten ([`Schedule`]).
+    pub replay: f32,
 }
 
 impl Default for CurriculumSection {
@@ -118,6 +121,7 @@ impl Default for CurriculumSection {
             max: 15,
             threshold: 10,
             random_sizes: false,
+            replay: 0.0,
         }
     }
 }
@@ -186,6 +190,9 @@ pub enum HeadsChoice {
 /// ([`PpoSection::imitation_states`]): a 15x15 droneworld_scan problem with three targets has
 /// 7,200.
 pub const DEFAULT_IMITATION_STATES: usize = 100_000;
+
+/// Keeps a curriculum's replay draws apart from the other streams of the run's seed.
+const REPLAY_STREAM: u64 = 0x7265_706c_6179_0000;
 
 /// The cells the scale-free spatial features see before they cap ([`SpatialScale::Cells`]).
 pub const DEFAULT_HORIZON: u32 = 8;
@@ -424,6 +431,7 @@ impl TrainConfig {
         let unit = [
             ("ppo.gamma", self.ppo.gamma),
             ("ppo.gae_lambda", self.ppo.gae_lambda),
+            ("curriculum.replay", self.curriculum.replay),
         ];
         if let Some((key, v)) = unit.iter().find(|(_, v)| !(0.0..=1.0).contains(v)) {
             return Err(format!("{key} must be in [0, 1], got {v}"));
@@ -478,7 +486,11 @@ impl TrainConfig {
                 seed: self.seed,
             })
         } else {
-            Schedule::curriculum(range, c.threshold)
+            let replay = Replay {
+                share: c.replay,
+                seed: self.seed ^ REPLAY_STREAM,
+            };
+            Schedule::curriculum(range, c.threshold, replay)
         }
     }
 
@@ -627,6 +639,10 @@ mod tests {
             "model.horizon must be at least 1 cell",
         );
         check("[ppo]\ngamma = 1.5", "ppo.gamma must be in [0, 1], got 1.5");
+        check(
+            "[curriculum]\nreplay = 1.25",
+            "curriculum.replay must be in [0, 1], got 1.25",
+        );
         check(
             "[ppo]\nimitation = -1.0",
             "ppo.imitation must be a number of at least 0, got -1",

@@ -19,7 +19,7 @@ pub mod update;
 pub use config::{
     HeadsChoice, LrSchedule, Preset, ProblemsSection, Scale, TrainConfig, DEFAULT_HORIZON,
 };
-pub use curriculum::{CurriculumError, Schedule, SizeRange};
+pub use curriculum::{CurriculumError, Replay, Schedule, SizeRange};
 pub use env::{
     Ending, EnvConfig, EnvError, Environment, Episode, RewardConfig, StepLimit, Transition,
 };

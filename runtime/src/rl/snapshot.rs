@@ -267,7 +267,7 @@ fn tensor(
 mod tests {
     use super::*;
     use crate::nn::{Gradients, Init};
-    use crate::rl::curriculum::SizeRange;
+    use crate::rl::curriculum::{Replay, SizeRange};
 
     fn domain() -> TrainedOn {
         let text = "(define (domain d) (:predicates (p ?x)))";
@@ -285,7 +285,11 @@ mod tests {
             grads.get_mut(id).fill(0.25);
         }
         adam.step(&mut params, &grads).unwrap();
-        let mut schedule = Schedule::curriculum(SizeRange::new(3, 9).unwrap(), 2).unwrap();
+        let replay = Replay {
+            share: 0.5,
+            seed: 11,
+        };
+        let mut schedule = Schedule::curriculum(SizeRange::new(3, 9).unwrap(), 2, replay).unwrap();
         schedule.record([true, true, true]);
         TrainerState {
             params,

@@ -387,7 +387,14 @@ impl<'a, S: ProblemSource> Trainer<'a, S> {
             .iter()
             .map(|t| t.ending == Ending::Goal)
             .collect();
-        self.schedule.record(successes.iter().copied());
+        let current = self.schedule.current();
+        self.schedule.record(
+            draws
+                .iter()
+                .zip(&successes)
+                .filter(|&(&(size, _), _)| size == current)
+                .map(|(_, &success)| success),
+        );
         self.iteration += 1;
         let sizes = draws.iter().map(|d| d.0);
         Ok(IterationReport {
