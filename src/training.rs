@@ -289,6 +289,17 @@ pub struct Metrics {
 }
 
 impl Metrics {
+    /// How good the policy of an evaluated iteration is, comparable across iterations: the
+    /// share of the larger evaluation's problems it solved (the larger size is fixed for the
+    /// run), then the shorter their plans; `None` for an iteration without an evaluation.
+    pub fn score(&self) -> Option<(f64, f64)> {
+        let success = self.eval_larger_success?;
+        Some((
+            success,
+            -self.eval_larger_plan_length.unwrap_or(f64::INFINITY),
+        ))
+    }
+
     /// The line without its wall-clock fields, which alone may differ between a resumed run
     /// and an uninterrupted one.
     pub fn without_times(&self) -> Metrics {
@@ -543,8 +554,10 @@ impl<'a> Run<'a> {
 
     /// Plays the next iteration, evaluates when one is due (every `eval.every` iterations and
     /// after the last), logs its metrics and checkpoints when one is due (every
-    /// `checkpoint_every` iterations and after the last). A limit reached in the evaluation
-    /// leaves the checkpoint of the iterations before this one, whose metrics are all logged.
+    /// `checkpoint_every` iterations and after the last), and writes the policy as the run's
+    /// model when its evaluation is the best so far ([`best`]). A limit reached in the
+    /// evaluation leaves the checkpoint of the iterations before this one, whose metrics are
+    /// all logged.
     pub fn step(&mut self) -> Result<&Metrics, Error> {
         let c = &self.trainer.config;
         let done = self.trainer.iteration + 1;
@@ -610,7 +623,7 @@ impl<'a> Run<'a> {
         if done % c.checkpoint_every as u64 == 0 || last {
             self.checkpoint()?;
         }
-        if last {
+        if best(&self.metrics) == Some(self.metrics.len() - 1) {
             self.write_model()?;
         }
         Ok(self.metrics.last().expect("just pushed"))
@@ -652,6 +665,22 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
+    /// The iteration whose policy `model.safetensors` holds: the best evaluated one
+    /// ([`best`]), else none.
+    pub fn model_iteration(&self) -> Option<u64> {
+        best(&self.metrics).map(|k| self.metrics[k].iteration)
+    }
+
+    /// Writes the current policy as the run's model when the run has none yet (a run stopped
+    /// before its first evaluation); returns whether it wrote it.
+    pub fn keep_a_model(&self) -> Result<bool, Error> {
+        if self.dir.join(MODEL).is_file() {
+            return Ok(false);
+        }
+        self.write_model()?;
+        Ok(true)
+    }
+
     /// Writes the current policy as `model.safetensors` and `model.json`; returns the
     /// weights' path.
     pub fn write_model(&self) -> Result<PathBuf, Error> {
@@ -682,6 +711,25 @@ impl<'a> Run<'a> {
     fn write(&self, name: &str, bytes: &[u8]) -> Result<(), Error> {
         OutputFile::prepare(&self.dir.join(name))?.write(bytes)
     }
+}
+
+/// The line of the best evaluated iteration of `metrics` ([`Metrics::score`]), the later of
+/// equals: the model a run keeps.
+///
+/// Rationale: the last iteration's policy is not the best one's when training collapses late
+/// (on a folder of problems trained on its largest alone, for instance), and a later policy
+/// of the same score has trained on larger sizes. The score is computed from the metrics,
+/// so a resumed run keeps the same model as an uninterrupted one.
+pub fn best(metrics: &[Metrics]) -> Option<usize> {
+    let mut best: Option<(usize, (f64, f64))> = None;
+    for (k, m) in metrics.iter().enumerate() {
+        if let Some(score) = m.score() {
+            if best.is_none_or(|(_, b)| score >= b) {
+                best = Some((k, score));
+            }
+        }
+    }
+    best.map(|(k, _)| k)
 }
 
 /// Refuses to open `dir` as `how` with the configuration `ours` (as TOML, `config_text`)
@@ -832,5 +880,66 @@ mod tests {
             greedy >= random + 6,
             "greedy {greedy} of {problems}, random walk {random}"
         );
+    }
+}
+
+#[cfg(test)]
+mod best_tests {
+    use super::*;
+
+    fn line(iteration: u64, larger: Option<(f64, Option<f64>)>) -> Metrics {
+        let text = format!(
+            r#"{{"iteration":{iteration},"size":3,"size_min":1,"episodes":4,"train_success":1.0,
+            "train_mean_reward":1.0,"eval_size":null,"eval_success":null,"eval_mean_reward":null,
+            "eval_plan_length":null,"eval_larger_size":{size},"eval_larger_success":{success},
+            "eval_larger_mean_reward":null,"eval_larger_plan_length":{length},"policy_loss":0.0,
+            "value_loss":0.0,"kl":0.0,"entropy":0.0,"grad_norm":0.0,"gradient_steps":1,
+            "env_steps":1,"steps_per_s":1.0,"wall_s":1.0,"elapsed_s":1.0}}"#,
+            size = if larger.is_some() { "9" } else { "null" },
+            success = larger.map_or("null".into(), |l| l.0.to_string()),
+            length = larger
+                .and_then(|l| l.1)
+                .map_or("null".into(), |l| l.to_string()),
+        );
+        serde_json::from_str(&text).unwrap()
+    }
+
+    /// The model a run keeps is the evaluated iteration that solved the most of the larger
+    /// evaluation, then with the shorter plans, the later of equals; none without an
+    /// evaluation.
+    #[test]
+    fn the_best_evaluated_iteration_is_kept() {
+        let check = |evaluations: &[Option<(f64, Option<f64>)>], expected: Option<usize>| {
+            let metrics: Vec<Metrics> = evaluations
+                .iter()
+                .enumerate()
+                .map(|(i, &e)| line(i as u64, e))
+                .collect();
+            assert_eq!(best(&metrics), expected, "{evaluations:?}");
+        };
+        check(&[None, None], None);
+        check(&[None, Some((0.0, None))], Some(1));
+        check(
+            &[
+                Some((0.5, Some(9.0))),
+                None,
+                Some((1.0, Some(30.0))),
+                Some((0.0, None)),
+            ],
+            Some(2),
+        );
+        check(
+            &[
+                Some((1.0, Some(12.0))),
+                Some((1.0, Some(10.0))),
+                Some((1.0, Some(11.0))),
+            ],
+            Some(1),
+        );
+        check(
+            &[Some((1.0, Some(10.0))), Some((1.0, Some(10.0))), None],
+            Some(1),
+        );
+        check(&[Some((0.0, None)), Some((0.05, Some(99.0)))], Some(1));
     }
 }

@@ -360,15 +360,39 @@ fn a_time_limit_says_what_the_checkpoint_holds() {
     let kept = checkpoint_iteration(&dir);
     let logged = metrics(&dir).len();
     assert_eq!(kept, logged as u64, "{run:?}");
+    let best = metrics(&dir)
+        .iter()
+        .enumerate()
+        .filter_map(|(k, m)| {
+            let success = m["eval_larger_success"].as_f64()?;
+            let length = m["eval_larger_plan_length"]
+                .as_f64()
+                .unwrap_or(f64::INFINITY);
+            Some((k, (success, -length)))
+        })
+        .fold(
+            None,
+            |best: Option<(usize, (f64, f64))>, (k, s)| match best {
+                Some((_, b)) if s < b => best,
+                _ => Some((k, s)),
+            },
+        );
+    let model = match best {
+        Some((k, _)) => format!(
+            "its model is the best evaluated policy, of iteration {}",
+            k + 1
+        ),
+        None => format!("its model is the policy after iteration {logged} (none was evaluated)"),
+    };
     assert!(
         run.stderr.contains(&format!(
-            "after {logged} of 9223372036854775807 iterations; its checkpoint holds the first \
-             {kept}: continue the run from there with `gasp \
-             train --resume {}`",
+            "after {logged} of 9223372036854775807 iterations; {model}; its checkpoint holds \
+             the first {kept}: continue the run from there with `gasp train --resume {}`",
             p(&dir)
         )),
         "{run:?}"
     );
+    assert!(dir.join("model.safetensors").is_file(), "{run:?}");
     refused(
         &["--time-limit", "1", "train", "--resume", p(&dir)],
         "its checkpoint holds the first",
@@ -457,10 +481,7 @@ fn a_killed_run_resumes_to_the_same_model() {
     wait_for_lines(&mut child, &killed, 4);
     child.kill().unwrap();
     child.wait().unwrap();
-    assert!(
-        !killed.join("model.safetensors").exists(),
-        "killed before the end"
-    );
+    assert!(metrics(&killed).len() < 10, "killed before the end");
     let logged = std::fs::read_to_string(killed.join("metrics.jsonl")).unwrap();
     let kept = checkpoint_iteration(&killed) as usize;
     assert!(kept >= 3, "{kept}");
@@ -537,7 +558,10 @@ fn a_time_limit_stops_training_with_a_checkpoint_to_resume() {
             .collect()
     };
     assert_eq!(first(&rewritten), first(&logged));
-    assert!(!dir.join("model.safetensors").exists());
+    assert!(
+        dir.join("model.safetensors").is_file(),
+        "a stopped run leaves its best model, or its policy if none was evaluated"
+    );
 }
 
 /// Rewrites the training checkpoint at `path` as one written before checkpoints recorded
@@ -621,6 +645,10 @@ fn a_run_goes_on_with_its_domain_file_moved() {
         stopped,
     );
     let before = metrics(&dir).len();
+    assert!(
+        dir.join("model.safetensors").is_file() && dir.join("model.json").is_file(),
+        "a run stopped by its time limit leaves a model"
+    );
 
     let rename = |text: &str, from: &str, to: &str| {
         let renamed = text.replacen(from, to, 1);

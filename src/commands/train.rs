@@ -171,10 +171,20 @@ pub fn train(run: &mut Run<'_>, dir: &Path, budget: Budget) -> Result<(), Error>
             Err(Error::Train(TrainError::Budget(exhausted))) => {
                 bar.abandon();
                 run.checkpoint()?;
+                let model = match (run.keep_a_model()?, run.model_iteration()) {
+                    (true, _) | (false, None) => format!(
+                        "its model is the policy after iteration {} (none was evaluated)",
+                        run.metrics().len()
+                    ),
+                    (false, Some(i)) => format!(
+                        "its model is the best evaluated policy, of iteration {}",
+                        i + 1
+                    ),
+                };
                 return Err(Error::Limit(format!(
-                    "{exhausted} while training, after {} of {total} iterations; its checkpoint \
-                     holds the first {}: continue the run from there with `gasp train --resume \
-                     {}`",
+                    "{exhausted} while training, after {} of {total} iterations; {model}; its \
+                     checkpoint holds the first {}: continue the run from there with `gasp \
+                     train --resume {}`",
                     run.metrics().len(),
                     run.checkpointed(),
                     dir.display()
@@ -292,7 +302,10 @@ fn summary(run: &Run<'_>) -> String {
     }
     if run.done() {
         let model: PathBuf = run.dir().join("model.safetensors");
-        text.push_str(&format!("model       {}\n", model.display()));
+        let of = run.model_iteration().map_or(String::new(), |i| {
+            format!(" (iteration {}, the best evaluated)", i + 1)
+        });
+        text.push_str(&format!("model       {}{of}\n", model.display()));
     }
     text
 }
