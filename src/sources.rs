@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use gasp_compiler::{Domain, Problem, Source};
 use gasp_runtime::budget::Budget;
 use gasp_runtime::nn::SplitMix64;
+use gasp_runtime::rl::train::EVALUATION_SEEDS;
 use gasp_runtime::rl::ProblemSource;
 
 use crate::error::Error;
@@ -111,11 +112,25 @@ impl ProblemSource for Generated {
     }
 }
 
-/// The problems of a folder, smallest first; size `k` is the `k`-th (from 1), whatever the
-/// seed.
+/// The problems of a folder, smallest first (by objects, then path). Every
+/// [`HELD_OUT_EVERY`]-th of them is held out of training for its evaluations; size `k` is the
+/// `k`-th (from 1) of the others, whatever the seed.
+///
+/// Rationale: an evaluation on the problems training plays says how well the policy fits
+/// them, not how it generalizes, which is what picking the best model needs. The held-out
+/// problems are spread over the folder's sizes, so an evaluation at size `k` plays those
+/// nearest the `k`-th training problem (a seed from [`EVALUATION_SEEDS`] on picks the
+/// first, the second nearest, ...); a folder of fewer than [`HELD_OUT_EVERY`] problems holds
+/// none out and is evaluated on its training problems.
 pub struct Folder {
-    problems: Vec<(PathBuf, Problem)>,
+    /// Per problem of the folder in size order, its file and whether it is held out.
+    problems: Vec<(PathBuf, Problem, bool)>,
+    /// The training problems' positions in `problems`, in size order.
+    train: Vec<usize>,
 }
+
+/// One problem in this many of a folder is held out of training ([`Folder`]).
+pub const HELD_OUT_EVERY: usize = 5;
 
 impl Folder {
     /// The problem files of `dir`: every `*.pddl` file but `domain.pddl`, refused if none.
@@ -141,6 +156,17 @@ impl Folder {
         Ok(paths)
     }
 
+    /// Whether the problem at position `i` (in size order) of a folder of `n` is held out.
+    pub fn held_out(i: usize, n: usize) -> bool {
+        n >= HELD_OUT_EVERY && i % HELD_OUT_EVERY == HELD_OUT_EVERY - 1
+    }
+
+    /// How many of a folder of `n` problems are trained on and how many held out.
+    pub fn split(n: usize) -> (usize, usize) {
+        let held = (0..n).filter(|&i| Folder::held_out(i, n)).count();
+        (n - held, held)
+    }
+
     /// Reads every problem file of `dir` ([`Folder::files_of`]) as a problem of `domain`.
     pub fn read(dir: &Path, domain: &Domain, budget: &Budget) -> Result<Folder, Error> {
         let mut problems = Folder::files_of(dir)?
@@ -151,30 +177,50 @@ impl Folder {
             })
             .collect::<Result<Vec<_>, Error>>()?;
         problems.sort_by(|(pa, a), (pb, b)| (a.objects.len(), pa).cmp(&(b.objects.len(), pb)));
-        Ok(Folder { problems })
+        let n = problems.len();
+        let problems: Vec<(PathBuf, Problem, bool)> = problems
+            .into_iter()
+            .enumerate()
+            .map(|(i, (p, problem))| (p, problem, Folder::held_out(i, n)))
+            .collect();
+        let train = (0..n).filter(|&i| !problems[i].2).collect();
+        Ok(Folder { problems, train })
     }
 
-    /// The files, in size order.
+    /// The training files, in size order.
     pub fn files(&self) -> impl Iterator<Item = &Path> {
-        self.problems.iter().map(|(p, _)| p.as_path())
+        self.train.iter().map(|&i| self.problems[i].0.as_path())
+    }
+
+    /// The held-out files, in size order.
+    pub fn held_out_files(&self) -> impl Iterator<Item = &Path> {
+        self.problems.iter().filter(|p| p.2).map(|p| p.0.as_path())
     }
 }
 
 impl ProblemSource for Folder {
     type Error = Error;
 
-    fn problem(&self, size: usize, _seed: u64) -> Result<Problem, Error> {
-        match size.checked_sub(1).and_then(|k| self.problems.get(k)) {
-            Some((_, problem)) => Ok(problem.clone()),
-            None => Err(Error::Usage(format!(
-                "size {size} is beyond the folder's {} problems",
-                self.problems.len()
-            ))),
+    fn problem(&self, size: usize, seed: u64) -> Result<Problem, Error> {
+        let Some(&at) = size.checked_sub(1).and_then(|k| self.train.get(k)) else {
+            return Err(Error::Usage(format!(
+                "size {size} is beyond the folder's {} training problems",
+                self.train.len()
+            )));
+        };
+        let mut held: Vec<usize> = (0..self.problems.len())
+            .filter(|&i| self.problems[i].2)
+            .collect();
+        if seed < EVALUATION_SEEDS || held.is_empty() {
+            return Ok(self.problems[at].1.clone());
         }
+        held.sort_by_key(|&i| (i.abs_diff(at), i));
+        let k = ((seed - EVALUATION_SEEDS) % held.len() as u64) as usize;
+        Ok(self.problems[held[k]].1.clone())
     }
 
     fn max_size(&self) -> Option<usize> {
-        Some(self.problems.len())
+        Some(self.train.len())
     }
 }
 
@@ -216,6 +262,43 @@ mod tests {
         assert!(Generated::drones(simple, DroneDomain::Simple, 0.1, (1, 1)).is_err());
     }
 
+    /// Of twelve problems (3 to 14 blocks) the 5th and the 10th smallest are held out: the
+    /// ten others are sizes 1 to 10, and an evaluation at a size plays the held-out problems
+    /// nearest it first.
+    #[test]
+    fn every_fifth_problem_of_a_folder_is_held_out_for_evaluations() {
+        let dir = tempfile::TempDir::new().unwrap();
+        let domain = gasp_compiler::load_domain(&Source::new(
+            "blocksworld.pddl",
+            include_str!("../domains/blocksworld.pddl"),
+        ))
+        .unwrap();
+        for blocks in 3..15 {
+            let p = blocksworld::generate(&BlocksworldConfig { blocks, seed: 1 }).unwrap();
+            std::fs::write(dir.path().join(format!("p{blocks:02}.pddl")), p.pddl).unwrap();
+        }
+        let folder = Folder::read(dir.path(), &domain, &Budget::UNLIMITED).unwrap();
+        let names = |files: Vec<&Path>| -> Vec<String> {
+            files
+                .iter()
+                .map(|p| p.file_stem().unwrap().to_str().unwrap().to_string())
+                .collect()
+        };
+        assert_eq!(names(folder.held_out_files().collect()), ["p07", "p12"]);
+        assert_eq!(folder.files().count(), 10);
+        assert_eq!(folder.max_size(), Some(10));
+        assert_eq!(Folder::split(12), (10, 2));
+        assert_eq!(Folder::split(4), (4, 0));
+        let blocks = |size: usize, seed: u64| folder.problem(size, seed).unwrap().objects.len();
+        let trained: Vec<usize> = (1..=10).map(|s| blocks(s, 0)).collect();
+        assert_eq!(trained, [3, 4, 5, 6, 8, 9, 10, 11, 13, 14]);
+        let evaluated = |size: usize| -> Vec<usize> {
+            (0..3).map(|k| blocks(size, EVALUATION_SEEDS + k)).collect()
+        };
+        assert_eq!(evaluated(1), [7, 12, 7]);
+        assert_eq!(evaluated(8), [12, 7, 12]);
+    }
+
     #[test]
     fn a_folder_is_ordered_by_objects_and_its_sizes_are_ranks() {
         let dir = tempfile::TempDir::new().unwrap();
@@ -238,6 +321,11 @@ mod tests {
         assert_eq!(names, ["b.pddl", "c.pddl", "a.pddl"]);
         assert_eq!(folder.problem(1, 0).unwrap().objects.len(), 3);
         assert_eq!(folder.problem(3, 9).unwrap().objects.len(), 6);
+        assert_eq!(
+            folder.problem(3, EVALUATION_SEEDS).unwrap().objects.len(),
+            6,
+            "fewer than five problems: evaluated on the training ones"
+        );
         assert!(folder.problem(0, 0).is_err() && folder.problem(4, 0).is_err());
         assert_eq!(folder.max_size(), Some(3));
         let empty = tempfile::TempDir::new().unwrap();

@@ -607,7 +607,7 @@ fn a_run_goes_on_with_its_domain_file_moved() {
     std::fs::write(&first, &simple).unwrap();
     std::fs::write(first.with_extension("toml"), &sidecar).unwrap();
     let problems = folder("problems");
-    for (k, width) in ["3", "3", "4", "4", "5"].into_iter().enumerate() {
+    for (k, width) in ["3", "3", "4", "4", "5", "5"].into_iter().enumerate() {
         let seed = (k + 1).to_string();
         let out = problems.join(format!("p{k}.pddl"));
         let generate = [
@@ -753,9 +753,10 @@ fn a_run_goes_on_with_its_domain_file_moved() {
     );
 }
 
-/// A new run on a folder of problems without `--config` trains on the whole folder: the
-/// curriculum from its smallest problem (size 1) to its largest (size 5 of 5), half of the
-/// episodes replaying sizes before the current one, the larger evaluation at the largest; a
+/// A new run on a folder of problems without `--config` trains on the whole folder but the
+/// problem it holds out (the 5th smallest of 6): the curriculum from its smallest training
+/// problem (size 1) to its largest (size 5), half of the episodes replaying sizes before the
+/// current one, the evaluations on the one held-out problem, the larger one at size 5; a
 /// `--curriculum` still sets the range, and `--config` keeps the file's sections.
 #[test]
 fn a_folder_of_problems_is_trained_whole_by_default() {
@@ -770,7 +771,7 @@ fn a_folder_of_problems_is_trained_whole_by_default() {
     .unwrap();
     let problems = root.join("problems");
     std::fs::create_dir(&problems).unwrap();
-    for (k, width) in ["3", "3", "4", "4", "5"].into_iter().enumerate() {
+    for (k, width) in ["3", "3", "4", "4", "5", "5"].into_iter().enumerate() {
         let seed = (k + 1).to_string();
         let out = problems.join(format!("p{k}.pddl"));
         let generate = [
@@ -784,7 +785,7 @@ fn a_folder_of_problems_is_trained_whole_by_default() {
         assert_eq!(gasp(&args).code, 0);
     }
     let config = tiny(&root);
-    let check = |name: &str, extra: &[&str], expected: (i64, i64, f64, i64)| {
+    let check = |name: &str, extra: &[&str], expected: (i64, i64, f64, i64, i64)| {
         let dir = root.join(name);
         let mut args = vec!["train", "--domain", p(&domain), "--problems", p(&problems)];
         args.extend_from_slice(extra);
@@ -798,10 +799,11 @@ fn a_folder_of_problems_is_trained_whole_by_default() {
             c["curriculum"]["max"].as_integer().unwrap(),
             c["curriculum"]["replay"].as_float().unwrap(),
             c["eval"]["larger_size"].as_integer().unwrap(),
+            c["eval"]["problems"].as_integer().unwrap(),
         );
         assert_eq!(read, expected, "{name}");
     };
-    check("whole", &[], (1, 5, 0.5, 5));
-    check("range", &["--curriculum", "2..3"], (2, 3, 0.5, 5));
-    check("config", &["--config", &config], (3, 4, 0.0, 5));
+    check("whole", &[], (1, 5, 0.5, 5, 1));
+    check("range", &["--curriculum", "2..3"], (2, 3, 0.5, 5, 1));
+    check("config", &["--config", &config], (3, 4, 0.0, 5, 3));
 }

@@ -53,9 +53,11 @@ const FOLDER_REPLAY: f32 = 0.5;
 
 /// The run's configuration: a `--resume` without `--config` or `--preset` starts from the
 /// run's own, anything else from the file or the preset (fast by default); then the flags. A
-/// new run on a folder of problems without `--config` trains on the whole folder: the
-/// curriculum from its smallest problem to its largest, half of the episodes replaying the
-/// sizes before the current one, and the larger evaluation at the largest.
+/// new run on a folder of problems without `--config` trains on the whole folder but the
+/// problems it holds out ([`Folder`]): the curriculum from its smallest training problem to
+/// its largest, half of the episodes replaying the sizes before the current one, and the
+/// evaluations on the held-out problems (as many as there are, up to `eval.problems`), the
+/// larger one at the largest size.
 fn resolve(args: &TrainArgs, dir: &Path, how: Open, budget: &Budget) -> Result<TrainConfig, Error> {
     let preset = args.preset.map(|p| match p {
         PresetArg::Paper => Preset::Paper,
@@ -98,10 +100,11 @@ fn resolve(args: &TrainArgs, dir: &Path, how: Open, budget: &Budget) -> Result<T
     if let Some(folder) = &args.problems {
         c.problems.folder = absolute(folder)?;
         if args.config.is_none() && how != Open::Resume {
-            let n = Folder::files_of(folder)?.len();
-            (c.curriculum.base, c.curriculum.max) = (1, n);
+            let (train, held) = Folder::split(Folder::files_of(folder)?.len());
+            (c.curriculum.base, c.curriculum.max) = (1, train);
             c.curriculum.replay = FOLDER_REPLAY;
-            c.eval.larger_size = n;
+            c.eval.larger_size = train;
+            c.eval.problems = held.clamp(1, c.eval.problems);
         }
     }
     if let Some(r) = args.curriculum {
