@@ -262,21 +262,29 @@ mod tests {
         assert!(Generated::drones(simple, DroneDomain::Simple, 0.1, (1, 1)).is_err());
     }
 
-    /// Of twelve problems (3 to 14 blocks) the 5th and the 10th smallest are held out: the
-    /// ten others are sizes 1 to 10, and an evaluation at a size plays the held-out problems
-    /// nearest it first.
-    #[test]
-    fn every_fifth_problem_of_a_folder_is_held_out_for_evaluations() {
+    /// A folder of blocksworld problems, each file `name` of `blocks` blocks, and the domain.
+    fn blocks_folder(files: &[(String, usize)]) -> (tempfile::TempDir, Domain) {
         let dir = tempfile::TempDir::new().unwrap();
         let domain = gasp_compiler::load_domain(&Source::new(
             "blocksworld.pddl",
             include_str!("../domains/blocksworld.pddl"),
         ))
         .unwrap();
-        for blocks in 3..15 {
+        for (name, blocks) in files {
+            let blocks = *blocks;
             let p = blocksworld::generate(&BlocksworldConfig { blocks, seed: 1 }).unwrap();
-            std::fs::write(dir.path().join(format!("p{blocks:02}.pddl")), p.pddl).unwrap();
+            std::fs::write(dir.path().join(name), p.pddl).unwrap();
         }
+        (dir, domain)
+    }
+
+    /// Of twelve problems (3 to 14 blocks) the 5th and the 10th smallest are held out: the
+    /// ten others are sizes 1 to 10, and an evaluation at a size plays the held-out problems
+    /// nearest it first.
+    #[test]
+    fn every_fifth_problem_of_a_folder_is_held_out_for_evaluations() {
+        let names: Vec<(String, usize)> = (3..15).map(|b| (format!("p{b:02}.pddl"), b)).collect();
+        let (dir, domain) = blocks_folder(&names);
         let folder = Folder::read(dir.path(), &domain, &Budget::UNLIMITED).unwrap();
         let names = |files: Vec<&Path>| -> Vec<String> {
             files
@@ -301,16 +309,8 @@ mod tests {
 
     #[test]
     fn a_folder_is_ordered_by_objects_and_its_sizes_are_ranks() {
-        let dir = tempfile::TempDir::new().unwrap();
-        let domain = gasp_compiler::load_domain(&Source::new(
-            "blocksworld.pddl",
-            include_str!("../domains/blocksworld.pddl"),
-        ))
-        .unwrap();
-        for (name, blocks) in [("a.pddl", 6), ("b.pddl", 3), ("c.pddl", 4)] {
-            let p = blocksworld::generate(&BlocksworldConfig { blocks, seed: 1 }).unwrap();
-            std::fs::write(dir.path().join(name), p.pddl).unwrap();
-        }
+        let names = [("a.pddl", 6), ("b.pddl", 3), ("c.pddl", 4)].map(|(n, b)| (n.to_string(), b));
+        let (dir, domain) = blocks_folder(&names);
         std::fs::write(dir.path().join("domain.pddl"), "not read").unwrap();
         std::fs::write(dir.path().join("notes.txt"), "not read").unwrap();
         let folder = Folder::read(dir.path(), &domain, &Budget::UNLIMITED).unwrap();
