@@ -125,13 +125,15 @@ pub fn recorded(dir: &Path, config: &TrainConfig) -> Result<Option<Recorded>, Er
     }))
 }
 
-/// `saved` with the domain and sidecar files of `ours` when both train on a domain file: the
-/// paths a run may go on with changed.
+/// `saved` with the iteration count of `ours`, and its domain and sidecar files when both
+/// train on a domain file: what a run may go on with changed (its iteration count only with
+/// `--resume`, [`inspect`]).
 fn relocated(mut saved: TrainConfig, ours: &TrainConfig) -> TrainConfig {
     if names_file(&saved.problems.domain) && names_file(&ours.problems.domain) {
         saved.problems.domain.clone_from(&ours.problems.domain);
         saved.problems.sidecar.clone_from(&ours.problems.sidecar);
     }
+    saved.iterations = ours.iterations;
     saved
 }
 
@@ -425,10 +427,16 @@ impl<'a> Run<'a> {
         };
         if has_checkpoint {
             run.restore(&dir.join(CHECKPOINT))?;
-            let saved = Run::saved_config(dir)?;
-            if let Some(saved) = saved.filter(|s| s.problems != run.trainer.config.problems) {
-                run.moved_from = Some(saved.problems);
-                run.write(CONFIG, run.config_text.as_bytes())?;
+            if let Some(saved) = Run::saved_config(dir)? {
+                let ours = &run.trainer.config;
+                let rewrite =
+                    saved.problems != ours.problems || saved.iterations != ours.iterations;
+                if saved.problems != ours.problems {
+                    run.moved_from = Some(saved.problems);
+                }
+                if rewrite {
+                    run.write(CONFIG, run.config_text.as_bytes())?;
+                }
             }
         } else {
             run.write(CONFIG, run.config_text.as_bytes())?;
@@ -749,11 +757,20 @@ fn inspect(dir: &Path, ours: &TrainConfig, config_text: &str, how: Open) -> Resu
     }
     match Run::saved_config(dir)? {
         Some(saved) => {
+            let iterations = saved.iterations;
             let saved = relocated(saved, ours).to_toml().map_err(Error::Usage)?;
             if let Some(difference) = first_difference(&saved, config_text) {
                 return Err(usage(format!(
                     "holds a run of another configuration ({difference}); \
                      a run is never overwritten: choose another directory"
+                )));
+            }
+            if how == Open::Out && iterations != ours.iterations {
+                return Err(usage(format!(
+                    "holds a run of {iterations} iterations, not {}: go on with another count \
+                     with `gasp train --resume {} --iterations N`",
+                    ours.iterations,
+                    dir.display()
                 )));
             }
         }

@@ -296,6 +296,16 @@ fn a_run_directory_is_never_overwritten() {
         "holds a run of another configuration",
     );
     assert!(other.stderr.contains("`seed = 9` here"), "{other:?}");
+    let longer = ["--iterations", "4"];
+    refused(
+        &[&train[..5], &longer[..]].concat(),
+        "holds a run of 2 iterations, not 4: go on with another count with `gasp train --resume",
+    );
+    let resumed = gasp(&[&["train", "--resume", d][..], &longer[..]].concat());
+    assert_eq!(resumed.code, 0, "{resumed:?}");
+    assert_eq!(metrics(&dir).len(), 4, "{resumed:?}");
+    let config_text = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+    assert!(config_text.contains("\niterations = 4\n"), "{config_text}");
     refused(
         &["train", "--resume", d, "--domain", "droneworld_scan"],
         "`domain = \"droneworld_scan\"` here",
