@@ -36,10 +36,12 @@ use crate::phase::{in_phase, Phase};
 use crate::trace::{TraceStep, Tracer};
 use crate::Error;
 
-/// `(weights, description)` paths of the checkpoint named by `path` (without extension, or
-/// ending in `.safetensors` or `.json`).
+/// `(weights, description)` paths of the checkpoint named by `path`: its base name (without
+/// extension), either file (ending in `.safetensors` or `.json`), or a folder holding its
+/// `model.safetensors` and `model.json` (a training run's, or one of `models/`).
 pub fn checkpoint_paths(path: &Path) -> (PathBuf, PathBuf) {
     let stem = match path.extension().and_then(|e| e.to_str()) {
+        _ if path.is_dir() => path.join("model"),
         Some("safetensors" | "json") => path.with_extension(""),
         _ => path.to_path_buf(),
     };
@@ -454,4 +456,31 @@ fn greedy(
         })
     })?;
     Ok(((outcome.status, outcome.plan, outcome.stats, guided), trace))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A checkpoint is named by its base name, either of its files, or the folder that holds
+    /// its `model.*` files.
+    #[test]
+    fn a_checkpoint_is_named_by_base_name_file_or_folder() {
+        let dir = tempfile::TempDir::new().unwrap();
+        let run = dir.path().join("run");
+        std::fs::create_dir(&run).unwrap();
+        let check = |given: PathBuf, stem: PathBuf| {
+            let expected = (
+                stem.with_extension("safetensors"),
+                stem.with_extension("json"),
+            );
+            assert_eq!(checkpoint_paths(&given), expected, "{}", given.display());
+        };
+        let base = dir.path().join("ckpt");
+        check(base.clone(), base.clone());
+        check(base.with_extension("safetensors"), base.clone());
+        check(base.with_extension("json"), base.clone());
+        check(run.clone(), run.join("model"));
+        check(run.join("model"), run.join("model"));
+    }
 }

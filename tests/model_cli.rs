@@ -1391,3 +1391,41 @@ fn a_domain_of_another_structure_is_refused_naming_the_difference() {
          checkpoint's domain in its parameters' types, its precondition or its effects",
     );
 }
+
+/// `--model` takes the folder that holds a checkpoint's `model.*` files (a training run's, or
+/// one of `models/`) as well as its base name; a folder without them is refused naming the
+/// file it looked for.
+#[test]
+fn a_model_is_named_by_its_folder() {
+    let dir = TempDir::new().unwrap();
+    let problem = dir.path().join("p.pddl");
+    let generate = ["generate", "--domain", "droneworld_simple", "--width", "8"];
+    let run = gasp(&[&generate[..], &["--seed", "3", "-o", p(&problem)]].concat());
+    assert_eq!(run.code, 0, "{run:?}");
+    let domain = simple();
+    let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/models/droneworld_simple");
+    let plan = |model: &str| {
+        let args = [
+            "plan",
+            p(&domain),
+            p(&problem),
+            "--search",
+            "policy",
+            "--model",
+            model,
+        ];
+        gasp(&args)
+    };
+    let by_folder = plan(shipped);
+    assert_eq!(by_folder.code, 0, "{by_folder:?}");
+    assert_eq!(by_folder.stdout, plan(&format!("{shipped}/model")).stdout);
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let refused_run = plan(p(&empty));
+    assert_eq!(refused_run.code, 2, "{refused_run:?}");
+    let missing = format!(
+        "{}: No such file",
+        empty.join("model.safetensors").display()
+    );
+    assert!(refused_run.stderr.contains(&missing), "{refused_run:?}");
+}
