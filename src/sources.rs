@@ -123,10 +123,11 @@ impl ProblemSource for Generated {
 /// first, the second nearest, ...); a folder of fewer than [`HELD_OUT_EVERY`] problems holds
 /// none out and is evaluated on its training problems.
 pub struct Folder {
-    /// Per problem of the folder in size order, its file and whether it is held out.
-    problems: Vec<(PathBuf, Problem, bool)>,
-    /// The training problems' positions in `problems`, in size order.
+    /// The folder's problems and their files, in size order.
+    problems: Vec<(PathBuf, Problem)>,
+    /// The positions in `problems` of the training problems and of the held-out ones.
     train: Vec<usize>,
+    held: Vec<usize>,
 }
 
 /// One problem in this many of a folder is held out of training ([`Folder`]).
@@ -178,13 +179,12 @@ impl Folder {
             .collect::<Result<Vec<_>, Error>>()?;
         problems.sort_by(|(pa, a), (pb, b)| (a.objects.len(), pa).cmp(&(b.objects.len(), pb)));
         let n = problems.len();
-        let problems: Vec<(PathBuf, Problem, bool)> = problems
-            .into_iter()
-            .enumerate()
-            .map(|(i, (p, problem))| (p, problem, Folder::held_out(i, n)))
-            .collect();
-        let train = (0..n).filter(|&i| !problems[i].2).collect();
-        Ok(Folder { problems, train })
+        let (held, train) = (0..n).partition(|&i| Folder::held_out(i, n));
+        Ok(Folder {
+            problems,
+            train,
+            held,
+        })
     }
 
     /// The training files, in size order.
@@ -194,7 +194,7 @@ impl Folder {
 
     /// The held-out files, in size order.
     pub fn held_out_files(&self) -> impl Iterator<Item = &Path> {
-        self.problems.iter().filter(|p| p.2).map(|p| p.0.as_path())
+        self.held.iter().map(|&i| self.problems[i].0.as_path())
     }
 }
 
@@ -208,12 +208,10 @@ impl ProblemSource for Folder {
                 self.train.len()
             )));
         };
-        let mut held: Vec<usize> = (0..self.problems.len())
-            .filter(|&i| self.problems[i].2)
-            .collect();
-        if seed < EVALUATION_SEEDS || held.is_empty() {
+        if seed < EVALUATION_SEEDS || self.held.is_empty() {
             return Ok(self.problems[at].1.clone());
         }
+        let mut held = self.held.clone();
         held.sort_by_key(|&i| (i.abs_diff(at), i));
         let k = ((seed - EVALUATION_SEEDS) % held.len() as u64) as usize;
         Ok(self.problems[held[k]].1.clone())

@@ -555,7 +555,7 @@ impl<'a> Run<'a> {
         self.trainer.iteration >= self.trainer.config.iterations as u64
     }
 
-    /// The size the next iteration trains on (its first episode's).
+    /// The size the curriculum has reached: the next iteration's largest.
     pub fn size(&self) -> usize {
         self.trainer.schedule.current()
     }
@@ -677,16 +677,6 @@ impl<'a> Run<'a> {
     /// ([`best`]), else none.
     pub fn model_iteration(&self) -> Option<u64> {
         best(&self.metrics).map(|k| self.metrics[k].iteration)
-    }
-
-    /// Writes the current policy as the run's model when the run has none yet (a run stopped
-    /// before its first evaluation); returns whether it wrote it.
-    pub fn keep_a_model(&self) -> Result<bool, Error> {
-        if self.dir.join(MODEL).is_file() {
-            return Ok(false);
-        }
-        self.write_model()?;
-        Ok(true)
     }
 
     /// Writes the current policy as `model.safetensors` and `model.json`; returns the

@@ -40,6 +40,23 @@ fn tiny(dir: &Path) -> String {
     path.to_str().unwrap().to_string()
 }
 
+/// Six droneworld_simple problems of 3x3 to 5x5 in the folder `problems`.
+fn six_grids(problems: &Path) {
+    for (k, width) in ["3", "3", "4", "4", "5", "5"].into_iter().enumerate() {
+        let seed = (k + 1).to_string();
+        let out = problems.join(format!("p{k}.pddl"));
+        let generate = [
+            "generate",
+            "--domain",
+            "droneworld_simple",
+            "--width",
+            width,
+        ];
+        let run = gasp(&[&generate[..], &["--seed", &seed, "-o", p(&out)]].concat());
+        assert_eq!(run.code, 0, "{run:?}");
+    }
+}
+
 /// The metrics of a run without their wall-clock fields.
 fn metrics(dir: &Path) -> Vec<Value> {
     std::fs::read_to_string(dir.join("metrics.jsonl"))
@@ -617,22 +634,7 @@ fn a_run_goes_on_with_its_domain_file_moved() {
     std::fs::write(&first, &simple).unwrap();
     std::fs::write(first.with_extension("toml"), &sidecar).unwrap();
     let problems = folder("problems");
-    for (k, width) in ["3", "3", "4", "4", "5", "5"].into_iter().enumerate() {
-        let seed = (k + 1).to_string();
-        let out = problems.join(format!("p{k}.pddl"));
-        let generate = [
-            "generate",
-            "--domain",
-            "droneworld_simple",
-            "--width",
-            width,
-            "--seed",
-            &seed,
-            "-o",
-            p(&out),
-        ];
-        assert_eq!(gasp(&generate).code, 0);
-    }
+    six_grids(&problems);
     let dir = root.join("run");
     let d = p(&dir);
     let stopped = "continue the run from there with `gasp train --resume";
@@ -781,19 +783,7 @@ fn a_folder_of_problems_is_trained_whole_by_default() {
     .unwrap();
     let problems = root.join("problems");
     std::fs::create_dir(&problems).unwrap();
-    for (k, width) in ["3", "3", "4", "4", "5", "5"].into_iter().enumerate() {
-        let seed = (k + 1).to_string();
-        let out = problems.join(format!("p{k}.pddl"));
-        let generate = [
-            "generate",
-            "--domain",
-            "droneworld_simple",
-            "--width",
-            width,
-        ];
-        let args = [&generate[..], &["--seed", &seed, "-o", p(&out)]].concat();
-        assert_eq!(gasp(&args).code, 0);
-    }
+    six_grids(&problems);
     let config = tiny(&root);
     let check = |name: &str, extra: &[&str], expected: (i64, i64, f64, i64, i64)| {
         let dir = root.join(name);

@@ -174,15 +174,18 @@ pub fn train(run: &mut Run<'_>, dir: &Path, budget: Budget) -> Result<(), Error>
             Err(Error::Train(TrainError::Budget(exhausted))) => {
                 bar.abandon();
                 run.checkpoint()?;
-                let model = match (run.keep_a_model()?, run.model_iteration()) {
-                    (true, _) | (false, None) => format!(
-                        "its model is the policy after iteration {} (none was evaluated)",
-                        run.metrics().len()
-                    ),
-                    (false, Some(i)) => format!(
+                let model = match run.model_iteration() {
+                    Some(i) => format!(
                         "its model is the best evaluated policy, of iteration {}",
                         i + 1
                     ),
+                    None => {
+                        run.write_model()?;
+                        format!(
+                            "its model is the policy after iteration {} (none was evaluated)",
+                            run.metrics().len()
+                        )
+                    }
                 };
                 return Err(Error::Limit(format!(
                     "{exhausted} while training, after {} of {total} iterations; {model}; its \

@@ -78,7 +78,6 @@ impl ProblemGraph {
             });
         }
         let n = problem.objects.len();
-        let static_predicates = domain.static_predicates();
         let mut grid = layout
             .spatial
             .as_ref()
@@ -124,6 +123,7 @@ impl ProblemGraph {
                 x[layout.constant_base() + i] = 1.0;
             }
         }
+        let static_predicates = domain.static_predicates();
         let none = HashMap::new();
         let mut pairs = HashMap::new();
         for atom in problem

@@ -412,6 +412,16 @@ struct Paths {
 /// The distance of a cell from which no moves lead to the point.
 const UNREACHED: u32 = u32::MAX;
 
+impl Paths {
+    /// Per object, its distance in moves to `cell`, if it was laid.
+    fn to(&self, cell: ObjectId) -> Option<&[u32]> {
+        self.to
+            .iter()
+            .find(|&&(c, _)| c == cell)
+            .map(|(_, d)| &d[..])
+    }
+}
+
 impl Grid {
     pub fn new(config: &SpatialConfig, problem: &Problem) -> Result<Grid, GridError> {
         let n = problem.objects.len();
@@ -659,7 +669,7 @@ impl Grid {
     /// cells have no coordinates.
     fn step(&self, agent: ObjectId, next: ObjectId, to: ObjectId) -> Option<f32> {
         let laid = self.paths.as_ref().and_then(|p| {
-            let (_, distance) = p.to.iter().find(|&&(c, _)| c == to)?;
+            let distance = p.to(to)?;
             (distance[agent] != UNREACHED).then_some((p, distance))
         });
         if let Some((paths, distance)) = laid {
@@ -670,11 +680,13 @@ impl Grid {
                 -1.0
             });
         }
-        let manhattan = |a: ObjectId| {
-            let ((x, y), (tx, ty)) = (self.cells[a]?, self.cells[to]?);
-            Some((x.abs_diff(tx) + y.abs_diff(ty)) as f32)
-        };
-        Some(manhattan(agent)? - manhattan(next)?)
+        Some(self.manhattan(agent, to)? as f32 - self.manhattan(next, to)? as f32)
+    }
+
+    /// The Manhattan distance in cells between the cells of `a` and `b`, if both have one.
+    fn manhattan(&self, a: ObjectId, b: ObjectId) -> Option<u64> {
+        let ((x, y), (tx, ty)) = (self.cells[a]?, self.cells[b]?);
+        Some(x.abs_diff(tx) + y.abs_diff(ty))
     }
 
     /// Per neighbour of the agent's cell `agent` with coordinates: how much nearer to cell
@@ -733,7 +745,6 @@ impl Grid {
         done: impl Fn(ObjectId) -> bool,
         cell_of: impl Fn(usize) -> Option<ObjectId>,
     ) -> Vec<Option<ObjectId>> {
-        let from = agent.and_then(|c| self.cells[c]);
         let mut open: Vec<(u64, usize, Option<ObjectId>)> = self
             .targets
             .iter()
@@ -741,16 +752,14 @@ impl Grid {
             .filter(|&(_, &t)| !done(t))
             .map(|(i, _)| {
                 let cell = cell_of(i);
-                let laid = self.paths.as_ref().and_then(|p| {
-                    let (agent, cell) = (agent?, cell?);
-                    let (_, distance) = p.to.iter().find(|&&(c, _)| c == cell)?;
-                    Some(distance[agent])
-                });
-                let distance = match (laid, from, cell.and_then(|c| self.cells[c])) {
-                    (Some(UNREACHED), _, _) => u64::MAX,
-                    (Some(d), _, _) => u64::from(d),
-                    (None, Some((x, y)), Some((tx, ty))) => x.abs_diff(tx) + y.abs_diff(ty),
-                    _ => u64::MAX,
+                let laid = self.paths.as_ref().and_then(|p| Some(p.to(cell?)?[agent?]));
+                let distance = match laid {
+                    Some(UNREACHED) => u64::MAX,
+                    Some(d) => u64::from(d),
+                    None => agent
+                        .zip(cell)
+                        .and_then(|(a, c)| self.manhattan(a, c))
+                        .unwrap_or(u64::MAX),
                 };
                 (distance, i, cell)
             })

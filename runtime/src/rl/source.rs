@@ -10,7 +10,9 @@ use gasp_compiler::Problem;
 pub trait ProblemSource: Sync {
     type Error: std::error::Error + Send + Sync + 'static;
 
-    /// The problem of `size` drawn by `seed`.
+    /// The problem of `size` drawn by `seed`. Seeds from
+    /// [`super::train::EVALUATION_SEEDS`] on are the evaluations' draws, for which a source
+    /// may hold problems out of training.
     fn problem(&self, size: usize, seed: u64) -> Result<Problem, Self::Error>;
 
     /// The largest size it can make (`None`: no bound but memory).

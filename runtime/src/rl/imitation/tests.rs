@@ -131,26 +131,28 @@ fn labelled_chunk(
     }
 }
 
+/// The labelled chunk of droneworld_scan 5x5 ([`labelled_chunk`]) and an untrained policy of
+/// latents `hidden` for it.
+fn labelled_scan(hidden: usize) -> (Chunk, Policy) {
+    let (d, p, task) = ground(SCAN, &scan_grid(5));
+    let layout = FeatureLayout::new(&d, None, None, GraphConfig::default());
+    let actions = ActionLayout::new(&d);
+    let graph = ProblemGraph::new(&layout, &d, &p).unwrap();
+    let chunk = labelled_chunk(&task, &layout, &actions, &graph);
+    let config = ModelConfig {
+        hidden,
+        ..ModelConfig::default()
+    };
+    (chunk, Policy::new(config, &layout, &actions).unwrap())
+}
+
 /// With no advantage, value or entropy weight, the loss is the imitation term: the sum over
 /// the labelled states of `-log` of their optimal actions' probability, as the inference
 /// pass gives them (one state left unlabelled adds nothing); and thirty Adam steps on it
 /// alone make those actions far more probable.
 #[test]
 fn the_imitation_term_is_the_optimal_actions_log_probability_and_descends() {
-    let (d, p, task) = ground(SCAN, &scan_grid(5));
-    let layout = FeatureLayout::new(&d, None, None, GraphConfig::default());
-    let actions = ActionLayout::new(&d);
-    let graph = ProblemGraph::new(&layout, &d, &p).unwrap();
-    let chunk = labelled_chunk(&task, &layout, &actions, &graph);
-    let mut policy = Policy::new(
-        ModelConfig {
-            hidden: 16,
-            ..ModelConfig::default()
-        },
-        &layout,
-        &actions,
-    )
-    .unwrap();
+    let (chunk, mut policy) = labelled_scan(16);
     let config = PpoConfig {
         value_coef: 0.0,
         entropy_coef: 0.0,
@@ -212,22 +214,9 @@ fn the_imitation_term_is_the_optimal_actions_log_probability_and_descends() {
 /// any pass; with no weight on the term they are not read.
 #[test]
 fn labels_of_another_length_are_refused() {
-    let (d, p, task) = ground(SCAN, &scan_grid(5));
-    let layout = FeatureLayout::new(&d, None, None, GraphConfig::default());
-    let actions = ActionLayout::new(&d);
-    let graph = ProblemGraph::new(&layout, &d, &p).unwrap();
-    let mut chunk = labelled_chunk(&task, &layout, &actions, &graph);
+    let (mut chunk, policy) = labelled_scan(8);
     let count = chunk.actions.actions;
     chunk.targets.optimal.pop();
-    let policy = Policy::new(
-        ModelConfig {
-            hidden: 8,
-            ..ModelConfig::default()
-        },
-        &layout,
-        &actions,
-    )
-    .unwrap();
     let weighted = PpoConfig {
         imitation: 1.0,
         ..PpoConfig::default()
